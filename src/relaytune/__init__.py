@@ -1,0 +1,3 @@
+"""relaytune: relay-feedback autotuning, from the experiment to the tuned PID."""
+
+__version__ = "0.1.0"

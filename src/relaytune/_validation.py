@@ -1,0 +1,121 @@
+"""Small checkers used once, at the public boundary.
+
+Private kernels trust their inputs; public functions call these helpers so that
+every bad value gets the same kind of message: the parameter in backticks, the
+rule, what was received.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Iterable
+from typing import Any
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
+from relaytune.exceptions import InvalidDataError, InvalidParameterError
+
+__all__ = [
+    "as_float",
+    "as_rng",
+    "as_signal",
+    "check_choice",
+    "check_int",
+    "check_nonnegative",
+    "check_positive",
+]
+
+
+def as_float(name: str, value: Any, *, unit: str = "") -> float:
+    """Return `value` as a finite float or raise `InvalidParameterError`."""
+    if isinstance(value, bool) or not isinstance(value, (int, float, np.integer, np.floating)):
+        raise InvalidParameterError(
+            f"`{name}` must be a real number{_u(unit)}; got {value!r} ({type(value).__name__})."
+        )
+    out = float(value)
+    if not math.isfinite(out):
+        raise InvalidParameterError(f"`{name}` must be finite{_u(unit)}; got {out!r}.")
+    return out
+
+
+def check_positive(name: str, value: Any, *, unit: str = "") -> float:
+    """Return `value` as a float > 0 or raise `InvalidParameterError`."""
+    out = as_float(name, value, unit=unit)
+    if out <= 0.0:
+        raise InvalidParameterError(f"`{name}` must be > 0{_u(unit)}; got {out!r}.")
+    return out
+
+
+def check_nonnegative(name: str, value: Any, *, unit: str = "") -> float:
+    """Return `value` as a float >= 0 or raise `InvalidParameterError`."""
+    out = as_float(name, value, unit=unit)
+    if out < 0.0:
+        raise InvalidParameterError(f"`{name}` must be >= 0{_u(unit)}; got {out!r}.")
+    return out
+
+
+def check_int(name: str, value: Any, *, minimum: int | None = None) -> int:
+    """Return `value` as an int (>= `minimum`) or raise `InvalidParameterError`."""
+    if isinstance(value, bool) or not isinstance(value, (int, np.integer)):
+        raise InvalidParameterError(
+            f"`{name}` must be an integer; got {value!r} ({type(value).__name__})."
+        )
+    out = int(value)
+    if minimum is not None and out < minimum:
+        raise InvalidParameterError(f"`{name}` must be >= {minimum}; got {out}.")
+    return out
+
+
+def check_choice(name: str, value: Any, choices: Iterable[str]) -> str:
+    """Return `value` if it is one of `choices`, else raise `InvalidParameterError`."""
+    options = tuple(choices)
+    if not isinstance(value, str) or value not in options:
+        listed = ", ".join(repr(c) for c in options)
+        raise InvalidParameterError(f"`{name}` must be one of {listed}; got {value!r}.")
+    return value
+
+
+def as_signal(name: str, x: ArrayLike, *, n: int | None = None) -> NDArray[np.float64]:
+    """Return `x` as a finite 1-D float64 array (of length `n` if given).
+
+    Raises
+    ------
+    InvalidDataError
+        If `x` is not 1-D, has the wrong length, or holds NaN or inf.
+    """
+    try:
+        arr = np.asarray(x, dtype=np.float64)
+    except (TypeError, ValueError) as err:
+        raise InvalidDataError(f"`{name}` must be numeric; {err}.") from None
+    if arr.ndim != 1:
+        raise InvalidDataError(f"`{name}` must be one-dimensional; got shape {arr.shape}.")
+    if n is not None and arr.size != n:
+        raise InvalidDataError(f"`{name}` must have {n} samples like `t`; got {arr.size}.")
+    bad = ~np.isfinite(arr)
+    if bad.any():
+        first = int(np.flatnonzero(bad)[0])
+        raise InvalidDataError(
+            f"`{name}` holds {int(bad.sum())} NaN or infinite value(s), the first at index "
+            f"{first}; remove or interpolate them before analysis."
+        )
+    return arr
+
+
+def as_rng(rng: None | int | np.random.Generator | np.random.SeedSequence) -> np.random.Generator:
+    """Turn `rng` (None, a seed, a SeedSequence or a Generator) into a Generator (SPEC 7)."""
+    if isinstance(rng, bool):
+        raise InvalidParameterError(f"`rng` must be None, an int seed or a Generator; got {rng!r}.")
+    if rng is None or isinstance(rng, (int, np.integer, np.random.SeedSequence)):
+        if isinstance(rng, (int, np.integer)) and rng < 0:
+            raise InvalidParameterError(f"`rng` seed must be >= 0; got {rng}.")
+        return np.random.default_rng(rng)
+    if isinstance(rng, np.random.Generator):
+        return rng
+    raise InvalidParameterError(
+        f"`rng` must be None, an int seed or a numpy Generator; got {type(rng).__name__}."
+    )
+
+
+def _u(unit: str) -> str:
+    return f" {unit}" if unit else ""

@@ -1,0 +1,43 @@
+"""Process models with exact dead time.
+
+=========================  ======================================================
+:class:`FOPDT`             ``K e^{-Ds}/(T1 s+1)``
+:class:`SOPDT`             ``K e^{-Ds}/((T1 s+1)(T2 s+1))``, or a double pole
+:class:`HigherOrderPDT`    ``K(-T0 s+1)e^{-Ds}/(T1 s+1)^n`` (reference eq. 3.7)
+:class:`IPDT`              ``K e^{-Ds}/s``
+:class:`IFOPDT`            ``K e^{-Ds}/(s(T1 s+1))``
+:class:`UnstableFOPDT`     ``K e^{-Ds}/(T1 s-1)``
+:class:`LagCascade`        ``K e^{-Ds}/prod(T_i s+1)``
+:class:`ReferenceCircuit`  the reference hardware's eight buffered RC stages
+:class:`TransferFunctionPlant`  any rational transfer function with dead time
+:func:`parse_plant_spec`   build a plant from ``'fopdt:K=1,T1=10,D=1'``
+:func:`plant_from_control` from a python-control ``TransferFunction``
+:func:`simulate_response`  exact open-loop response to a piecewise-constant input
+=========================  ======================================================
+"""
+
+from relaytune.plants.base import Plant, StateSpaceRealization
+from relaytune.plants.convert import plant_from_control
+from relaytune.plants.fopdt import FOPDT, UnstableFOPDT
+from relaytune.plants.integrating import IFOPDT, IPDT
+from relaytune.plants.lags import LagCascade, ReferenceCircuit
+from relaytune.plants.rational import TransferFunctionPlant
+from relaytune.plants.sopdt import SOPDT, HigherOrderPDT
+from relaytune.plants.spec import SPEC_KINDS, parse_plant_spec
+
+__all__ = [
+    "FOPDT",
+    "IFOPDT",
+    "IPDT",
+    "SOPDT",
+    "SPEC_KINDS",
+    "HigherOrderPDT",
+    "LagCascade",
+    "Plant",
+    "ReferenceCircuit",
+    "StateSpaceRealization",
+    "TransferFunctionPlant",
+    "UnstableFOPDT",
+    "parse_plant_spec",
+    "plant_from_control",
+]
