@@ -1,5 +1,31 @@
-"""Relay elements and relay-feedback experiments."""
+"""Relay elements and relay-feedback experiments.
+
+==================================  ==================================================
+:class:`Relay`                      ideal, hysteresis or biased relay
+:class:`PID`                        practical PID (online scheme, closed-loop tests)
+:func:`simulate_relay_experiment`   one exact relay experiment -> RelayExperiment
+:func:`default_step`                default sample interval for a plant
+:func:`default_duration`            default record length for a plant
+==================================  ==================================================
+"""
 
 from relaytune.relay.elements import SWITCHING_MODES, Relay
+from relaytune.relay.experiment import (
+    ExperimentSettings,
+    RelayExperiment,
+    default_duration,
+    default_step,
+    simulate_relay_experiment,
+)
+from relaytune.relay.pid import PID
 
-__all__ = ["SWITCHING_MODES", "Relay"]
+__all__ = [
+    "PID",
+    "SWITCHING_MODES",
+    "ExperimentSettings",
+    "Relay",
+    "RelayExperiment",
+    "default_duration",
+    "default_step",
+    "simulate_relay_experiment",
+]

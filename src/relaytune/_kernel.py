@@ -1,0 +1,422 @@
+"""The simulation engine: a numba kernel for one sampled loop, exact between samples.
+
+This private module knows nothing of plants or relays as objects; it takes
+arrays and numbers (deviation variables) and is shared by the open-loop
+response (`relaytune.plants.response`), the relay experiment
+(`relaytune.relay.experiment`) and closed-loop PID validation.
+
+The loop, per sample ``k`` (time ``t_k = k dt``):
+
+1. measure ``y_k = y0 + C x_k + Dff u_p(t_k^-) + noise_k`` (quantised for the
+   digital side);
+2. update the controller: relay (``sample`` mode), PID with derivative filter
+   and back-calculation anti-windup, plus an external feed-forward input; clip
+   to the output limits; the result ``v_k`` enters the dead-time line;
+3. propagate the plant to ``t_k+1`` exactly. The plant input ``u_p(t) = v(t-D)``
+   is piecewise constant: grid samples (split exactly at the fractional dead
+   time by ``G1``/``G2``) plus *events* at arbitrary instants (relay switches
+   between samples in ``exact`` mode, load steps, external input edges). A step
+   without events costs one matrix-vector product; a step with events is
+   chained through its sub-intervals with a Taylor propagator of the
+   augmented system ``[A B; 0 0]``, accurate to rounding.
+
+In ``exact`` mode the relay compares the continuous signal (the true output
+plus linearly interpolated noise) with its thresholds and switches at the
+crossing instant, found by Illinois regula falsi on the exact state.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from numba import njit, prange
+
+# status codes returned by run_loop
+OK = 0
+DIVERGED = 1
+CHATTER_CAP = 2  # more than MAX_SWITCH_PER_STEP switches in one sample
+
+MAX_SWITCH_PER_STEP = 16
+MAX_STEP_EVENTS = 64
+
+
+@njit(cache=True, fastmath=False)
+def _propagate(A, B, norm_a, x, u, tau, out):  # pragma: no cover - numba
+    """``out = e^{A tau} x + Gamma(tau) u`` by sub-stepped Taylor series of [A B; 0 0]."""
+    n = x.shape[0]
+    if tau <= 0.0:
+        for i in range(n):
+            out[i] = x[i]
+        return
+    nsub = 1
+    if norm_a * tau > 0.5:
+        nsub = int(math.ceil(norm_a * tau / 0.5))
+    h = tau / nsub
+    cur = np.empty(n)
+    term = np.empty(n)
+    nxt = np.empty(n)
+    for i in range(n):
+        cur[i] = x[i]
+    for _ in range(nsub):
+        # term_0 = z = [cur, u]; term_{j+1} = (A term_j + B u_j) h/(j+1) with u_j = u for j = 0, else 0
+        acc_norm = 0.0
+        for i in range(n):
+            term[i] = cur[i]
+            out[i] = cur[i]
+            acc_norm += abs(cur[i])
+        first = True
+        for j in range(40):
+            tn = 0.0
+            for i in range(n):
+                s = 0.0
+                for l in range(n):
+                    s += A[i, l] * term[l]
+                if first:
+                    s += B[i] * u
+                nxt[i] = s * h / (j + 1)
+                tn += abs(nxt[i])
+            first = False
+            for i in range(n):
+                term[i] = nxt[i]
+                out[i] += nxt[i]
+            scale = acc_norm + abs(u) * h
+            if tn <= 1e-18 * (scale + 1e-300):
+                break
+        for i in range(n):
+            cur[i] = out[i]
+
+
+@njit(cache=True)
+def _state_at(A, B, norm_a, x0, tau, fdt, g_before, g_after, level, ev_off, ev_d, n_ev, out):  # pragma: no cover
+    """State at ``t_k + tau`` from ``x0`` at ``t_k``: chain the piecewise-constant input.
+
+    Input on the step: grid value ``g_before`` until ``fdt`` then ``g_after``, plus the
+    running event ``level``, plus the step's events (offsets ``ev_off`` sorted, jumps ``ev_d``).
+    """
+    n = x0.shape[0]
+    cur = np.empty(n)
+    for i in range(n):
+        cur[i] = x0[i]
+    t0 = 0.0
+    lev = level
+    e = 0
+    grid_switched = fdt <= 0.0
+    while t0 < tau:
+        # next breakpoint
+        nb = tau
+        if not grid_switched and fdt < nb:
+            nb = fdt
+        if e < n_ev and ev_off[e] < nb:
+            nb = ev_off[e]
+        u = (g_after if grid_switched else g_before) + lev
+        if nb > t0:
+            _propagate(A, B, norm_a, cur, u, nb - t0, out)
+            for i in range(n):
+                cur[i] = out[i]
+        t0 = nb
+        if not grid_switched and fdt <= t0:
+            grid_switched = True
+        while e < n_ev and ev_off[e] <= t0:
+            lev += ev_d[e]
+            e += 1
+        if t0 >= tau:
+            break
+    for i in range(n):
+        out[i] = cur[i]
+
+
+@njit(cache=True)
+def _input_at(tau, fdt, g_before, g_after, level, ev_off, ev_d, n_ev):  # pragma: no cover
+    """Plant input just before ``t_k + tau`` (for the feed-through term)."""
+    u = g_before if (fdt > 0.0 and tau <= fdt) else g_after
+    u += level
+    for e in range(n_ev):
+        if ev_off[e] < tau:
+            u += ev_d[e]
+    return u
+
+
+@njit(cache=True)
+def run_loop(  # pragma: no cover - numba
+    A, B, C, Dff, Phi, G1, G2, m, f, dt, norm_a,
+    n_steps,
+    relay_on, exact, high, low, eps, init_high,
+    pid_on, kp, ki, kd, tf, bw, cw, tt,
+    umin, umax, u0, y0,
+    r0, r_step_k, r_step,
+    ext_u, ext_t, ext_d,
+    noise, quant,
+    y_out, ytrue_out, u_out, sw_times, sw_state,
+):
+    """Simulate one loop; fill the output arrays; return (status, n_switches)."""
+    n = A.shape[0]
+    x = np.zeros(n)
+    xe = np.zeros(n)
+    L = m + 2
+    ring = np.zeros(L)  # grid inputs v_j (deviation), v_j = 0 for j < 0
+    level = 0.0
+    # event queue (absolute times at the plant input), FIFO in time order
+    qcap = 32 * (m + 3) + 64
+    q_t = np.empty(qcap)
+    q_d = np.empty(qcap)
+    q_head = 0
+    q_len = 0
+    ev_off = np.empty(MAX_STEP_EVENTS)
+    ev_d = np.empty(MAX_STEP_EVENTS)
+    ext_i = 0
+    n_ext = ext_t.shape[0]
+    have_ext_u = ext_u.shape[0] > 0
+    have_noise = noise.shape[0] > 0
+    max_sw = sw_times.shape[0]
+    n_sw = 0
+    status = OK
+    state_high = init_high
+    i_term = 0.0
+    d_term = 0.0
+    y_prev = 0.0
+    r_prev = r0
+    D = (m + f) * dt
+    fdt = f * dt
+    for k in range(n_steps):
+        tk = k * dt
+        g_before = ring[(k - m - 1) % L] if k - m - 1 >= 0 else 0.0
+        # 1. measurement at t_k^- (true output, noise, quantisation)
+        yt = y0 + Dff * (g_before + level)
+        for i in range(n):
+            yt += C[i] * x[i]
+        nk = noise[k] if have_noise else 0.0
+        ym = yt + nk
+        if quant > 0.0:
+            ym = quant * math.floor(ym / quant + 0.5)
+        rk = r0 + (r_step if k >= r_step_k else 0.0)
+        # 2. controller
+        if relay_on:
+            if exact:
+                # analog comparator: a threshold already passed at t_k switches now
+                ya = yt + nk
+                if state_high and ya > rk + eps:
+                    state_high = False
+                elif (not state_high) and ya < rk - eps:
+                    state_high = True
+            else:
+                e_k = rk - ym
+                if state_high and e_k < -eps:
+                    state_high = False
+                elif (not state_high) and e_k > eps:
+                    state_high = True
+        rel = (high if state_high else low) if relay_on else 0.0
+        upid = 0.0
+        if pid_on:
+            e_k = rk - ym
+            if k == 0:
+                y_prev = ym
+                r_prev = rk
+            # backward-Euler filtered derivative of (cw r - y): tf D' + D = kd d/dt(cw r - y)
+            d_term = (tf * d_term + kd * (cw * (rk - r_prev) - (ym - y_prev))) / (tf + dt)
+            upid = kp * (bw * rk - ym) + i_term + d_term
+        uext = ext_u[k] if have_ext_u else 0.0
+        v_unsat = u0 + rel + upid + uext
+        v_sat = min(max(v_unsat, umin), umax)
+        if pid_on:
+            i_term += ki * dt * (rk - ym)
+            if tt > 0.0:
+                i_term += dt / tt * (v_sat - v_unsat)
+            y_prev = ym
+            r_prev = rk
+        ring[k % L] = v_sat - u0
+        y_out[k] = ym
+        ytrue_out[k] = yt
+        u_out[k] = v_sat
+        if relay_on and k > 0:
+            # record a switch decided at a sample (sample mode, or an analog switch at exactly t_k)
+            prev_high = sw_state[0] > 0.5
+            if prev_high != state_high:
+                if n_sw < max_sw:
+                    sw_times[n_sw] = tk
+                n_sw += 1
+        sw_state[0] = 1.0 if state_high else 0.0
+        if k == n_steps - 1:
+            break
+        # 3. propagate to t_{k+1}
+        g_b = g_before
+        g_a = ring[(k - m) % L] if k - m >= 0 else 0.0
+        t_next = tk + dt
+        n_ev = 0
+        while q_len > 0 and q_t[q_head] < t_next:
+            if n_ev < MAX_STEP_EVENTS:
+                ev_off[n_ev] = max(q_t[q_head] - tk, 0.0)
+                ev_d[n_ev] = q_d[q_head]
+                n_ev += 1
+            else:
+                level += q_d[q_head]
+            q_head = (q_head + 1) % qcap
+            q_len -= 1
+        while ext_i < n_ext and ext_t[ext_i] + D < t_next:
+            if n_ev < MAX_STEP_EVENTS:
+                ev_off[n_ev] = max(ext_t[ext_i] + D - tk, 0.0)
+                ev_d[n_ev] = ext_d[ext_i]
+                n_ev += 1
+            ext_i += 1
+        # keep the step's events sorted (queue and external streams interleave)
+        for a in range(1, n_ev):
+            j = a
+            while j > 0 and ev_off[j - 1] > ev_off[j]:
+                to = ev_off[j]
+                ev_off[j] = ev_off[j - 1]
+                ev_off[j - 1] = to
+                td = ev_d[j]
+                ev_d[j] = ev_d[j - 1]
+                ev_d[j - 1] = td
+                j -= 1
+        if n_ev == 0:
+            for i in range(n):
+                s = G1[i] * (g_b + level) + G2[i] * (g_a + level)
+                for l in range(n):
+                    s += Phi[i, l] * x[l]
+                xe[i] = s
+        else:
+            _state_at(A, B, norm_a, x, dt, fdt, g_b, g_a, level, ev_off, ev_d, n_ev, xe)
+        # analog comparator: switch at the exact crossing inside the step
+        if relay_on and exact:
+            n_here = 0
+            tau_lo = 0.0
+            pending_end = 0.0
+            nk1 = noise[k + 1] if have_noise else 0.0
+            while n_here < MAX_SWITCH_PER_STEP:
+                thr = rk + eps if state_high else rk - eps
+                sgn = 1.0 if state_high else -1.0  # crossing when sgn*(y - thr) > 0
+                y_end = y0 + Dff * _input_at(dt, fdt, g_b, g_a, level, ev_off, ev_d, n_ev) + nk1
+                for i in range(n):
+                    y_end += C[i] * xe[i]
+                g_hi = sgn * (y_end - thr)
+                if g_hi <= 0.0:
+                    break
+                # value at the lower bracket
+                _state_at(A, B, norm_a, x, tau_lo, fdt, g_b, g_a, level, ev_off, ev_d, n_ev, xe)
+                y_lo = y0 + Dff * _input_at(tau_lo, fdt, g_b, g_a, level, ev_off, ev_d, n_ev)
+                y_lo += nk + (nk1 - nk) * tau_lo / dt
+                for i in range(n):
+                    y_lo += C[i] * xe[i]
+                g_lo = sgn * (y_lo - thr)
+                a_t = tau_lo
+                b_t = dt
+                if g_lo >= 0.0:
+                    ts = tau_lo
+                else:
+                    fa = g_lo
+                    fb = g_hi
+                    side = 0
+                    ts = b_t
+                    for _ in range(100):
+                        ts = (a_t * fb - b_t * fa) / (fb - fa)
+                        if not (a_t < ts < b_t):
+                            ts = 0.5 * (a_t + b_t)
+                        _state_at(A, B, norm_a, x, ts, fdt, g_b, g_a, level, ev_off, ev_d, n_ev, xe)
+                        ym_t = y0 + Dff * _input_at(ts, fdt, g_b, g_a, level, ev_off, ev_d, n_ev)
+                        ym_t += nk + (nk1 - nk) * ts / dt
+                        for i in range(n):
+                            ym_t += C[i] * xe[i]
+                        fts = sgn * (ym_t - thr)
+                        if fts > 0.0:
+                            b_t = ts
+                            fb = fts
+                            if side == 1:
+                                fa *= 0.5
+                            side = 1
+                        else:
+                            a_t = ts
+                            fa = fts
+                            if side == -1:
+                                fb *= 0.5
+                            side = -1
+                        if b_t - a_t <= 1e-13 * dt or fts == 0.0:
+                            break
+                    ts = b_t
+                # switch at t_k + ts
+                old = high if state_high else low
+                state_high = not state_high
+                new = high if state_high else low
+                v_old = min(max(u0 + old + upid + uext, umin), umax)
+                v_new = min(max(u0 + new + upid + uext, umin), umax)
+                delta = v_new - v_old
+                if n_sw < max_sw:
+                    sw_times[n_sw] = tk + ts
+                n_sw += 1
+                n_here += 1
+                pending_end += delta
+                t_on = tk + ts + D
+                if t_on < t_next:
+                    # the switch reaches the plant within this step (short dead time)
+                    pos = n_ev
+                    if n_ev < MAX_STEP_EVENTS:
+                        while pos > 0 and ev_off[pos - 1] > t_on - tk:
+                            ev_off[pos] = ev_off[pos - 1]
+                            ev_d[pos] = ev_d[pos - 1]
+                            pos -= 1
+                        ev_off[pos] = t_on - tk
+                        ev_d[pos] = delta
+                        n_ev += 1
+                else:
+                    q_t[(q_head + q_len) % qcap] = t_on
+                    q_d[(q_head + q_len) % qcap] = delta
+                    q_len += 1
+                _state_at(A, B, norm_a, x, dt, fdt, g_b, g_a, level, ev_off, ev_d, n_ev, xe)
+                tau_lo = ts
+                # guard: the new threshold must be checked strictly after the switch
+                if tau_lo >= dt:
+                    break
+            if n_here >= MAX_SWITCH_PER_STEP:
+                status = CHATTER_CAP
+            if pending_end != 0.0:
+                # the pulse ends when the next grid sample (which carries the new state) arrives
+                q_t[(q_head + q_len) % qcap] = t_next + D
+                q_d[(q_head + q_len) % qcap] = -pending_end
+                q_len += 1
+            sw_state[0] = 1.0 if state_high else 0.0
+        for e in range(n_ev):
+            level += ev_d[e]
+        big = 0.0
+        for i in range(n):
+            x[i] = xe[i]
+            big = max(big, abs(xe[i]))
+        if big > 1e12 or not math.isfinite(big):
+            status = DIVERGED
+            for kk in range(k + 1, n_steps):
+                y_out[kk] = np.nan
+                ytrue_out[kk] = np.nan
+                u_out[kk] = np.nan
+            break
+    return status, n_sw
+
+
+@njit(cache=True, parallel=True)
+def run_batch(  # pragma: no cover - numba
+    A, B, C, Dff, Phi, G1, G2, m, f, dt, norm_a,
+    n_steps,
+    relay_on, exact, high, low, eps, init_high,
+    pid_on, kp, ki, kd, tf, bw, cw, tt,
+    umin, umax, u0, y0,
+    r0, r_step_k, r_step,
+    noise, quant,
+    y_out, ytrue_out, u_out, sw_times, status_out, nsw_out,
+):
+    """`run_loop` over a batch (leading axis = experiment), in parallel threads."""
+    n_exp = A.shape[0]
+    empty = np.zeros(0)
+    for j in prange(n_exp):
+        sw_state = np.zeros(1)
+        nz = noise[j] if noise.shape[1] > 0 else empty
+        st, ns = run_loop(
+            A[j], B[j], C[j], Dff[j], Phi[j], G1[j], G2[j], m[j], f[j], dt, norm_a[j],
+            n_steps,
+            relay_on, exact, high[j], low[j], eps[j], init_high,
+            pid_on, kp[j], ki[j], kd[j], tf[j], bw[j], cw[j], tt[j],
+            umin[j], umax[j], u0[j], y0[j],
+            r0[j], r_step_k, r_step,
+            empty, empty, empty,
+            nz, quant[j],
+            y_out[j], ytrue_out[j], u_out[j], sw_times[j], sw_state,
+        )
+        status_out[j] = st
+        nsw_out[j] = ns

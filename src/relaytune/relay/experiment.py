@@ -1,0 +1,425 @@
+"""Relay-feedback experiments: offline (relay alone) and online (relay in parallel with a PID)."""
+
+from __future__ import annotations
+
+import math
+from dataclasses import asdict, dataclass, field
+from typing import Any, Literal
+
+import numpy as np
+from numpy.typing import NDArray
+
+from relaytune import _kernel
+from relaytune._validation import (
+    as_float,
+    as_rng,
+    check_int,
+    check_nonnegative,
+    check_positive,
+)
+from relaytune.exceptions import InvalidParameterError, SimulationError
+from relaytune.plants import Plant
+from relaytune.plants._discretize import Discretization, discretize
+from relaytune.relay.elements import Relay
+from relaytune.relay.pid import PID
+from relaytune.signals import Recording
+
+__all__ = [
+    "ExperimentSettings",
+    "RelayExperiment",
+    "default_duration",
+    "default_step",
+    "simulate_relay_experiment",
+]
+
+#: samples per (estimated) oscillation period used by the default step
+SAMPLES_PER_PERIOD = 5000
+#: largest number of samples a default experiment may have
+MAX_DEFAULT_STEPS = 2_000_000
+
+
+@dataclass(frozen=True, slots=True)
+class ExperimentSettings:
+    """Everything besides the plant and relay that produced an experiment.
+
+    Attributes
+    ----------
+    dt : float
+        Sample interval in seconds.
+    duration : float
+        Length of the record in seconds.
+    scheme : {'offline', 'online'}
+        Relay alone (reference Fig. 1.1) or relay in parallel with a PID (Fig. 1.2).
+    noise_std : float
+        Standard deviation of the additive measurement noise (output units).
+    noise_correlation_time : float
+        0 for white noise, else the correlation time (s) of first-order coloured noise.
+    quantization : float
+        Sensor quantisation step (output units), 0 for none.
+    load_disturbance : tuple of float or None
+        ``(time_s, size)`` of a step added to the plant input.
+    setpoint : float
+        Setpoint ``r`` (output units).
+    setpoint_step : tuple of float or None
+        ``(time_s, size)`` of a setpoint step (closed-loop tests).
+    operating_point : tuple of float
+        ``(u0, y0)``: the plant input and output at rest. Signals are
+        ``u = u0 + relay + PID`` and ``y = y0 + G (u - u0)``.
+    seed : int or None
+        The integer seed when one was given (for the record).
+    """
+
+    dt: float
+    duration: float
+    scheme: Literal["offline", "online"] = "offline"
+    noise_std: float = 0.0
+    noise_correlation_time: float = 0.0
+    quantization: float = 0.0
+    load_disturbance: tuple[float, float] | None = None
+    setpoint: float = 0.0
+    setpoint_step: tuple[float, float] | None = None
+    operating_point: tuple[float, float] = (0.0, 0.0)
+    seed: int | None = None
+
+
+@dataclass(frozen=True, slots=True)
+class RelayExperiment:
+    """The result of :func:`simulate_relay_experiment`.
+
+    Attributes
+    ----------
+    t : ndarray
+        Sample times in seconds.
+    u : ndarray
+        Plant input (relay output, plus PID in the online scheme) at each sample.
+    y : ndarray
+        Measured output (with noise and quantisation).
+    y_true : ndarray
+        Noise-free plant output.
+    r : ndarray
+        Setpoint.
+    switch_times : ndarray
+        Relay switching instants in seconds (exact crossings in ``exact`` mode).
+    plant : Plant
+    relay : Relay
+    pid : PID or None
+    settings : ExperimentSettings
+    switches_truncated : bool
+        True if more switches occurred than were stored.
+    """
+
+    t: NDArray[np.float64]
+    u: NDArray[np.float64]
+    y: NDArray[np.float64]
+    y_true: NDArray[np.float64]
+    r: NDArray[np.float64]
+    switch_times: NDArray[np.float64]
+    plant: Plant
+    relay: Relay
+    pid: PID | None
+    settings: ExperimentSettings
+    switches_truncated: bool = False
+    extra: dict[str, Any] = field(default_factory=dict)
+
+    def metadata(self) -> dict[str, Any]:
+        """JSON-ready provenance: plant spec, relay, PID and settings (the CSV sidecar)."""
+        from relaytune import __version__
+
+        return {
+            "source": "relaytune.simulate",
+            "relaytune_version": __version__,
+            "plant": self.plant.spec,
+            "relay": {
+                "amplitude": self.relay.amplitude,
+                "hysteresis": self.relay.hysteresis,
+                "bias": self.relay.bias,
+                "high": self.relay.high,
+                "low": self.relay.low,
+                "switching": self.relay.switching,
+                "output_limits": list(self.relay.output_limits) if self.relay.output_limits else None,
+            },
+            "pid": None if self.pid is None else {
+                "kp": self.pid.kp, "ki": self.pid.ki, "kd": self.pid.kd, "tf": self.pid.tf,
+                "setpoint_weight": self.pid.setpoint_weight,
+                "derivative_weight": self.pid.derivative_weight,
+                "tracking_time": self.pid.effective_tracking_time,
+            },
+            "settings": {k: (list(v) if isinstance(v, tuple) else v)
+                         for k, v in asdict(self.settings).items()},
+            "n_switches": int(self.switch_times.size),
+        }
+
+    def to_recording(self) -> Recording:
+        """The experiment as a :class:`~relaytune.signals.Recording` (what a rig would log)."""
+        return Recording(t=self.t, y=self.y, u=self.u, r=self.r, y_true=self.y_true,
+                         metadata=self.metadata())
+
+    def plot(self, ax: Any = None) -> Any:
+        """Plot ``u`` and ``y`` against time; returns the matplotlib figure."""
+        from relaytune.relay._plot import plot_experiment
+
+        return plot_experiment(self, ax=ax)
+
+
+def default_step(plant: Plant, relay: Relay | None = None) -> float:
+    """Default sample interval: the estimated oscillation period / 5000.
+
+    The period is estimated from the describing function (``2 pi / w180``),
+    so that peaks and switches are resolved to better than 0.05 % of a cycle.
+
+    Examples
+    --------
+    >>> from relaytune.plants import FOPDT
+    >>> from relaytune.relay import default_step
+    >>> round(default_step(FOPDT(gain=1.0, time_constant=10.0, dead_time=1.0)), 6)
+    0.000743
+    """
+    period = 2.0 * np.pi / plant.phase_crossover()
+    return float(period / SAMPLES_PER_PERIOD)
+
+
+def default_duration(plant: Plant, relay: Relay | None = None, *, cycles: int = 30) -> float:
+    """Default record length: `cycles` estimated periods plus five slowest time constants.
+
+    The settling allowance lets the transient (and, with a biased relay, the
+    shift of the mean) die out before the cycles that are analysed.
+    """
+    period = 2.0 * np.pi / plant.phase_crossover()
+    settle = 5.0 * max([*plant._time_constants(), plant.dead_time, period])
+    if not plant.stable:
+        settle = 5.0 * period
+    return float(cycles * period + settle)
+
+
+def _check_pair(name: str, value: Any, unit: str) -> tuple[float, float] | None:
+    if value is None:
+        return None
+    try:
+        a, b = value
+    except (TypeError, ValueError):
+        raise InvalidParameterError(f"`{name}` must be a pair (time_s, size); got {value!r}.") from None
+    return (check_nonnegative(f"{name}[0]", a, unit=unit), as_float(f"{name}[1]", b))
+
+
+def _noise(rng: np.random.Generator, n: int, std: float, tau: float, dt: float) -> NDArray[np.float64]:
+    if std == 0.0:
+        return np.zeros(0)
+    w = rng.standard_normal(n)
+    if tau > 0.0:
+        from scipy.signal import lfilter
+
+        a = math.exp(-dt / tau)
+        # stationary AR(1) with the requested std: start from the stationary law
+        w[0] = w[0] / math.sqrt(1.0 - a * a)
+        w = lfilter([math.sqrt(1.0 - a * a)], [1.0, -a], w)
+    return np.ascontiguousarray(w * std)
+
+
+def _limits(relay: Relay | None, pid: PID | None) -> tuple[float, float]:
+    lo, hi = -np.inf, np.inf
+    for lim in (relay.output_limits if relay else None, pid.output_limits if pid else None):
+        if lim is not None:
+            lo, hi = max(lo, lim[0]), min(hi, lim[1])
+    if not lo < hi:
+        raise InvalidParameterError(
+            f"the relay and PID output limits do not overlap: combined ({lo}, {hi})."
+        )
+    return lo, hi
+
+
+def simulate_relay_experiment(
+    plant: Plant,
+    relay: Relay | None = None,
+    *,
+    pid: PID | None = None,
+    dt: float | None = None,
+    duration: float | None = None,
+    noise_std: float = 0.0,
+    noise_correlation_time: float = 0.0,
+    quantization: float = 0.0,
+    load_disturbance: tuple[float, float] | None = None,
+    setpoint: float = 0.0,
+    setpoint_step: tuple[float, float] | None = None,
+    operating_point: tuple[float, float] = (0.0, 0.0),
+    rng: None | int | np.random.Generator | np.random.SeedSequence = None,
+    max_switches: int | None = None,
+) -> RelayExperiment:
+    """Simulate a relay-feedback experiment exactly.
+
+    The plant is discretised with an exact zero-order hold and its dead time
+    is a delay line split exactly at fractional samples (never Padé). In
+    ``exact`` switching mode the relay switches at the exact crossing instant
+    between samples; in ``sample`` mode at sample instants.
+
+    Parameters
+    ----------
+    plant : Plant
+        The process (any relaytune plant).
+    relay : Relay, optional
+        The relay; default an ideal relay of height 1. Pass ``None`` together
+        with `pid` for a plain closed loop without relay.
+    pid : PID, optional
+        A PID in parallel with the relay (the online scheme, reference Fig. 1.2).
+    dt : float, optional
+        Sample interval in seconds; default :func:`default_step`.
+    duration : float, optional
+        Record length in seconds; default :func:`default_duration`.
+    noise_std : float
+        Standard deviation of the measurement noise (output units).
+    noise_correlation_time : float
+        0 for white noise, else the correlation time (s) of first-order coloured noise.
+    quantization : float
+        Sensor quantisation step (output units) of the recorded ``y`` (and of the
+        value a ``sample``-mode relay decides on).
+    load_disturbance : (float, float), optional
+        ``(time_s, size)``: a step of `size` added to the plant input at `time_s`.
+    setpoint : float
+        Setpoint ``r`` (output units).
+    setpoint_step : (float, float), optional
+        ``(time_s, size)``: a setpoint step (for closed-loop tests).
+    operating_point : (float, float)
+        ``(u0, y0)``: plant input and output at rest.
+    rng : None, int, SeedSequence or Generator
+        Source of the noise; the same seed gives the same experiment.
+    max_switches : int, optional
+        Number of switching instants to store (default: all that can occur).
+
+    Returns
+    -------
+    RelayExperiment
+
+    Raises
+    ------
+    InvalidParameterError
+        For a bad argument (negative noise, non-positive step, ...).
+    SimulationError
+        If the loop diverges (e.g. an unstable plant without a limit cycle).
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from relaytune.plants import FOPDT
+    >>> from relaytune.relay import Relay, simulate_relay_experiment
+    >>> exp = simulate_relay_experiment(FOPDT(gain=1.0, time_constant=1.0, dead_time=1.0),
+    ...                                 Relay(amplitude=1.0), duration=30.0)
+    >>> a = exp.y[exp.t > 15].max()           # exact: K h (1 - e^{-D/T1}) = 0.632121
+    >>> bool(abs(a - (1 - np.exp(-1.0))) < 1e-3)
+    True
+    """
+    if not isinstance(plant, Plant):
+        raise InvalidParameterError(f"`plant` must be a relaytune Plant; got {type(plant).__name__}.")
+    if relay is None and pid is None:
+        relay = Relay()
+    if relay is not None and not isinstance(relay, Relay):
+        raise InvalidParameterError(f"`relay` must be a Relay; got {type(relay).__name__}.")
+    if pid is not None and not isinstance(pid, PID):
+        raise InvalidParameterError(f"`pid` must be a PID; got {type(pid).__name__}.")
+    dt = default_step(plant, relay) if dt is None else check_positive("dt", dt, unit="seconds")
+    if duration is None:
+        duration = default_duration(plant, relay)
+        if duration / dt > MAX_DEFAULT_STEPS:
+            dt = duration / MAX_DEFAULT_STEPS
+    duration = check_positive("duration", duration, unit="seconds")
+    n_steps = int(round(duration / dt)) + 1
+    if n_steps < 3:
+        raise InvalidParameterError(
+            f"`duration` ({duration} s) must span at least 2 steps of `dt` ({dt} s)."
+        )
+    if n_steps > 50_000_000:
+        raise InvalidParameterError(
+            f"`duration`/`dt` asks for {n_steps} samples (> 5e7); increase `dt` or shorten `duration`."
+        )
+    noise_std = check_nonnegative("noise_std", noise_std)
+    noise_tau = check_nonnegative("noise_correlation_time", noise_correlation_time, unit="seconds")
+    quantization = check_nonnegative("quantization", quantization)
+    load = _check_pair("load_disturbance", load_disturbance, "seconds")
+    sp_step = _check_pair("setpoint_step", setpoint_step, "seconds")
+    setpoint = as_float("setpoint", setpoint)
+    try:
+        u0, y0 = (as_float("operating_point[0]", operating_point[0]),
+                  as_float("operating_point[1]", operating_point[1]))
+    except (TypeError, IndexError):
+        raise InvalidParameterError(
+            f"`operating_point` must be a pair (u0, y0); got {operating_point!r}."
+        ) from None
+    if max_switches is None:
+        max_switches = min(n_steps, 1_000_000)
+    max_switches = check_int("max_switches", max_switches, minimum=0)
+    seed = int(rng) if isinstance(rng, (int, np.integer)) and not isinstance(rng, bool) else None
+    gen = as_rng(rng)
+
+    disc = discretize(plant.state_space(), dt)
+    noise = _noise(gen, n_steps, noise_std, noise_tau, dt)
+    out = _run_single(disc, n_steps, relay, pid, u0, y0, setpoint, sp_step, load, noise,
+                      quantization, max_switches)
+    y, y_true, u, sw, status, n_sw = out
+    if status == _kernel.DIVERGED:
+        raise SimulationError(
+            f"the loop diverged for `plant` {plant.spec}: no bounded oscillation exists "
+            "(an unstable plant needs D/T1 < ln 2 for an ideal relay, or a stabilising PID)."
+        )
+    t = np.arange(n_steps) * dt
+    r = np.full(n_steps, setpoint)
+    if sp_step is not None:
+        r[t >= sp_step[0] - 1e-12 * dt] += sp_step[1]
+    settings = ExperimentSettings(
+        dt=float(dt), duration=float(t[-1]), scheme="online" if pid is not None else "offline",
+        noise_std=noise_std, noise_correlation_time=noise_tau, quantization=quantization,
+        load_disturbance=load, setpoint=setpoint, setpoint_step=sp_step,
+        operating_point=(u0, y0), seed=seed,
+    )
+    relay_rec = relay if relay is not None else Relay(amplitude=1e-300)
+    extra = {"chatter_capped": status == _kernel.CHATTER_CAP} if status else {}
+    for arr in (t, u, y, y_true, r, sw):
+        arr.setflags(write=False)
+    return RelayExperiment(
+        t=t, u=u, y=y, y_true=y_true, r=r, switch_times=sw, plant=plant, relay=relay_rec,
+        pid=pid, settings=settings, switches_truncated=n_sw > max_switches, extra=extra,
+    )
+
+
+def _run_single(
+    disc: Discretization,
+    n_steps: int,
+    relay: Relay | None,
+    pid: PID | None,
+    u0: float,
+    y0: float,
+    setpoint: float,
+    sp_step: tuple[float, float] | None,
+    load: tuple[float, float] | None,
+    noise: NDArray[np.float64],
+    quantization: float,
+    max_switches: int,
+    ext_u: NDArray[np.float64] | None = None,
+) -> tuple[Any, ...]:
+    umin, umax = _limits(relay, pid)
+    y = np.empty(n_steps)
+    y_true = np.empty(n_steps)
+    u = np.empty(n_steps)
+    sw = np.empty(max_switches)
+    sw_state = np.zeros(1)
+    empty = np.zeros(0)
+    r_step_k = n_steps + 1
+    r_step = 0.0
+    if sp_step is not None:
+        r_step_k = int(math.ceil(sp_step[0] / disc.dt - 1e-9))
+        r_step = sp_step[1]
+    ext_t = np.array([load[0]]) if load is not None else empty
+    ext_d = np.array([load[1]]) if load is not None else empty
+    status, n_sw = _kernel.run_loop(
+        disc.A, disc.B, disc.C, disc.Dff, disc.Phi, disc.G1, disc.G2, disc.m, disc.f, disc.dt,
+        disc.norm_a, n_steps,
+        relay is not None, relay is not None and relay.switching == "exact",
+        relay.high if relay else 0.0, relay.low if relay else 0.0,
+        relay.hysteresis if relay else 0.0, setpoint - y0 >= 0.0,
+        pid is not None,
+        pid.kp if pid else 0.0, pid.ki if pid else 0.0, pid.kd if pid else 0.0,
+        pid.tf if pid else 0.0, pid.setpoint_weight if pid else 1.0,
+        pid.derivative_weight if pid else 0.0, pid.effective_tracking_time if pid else 0.0,
+        umin, umax, u0, y0, setpoint, r_step_k, r_step,
+        ext_u if ext_u is not None else empty, ext_t, ext_d,
+        noise, quantization,
+        y, y_true, u, sw, sw_state,
+    )
+    return y, y_true, u, sw[: min(n_sw, max_switches)].copy(), int(status), int(n_sw)
