@@ -5,10 +5,10 @@ from __future__ import annotations
 import os
 import shutil
 
-import matplotlib
+import matplotlib as mpl
 import pytest
 
-matplotlib.use("Agg")
+mpl.use("Agg")
 
 
 @pytest.fixture(autouse=True)

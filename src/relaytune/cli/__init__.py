@@ -1,1 +1,1 @@
-"""cli layer."""
+"""The ``relaytune`` command line (top layer: may import every other layer)."""

@@ -14,7 +14,7 @@ from relaytune.exceptions import InvalidParameterError
 def fmt(x: float) -> str:
     """Shortest text that parses back to exactly `x` (``10.0`` -> ``'10'``)."""
     text = repr(float(x))
-    return text[:-2] if text.endswith(".0") else text
+    return text.removesuffix(".0")
 
 
 def nonzero_gain(name: str, value: object) -> float:

@@ -109,7 +109,7 @@ def parse_plant_spec(text: str) -> Plant:
         )
     keys = _KEYS[kind]
     values: dict[str, str] = {}
-    for raw in [p for p in body.split(",")] if sep and body.strip() else []:
+    for raw in list(body.split(",")) if sep and body.strip() else []:
         key, eq, val = raw.partition("=")
         key = key.strip()
         if not eq:
@@ -170,7 +170,7 @@ def _number(key: str, token: str, family: str, text: str) -> float:
         return float(mantissa)
     allowed = _UNITS[family]
     for prefix, exp in sorted(_PREFIX.items(), key=lambda kv: -len(kv[0])):
-        if suffix.startswith(prefix) and suffix[len(prefix) :] in allowed + ("",):
+        if suffix.startswith(prefix) and suffix[len(prefix) :] in (*allowed, ""):
             unit = suffix[len(prefix) :]
             if family == "time" and prefix and not unit:
                 continue  # '5m' is ambiguous for a time; demand '5ms'
