@@ -1,0 +1,292 @@
+"""The computation behind :func:`relaytune.signals.measure_limit_cycle` (validated inputs)."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from numpy.typing import NDArray
+
+from relaytune.exceptions import LimitCycleNotFoundError
+from relaytune.signals import harmonics as _hm
+from relaytune.signals import switching as _sw
+from relaytune.signals.limit_cycle import (
+    HARMONIC_ORDERS,
+    NOISY_FRACTION,
+    FoldedWaveform,
+    Harmonic,
+    LimitCycle,
+)
+
+__all__ = ["measure"]
+
+_MAX_BINS = 20000
+_NAN = float("nan")
+
+
+def _n_bins(n_samples: int, n_cycles: int, amplitude: float, sigma: float, floor: int) -> int:
+    """Phase bins: as fine as the sampling when clean, coarser when noise dominates.
+
+    Noise in a bin mean grows like ``sigma sqrt(M / n)``, peak rounding by the
+    bin width like ``a / M``; ``(8 a sqrt(n) / sigma)^(2/3)`` balances the two.
+    """
+    # cycles sample different phases, so bins may be finer than the sampling (>= 4 samples each)
+    m = max(n_samples // 4, 1)
+    if sigma > 1e-9 * amplitude and amplitude > 0:
+        m = min(m, int((8.0 * amplitude * math.sqrt(n_samples) / sigma) ** (2.0 / 3.0)))
+    return int(min(max(m, min(floor, n_samples)), _MAX_BINS))
+
+
+def _settled_from(periods: NDArray, amps: NDArray, means: NDArray, tol: float) -> int:
+    """Index of the first settled cycle (see measure_limit_cycle, Notes 2)."""
+    n = periods.size
+    h = max((n + 1) // 2, 1)
+    bad = np.zeros(n, dtype=bool)
+    ref_a = float(np.median(amps[-h:]))
+    for x, scale in ((periods, float(np.median(periods[-h:]))), (amps, ref_a), (means, ref_a)):
+        ref = float(np.median(x[-h:]))
+        if not scale > 0:
+            bad[:] = True
+            break
+        dev = np.abs(x - ref) / scale
+        spread = 1.4826 * float(np.median(np.abs(x[-h:] - ref))) / scale
+        if n >= 5:
+            # median of 5 (edges padded): ignores noise outliers, keeps a leading transient
+            padded = np.concatenate([[dev[0]] * 2, dev, [dev[-1]] * 2])
+            dev = np.median(np.stack([padded[i:i + n] for i in range(5)]), axis=0)
+            spread *= 0.54  # std of a median of 5
+        bad |= ~(dev <= max(tol, 4.0 * spread))
+    idx = np.flatnonzero(bad)
+    return int(idx[-1] + 1) if idx.size else 0
+
+
+def _square_wave(edges_in: NDArray, dirs_in: NDArray, t0: float, t1: float, high: float,
+                 low: float) -> tuple[NDArray, NDArray]:
+    """Edges and values of the relay output on ``[t0, t1]`` from switch times and directions."""
+    inside = (edges_in > t0) & (edges_in < t1)
+    e, d = edges_in[inside], dirs_in[inside]
+    before = dirs_in[edges_in <= t0]
+    first = (before[-1] > 0) if before.size else (d[0] < 0 if d.size else True)
+    edges = np.concatenate([[t0], e, [t1]])
+    values = np.concatenate([[high if first else low], np.where(d > 0, high, low)])
+    return edges, values
+
+
+def measure(
+    t: NDArray[np.float64], y: NDArray[np.float64], u: NDArray[np.float64] | None,
+    r: NDArray[np.float64] | None, *, relay_height: float | None, relay_bias: float | None,
+    hysteresis: float | None, settle_tolerance: float, min_cycles: int,
+) -> tuple[LimitCycle, list[str]]:
+    """Measure the limit cycle; returns it and the texts of warnings to issue."""
+    notes: list[str] = []
+    dt = float(np.median(np.diff(t)))
+    sigma = _sw.estimate_noise_std(y)
+    levels = None
+    if u is not None:
+        levels = _sw.cluster_levels(u)
+        if levels is None:
+            raise LimitCycleNotFoundError(
+                f"`u` is constant ({u[0]!r}) over the {t[-1] - t[0]:.6g} s record: the relay "
+                "never switched. Check the relay wiring and sign, or reduce its hysteresis."
+            )
+        ev = _sw.events_from_u(t, y, u, levels, sigma)
+        if not levels.two_level:
+            notes_u = ("`u` is not a two-level signal (a controller in parallel with the relay?):"
+                       " the relay levels are estimated from the jumps of `u`.")
+            notes.append(notes_u)
+    else:
+        centre = float(np.median(r)) if r is not None else float(np.median(y[y.size // 2:]))
+        eps = hysteresis or 0.0
+        band = 4.0 * sigma
+        ev = _sw.events_from_y(t, y, centre, eps, band)
+        if r is None and ev.times.size >= 4:
+            # refine the centre: the mean over whole cycles of the first pass
+            ups = ev.times[ev.direction > 0]
+            if ups.size >= 2:
+                tt, yy = _hm.span(t, y, float(ups[0]), float(ups[-1]))
+                centre = float(np.trapezoid(yy, tt) / (tt[-1] - tt[0]))
+                ev = _sw.events_from_y(t, y, centre, eps, band)
+    up_pos = np.flatnonzero(ev.direction > 0)
+    up_pos = up_pos[up_pos + 1 < ev.times.size]  # a cycle needs the down switch after its start
+    n_switch = int(ev.times.size)
+    starts_all = ev.times[up_pos]
+    # complete cycles: consecutive up events two events apart (alternation guarantees it)
+    if up_pos.size < 2:
+        span_s = t[-1] - t[0]
+        raise LimitCycleNotFoundError(
+            f"No sustained oscillation: found {n_switch} relay switch(es) "
+            f"{'in `u`' if u is not None else 'of `y` through its centre'} in {span_s:.6g} s, "
+            f"i.e. no complete cycle (need >= {min_cycles}). Record longer, check that the "
+            "relay actually oscillates, or reduce its hysteresis."
+        )
+    starts = starts_all
+    downs = ev.times[up_pos[:-1] + 1]
+    periods = np.diff(starts)
+    t_high_c = downs - starts[:-1]
+    t_low_c = starts[1:] - downs
+    n_total = periods.size
+
+    # per-cycle fundamental amplitude and mean (robust to noise) for the settling test
+    i0s = int(np.searchsorted(t, starts[0], side="left"))
+    i1s = int(np.searchsorted(t, starts[-1], side="right"))
+    ts, ys = t[i0s:i1s], y[i0s:i1s]
+    cyc = np.clip(np.searchsorted(starts, ts, side="right") - 1, 0, n_total - 1)
+    ph = (ts - starts[cyc]) / periods[cyc]
+    w = np.gradient(ts) if ts.size > 1 else np.ones(ts.size)
+    c1 = np.bincount(cyc, weights=w * ys * np.cos(2 * np.pi * ph), minlength=n_total) \
+        - 1j * np.bincount(cyc, weights=w * ys * np.sin(2 * np.pi * ph), minlength=n_total)
+    amp1 = 2.0 * np.abs(c1) / periods
+    means = np.bincount(cyc, weights=w * ys, minlength=n_total) / periods
+    if n_total < min_cycles:
+        raise LimitCycleNotFoundError(
+            f"Too few relay cycles: found {n_total} complete cycle(s) ({n_switch} switches) in "
+            f"{t[-1] - t[0]:.6g} s; need >= {min_cycles}. Record longer (several more periods "
+            f"of about {float(np.median(periods)):.6g} s) or lower `min_cycles`."
+        )
+    first = _settled_from(periods, amp1, means, settle_tolerance)
+    used = n_total - first
+    if used < min_cycles:
+        raise LimitCycleNotFoundError(
+            f"The oscillation has not settled: of {n_total} complete cycles only the last "
+            f"{used} have period and amplitude within `settle_tolerance`={settle_tolerance} of "
+            f"the final cycles (need >= {min_cycles}). Record longer so the transient dies out, "
+            "or raise `settle_tolerance`."
+        )
+    s0, s1 = float(starts[first]), float(starts[-1])
+    period = (s1 - s0) / used
+    period_std = float(np.std(periods[first:], ddof=1)) if used > 1 else 0.0
+    t_high = float(np.mean(t_high_c[first:]))
+    t_low = float(np.mean(t_low_c[first:]))
+    omega = 2.0 * math.pi / period
+
+    # Fourier coefficients over the whole used periods
+    tt, yy = _hm.span(t, y, s0, s1)
+    yc = _hm.fourier_samples(tt, yy, omega, HARMONIC_ORDERS)
+    if levels is not None and levels.two_level:
+        edges, vals = _square_wave(ev.raw_times, ev.raw_direction, s0, s1, levels.high,
+                                   levels.low)
+        uc = _hm.fourier_piecewise(edges, vals, omega, HARMONIC_ORDERS)
+        u_high, u_low = levels.high, levels.low
+    elif u is not None:
+        tu, uu = _hm.span(t, u, s0, s1)
+        uc = _hm.fourier_samples(tu, uu, omega, HARMONIC_ORDERS)
+        k = np.searchsorted(t, ev.raw_times) if ev.raw_times.size else np.zeros(0, int)
+        jumps = np.abs(u[np.minimum(k, t.size - 1)] - u[np.maximum(k - 1, 0)])
+        jump = float(np.median(jumps)) if jumps.size else _NAN
+        centre_u = float(uc[0].real)
+        u_high, u_low = centre_u + jump / 2, centre_u - jump / 2
+    elif relay_height is not None:
+        b = relay_bias or 0.0
+        edges, vals = _square_wave(ev.times, ev.direction, s0, s1, b + relay_height,
+                                   b - relay_height)
+        uc = _hm.fourier_piecewise(edges, vals, omega, HARMONIC_ORDERS)
+        u_high, u_low = b + relay_height, b - relay_height
+    else:
+        uc = np.full(HARMONIC_ORDERS + 1, complex(_NAN, _NAN))
+        u_high = u_low = _NAN
+    if relay_height is not None or relay_bias is not None:
+        b = relay_bias if relay_bias is not None else 0.5 * (u_high + u_low)
+        h = relay_height if relay_height is not None else 0.5 * (u_high - u_low)
+        if u is not None and relay_height is not None and abs(h - 0.5 * (u_high - u_low)) > 0.05 * h:
+            notes.append(f"`relay_height`={h} differs from the {0.5 * (u_high - u_low):.6g} "
+                         "seen in `u`; using `relay_height`.")
+        u_high, u_low = b + h, b - h
+    harmonics = []
+    u_ref = abs(uc[1]) if np.isfinite(uc[1]) else _NAN
+    for k in range(1, HARMONIC_ORDERS + 1):
+        yk, uk = complex(yc[k]), complex(uc[k])
+        g = yk / uk if abs(uk) > 1e-3 * u_ref else complex(_NAN, _NAN)
+        harmonics.append(Harmonic(k=k, omega=k * omega, Y=yk, U=uk, G=g))
+
+    # folded (synchronous) average
+    i0 = int(np.searchsorted(t, s0, side="left"))
+    i1 = int(np.searchsorted(t, s1, side="left"))
+    tf, yf = t[i0:i1], y[i0:i1]
+    uf = u[i0:i1] if u is not None else None
+    phase, valid = _hm.fold_phase(tf, ev.times, ev.direction, t_high, t_low)
+    a0 = float(np.median(amp1[first:]))
+    n_valid = int(np.count_nonzero(valid))
+    if n_valid < 4:
+        raise LimitCycleNotFoundError(
+            f"Too few samples per cycle: {tf.size} samples in {used} cycles. Sample faster."
+        )
+    m = _n_bins(n_valid, used, a0, sigma, 16)
+    fold = _hm.fold_bins(phase[valid], yf[valid], uf[valid] if uf is not None else None, m)
+    y_max, y_min = float(fold.y.max()), float(fold.y.min())
+    amplitude = 0.5 * (y_max - y_min)
+    resid = yf[valid] - np.interp(phase[valid], fold.phase, fold.y, period=1.0)
+    noise_std = float(np.std(resid) * math.sqrt(n_valid / max(n_valid - m, 1)))
+
+    # time from a switch to the following extremum (from the folded waveform)
+    frac_h = t_high / period
+    ttp = []
+    for idx in (int(np.argmax(fold.y)), int(np.argmin(fold.y))):
+        p = fold.phase[idx]
+        ttp.append(p / frac_h * t_high if p < frac_h else (p - frac_h) / (1 - frac_h) * t_low)
+    time_to_peak = float(np.mean(ttp))
+
+    # per-cycle amplitudes on bin-averaged cycles (for the spread)
+    cyc_f = np.clip(np.searchsorted(starts, tf, side="right") - 1 - first, 0, used - 1)[valid]
+    m1 = _n_bins(n_valid // used, 1, a0, sigma, 8)
+    b = cyc_f * m1 + np.minimum((phase[valid] * m1).astype(np.intp), m1 - 1)
+    cnt = np.bincount(b, minlength=used * m1).reshape(used, m1)
+    sums = np.bincount(b, weights=yf[valid], minlength=used * m1).reshape(used, m1)
+    means_b = sums / np.maximum(cnt, 1)
+    amps_c = 0.5 * (np.where(cnt > 0, means_b, -np.inf).max(axis=1)
+                    - np.where(cnt > 0, means_b, np.inf).min(axis=1))
+    amplitude_std = float(np.std(amps_c, ddof=1)) if used > 1 else 0.0
+    cycle_amps = np.concatenate([amp1[:first] * 0 + _NAN, amps_c])
+
+    # effective switching levels -> hysteresis
+    in_used = (ev.times >= s0) & (ev.times <= s1)
+    used_ev = _sw.Events(ev.times[in_used], ev.direction[in_used], ev.after[in_used],
+                         ev.raw_times, ev.raw_direction, ev.n_bursts)
+    if hysteresis is not None:
+        eps = hysteresis
+    elif u is not None:
+        clean = sigma <= 1e-6 * max(amplitude, 1e-300)
+        window = 2.5 * dt if clean else 0.01 * min(t_high, t_low)
+        upper, lower = _sw.switching_levels(t, y, used_ev, window)
+        eps = 0.5 * (upper - lower)
+        eps = eps if eps > 1e-6 * amplitude else 0.0
+    else:
+        eps = 0.0
+        notes.append("no `u`: switching instants are the crossings of the centre level of `y`;"
+                     " the hysteresis is taken as 0 (pass `hysteresis=` if known).")
+    y_mean = float(yc[0].real)
+    u_mean = float(uc[0].real) if np.isfinite(uc[0]) else _NAN
+
+    if ev.n_bursts:
+        notes.append(f"{ev.n_bursts} chattering switch bursts (noise near the switching level) "
+                     "were merged into single switches; a relay hysteresis of 2-3 noise std "
+                     "avoids chatter.")
+    if used < 5:
+        notes.append(f"only {used} settled cycles were used; record longer for a more "
+                     "accurate measurement.")
+    loud = []
+    if noise_std > NOISY_FRACTION * amplitude:
+        text = (f"the noise std ({noise_std:.3g}) is {100 * noise_std / amplitude:.0f} % of the "
+                "oscillation amplitude; the measurement is degraded (increase the relay "
+                "height or filter the sensor).")
+        notes.append(text)
+        loud.append(text)
+    scalars = (period, amplitude, y_mean)
+    if not all(math.isfinite(v) for v in scalars) or not period > 0:
+        raise LimitCycleNotFoundError(
+            f"the record does not hold a measurable oscillation (period {period!r}, amplitude "
+            f"{amplitude!r}); check the data scaling and the relay switching."
+        )
+    lc = LimitCycle(
+        period=period, period_std=period_std, half_period_high=t_high, half_period_low=t_low,
+        amplitude=amplitude, amplitude_std=amplitude_std,
+        amplitude_fourier=float(abs(yc[1])), y_max=y_max, y_min=y_min, y_mean=y_mean,
+        u_high=float(u_high), u_low=float(u_low), u_mean=u_mean,
+        relay_amplitude=float(0.5 * (u_high - u_low)), relay_bias=float(0.5 * (u_high + u_low)),
+        hysteresis=float(eps), cycles_used=used, cycles_total=n_total, settled_at=s0,
+        noise_std=noise_std, time_to_peak=time_to_peak, harmonics=tuple(harmonics),
+        waveform=FoldedWaveform(phase=fold.phase, y=fold.y, u=fold.u, y_std=fold.y_std),
+        switch_times=ev.times.copy(), cycle_starts=starts[first:].copy(), dt=dt,
+        warnings=tuple(notes), cycle_periods=periods, cycle_amplitudes=cycle_amps,
+        t=t, y=y, u=u,
+    )
+    return lc, loud

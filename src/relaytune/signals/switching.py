@@ -1,0 +1,307 @@
+"""Relay switching instants from ``u`` (level changes) or from ``y`` (Schmitt trigger).
+
+Private helpers of :func:`relaytune.signals.measure_limit_cycle`. They trust
+their (validated, finite) inputs and never loop over samples in Python; loops
+run over switching events only.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+from numpy.typing import NDArray
+
+__all__ = [
+    "Events",
+    "RelayLevels",
+    "burst_scale",
+    "cluster_levels",
+    "estimate_noise_std",
+    "events_from_u",
+    "events_from_y",
+    "schmitt_state",
+    "switching_levels",
+]
+
+# 1.4826 * MAD is the std of a normal sample; a second difference of white noise has std sqrt(6) sigma
+_MAD_TO_STD = 1.482602218505602
+# gaps shorter than this fraction of the shorter half period are chatter within one switch
+BURST_FRACTION = 0.25
+
+
+@dataclass(frozen=True, slots=True)
+class RelayLevels:
+    """The two output levels of the relay seen in ``u``."""
+
+    high: float
+    low: float
+    two_level: bool  # u is a clean two-level signal (offline relay test)
+
+
+@dataclass(frozen=True, slots=True)
+class Events:
+    """Switching events (chatter bursts merged), in time order, alternating direction.
+
+    ``direction`` is +1 where ``u`` goes high (``y`` falling through the lower
+    switching level) and -1 where it goes low. ``after`` is the index of the first
+    sample after the event's last raw switch (noise there is independent of the
+    switching decision). ``raw_times``/``raw_direction`` are all level changes of
+    ``u`` (empty for y-only events), ``n_bursts`` counts events that merged chatter.
+    """
+
+    times: NDArray[np.float64]
+    direction: NDArray[np.int8]
+    after: NDArray[np.intp]
+    raw_times: NDArray[np.float64]
+    raw_direction: NDArray[np.int8]
+    n_bursts: int
+
+
+def estimate_noise_std(y: NDArray[np.float64]) -> float:
+    """Robust white-noise std of `y`: MAD of second differences / sqrt(6).
+
+    Second differences cancel the (locally linear) signal, so the estimate is
+    insensitive to the oscillation itself; the MAD ignores the few large values
+    at the relay-induced kinks.
+    """
+    if y.size < 5:
+        return 0.0
+    d2 = np.diff(y, 2)
+    mad = float(np.median(np.abs(d2 - np.median(d2))))
+    return _MAD_TO_STD * mad / np.sqrt(6.0)
+
+
+def cluster_levels(u: NDArray[np.float64]) -> RelayLevels | None:
+    """Two-level (1-D 2-means) clustering of `u`; None if `u` is constant."""
+    lo, hi = float(u.min()), float(u.max())
+    span = hi - lo
+    if not span > 1e-12 * max(abs(hi), abs(lo), 1e-300):
+        return None
+    for _ in range(8):
+        mid = 0.5 * (lo + hi)
+        below, above = u[u < mid], u[u >= mid]
+        if below.size == 0 or above.size == 0:
+            break
+        new_lo, new_hi = float(np.median(below)), float(np.median(above))
+        if new_lo == lo and new_hi == hi:
+            break
+        lo, hi = new_lo, new_hi
+    if not hi > lo:
+        return None
+    dist = np.minimum(np.abs(u - lo), np.abs(u - hi))
+    two_level = float(np.quantile(dist, 0.995)) <= 0.02 * (hi - lo)
+    return RelayLevels(high=hi, low=lo, two_level=two_level)
+
+
+def schmitt_state(x: NDArray[np.float64], lower: float, upper: float, initial: bool) -> NDArray[np.bool_]:
+    """Vectorised Schmitt trigger: True after `x` > `upper`, False after `x` < `lower`."""
+    above = x > upper
+    decided = above | (x < lower)
+    idx = np.where(decided, np.arange(x.size), -1)
+    np.maximum.accumulate(idx, out=idx)
+    return np.where(idx >= 0, above[np.maximum(idx, 0)], initial)
+
+
+def _alternate(times: NDArray[np.float64], direction: NDArray[np.int8],
+               *rest: NDArray) -> tuple[NDArray, ...]:
+    """Drop events that repeat the previous direction (keep the first of a run)."""
+    if direction.size == 0:
+        return (times, direction, *rest)
+    keep = np.ones(direction.size, dtype=bool)
+    keep[1:] = direction[1:] != direction[:-1]
+    return (times[keep], direction[keep], *(r[keep] for r in rest))
+
+
+def _crossing_level(y0: NDArray[np.float64], y1: NDArray[np.float64], rising: bool) -> float:
+    """The threshold consistent with every switch interval of one direction.
+
+    An analog comparator on the (interpolated) measured ``y`` switched inside
+    each interval, so the threshold lies in every ``[y_k, y_k+1]``; their
+    intersection pins it down. If the intervals do not intersect (digital
+    relay, noisy record) the median interval midpoint is used.
+    """
+    lo_end, hi_end = (y0, y1) if rising else (y1, y0)
+    lo_b, hi_b = float(lo_end.max()), float(hi_end.min())
+    if lo_b <= hi_b:
+        return 0.5 * (lo_b + hi_b)
+    return float(np.median(0.5 * (y0 + y1)))
+
+
+def _raw_switches_from_u(
+    u: NDArray[np.float64], levels: RelayLevels
+) -> tuple[NDArray[np.intp], NDArray[np.int8]]:
+    """Intervals ``k`` (switch between samples k and k+1) and directions of level changes."""
+    h = levels.high - levels.low
+    if levels.two_level:
+        mid = 0.5 * (levels.high + levels.low)
+        state = schmitt_state(u, mid - 0.25 * h, mid + 0.25 * h, bool(u[0] >= mid))
+        k = np.flatnonzero(state[1:] != state[:-1])
+        direction = np.where(state[k + 1], 1, -1).astype(np.int8)
+        return k, direction
+    # u with a continuous part (PID in parallel with the relay): the relay shows as jumps
+    du = np.diff(u)
+    big = np.abs(du) > 0.5 * float(np.abs(du).max())
+    k = np.flatnonzero(big)
+    direction = np.sign(du[k]).astype(np.int8)
+    keep = np.ones(k.size, dtype=bool)
+    keep[1:] = direction[1:] != direction[:-1]
+    return k[keep], direction[keep]
+
+
+def burst_scale(t: NDArray[np.float64], y: NDArray[np.float64], sigma: float,
+                raw_times: NDArray[np.float64]) -> float:
+    """Time scale of a half period, robust to chatter: from a noise-band Schmitt trigger on `y`.
+
+    Falls back to the time-weighted median gap between raw switches (chatter
+    gaps hold little time) when `y` crosses its median too rarely.
+    """
+    second = y[y.size // 2:]
+    centre = float(np.median(second))
+    band = 4.0 * sigma
+    state = schmitt_state(y, centre - band, centre + band, bool(y[0] >= centre))
+    k = np.flatnonzero(state[1:] != state[:-1])
+    if k.size >= 5:
+        gaps = np.diff(t[k])
+        return float(min(np.median(gaps[0::2]), np.median(gaps[1::2])))
+    gaps = np.diff(raw_times)
+    if gaps.size == 0:
+        return float(t[-1] - t[0])
+    order = np.argsort(gaps)
+    cum = np.cumsum(gaps[order])
+    return float(gaps[order][np.searchsorted(cum, 0.5 * cum[-1])])
+
+
+def events_from_u(
+    t: NDArray[np.float64], y: NDArray[np.float64], u: NDArray[np.float64],
+    levels: RelayLevels, sigma: float,
+) -> Events:
+    """Switching events from level changes of `u`, chatter bursts merged.
+
+    Each level change is timed inside its sample interval where the measured
+    `y` crosses that direction's switching level (exact for an analog relay),
+    else at the interval midpoint. A burst (switches closer than
+    ``BURST_FRACTION`` of the shorter half period) becomes one event at its
+    area-equivalent instant: the clean switch that gives the plant the same
+    input integral over the burst.
+    """
+    k, direction = _raw_switches_from_u(u, levels)
+    if k.size == 0:
+        empty_f, empty_i = np.zeros(0), np.zeros(0, dtype=np.int8)
+        return Events(empty_f, empty_i, np.zeros(0, dtype=np.intp), empty_f, empty_i, 0)
+    y0, y1 = y[k], y[k + 1]
+    frac = np.full(k.size, 0.5)
+    for d in (1, -1):
+        sel = direction == d
+        if not sel.any():
+            continue
+        rising = d == -1  # u goes low when y rises through the upper level
+        level = _crossing_level(y0[sel], y1[sel], rising)
+        dy = y1[sel] - y0[sel]
+        with np.errstate(divide="ignore", invalid="ignore"):
+            f = (level - y0[sel]) / dy
+        ok = np.isfinite(f) & (f >= 0.0) & (f <= 1.0) & ((dy > 0) == rising)
+        frac[sel] = np.where(ok, f, 0.5)
+    raw_t = t[k] + frac * (t[k + 1] - t[k])
+
+    scale = burst_scale(t, y, sigma, raw_t)
+    gaps = np.diff(raw_t)
+    new_burst = np.concatenate([[True], gaps >= BURST_FRACTION * scale])
+    starts = np.flatnonzero(new_burst)
+    ends = np.concatenate([starts[1:], [raw_t.size]]) - 1
+    count = ends - starts + 1
+    # area-equivalent instant: last switch minus the time already spent at the new level
+    # (segments after the burst's 1st, 3rd, ... switch); alternating sums via cumsum
+    sign = np.where(np.arange(raw_t.size) % 2 == 0, -1.0, 1.0)
+    alt = np.concatenate([[0.0], np.cumsum(sign * raw_t)])
+    seg = alt[ends] - alt[starts]  # sum over switches starts..ends-1 of +-t
+    par = np.where(starts % 2 == 0, 1.0, -1.0)
+    # for a burst t1..tm: sum_{i odd} (t_{i+1} - t_i) over i = 1, 3, .., m-2
+    new_time = raw_t[ends] - par * seg
+    odd = count % 2 == 1  # even bursts return to the old level: a glitch, not a switch
+    times, dirs = new_time[odd], direction[starts][odd]
+    after = np.minimum(k[ends][odd] + 1, t.size - 1)
+    n_bursts = int(np.count_nonzero(count[odd] > 1))
+    times, dirs, after = _alternate(times, dirs, after)
+    return Events(times, dirs.astype(np.int8), after.astype(np.intp), raw_t, direction, n_bursts)
+
+
+def _fit_crossing(t: NDArray[np.float64], y: NDArray[np.float64], i0: int, i1: int,
+                  level: float) -> float:
+    """Instant where a straight line fitted to samples i0..i1 crosses `level`."""
+    ts, ys = t[i0:i1 + 1], y[i0:i1 + 1]
+    if ts.size < 2:
+        return float(ts[0])
+    tc = ts - ts[0]
+    tm, ym = tc.mean(), ys.mean()
+    var = float(np.dot(tc - tm, tc - tm))
+    slope = float(np.dot(tc - tm, ys - ym)) / var if var > 0 else 0.0
+    if slope == 0.0 or not np.isfinite(slope):
+        return float(0.5 * (ts[0] + ts[-1]))
+    tx = tm + (level - ym) / slope
+    return float(ts[0] + min(max(tx, 0.0), tc[-1]))
+
+
+def events_from_y(
+    t: NDArray[np.float64], y: NDArray[np.float64], centre: float, hysteresis: float, band: float,
+) -> Events:
+    """Switching events from `y` alone with a Schmitt trigger of half-width ``hysteresis + band``.
+
+    The relay went low where `y` rose through ``centre + hysteresis`` and high
+    where it fell through ``centre - hysteresis``. Each instant is the crossing
+    of that level by a straight line fitted to the samples between the last
+    sample on the far side of the noise band and the detecting sample, so noise
+    averages out instead of triggering early.
+    """
+    upper, lower = centre + hysteresis, centre - hysteresis
+    state = schmitt_state(y, lower - band, upper + band, bool(y[0] >= centre))
+    k = np.flatnonzero(state[1:] != state[:-1]) + 1  # detecting samples
+    n = y.size
+    idx = np.arange(n)
+    last_below = np.maximum.accumulate(np.where(y < upper - band, idx, -1))
+    last_above = np.maximum.accumulate(np.where(y > lower + band, idx, -1))
+    times = np.empty(k.size)
+    direction = np.where(state[k], -1, 1).astype(np.int8)  # y went high -> u went low
+    for j, (e, d) in enumerate(zip(k, direction, strict=True)):
+        if d == -1:
+            start = max(int(last_below[e]), 0)
+            times[j] = _fit_crossing(t, y, start, int(e), upper)
+        else:
+            start = max(int(last_above[e]), 0)
+            times[j] = _fit_crossing(t, y, start, int(e), lower)
+    after = np.minimum(k, n - 1).astype(np.intp)
+    times, direction, after = _alternate(times, direction, after)
+    return Events(times, direction, after, np.zeros(0), np.zeros(0, dtype=np.int8), 0)
+
+
+def switching_levels(
+    t: NDArray[np.float64], y: NDArray[np.float64], events: Events, window: float,
+) -> tuple[float, float]:
+    """Effective switching levels (upper, lower): noise-free ``y`` at the switches.
+
+    The measured ``y`` at a switch is correlated with the noise that triggered
+    it (first passage), so it overstates the noise-free level. Samples *after*
+    the switch carry independent noise: a straight line fitted to them over
+    `window` seconds, extrapolated back to the switching instant, estimates the
+    noise-free level without that bias; the mean over switches averages it.
+    """
+    out = []
+    for d in (-1, 1):
+        vals = []
+        for te, a in zip(events.times[events.direction == d],
+                         events.after[events.direction == d], strict=True):
+            i0 = int(a)
+            while i0 < t.size and t[i0] <= te:
+                i0 += 1
+            i1 = int(np.searchsorted(t, t[min(i0, t.size - 1)] + window, side="right"))
+            i1 = max(i1, i0 + 3)
+            ts, ys = t[i0:i1], y[i0:i1]
+            if ts.size < 2:
+                continue
+            tc = ts - te
+            tm, ym = tc.mean(), ys.mean()
+            var = float(np.dot(tc - tm, tc - tm))
+            slope = float(np.dot(tc - tm, ys - ym)) / var if var > 0 else 0.0
+            vals.append(ym - slope * tm)
+        out.append(float(np.mean(vals)) if vals else float("nan"))
+    return out[0], out[1]

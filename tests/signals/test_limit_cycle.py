@@ -1,0 +1,205 @@
+"""measure_limit_cycle against closed forms of the relay limit cycle (exact simulations).
+
+References: /work/shared/notes/identification-methods.md, sections 1.2-1.4
+(FOPDT ideal/hysteresis/asymmetric relay, SOPDT double pole).
+"""
+
+from __future__ import annotations
+
+import contextlib
+import json
+import math
+
+import numpy as np
+import pytest
+from hypothesis import HealthCheck, given, settings
+from hypothesis import strategies as st
+
+from relaytune.exceptions import (
+    InvalidDataError,
+    InvalidParameterError,
+    LimitCycleNotFoundError,
+    RelayTuneError,
+)
+from relaytune.plants import FOPDT, SOPDT
+from relaytune.relay import Relay, simulate_relay_experiment
+from relaytune.signals import LimitCycle, Recording, measure_limit_cycle
+
+
+def _fopdt_ideal(K, T1, D, h):
+    """Exact FOPDT + ideal relay: a = K h (1 - e^{-D/T1}), P = 2 T1 ln(2 e^{D/T1} - 1)."""
+    return K * h * (1 - math.exp(-D / T1)), 2 * T1 * math.log(2 * math.exp(D / T1) - 1)
+
+
+def _fopdt_hyst(K, T1, D, h, eps):
+    """Exact FOPDT + hysteresis relay: a = K h - (K h - eps) e^{-D/T1},
+    P/2 = D + T1 ln((K h + a)/(K h - eps))."""
+    a = K * h - (K * h - eps) * math.exp(-D / T1)
+    return a, 2 * (D + T1 * math.log((K * h + a) / (K * h - eps)))
+
+
+def _experiment(plant, relay, cycles=25, **kw):
+    period = 2 * math.pi / plant.phase_crossover()
+    return simulate_relay_experiment(plant, relay, duration=(cycles + 5) * period, **kw)
+
+
+@pytest.mark.parametrize(("K", "T1", "D", "h"), [(1.0, 1.0, 1.0, 1.0), (2.0, 10.0, 3.0, 0.5),
+                                                  (1.0, 0.1, 1.0, 1.0), (0.5, 50.0, 1.0, 2.0)])
+def test_fopdt_ideal_relay_matches_closed_form(K, T1, D, h):
+    a, P = _fopdt_ideal(K, T1, D, h)
+    lc = measure_limit_cycle(_experiment(FOPDT(K, T1, D), Relay(h)).to_recording())
+    assert lc.period == pytest.approx(P, rel=1e-5)
+    assert lc.half_period_high == pytest.approx(P / 2, rel=1e-4)
+    assert lc.half_period_low == pytest.approx(P / 2, rel=1e-4)
+    assert lc.amplitude == pytest.approx(a, rel=2e-4)
+    assert lc.y_max == pytest.approx(a, rel=2e-4)
+    assert lc.y_min == pytest.approx(-a, rel=2e-4)
+    # FOPDT: the extremum follows the switch by exactly the dead time
+    assert lc.time_to_peak == pytest.approx(D, rel=1e-3)
+    assert lc.relay_amplitude == pytest.approx(h)
+    assert lc.relay_bias == pytest.approx(0.0, abs=1e-12)
+    assert lc.hysteresis == pytest.approx(0.0, abs=1e-4 * a)
+    assert lc.noise_std < 1e-3 * a
+    assert lc.cycles_used >= 20
+    assert lc.y_mean == pytest.approx(0.0, abs=1e-4 * a)
+
+
+def test_fopdt_harmonics_equal_plant_frequency_response():
+    plant = FOPDT(1.0, 2.0, 1.0)
+    lc = measure_limit_cycle(_experiment(plant, Relay(1.0)).to_recording())
+    for hk in lc.harmonics:
+        if hk.k % 2 == 0:  # a symmetric relay has no even harmonics
+            assert math.isnan(hk.G.real)
+            continue
+        g = complex(plant.frequency_response(hk.omega))
+        assert abs(hk.G - g) < 2e-3 * abs(g), hk.k
+    # fundamental of a +-h square wave: 4h/pi
+    assert abs(lc.harmonics[0].U) == pytest.approx(4 / math.pi, rel=1e-6)
+    assert lc.amplitude_fourier == pytest.approx(abs(lc.harmonics[0].Y), rel=1e-12)
+
+
+def test_fopdt_hysteresis_relay_matches_closed_form():
+    K, T1, D, h, eps = 1.0, 1.0, 1.0, 1.0, 0.1
+    a, P = _fopdt_hyst(K, T1, D, h, eps)
+    lc = measure_limit_cycle(_experiment(FOPDT(K, T1, D), Relay(h, hysteresis=eps)).to_recording())
+    assert lc.period == pytest.approx(P, rel=1e-5)
+    assert lc.amplitude == pytest.approx(a, rel=2e-4)
+    assert lc.hysteresis == pytest.approx(eps, rel=1e-3)
+    # any symmetric relay: a = K h tanh(P / (4 T1))
+    assert lc.amplitude == pytest.approx(K * h * math.tanh(lc.period / (4 * T1)), rel=2e-4)
+
+
+def test_sopdt_matches_closed_form():
+    # notes 1.4: p = Ph/T1, q = e^-p, c = p q/(1+q), a/(K h) = 2 e^-c/(1+q) - 1
+    K, T1, D, h = 1.0, 1.0, 1.0, 1.0
+    lc = measure_limit_cycle(_experiment(SOPDT(K, T1, D), Relay(h), cycles=40).to_recording())
+    p = lc.period / 2 / T1
+    q = math.exp(-p)
+    c = p * q / (1 + q)
+    assert lc.amplitude == pytest.approx(K * h * (2 * math.exp(-c) / (1 + q) - 1), rel=5e-4)
+    # the reference's Table 2 (K = h = D = 1, T1/D = 1): P = 4.7756, Ap = 0.4985
+    assert lc.period == pytest.approx(4.7756, abs=1e-3)
+    assert lc.amplitude == pytest.approx(0.4985, abs=1e-3)
+
+
+def test_biased_relay_asymmetric_half_periods_and_gain():
+    K, T1, D = 2.0, 2.0, 1.0
+    relay = Relay.asymmetric(high=1.3, low=-0.7)
+    lc = measure_limit_cycle(_experiment(FOPDT(K, T1, D), relay, cycles=30).to_recording())
+    assert lc.u_high == pytest.approx(1.3)
+    assert lc.u_low == pytest.approx(-0.7)
+    assert lc.relay_amplitude == pytest.approx(1.0)
+    assert lc.relay_bias == pytest.approx(0.3)
+    # exact asymmetric FOPDT (notes 1.3), eps = 0
+    th = D / T1
+    ymax = K * 1.3 * (1 - math.exp(-th))
+    ymin = -K * 0.7 * (1 - math.exp(-th))
+    t_off = D + T1 * math.log((ymax + K * 0.7) / (K * 0.7))
+    t_on = D + T1 * math.log((K * 1.3 - ymin) / (K * 1.3))
+    assert lc.half_period_low == pytest.approx(t_off, rel=1e-4)
+    assert lc.half_period_high == pytest.approx(t_on, rel=1e-4)
+    assert lc.y_max == pytest.approx(ymax, rel=5e-4)
+    assert lc.y_min == pytest.approx(ymin, rel=5e-4)
+    # k = 0 harmonic: K = mean(y) / mean(u) over whole periods (Shen, Wu & Yu 1996)
+    assert lc.y_mean / lc.u_mean == pytest.approx(K, rel=1e-3)
+
+
+def test_arrays_without_u_use_y_only():
+    K, T1, D, h = 1.0, 1.0, 1.0, 1.0
+    a, P = _fopdt_ideal(K, T1, D, h)
+    exp = _experiment(FOPDT(K, T1, D), Relay(h))
+    lc = measure_limit_cycle(exp.t, exp.y)
+    assert lc.period == pytest.approx(P, rel=1e-5)
+    assert lc.amplitude == pytest.approx(a, rel=2e-4)
+    assert math.isnan(lc.relay_amplitude)
+    assert any("no `u`" in w for w in lc.warnings)
+    # with the relay height the harmonics are available again
+    lc_h = measure_limit_cycle(exp.t, exp.y, relay_height=h)
+    g = complex(FOPDT(K, T1, D).frequency_response(lc_h.omega))
+    assert abs(lc_h.harmonics[0].G - g) < 2e-3 * abs(g)
+
+
+def test_to_dict_is_json_ready():
+    lc = measure_limit_cycle(_experiment(FOPDT(1.0, 1.0, 1.0), Relay(1.0)).to_recording())
+    d = json.loads(json.dumps(lc.to_dict(), allow_nan=False))
+    for key in ("amplitude", "period", "cycles", "half_period_high", "half_period_low",
+                "noise_std", "hysteresis", "relay_amplitude", "relay_bias"):
+        assert key in d
+    assert d["cycles"] == lc.cycles_used
+    assert len(d["harmonics"]) == 7
+    assert isinstance(lc, LimitCycle)
+
+
+def test_plot_returns_figure():
+    lc = measure_limit_cycle(_experiment(FOPDT(1.0, 1.0, 1.0), Relay(1.0), cycles=8).to_recording())
+    fig = lc.plot()
+    assert len(fig.axes) >= 3
+
+
+def test_constant_signal_raises():
+    t = np.linspace(0, 10, 500)
+    with pytest.raises(LimitCycleNotFoundError, match="No sustained oscillation"):
+        measure_limit_cycle(t, np.ones_like(t))
+    with pytest.raises(LimitCycleNotFoundError, match="`u` is constant"):
+        measure_limit_cycle(t, np.sin(t), np.ones_like(t))
+
+
+def test_step_signal_raises():
+    t = np.linspace(0, 10, 500)
+    with pytest.raises(LimitCycleNotFoundError, match="No sustained oscillation"):
+        measure_limit_cycle(t, np.where(t > 5, 1.0, 0.0), np.where(t > 5, -1.0, 1.0))
+
+
+def test_too_short_record_raises():
+    exp = simulate_relay_experiment(FOPDT(1.0, 1.0, 1.0), Relay(1.0), duration=8.0)
+    with pytest.raises(LimitCycleNotFoundError, match="Record longer"):
+        measure_limit_cycle(exp.to_recording())
+    with pytest.raises(LimitCycleNotFoundError, match="too short"):
+        measure_limit_cycle(exp.t[:10], exp.y[:10])
+
+
+def test_bad_arguments():
+    t = np.linspace(0, 10, 100)
+    with pytest.raises(InvalidParameterError, match="`y` is required"):
+        measure_limit_cycle(t)
+    with pytest.raises(InvalidDataError, match="`y` must have 100 samples"):
+        measure_limit_cycle(t, np.zeros(5))
+    with pytest.raises(InvalidParameterError, match="`settle_tolerance` must be > 0"):
+        measure_limit_cycle(t, np.sin(t), settle_tolerance=0)
+    with pytest.raises(InvalidParameterError, match="`min_cycles` must be >= 1"):
+        measure_limit_cycle(t, np.sin(t), min_cycles=0)
+    rec = Recording(t=t, y=np.sin(t))
+    with pytest.raises(InvalidParameterError, match="either a Recording"):
+        measure_limit_cycle(rec, np.sin(t))
+
+
+@settings(max_examples=25, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@given(
+    y=st.lists(st.floats(-1e6, 1e6, allow_nan=False), min_size=0, max_size=300),
+    with_u=st.booleans(),
+)
+def test_garbage_never_crashes(y, with_u):
+    t = np.arange(len(y), dtype=float)
+    u = np.sign(np.asarray(y)) if with_u else None
+    with contextlib.suppress(RelayTuneError):
+        measure_limit_cycle(t, y, u)
