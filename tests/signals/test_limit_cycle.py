@@ -9,6 +9,7 @@ from __future__ import annotations
 import contextlib
 import json
 import math
+import warnings
 
 import numpy as np
 import pytest
@@ -20,6 +21,7 @@ from relaytune.exceptions import (
     InvalidParameterError,
     LimitCycleNotFoundError,
     RelayTuneError,
+    RelayTuneWarning,
 )
 from relaytune.plants import FOPDT, SOPDT
 from relaytune.relay import Relay, simulate_relay_experiment
@@ -139,6 +141,105 @@ def test_arrays_without_u_use_y_only():
     assert abs(lc_h.harmonics[0].G - g) < 2e-3 * abs(g)
 
 
+def _true_cycle_amplitude(exp, lc):
+    """Median over the used cycles of (max - min)/2 of the noise-free output."""
+    st = lc.cycle_starts
+    m = (exp.t >= st[0]) & (exp.t < st[-1])
+    cyc = np.searchsorted(st, exp.t[m], side="right") - 1
+    yt = exp.y_true[m]
+    return float(np.median([np.ptp(yt[cyc == i]) / 2 for i in range(st.size - 1)]))
+
+
+def _noisy(plant, relay_of_sigma, noise=0.05, seed=0, cycles=25):
+    """An experiment with white noise of `noise` x the clean ideal-relay amplitude."""
+    period = 2 * math.pi / plant.phase_crossover()
+    dt = period / 1000
+    clean = simulate_relay_experiment(plant, Relay(1.0), duration=8 * period, dt=dt)
+    tail = clean.y[clean.t > 4 * period]
+    sigma = noise * np.ptp(tail) / 2
+    exp = simulate_relay_experiment(plant, relay_of_sigma(sigma), duration=(cycles + 5) * period,
+                                    dt=dt, noise_std=sigma, rng=seed)
+    return exp, sigma
+
+
+@pytest.mark.parametrize(("plant", "seed"), [(FOPDT(1.0, 1.0, 1.0), 11), (FOPDT(1.0, 10.0, 1.0), 12),
+                                             (FOPDT(1.0, 0.1, 1.0), 13), (SOPDT(1.0, 2.0, 1.0), 14)])
+def test_noise_5_percent_hysteresis_relay(plant, seed):
+    exp, sigma = _noisy(plant, lambda s: Relay(1.0, hysteresis=3 * s), seed=seed)
+    lc = measure_limit_cycle(exp.to_recording())
+    # the period of what actually happened: the simulator's exact switching instants
+    sw = exp.switch_times
+    first = sw[np.argmin(np.abs(sw - lc.cycle_starts[0]))]
+    last = sw[np.argmin(np.abs(sw - lc.cycle_starts[-1]))]
+    assert lc.period == pytest.approx((last - first) / lc.cycles_used, rel=5e-4)
+    assert lc.amplitude == pytest.approx(_true_cycle_amplitude(exp, lc), rel=0.01)
+    # the raw max-min of the noisy samples is biased far beyond that
+    m = (exp.t >= lc.cycle_starts[0]) & (exp.t < lc.cycle_starts[-1])
+    assert np.ptp(exp.y[m]) / 2 > lc.amplitude + 2 * sigma
+    # the residual about the folded cycle: the noise plus a little cycle-to-cycle jitter
+    assert sigma < lc.noise_std < 1.2 * sigma
+    assert lc.cycles_used >= 20
+    # noise lowers the effective switching level below the nominal 3 sigma (first passage)
+    assert 0.5 * 3 * sigma < lc.hysteresis < 1.2 * 3 * sigma
+
+
+def test_noise_harmonic_estimate_is_unbiased():
+    plant = FOPDT(1.0, 2.0, 1.0)
+    exp, _ = _noisy(plant, lambda s: Relay(1.0, hysteresis=3 * s), seed=5)
+    lc = measure_limit_cycle(exp.to_recording())
+    g = complex(plant.frequency_response(lc.omega))
+    assert abs(lc.harmonics[0].G - g) < 0.01 * abs(g)
+
+
+def test_chattering_ideal_relay_under_noise():
+    plant = FOPDT(1.0, 1.0, 1.0)
+    exp, _ = _noisy(plant, lambda s: Relay(1.0), seed=21)
+    n_raw = int(np.count_nonzero(np.diff(exp.u)))
+    lc = measure_limit_cycle(exp.to_recording())
+    a, P = _fopdt_ideal(1.0, 1.0, 1.0, 1.0)
+    assert n_raw > 3 * lc.switch_times.size  # the relay did chatter
+    assert any("chattering" in w for w in lc.warnings)
+    # one event per genuine switch: the cycle count is duration / P
+    assert lc.cycles_total == pytest.approx((exp.t[-1] - lc.switch_times[0]) / P, abs=2)
+    assert lc.period == pytest.approx(P, rel=5e-3)
+    assert lc.amplitude == pytest.approx(_true_cycle_amplitude(exp, lc), rel=0.01)
+    assert lc.hysteresis < 0.1 * a
+
+
+def test_y_only_under_noise():
+    plant = FOPDT(1.0, 1.0, 1.0)
+    exp, sigma = _noisy(plant, lambda s: Relay(1.0, hysteresis=3 * s), seed=31)
+    lc = measure_limit_cycle(exp.t, exp.y, hysteresis=3 * sigma)
+    ref = measure_limit_cycle(exp.to_recording())
+    sw = exp.switch_times
+    assert lc.period == pytest.approx((sw[-1] - sw[-41]) / 20, rel=5e-3)
+    assert lc.amplitude == pytest.approx(_true_cycle_amplitude(exp, ref), rel=0.025)
+
+
+def test_transient_cycles_are_dropped():
+    # a biased relay on a slow double lag: period and mean take several cycles to settle
+    K, T1, D = 1.0, 10.0, 1.0
+    relay = Relay.asymmetric(high=1.0, low=-0.6)
+    plant = SOPDT(K, T1, D)
+    exp = simulate_relay_experiment(plant, relay, duration=500.0, dt=0.01)
+    lc = measure_limit_cycle(exp.to_recording())
+    assert lc.cycles_used < lc.cycles_total - 1
+    assert lc.settled_at > 2 * T1
+    periods = lc.cycle_periods
+    assert abs(periods[0] / periods[-1] - 1) > 0.02  # the dropped cycles were unsettled
+    assert lc.y_mean / lc.u_mean == pytest.approx(K, rel=0.01)
+    # without dropping, the early cycles bias the static gain
+    early = exp.t < lc.settled_at
+    assert abs(np.mean(exp.y[early]) / np.mean(exp.u[early]) - K) > 0.05
+
+
+def test_not_settled_raises():
+    t = np.linspace(0.0, 60.0, 6001)
+    growing = np.exp(t / 15.0) * np.sin(2 * np.pi * t / 3.0)
+    with pytest.raises(LimitCycleNotFoundError, match="not settled"):
+        measure_limit_cycle(t, growing)
+
+
 def test_to_dict_is_json_ready():
     lc = measure_limit_cycle(_experiment(FOPDT(1.0, 1.0, 1.0), Relay(1.0)).to_recording())
     d = json.loads(json.dumps(lc.to_dict(), allow_nan=False))
@@ -201,5 +302,32 @@ def test_bad_arguments():
 def test_garbage_never_crashes(y, with_u):
     t = np.arange(len(y), dtype=float)
     u = np.sign(np.asarray(y)) if with_u else None
-    with contextlib.suppress(RelayTuneError):
-        measure_limit_cycle(t, y, u)
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", RelayTuneWarning)  # warnings are allowed, crashes not
+        with contextlib.suppress(RelayTuneError):
+            measure_limit_cycle(t, y, u)
+
+
+@settings(max_examples=15, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@given(
+    period=st.floats(0.5, 20.0), amplitude=st.floats(1e-3, 1e3), offset=st.floats(-1e3, 1e3),
+    noise=st.floats(0.0, 0.5), n=st.integers(50, 4000), seed=st.integers(0, 2**16),
+    with_u=st.booleans(),
+)
+def test_random_signals_measure_or_raise_relaytune_errors(period, amplitude, offset, noise, n,
+                                                           seed, with_u):
+    gen = np.random.default_rng(seed)
+    t = np.sort(gen.uniform(0.0, 100.0, n))
+    t = t[np.concatenate([[True], np.diff(t) > 0])]
+    clean = amplitude * np.sin(2 * np.pi * t / period)
+    y = offset + clean + noise * amplitude * gen.standard_normal(t.size)
+    u = np.where(np.sin(2 * np.pi * (t - period / 8) / period) < 0, 1.0, -1.0) if with_u else None
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", RelayTuneWarning)
+        try:
+            lc = measure_limit_cycle(t, y, u)
+        except RelayTuneError:
+            return
+    assert lc.period > 0
+    assert math.isfinite(lc.amplitude)
+    assert lc.cycles_used >= 3

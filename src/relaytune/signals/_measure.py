@@ -38,24 +38,42 @@ def _n_bins(n_samples: int, n_cycles: int, amplitude: float, sigma: float, floor
 
 
 def _settled_from(periods: NDArray, amps: NDArray, means: NDArray, tol: float) -> int:
-    """Index of the first settled cycle (see measure_limit_cycle, Notes 2)."""
+    """Index of the first settled cycle, or -1 if the final cycles still drift.
+
+    See measure_limit_cycle, Notes 2. The reference is the median of the last
+    half of the cycles; the tolerance is widened to 3 robust std of their
+    scatter (noise makes single cycles wander); a drift across the last half
+    larger than ``2 tol`` (and than 4 standard errors) means not settled.
+    """
     n = periods.size
     h = max((n + 1) // 2, 1)
     bad = np.zeros(n, dtype=bool)
     ref_a = float(np.median(amps[-h:]))
-    for x, scale in ((periods, float(np.median(periods[-h:]))), (amps, ref_a), (means, ref_a)):
-        ref = float(np.median(x[-h:]))
+    # the mean (relative to the amplitude) is held 4x tighter: the static gain from a
+    # biased relay, mean(y)/mean(u), needs the slow drift of the mean to have died out
+    for x, scale, tol_x in ((periods, float(np.median(periods[-h:])), tol), (amps, ref_a, tol),
+                            (means, ref_a, tol / 4.0)):
         if not scale > 0:
-            bad[:] = True
-            break
+            return -1
+        tail = x[-h:]
+        ref = float(np.median(tail))
+        if h >= 4 and x is not means:
+            k = np.arange(h) - (h - 1) / 2.0
+            slope = float(np.dot(k, tail - tail.mean()) / np.dot(k, k))
+            resid = tail - tail.mean() - slope * k
+            se = math.sqrt(float(np.dot(resid, resid)) / (h - 2) / float(np.dot(k, k)))
+            change = abs(slope) * (h - 1) / scale
+            if change > max(2.0 * tol, 4.0 * se * (h - 1) / scale):
+                return -1
         dev = np.abs(x - ref) / scale
-        spread = 1.4826 * float(np.median(np.abs(x[-h:] - ref))) / scale
+        spread = 1.4826 * float(np.median(np.abs(tail - ref))) / scale
         if n >= 5:
-            # median of 5 (edges padded): ignores noise outliers, keeps a leading transient
-            padded = np.concatenate([[dev[0]] * 2, dev, [dev[-1]] * 2])
+            # median of 5 ignores single noisy cycles; the left edge repeats, so a
+            # leading transient stays flagged; the right edge reflects, so one noisy
+            # last cycle does not reject the record
+            padded = np.concatenate([[dev[0]] * 2, dev, dev[-2:-4:-1]])
             dev = np.median(np.stack([padded[i:i + n] for i in range(5)]), axis=0)
-            spread *= 0.54  # std of a median of 5
-        bad |= ~(dev <= max(tol, 4.0 * spread))
+        bad |= ~(dev <= max(tol_x, 3.0 * spread))
     idx = np.flatnonzero(bad)
     return int(idx[-1] + 1) if idx.size else 0
 
@@ -89,7 +107,8 @@ def measure(
                 f"`u` is constant ({u[0]!r}) over the {t[-1] - t[0]:.6g} s record: the relay "
                 "never switched. Check the relay wiring and sign, or reduce its hysteresis."
             )
-        ev = _sw.events_from_u(t, y, u, levels, sigma)
+        r_hint = float(np.median(r)) if r is not None and np.ptp(r) == 0 else None
+        ev = _sw.events_from_u(t, y, u, levels, sigma, r_hint, hysteresis)
         if not levels.two_level:
             notes_u = ("`u` is not a two-level signal (a controller in parallel with the relay?):"
                        " the relay levels are estimated from the jumps of `u`.")
@@ -144,7 +163,7 @@ def measure(
             f"of about {float(np.median(periods)):.6g} s) or lower `min_cycles`."
         )
     first = _settled_from(periods, amp1, means, settle_tolerance)
-    used = n_total - first
+    used = n_total - first if first >= 0 else 0
     if used < min_cycles:
         raise LimitCycleNotFoundError(
             f"The oscillation has not settled: of {n_total} complete cycles only the last "
@@ -212,16 +231,18 @@ def measure(
         )
     m = _n_bins(n_valid, used, a0, sigma, 16)
     fold = _hm.fold_bins(phase[valid], yf[valid], uf[valid] if uf is not None else None, m)
-    y_max, y_min = float(fold.y.max()), float(fold.y.min())
-    amplitude = 0.5 * (y_max - y_min)
     resid = yf[valid] - np.interp(phase[valid], fold.phase, fold.y, period=1.0)
     noise_std = float(np.std(resid) * math.sqrt(n_valid / max(n_valid - m, 1)))
+    # white-noise level of a bin mean (the residual also holds within-bin signal change)
+    noise_bin = min(sigma, noise_std) * math.sqrt(m / n_valid)
+    y_max, ph_max = _hm.fit_extremum(fold.phase, fold.y, fold.counts, 1.0, noise_bin)
+    y_min, ph_min = _hm.fit_extremum(fold.phase, fold.y, fold.counts, -1.0, noise_bin)
+    amplitude = 0.5 * (y_max - y_min)
 
     # time from a switch to the following extremum (from the folded waveform)
     frac_h = t_high / period
     ttp = []
-    for idx in (int(np.argmax(fold.y)), int(np.argmin(fold.y))):
-        p = fold.phase[idx]
+    for p in (ph_max, ph_min):
         ttp.append(p / frac_h * t_high if p < frac_h else (p - frac_h) / (1 - frac_h) * t_low)
     time_to_peak = float(np.mean(ttp))
 

@@ -11,7 +11,9 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import NDArray
 
-__all__ = ["Fold", "fold_bins", "fold_phase", "fourier_piecewise", "fourier_samples", "span"]
+_FIT_ROWS = 400
+
+__all__ = ["Fold", "fit_extremum", "fold_bins", "fold_phase", "fourier_piecewise", "fourier_samples", "span"]
 
 
 def span(t: NDArray[np.float64], x: NDArray[np.float64], t0: float, t1: float
@@ -40,11 +42,12 @@ def fourier_samples(tt: NDArray[np.float64], xx: NDArray[np.float64], omega: flo
     w[0], w[-1] = 0.5 * h[0], 0.5 * h[-1]
     w[1:-1] = 0.5 * (h[:-1] + h[1:])
     out = np.empty(orders + 1, dtype=np.complex128)
-    out[0] = np.dot(w, xx) / length
-    term = xx.astype(np.complex128)
+    wx = w * xx
+    out[0] = wx.sum() / length
+    term = wx.astype(np.complex128)
     for k in range(1, orders + 1):
-        term = term * base
-        out[k] = 2.0 * np.dot(w, term) / length
+        term *= base
+        out[k] = 2.0 * term.sum() / length
     return out
 
 
@@ -125,3 +128,76 @@ def fold_bins(phase: NDArray[np.float64], y: NDArray[np.float64], u: NDArray[np.
         ys = np.interp(centres, centres[have], ys[have], period=1.0)
     um = mean_of(u) if u is not None else np.full(n_bins, np.nan)
     return Fold(phase=centres, y=ym, u=um, y_std=ys, counts=counts)
+
+
+def fit_extremum(phase: NDArray[np.float64], yb: NDArray[np.float64], counts: NDArray[np.int64],
+                 sign: float, noise_bin: float) -> tuple[float, float]:
+    """Extreme value and its phase of a folded waveform, by a local hinge-quadratic fit.
+
+    The raw max of noisy bins is biased upwards (most on a flat top, where many
+    bins compete). Around the extremum the bin means are fitted by least squares
+    with ``c + s_l m + s_r p + q_l m² + q_r p²`` (``m = min(x - x0, 0)``,
+    ``p = max(x - x0, 0)``), the breakpoint ``x0`` found by a grid search: this
+    represents a corner (the FOPDT peak, a kink at the delayed switch), a flat
+    top and a smooth peak alike. The window holds the bins within a drop of
+    ``max(2 %, 10 noise_bin / range)`` of the range below the extremum, so that
+    it is narrow on clean data (tiny model error) and wide under noise.
+
+    Returns ``(value, phase)``; ``sign`` = +1 for the maximum, -1 for the minimum.
+    """
+    n = yb.size
+    z = sign * yb
+    k = max(n // 100, 1)
+    if k > 1:  # locate on a lightly smoothed copy (circular moving average)
+        zs = np.convolve(np.concatenate([z[-k:], z, z[:k]]), np.ones(k) / k, mode="same")[k:-k]
+    else:
+        zs = z
+    i_pk = int(np.argmax(zs))
+    rng = float(zs.max() - zs.min())
+    if not rng > 0 or n < 12:
+        return float(sign * z[i_pk]), float(phase[i_pk])
+    drop = max(0.02, min(0.15, 10.0 * noise_bin / rng)) * rng
+    below = zs < zs[i_pk] - drop
+    # walk out from the peak (circularly) to the first bins below the level
+    order = (i_pk + np.arange(1, n // 2)) % n
+    right = int(np.argmax(below[order])) if below[order].any() else n // 4
+    order_l = (i_pk - np.arange(1, n // 2)) % n
+    left = int(np.argmax(below[order_l])) if below[order_l].any() else n // 4
+    right, left = max(right, 6), max(left, 6)
+    off = np.arange(-left, right + 1)
+    idx = (i_pk + off) % n
+    x, zw, cw = off.astype(float), z[idx], np.maximum(counts[idx], 1).astype(float)
+    if x.size > _FIT_ROWS:  # merge neighbouring bins (count-weighted) to bound the cost
+        g = np.arange(x.size) * _FIT_ROWS // x.size
+        wsum = np.bincount(g, weights=cw)
+        x = np.bincount(g, weights=cw * x) / wsum
+        zw = np.bincount(g, weights=cw * zw) / wsum
+        cw = wsum
+    w = np.sqrt(cw)
+    lo_x, hi_x = -left / 2.0, right / 2.0
+    best_x0, best_val, best_at = 0.0, float(zs[i_pk]), 0.0
+    for _ in range(3):  # grid search for the breakpoint, refined twice around the best
+        x0 = np.linspace(lo_x, hi_x, 25)
+        m = np.minimum(x[None, :] - x0[:, None], 0.0)
+        p = np.maximum(x[None, :] - x0[:, None], 0.0)
+        a = np.stack([np.ones_like(m), m, p, m * m, p * p], axis=2) * w[None, :, None]
+        ata = np.einsum("crk,crl->ckl", a, a) + 1e-12 * np.eye(5)
+        atb = np.einsum("crk,r->ck", a, zw * w)
+        coef = np.linalg.solve(ata, atb[..., None])[..., 0]
+        resid = zw[None, :] * w[None, :] - np.einsum("crk,ck->cr", a, coef)
+        c = int(np.argmin(np.einsum("cr,cr->c", resid, resid)))
+        fine = np.linspace(x[0], x[-1], 8 * x.size)
+        mf, pf = np.minimum(fine - x0[c], 0.0), np.maximum(fine - x0[c], 0.0)
+        k5 = coef[c]
+        val = k5[0] + k5[1] * mf + k5[2] * pf + k5[3] * mf * mf + k5[4] * pf * pf
+        # on a flat top the latest point within a hair of the maximum: the corner where
+        # the delayed switch ends the plateau (a smooth peak is unaffected)
+        near = val >= val.max() - (1e-4 * rng + 0.1 * noise_bin)
+        jv = int(np.flatnonzero(near)[-1])
+        best_x0, best_val, best_at = float(x0[c]), float(val.max()), float(fine[jv])
+        half = (hi_x - lo_x) / 24.0
+        lo_x, hi_x = best_x0 - half, best_x0 + half
+    if noise_bin <= 1e-7 * rng:  # clean: the finest bins locate the extremum best
+        return float(sign * best_val), float(phase[int(np.argmax(z))])
+    ph = (phase[i_pk] + best_at / n) % 1.0
+    return float(sign * best_val), float(ph)

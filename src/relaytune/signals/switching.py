@@ -78,9 +78,11 @@ def cluster_levels(u: NDArray[np.float64]) -> RelayLevels | None:
     span = hi - lo
     if not span > 1e-12 * max(abs(hi), abs(lo), 1e-300):
         return None
+    # the levels from a subsample (medians are robust); the two-level check on every sample
+    sub = u[:: max(u.size // 20000, 1)]
     for _ in range(8):
         mid = 0.5 * (lo + hi)
-        below, above = u[u < mid], u[u >= mid]
+        below, above = sub[sub < mid], sub[sub >= mid]
         if below.size == 0 or above.size == 0:
             break
         new_lo, new_hi = float(np.median(below)), float(np.median(above))
@@ -90,7 +92,7 @@ def cluster_levels(u: NDArray[np.float64]) -> RelayLevels | None:
     if not hi > lo:
         return None
     dist = np.minimum(np.abs(u - lo), np.abs(u - hi))
-    two_level = float(np.quantile(dist, 0.995)) <= 0.02 * (hi - lo)
+    two_level = np.count_nonzero(dist > 0.02 * (hi - lo)) <= 0.005 * u.size
     return RelayLevels(high=hi, low=lo, two_level=two_level)
 
 
@@ -113,17 +115,21 @@ def _alternate(times: NDArray[np.float64], direction: NDArray[np.int8],
     return (times[keep], direction[keep], *(r[keep] for r in rest))
 
 
-def _crossing_level(y0: NDArray[np.float64], y1: NDArray[np.float64], rising: bool) -> float:
+def _crossing_level(y0: NDArray[np.float64], y1: NDArray[np.float64], rising: bool,
+                    hint: float | None) -> float:
     """The threshold consistent with every switch interval of one direction.
 
     An analog comparator on the (interpolated) measured ``y`` switched inside
     each interval, so the threshold lies in every ``[y_k, y_k+1]``; their
-    intersection pins it down. If the intervals do not intersect (digital
-    relay, noisy record) the median interval midpoint is used.
+    intersection pins it down, to the `hint` (the known setpoint +- hysteresis)
+    if it lies inside, else to the midpoint. If the intervals do not intersect
+    (digital relay, noisy record) the median interval midpoint is used.
     """
     lo_end, hi_end = (y0, y1) if rising else (y1, y0)
     lo_b, hi_b = float(lo_end.max()), float(hi_end.min())
     if lo_b <= hi_b:
+        if hint is not None and lo_b <= hint <= hi_b:
+            return hint
         return 0.5 * (lo_b + hi_b)
     return float(np.median(0.5 * (y0 + y1)))
 
@@ -174,13 +180,14 @@ def burst_scale(t: NDArray[np.float64], y: NDArray[np.float64], sigma: float,
 
 def events_from_u(
     t: NDArray[np.float64], y: NDArray[np.float64], u: NDArray[np.float64],
-    levels: RelayLevels, sigma: float,
+    levels: RelayLevels, sigma: float, centre: float | None = None, hysteresis: float | None = None,
 ) -> Events:
     """Switching events from level changes of `u`, chatter bursts merged.
 
     Each level change is timed inside its sample interval where the measured
     `y` crosses that direction's switching level (exact for an analog relay),
-    else at the interval midpoint. A burst (switches closer than
+    else at the interval midpoint; `centre` (the setpoint) and `hysteresis`, when
+    known, pin the levels within what the samples allow. A burst (switches closer than
     ``BURST_FRACTION`` of the shorter half period) becomes one event at its
     area-equivalent instant: the clean switch that gives the plant the same
     input integral over the burst.
@@ -196,7 +203,10 @@ def events_from_u(
         if not sel.any():
             continue
         rising = d == -1  # u goes low when y rises through the upper level
-        level = _crossing_level(y0[sel], y1[sel], rising)
+        hint = None
+        if centre is not None:
+            hint = centre + (1.0 if rising else -1.0) * (hysteresis or 0.0)
+        level = _crossing_level(y0[sel], y1[sel], rising, hint)
         dy = y1[sel] - y0[sel]
         with np.errstate(divide="ignore", invalid="ignore"):
             f = (level - y0[sel]) / dy
@@ -285,23 +295,20 @@ def switching_levels(
     `window` seconds, extrapolated back to the switching instant, estimates the
     noise-free level without that bias; the mean over switches averages it.
     """
+    n = t.size
+    dt = float(np.median(np.diff(t)))
+    m = int(min(max(round(window / dt), 3), 200))
+    start = np.minimum(events.after + (t[np.minimum(events.after, n - 1)] <= events.times), n - m)
+    ok = start >= 0
+    idx = start[ok, None] + np.arange(m)[None, :]
+    tc = t[idx] - events.times[ok, None]  # local times: no cancellation
+    ys = y[idx]
+    tm, ym = tc.mean(axis=1, keepdims=True), ys.mean(axis=1, keepdims=True)
+    var = ((tc - tm) ** 2).sum(axis=1)
+    slope = np.where(var > 0, ((tc - tm) * (ys - ym)).sum(axis=1) / np.where(var > 0, var, 1), 0)
+    level = ym[:, 0] - slope * tm[:, 0]
+    d = events.direction[ok]
     out = []
-    for d in (-1, 1):
-        vals = []
-        for te, a in zip(events.times[events.direction == d],
-                         events.after[events.direction == d], strict=True):
-            i0 = int(a)
-            while i0 < t.size and t[i0] <= te:
-                i0 += 1
-            i1 = int(np.searchsorted(t, t[min(i0, t.size - 1)] + window, side="right"))
-            i1 = max(i1, i0 + 3)
-            ts, ys = t[i0:i1], y[i0:i1]
-            if ts.size < 2:
-                continue
-            tc = ts - te
-            tm, ym = tc.mean(), ys.mean()
-            var = float(np.dot(tc - tm, tc - tm))
-            slope = float(np.dot(tc - tm, ys - ym)) / var if var > 0 else 0.0
-            vals.append(ym - slope * tm)
-        out.append(float(np.mean(vals)) if vals else float("nan"))
+    for sel in (d == -1, d == 1):
+        out.append(float(np.mean(level[sel])) if sel.any() else float("nan"))
     return out[0], out[1]
