@@ -179,8 +179,14 @@ def test_noise_5_percent_hysteresis_relay(plant, seed):
     # the residual about the folded cycle: the noise plus a little cycle-to-cycle jitter
     assert sigma < lc.noise_std < 1.2 * sigma
     assert lc.cycles_used >= 20
-    # noise lowers the effective switching level below the nominal 3 sigma (first passage)
-    assert 0.5 * 3 * sigma < lc.hysteresis < 1.2 * 3 * sigma
+    # noise lowers the effective switching level below the nominal 3 sigma (first passage);
+    # the estimate follows the noise-free output at the simulator's switching instants
+    sw = sw[sw > lc.cycle_starts[0]]
+    y_sw = np.interp(sw, exp.t, exp.y_true)
+    went_low = np.interp(sw + 1e-9, exp.t, exp.u) < np.interp(sw - 1e-9, exp.t, exp.u)
+    eps_true = (y_sw[went_low].mean() - y_sw[~went_low].mean()) / 2
+    assert eps_true < 3 * sigma
+    assert lc.hysteresis == pytest.approx(eps_true, abs=0.15 * 3 * sigma)
 
 
 def test_noise_harmonic_estimate_is_unbiased():

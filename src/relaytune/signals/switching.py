@@ -291,14 +291,18 @@ def switching_levels(
 
     The measured ``y`` at a switch is correlated with the noise that triggered
     it (first passage), so it overstates the noise-free level. Samples *after*
-    the switch carry independent noise: a straight line fitted to them over
+    the switch (but the first, which entered the comparator's interpolation)
+    carry independent noise: a straight line fitted to them over
     `window` seconds, extrapolated back to the switching instant, estimates the
     noise-free level without that bias; the mean over switches averages it.
     """
     n = t.size
     dt = float(np.median(np.diff(t)))
     m = int(min(max(round(window / dt), 3), 200))
-    start = np.minimum(events.after + (t[np.minimum(events.after, n - 1)] <= events.times), n - m)
+    # skip the first sample after the switch: an analog comparator interpolates between
+    # the samples around the crossing, so that sample's noise helped trigger the switch
+    first = events.after + (t[np.minimum(events.after, n - 1)] <= events.times)
+    start = np.minimum(first + 1, n - m)
     ok = start >= 0
     idx = start[ok, None] + np.arange(m)[None, :]
     tc = t[idx] - events.times[ok, None]  # local times: no cancellation
