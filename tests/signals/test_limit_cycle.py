@@ -219,7 +219,7 @@ def test_y_only_under_noise():
     ref = measure_limit_cycle(exp.to_recording())
     sw = exp.switch_times
     assert lc.period == pytest.approx((sw[-1] - sw[-41]) / 20, rel=5e-3)
-    assert lc.amplitude == pytest.approx(_true_cycle_amplitude(exp, ref), rel=0.025)
+    assert lc.amplitude == pytest.approx(_true_cycle_amplitude(exp, ref), rel=0.01)
 
 
 def test_transient_cycles_are_dropped():

@@ -13,7 +13,8 @@ from numpy.typing import NDArray
 
 _FIT_ROWS = 400
 
-__all__ = ["Fold", "fit_extremum", "fold_bins", "fold_phase", "fourier_piecewise", "fourier_samples", "span"]
+__all__ = ["Fold", "fit_extremum", "fold_bins", "fold_phase", "fourier_piecewise", "fourier_samples",
+           "register_events", "span"]
 
 
 def span(t: NDArray[np.float64], x: NDArray[np.float64], t0: float, t1: float
@@ -201,3 +202,56 @@ def fit_extremum(phase: NDArray[np.float64], yb: NDArray[np.float64], counts: ND
         return float(sign * best_val), float(phase[int(np.argmax(z))])
     ph = (phase[i_pk] + best_at / n) % 1.0
     return float(sign * best_val), float(ph)
+
+
+def register_events(
+    t: NDArray[np.float64], y: NDArray[np.float64], ev_times: NDArray[np.float64],
+    ev_dir: NDArray[np.int8], t_high: float, t_low: float, template: NDArray[np.float64],
+    n_grid: int = 25,
+) -> NDArray[np.float64]:
+    """Shift each switching event so its half cycle best matches the folded `template`.
+
+    Without ``u`` the switching instants are estimated from level crossings of
+    the noisy ``y``, but the real relay switched at the noise's first passage:
+    the waveform that follows (its extremum a dead time later) is displaced
+    from the estimate by that jitter, which smears the folded average. A
+    least-squares time shift of each half cycle against the template (grid
+    search plus a parabola through the best three) undoes it. The mean shift
+    of each direction is removed, so the timing convention is unchanged.
+    """
+    width = 0.1 * min(t_high, t_low)
+    j = np.searchsorted(ev_times, t, side="right") - 1
+    keep = (j >= 0) & (j < ev_times.size)
+    t, y, j = t[keep], y[keep], j[keep]
+    high = ev_dir[j] > 0
+    length = np.where(high, t_high, t_low)
+    tau0 = t - ev_times[j]
+    core = (tau0 >= width) & (tau0 < length - width)
+    t, y, j, high, tau0 = t[core], y[core], j[core], high[core], tau0[core]
+    if t.size == 0:
+        return ev_times
+    frac_h = t_high / (t_high + t_low)
+    scale = np.where(high, frac_h / t_high, (1.0 - frac_h) / t_low)
+    offset = np.where(high, 0.0, frac_h)
+    centres = (np.arange(template.size) + 0.5) / template.size
+    shifts = np.linspace(-width, width, n_grid)
+    sse = np.empty((n_grid, ev_times.size))
+    for g, d in enumerate(shifts):
+        ph = offset + (tau0 - d) * scale
+        r = y - np.interp(ph, centres, template, period=1.0)
+        sse[g] = np.bincount(j, weights=r * r, minlength=ev_times.size)
+    best = np.argmin(sse, axis=0)
+    inner = np.clip(best, 1, n_grid - 2)
+    cols = np.arange(ev_times.size)
+    s_m, s_0, s_p = sse[inner - 1, cols], sse[inner, cols], sse[inner + 1, cols]
+    curv = s_m - 2.0 * s_0 + s_p
+    step = shifts[1] - shifts[0]
+    frac = np.where(curv > 0, 0.5 * (s_m - s_p) / np.where(curv > 0, curv, 1.0), 0.0)
+    delta = shifts[inner] + np.clip(frac, -1.0, 1.0) * step
+    has = np.bincount(j, minlength=ev_times.size) > 0
+    delta = np.where(has, delta, 0.0)
+    for d in (-1, 1):
+        sel = has & (ev_dir == d)
+        if sel.any():
+            delta[sel] -= delta[sel].mean()
+    return ev_times + np.where(has, delta, 0.0)
