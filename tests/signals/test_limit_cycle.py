@@ -126,6 +126,18 @@ def test_biased_relay_asymmetric_half_periods_and_gain():
     assert lc.y_mean / lc.u_mean == pytest.approx(K, rel=1e-3)
 
 
+def test_digital_relay_and_arrays_without_setpoint():
+    # a relay that decides at samples only: the cycle is the exact one to within a sample
+    K, T1, D, h = 1.0, 2.0, 1.0, 1.0
+    a, P = _fopdt_ideal(K, T1, D, h)
+    dt = P / 400
+    exp = _experiment(FOPDT(K, T1, D), Relay(h, switching="sample"), dt=dt)
+    lc = measure_limit_cycle(exp.t, exp.y, exp.u)
+    assert lc.period == pytest.approx(P, abs=2 * dt)
+    assert lc.amplitude == pytest.approx(a, rel=5e-3)
+    assert lc.hysteresis == pytest.approx(0.0, abs=5e-3 * a)
+
+
 def test_arrays_without_u_use_y_only():
     K, T1, D, h = 1.0, 1.0, 1.0, 1.0
     a, P = _fopdt_ideal(K, T1, D, h)

@@ -148,7 +148,9 @@ def measure(
     # per-cycle fundamental amplitude and mean (robust to noise) for the settling test
     i0s = int(np.searchsorted(t, starts[0], side="left"))
     i1s = int(np.searchsorted(t, starts[-1], side="right"))
-    ts, ys = t[i0s:i1s], y[i0s:i1s]
+    # (a few hundred samples per cycle suffice for these per-cycle summaries)
+    stride = max((i1s - i0s) // (n_total * 512), 1)
+    ts, ys = t[i0s:i1s:stride], y[i0s:i1s:stride]
     cyc = np.clip(np.searchsorted(starts, ts, side="right") - 1, 0, n_total - 1)
     ph = (ts - starts[cyc]) / periods[cyc]
     w = np.gradient(ts) if ts.size > 1 else np.ones(ts.size)
@@ -238,7 +240,7 @@ def measure(
         phase, valid = _hm.fold_phase(tf, fold_times, ev.direction, t_high, t_low)
         n_valid = int(np.count_nonzero(valid))
         fold = _hm.fold_bins(phase[valid], yf[valid], None, m)
-    resid = yf[valid] - np.interp(phase[valid], fold.phase, fold.y, period=1.0)
+    resid = yf[valid] - _hm.interp_periodic(phase[valid], fold.y)
     noise_std = float(np.std(resid) * math.sqrt(n_valid / max(n_valid - m, 1)))
     # white-noise level of a bin mean (the residual also holds within-bin signal change)
     noise_bin = min(sigma, noise_std) * math.sqrt(m / n_valid)
@@ -272,9 +274,11 @@ def measure(
     if hysteresis is not None:
         eps = hysteresis
     elif u is not None:
-        clean = sigma <= 1e-6 * max(amplitude, 1e-300)
-        window = 2.5 * dt if clean else 0.01 * min(t_high, t_low)
-        upper, lower = _sw.switching_levels(t, y, used_ev, window)
+        clean = sigma <= 1e-6 * max(amplitude, 1e-300) and ev.n_bursts == 0
+        if clean and all(math.isfinite(v) for v in ev.levels):
+            upper, lower = ev.levels  # noise-free: y at the switches is the level itself
+        else:
+            upper, lower = _sw.switching_levels(t, y, used_ev, 0.01 * min(t_high, t_low))
         eps = 0.5 * (upper - lower)
         eps = eps if eps > 1e-6 * amplitude else 0.0
     else:

@@ -14,7 +14,7 @@ from numpy.typing import NDArray
 _FIT_ROWS = 400
 
 __all__ = ["Fold", "fit_extremum", "fold_bins", "fold_phase", "fourier_piecewise", "fourier_samples",
-           "register_events", "span"]
+           "interp_periodic", "register_events", "span"]
 
 
 def span(t: NDArray[np.float64], x: NDArray[np.float64], t0: float, t1: float
@@ -25,6 +25,20 @@ def span(t: NDArray[np.float64], x: NDArray[np.float64], t0: float, t1: float
     tt = np.concatenate([[t0], t[i0:i1], [t1]])
     xx = np.concatenate([[np.interp(t0, t, x)], x[i0:i1], [np.interp(t1, t, x)]])
     return tt, xx
+
+
+def interp_periodic(phase: NDArray[np.float64], table: NDArray[np.float64]) -> NDArray[np.float64]:
+    """Linear interpolation of `table` (values at bin centres ``(i + 0.5)/M``), periodic in phase.
+
+    Equivalent to ``np.interp(phase, centres, table, period=1)`` on the uniform
+    grid, without its per-call sort: index arithmetic only.
+    """
+    m = table.size
+    x = phase * m - 0.5
+    i = np.floor(x)
+    f = x - i
+    i0 = i.astype(np.intp) % m
+    return table[i0] * (1.0 - f) + table[(i0 + 1) % m] * f
 
 
 def fourier_samples(tt: NDArray[np.float64], xx: NDArray[np.float64], omega: float,
@@ -220,6 +234,8 @@ def register_events(
     of each direction is removed, so the timing convention is unchanged.
     """
     width = 0.1 * min(t_high, t_low)
+    stride = max(t.size // 60000, 1)  # the shift of a half cycle needs far fewer samples
+    t, y = t[::stride], y[::stride]
     j = np.searchsorted(ev_times, t, side="right") - 1
     keep = (j >= 0) & (j < ev_times.size)
     t, y, j = t[keep], y[keep], j[keep]
@@ -233,12 +249,11 @@ def register_events(
     frac_h = t_high / (t_high + t_low)
     scale = np.where(high, frac_h / t_high, (1.0 - frac_h) / t_low)
     offset = np.where(high, 0.0, frac_h)
-    centres = (np.arange(template.size) + 0.5) / template.size
     shifts = np.linspace(-width, width, n_grid)
     sse = np.empty((n_grid, ev_times.size))
     for g, d in enumerate(shifts):
         ph = offset + (tau0 - d) * scale
-        r = y - np.interp(ph, centres, template, period=1.0)
+        r = y - interp_periodic(ph, template)
         sse[g] = np.bincount(j, weights=r * r, minlength=ev_times.size)
     best = np.argmin(sse, axis=0)
     inner = np.clip(best, 1, n_grid - 2)

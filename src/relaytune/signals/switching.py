@@ -56,6 +56,7 @@ class Events:
     raw_times: NDArray[np.float64]
     raw_direction: NDArray[np.int8]
     n_bursts: int
+    levels: tuple[float, float] = (float("nan"), float("nan"))  # (upper, lower) seen in y
 
 
 def estimate_noise_std(y: NDArray[np.float64]) -> float:
@@ -67,7 +68,7 @@ def estimate_noise_std(y: NDArray[np.float64]) -> float:
     """
     if y.size < 5:
         return 0.0
-    d2 = np.diff(y, 2)
+    d2 = np.diff(y, 2)[:: max(y.size // 100000, 1)]  # a subsample of the differences will do
     mad = float(np.median(np.abs(d2 - np.median(d2))))
     return _MAD_TO_STD * mad / np.sqrt(6.0)
 
@@ -198,6 +199,7 @@ def events_from_u(
         return Events(empty_f, empty_i, np.zeros(0, dtype=np.intp), empty_f, empty_i, 0)
     y0, y1 = y[k], y[k + 1]
     frac = np.full(k.size, 0.5)
+    seen = {1: float("nan"), -1: float("nan")}
     for d in (1, -1):
         sel = direction == d
         if not sel.any():
@@ -207,6 +209,7 @@ def events_from_u(
         if centre is not None:
             hint = centre + (1.0 if rising else -1.0) * (hysteresis or 0.0)
         level = _crossing_level(y0[sel], y1[sel], rising, hint)
+        seen[d] = level
         dy = y1[sel] - y0[sel]
         with np.errstate(divide="ignore", invalid="ignore"):
             f = (level - y0[sel]) / dy
@@ -233,7 +236,8 @@ def events_from_u(
     after = np.minimum(k[ends][odd] + 1, t.size - 1)
     n_bursts = int(np.count_nonzero(count[odd] > 1))
     times, dirs, after = _alternate(times, dirs, after)
-    return Events(times, dirs.astype(np.int8), after.astype(np.intp), raw_t, direction, n_bursts)
+    return Events(times, dirs.astype(np.int8), after.astype(np.intp), raw_t, direction, n_bursts,
+                  (seen[-1], seen[1]))
 
 
 def _fit_crossing(t: NDArray[np.float64], y: NDArray[np.float64], i0: int, i1: int,
