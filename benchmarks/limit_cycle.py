@@ -7,7 +7,9 @@ raw switches of the same direction.
 
 Truth: the simulator's noise-free output ``y_true`` (median per-cycle
 (max - min)/2 over the same cycles) and its exact switching instants, so the
-errors are those of the estimators on the oscillation that actually happened.
+errors are those of the estimators on the oscillation that actually happened;
+for the noise-free rows the closed-form amplitude (the sampled ``y_true`` misses
+the corner of the FOPDT peak by up to a sample's slope).
 
 Run:  PYTHONPATH=src python benchmarks/limit_cycle.py [--quick]
 """
@@ -23,7 +25,7 @@ import numpy as np
 
 from relaytune.plants import FOPDT, SOPDT
 from relaytune.relay import Relay, simulate_relay_experiment
-from relaytune.signals import measure_limit_cycle
+from relaytune.signals import Recording, measure_limit_cycle
 
 
 def naive(t, y, u):
@@ -44,6 +46,16 @@ def truth(exp, starts):
     first = sw[np.argmin(np.abs(sw - starts[0]))]
     last = sw[np.argmin(np.abs(sw - starts[-1]))]
     return (last - first) / (starts.size - 1), float(amp)
+
+
+def closed_form_amplitude(plant, period: float) -> float:
+    """Ideal relay, h = 1: FOPDT a = K (1 - e^{-D/T1}); SOPDT (notes 1.4) from the period."""
+    k, t1, d = plant.gain, plant.time_constant, plant.dead_time
+    if isinstance(plant, FOPDT):
+        return k * (1 - math.exp(-d / t1))
+    p = period / 2 / t1
+    q = math.exp(-p)
+    return k * (2 * math.exp(-p * q / (1 + q)) / (1 + q) - 1)
 
 
 def accuracy(seeds: int) -> None:
@@ -69,6 +81,8 @@ def accuracy(seeds: int) -> None:
                     warnings.simplefilter("ignore")
                     lc = measure_limit_cycle(exp.to_recording())
                 p_true, a_true = truth(exp, lc.cycle_starts)
+                if noise == 0.0:  # the sampled y_true misses the FOPDT corner: closed form
+                    a_true = closed_form_amplitude(plant, p_true)
                 m = exp.t >= lc.cycle_starts[0]
                 p_n, a_n = naive(exp.t[m], exp.y[m], exp.u[m])
                 e_a.append(100 * (lc.amplitude / a_true - 1))
@@ -88,16 +102,25 @@ def timing(n: int, repeats: int) -> None:
                                     duration=duration, noise_std=0.03, rng=1)
     rec = exp.to_recording()
     measure_limit_cycle(rec)  # warm-up
-    best = min(_timed(lambda: measure_limit_cycle(rec)) for _ in range(repeats))
-    base = min(_timed(lambda: naive(rec.t, rec.y, rec.u)) for _ in range(repeats))
-    print(f"\n{rec.n} samples, {int(duration / period)} cycles: measure_limit_cycle "
-          f"{best * 1e3:.1f} ms, naive peak picking {base * 1e3:.1f} ms, ratio {best / base:.1f}x")
+    print(f"\n{rec.n} samples, {int(duration / period)} cycles, best of {repeats} "
+          "(CPU time of this process; wall time in brackets, the machine is shared):")
+    base_cpu, _ = _timed(lambda: naive(rec.t, rec.y, rec.u), repeats)
+    yonly = Recording(t=rec.t, y=rec.y)
+    for name, fn in (("measure_limit_cycle(t, y, u)", lambda: measure_limit_cycle(rec)),
+                     ("measure_limit_cycle(t, y) (y only)", lambda: measure_limit_cycle(yonly))):
+        cpu, wall = _timed(fn, repeats)
+        print(f"- {name}: {cpu * 1e3:.1f} ms ({wall * 1e3:.1f} ms); naive peak picking "
+              f"{base_cpu * 1e3:.2f} ms; ratio {cpu / base_cpu:.0f}x")
 
 
-def _timed(fn) -> float:
-    t0 = time.perf_counter()
-    fn()
-    return time.perf_counter() - t0
+def _timed(fn, repeats: int) -> tuple[float, float]:
+    cpu, wall = [], []
+    for _ in range(repeats):
+        c0, w0 = time.process_time(), time.perf_counter()
+        fn()
+        cpu.append(time.process_time() - c0)
+        wall.append(time.perf_counter() - w0)
+    return min(cpu), min(wall)
 
 
 def main() -> None:

@@ -258,6 +258,25 @@ def test_not_settled_raises():
         measure_limit_cycle(t, growing)
 
 
+def test_invariances_scale_offset_time_shift_and_mirror():
+    exp = _experiment(FOPDT(1.0, 2.0, 1.0), Relay.asymmetric(high=1.2, low=-0.8), cycles=15)
+    t, y, u = exp.t, exp.y, exp.u
+    base = measure_limit_cycle(t, y, u)
+    scaled = measure_limit_cycle(t + 100.0, 3.0 * y + 5.0, 2.0 * u - 1.0)
+    assert scaled.period == pytest.approx(base.period, rel=1e-9)
+    assert scaled.amplitude == pytest.approx(3.0 * base.amplitude, rel=1e-6)
+    assert scaled.y_mean == pytest.approx(3.0 * base.y_mean + 5.0, rel=1e-6)
+    assert scaled.relay_amplitude == pytest.approx(2.0 * base.relay_amplitude, rel=1e-9)
+    g_scaled, g_base = scaled.harmonics[0].G, base.harmonics[0].G
+    assert g_scaled == pytest.approx(1.5 * g_base, rel=1e-6)
+    # flipping the signs mirrors the cycle: high and low halves swap (the cycles now start
+    # half a period later, hence not to machine precision)
+    mirror = measure_limit_cycle(t, -y, -u)
+    assert mirror.half_period_high == pytest.approx(base.half_period_low, rel=1e-4)
+    assert mirror.half_period_low == pytest.approx(base.half_period_high, rel=1e-4)
+    assert mirror.y_max == pytest.approx(-base.y_min, rel=1e-4)
+
+
 def test_to_dict_is_json_ready():
     lc = measure_limit_cycle(_experiment(FOPDT(1.0, 1.0, 1.0), Relay(1.0)).to_recording())
     d = json.loads(json.dumps(lc.to_dict(), allow_nan=False))
