@@ -90,15 +90,41 @@ def _square_wave(edges_in: NDArray, dirs_in: NDArray, t0: float, t1: float, high
     return edges, values
 
 
-def measure(
-    t: NDArray[np.float64], y: NDArray[np.float64], u: NDArray[np.float64] | None,
-    r: NDArray[np.float64] | None, *, relay_height: float | None, relay_bias: float | None,
-    hysteresis: float | None, settle_tolerance: float, min_cycles: int,
-) -> tuple[LimitCycle, list[str]]:
-    """Measure the limit cycle; returns it and the texts of warnings to issue."""
-    notes: list[str] = []
-    dt = float(np.median(np.diff(t)))
-    sigma = _sw.estimate_noise_std(y)
+def _cycle_summaries(t: NDArray, y: NDArray, starts: NDArray, periods: NDArray
+                     ) -> tuple[NDArray, NDArray]:
+    """Fundamental amplitude and mean of `y` in each cycle between `starts`."""
+    n_total = periods.size
+    i0s = int(np.searchsorted(t, starts[0], side="left"))
+    i1s = int(np.searchsorted(t, starts[-1], side="right"))
+    # (a few hundred samples per cycle suffice for these per-cycle summaries)
+    stride = max((i1s - i0s) // (n_total * 512), 1)
+    ts, ys = t[i0s:i1s:stride], y[i0s:i1s:stride]
+    cyc = np.clip(np.searchsorted(starts, ts, side="right") - 1, 0, n_total - 1)
+    ph = (ts - starts[cyc]) / periods[cyc]
+    w = np.gradient(ts) if ts.size > 1 else np.ones(ts.size)
+    c1 = np.bincount(cyc, weights=w * ys * np.cos(2 * np.pi * ph), minlength=n_total) \
+        - 1j * np.bincount(cyc, weights=w * ys * np.sin(2 * np.pi * ph), minlength=n_total)
+    amp1 = 2.0 * np.abs(c1) / periods
+    means = np.bincount(cyc, weights=w * ys, minlength=n_total) / periods
+    return amp1, means
+
+
+def _cycle_amplitudes(cyc: NDArray, phase: NDArray, y: NDArray, n_cycles: int, n_bins: int
+                      ) -> NDArray:
+    """Half the peak-to-peak of each cycle's bin means (bins tame the noise of a raw max)."""
+    b = cyc * n_bins + np.minimum((phase * n_bins).astype(np.intp), n_bins - 1)
+    cnt = np.bincount(b, minlength=n_cycles * n_bins).reshape(n_cycles, n_bins)
+    sums = np.bincount(b, weights=y, minlength=n_cycles * n_bins).reshape(n_cycles, n_bins)
+    means_b = sums / np.maximum(cnt, 1)
+    return 0.5 * (np.where(cnt > 0, means_b, -np.inf).max(axis=1)
+                  - np.where(cnt > 0, means_b, np.inf).min(axis=1))
+
+
+def _find_events(
+    t: NDArray, y: NDArray, u: NDArray | None, r: NDArray | None, sigma: float,
+    hysteresis: float | None, notes: list[str],
+) -> tuple[_sw.RelayLevels | None, _sw.Events]:
+    """Relay levels (from `u`) and switching events, from `u` if present, else from `y`."""
     levels = None
     if u is not None:
         levels = _sw.cluster_levels(u)
@@ -125,62 +151,15 @@ def measure(
                 tt, yy = _hm.span(t, y, float(ups[0]), float(ups[-1]))
                 centre = float(np.trapezoid(yy, tt) / (tt[-1] - tt[0]))
                 ev = _sw.events_from_y(t, y, centre, eps, band)
-    up_pos = np.flatnonzero(ev.direction > 0)
-    up_pos = up_pos[up_pos + 1 < ev.times.size]  # a cycle needs the down switch after its start
-    n_switch = int(ev.times.size)
-    starts_all = ev.times[up_pos]
-    # complete cycles: consecutive up events two events apart (alternation guarantees it)
-    if up_pos.size < 2:
-        span_s = t[-1] - t[0]
-        raise LimitCycleNotFoundError(
-            f"No sustained oscillation: found {n_switch} relay switch(es) "
-            f"{'in `u`' if u is not None else 'of `y` through its centre'} in {span_s:.6g} s, "
-            f"i.e. no complete cycle (need >= {min_cycles}). Record longer, check that the "
-            "relay actually oscillates, or reduce its hysteresis."
-        )
-    starts = starts_all
-    downs = ev.times[up_pos[:-1] + 1]
-    periods = np.diff(starts)
-    t_high_c = downs - starts[:-1]
-    t_low_c = starts[1:] - downs
-    n_total = periods.size
+    return levels, ev
 
-    # per-cycle fundamental amplitude and mean (robust to noise) for the settling test
-    i0s = int(np.searchsorted(t, starts[0], side="left"))
-    i1s = int(np.searchsorted(t, starts[-1], side="right"))
-    # (a few hundred samples per cycle suffice for these per-cycle summaries)
-    stride = max((i1s - i0s) // (n_total * 512), 1)
-    ts, ys = t[i0s:i1s:stride], y[i0s:i1s:stride]
-    cyc = np.clip(np.searchsorted(starts, ts, side="right") - 1, 0, n_total - 1)
-    ph = (ts - starts[cyc]) / periods[cyc]
-    w = np.gradient(ts) if ts.size > 1 else np.ones(ts.size)
-    c1 = np.bincount(cyc, weights=w * ys * np.cos(2 * np.pi * ph), minlength=n_total) \
-        - 1j * np.bincount(cyc, weights=w * ys * np.sin(2 * np.pi * ph), minlength=n_total)
-    amp1 = 2.0 * np.abs(c1) / periods
-    means = np.bincount(cyc, weights=w * ys, minlength=n_total) / periods
-    if n_total < min_cycles:
-        raise LimitCycleNotFoundError(
-            f"Too few relay cycles: found {n_total} complete cycle(s) ({n_switch} switches) in "
-            f"{t[-1] - t[0]:.6g} s; need >= {min_cycles}. Record longer (several more periods "
-            f"of about {float(np.median(periods)):.6g} s) or lower `min_cycles`."
-        )
-    first = _settled_from(periods, amp1, means, settle_tolerance)
-    used = n_total - first if first >= 0 else 0
-    if used < min_cycles:
-        raise LimitCycleNotFoundError(
-            f"The oscillation has not settled: of {n_total} complete cycles only the last "
-            f"{used} have period and amplitude within `settle_tolerance`={settle_tolerance} of "
-            f"the final cycles (need >= {min_cycles}). Record longer so the transient dies out, "
-            "or raise `settle_tolerance`."
-        )
-    s0, s1 = float(starts[first]), float(starts[-1])
-    period = (s1 - s0) / used
-    period_std = float(np.std(periods[first:], ddof=1)) if used > 1 else 0.0
-    t_high = float(np.mean(t_high_c[first:]))
-    t_low = float(np.mean(t_low_c[first:]))
-    omega = 2.0 * math.pi / period
 
-    # Fourier coefficients over the whole used periods
+def _fourier(
+    t: NDArray, y: NDArray, u: NDArray | None, levels: _sw.RelayLevels | None, ev: _sw.Events,
+    s0: float, s1: float, omega: float, relay_height: float | None, relay_bias: float | None,
+    notes: list[str],
+) -> tuple[NDArray, NDArray, float, float, list[Harmonic]]:
+    """Whole-period coefficients of y and u on ``[s0, s1]``, relay levels and ``G = Y/U``."""
     tt, yy = _hm.span(t, y, s0, s1)
     yc = _hm.fourier_samples(tt, yy, omega, HARMONIC_ORDERS)
     if levels is not None and levels.two_level:
@@ -219,6 +198,67 @@ def measure(
         g = yk / uk if abs(uk) > 1e-3 * u_ref else complex(_NAN, _NAN)
         harmonics.append(Harmonic(k=k, omega=k * omega, Y=yk, U=uk, G=g))
 
+    return yc, uc, u_high, u_low, harmonics
+
+
+def measure(
+    t: NDArray[np.float64], y: NDArray[np.float64], u: NDArray[np.float64] | None,
+    r: NDArray[np.float64] | None, *, relay_height: float | None, relay_bias: float | None,
+    hysteresis: float | None, settle_tolerance: float, min_cycles: int,
+) -> tuple[LimitCycle, list[str]]:
+    """Measure the limit cycle; returns it and the texts of warnings to issue."""
+    notes: list[str] = []
+    dt = float(np.median(np.diff(t)))
+    sigma = _sw.estimate_noise_std(y)
+    levels, ev = _find_events(t, y, u, r, sigma, hysteresis, notes)
+    up_pos = np.flatnonzero(ev.direction > 0)
+    up_pos = up_pos[up_pos + 1 < ev.times.size]  # a cycle needs the down switch after its start
+    n_switch = int(ev.times.size)
+    starts_all = ev.times[up_pos]
+    # complete cycles: consecutive up events two events apart (alternation guarantees it)
+    if up_pos.size < 2:
+        span_s = t[-1] - t[0]
+        raise LimitCycleNotFoundError(
+            f"No sustained oscillation: found {n_switch} relay switch(es) "
+            f"{'in `u`' if u is not None else 'of `y` through its centre'} in {span_s:.6g} s, "
+            f"i.e. no complete cycle (need >= {min_cycles}). Record longer, check that the "
+            "relay actually oscillates, or reduce its hysteresis."
+        )
+    starts = starts_all
+    downs = ev.times[up_pos[:-1] + 1]
+    periods = np.diff(starts)
+    t_high_c = downs - starts[:-1]
+    t_low_c = starts[1:] - downs
+    n_total = periods.size
+
+    # per-cycle fundamental amplitude and mean (robust to noise) for the settling test
+    amp1, means = _cycle_summaries(t, y, starts, periods)
+    if n_total < min_cycles:
+        raise LimitCycleNotFoundError(
+            f"Too few relay cycles: found {n_total} complete cycle(s) ({n_switch} switches) in "
+            f"{t[-1] - t[0]:.6g} s; need >= {min_cycles}. Record longer (several more periods "
+            f"of about {float(np.median(periods)):.6g} s) or lower `min_cycles`."
+        )
+    first = _settled_from(periods, amp1, means, settle_tolerance)
+    used = n_total - first if first >= 0 else 0
+    if used < min_cycles:
+        raise LimitCycleNotFoundError(
+            f"The oscillation has not settled: of {n_total} complete cycles only the last "
+            f"{used} have period and amplitude within `settle_tolerance`={settle_tolerance} of "
+            f"the final cycles (need >= {min_cycles}). Record longer so the transient dies out, "
+            "or raise `settle_tolerance`."
+        )
+    s0, s1 = float(starts[first]), float(starts[-1])
+    period = (s1 - s0) / used
+    period_std = float(np.std(periods[first:], ddof=1)) if used > 1 else 0.0
+    t_high = float(np.mean(t_high_c[first:]))
+    t_low = float(np.mean(t_low_c[first:]))
+    omega = 2.0 * math.pi / period
+
+    # Fourier coefficients over the whole used periods
+    yc, uc, u_high, u_low, harmonics = _fourier(
+        t, y, u, levels, ev, s0, s1, omega, relay_height, relay_bias, notes)
+
     # folded (synchronous) average
     i0 = int(np.searchsorted(t, s0, side="left"))
     i1 = int(np.searchsorted(t, s1, side="left"))
@@ -256,14 +296,9 @@ def measure(
     time_to_peak = float(np.mean(ttp))
 
     # per-cycle amplitudes on bin-averaged cycles (for the spread)
-    cyc_f = np.clip(np.searchsorted(starts, tf, side="right") - 1 - first, 0, used - 1)[valid]
-    m1 = _n_bins(n_valid // used, 1, a0, sigma, 8)
-    b = cyc_f * m1 + np.minimum((phase[valid] * m1).astype(np.intp), m1 - 1)
-    cnt = np.bincount(b, minlength=used * m1).reshape(used, m1)
-    sums = np.bincount(b, weights=yf[valid], minlength=used * m1).reshape(used, m1)
-    means_b = sums / np.maximum(cnt, 1)
-    amps_c = 0.5 * (np.where(cnt > 0, means_b, -np.inf).max(axis=1)
-                    - np.where(cnt > 0, means_b, np.inf).min(axis=1))
+    cyc_f = np.clip(np.searchsorted(starts, tf, side="right") - 1 - first, 0, used - 1)
+    amps_c = _cycle_amplitudes(cyc_f[valid], phase[valid], yf[valid], used,
+                               _n_bins(n_valid // used, 1, a0, sigma, 8))
     amplitude_std = float(np.std(amps_c, ddof=1)) if used > 1 else 0.0
     cycle_amps = np.concatenate([amp1[:first] * 0 + _NAN, amps_c])
 
