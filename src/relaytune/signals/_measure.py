@@ -274,12 +274,12 @@ def measure(
     m = _n_bins(n_valid, used, a0, sigma, 16)
     fold = _hm.fold_bins(phase[valid], yf[valid], uf[valid] if uf is not None else None, m)
     fold_times = ev.times
-    if u is None and sigma > 1e-6 * a0:
+    if (u is None or ev.n_bursts) and sigma > 1e-6 * a0:
         # y-only under noise: align each half cycle on the average, then fold again
         fold_times = _hm.register_events(tf, yf, ev.times, ev.direction, t_high, t_low, fold.y)
         phase, valid = _hm.fold_phase(tf, fold_times, ev.direction, t_high, t_low)
         n_valid = int(np.count_nonzero(valid))
-        fold = _hm.fold_bins(phase[valid], yf[valid], None, m)
+        fold = _hm.fold_bins(phase[valid], yf[valid], uf[valid] if uf is not None else None, m)
     resid = yf[valid] - _hm.interp_periodic(phase[valid], fold.y)
     noise_std = float(np.std(resid) * math.sqrt(n_valid / max(n_valid - m, 1)))
     # white-noise level of a bin mean (the residual also holds within-bin signal change)
