@@ -83,10 +83,15 @@ def test_fopdt_harmonics_equal_plant_frequency_response():
 def test_fopdt_hysteresis_relay_matches_closed_form():
     K, T1, D, h, eps = 1.0, 1.0, 1.0, 1.0, 0.1
     a, P = _fopdt_hyst(K, T1, D, h, eps)
-    lc = measure_limit_cycle(_experiment(FOPDT(K, T1, D), Relay(h, hysteresis=eps)).to_recording())
+    exp = _experiment(FOPDT(K, T1, D), Relay(h, hysteresis=eps))
+    lc = measure_limit_cycle(exp.to_recording())
     assert lc.period == pytest.approx(P, rel=1e-5)
     assert lc.amplitude == pytest.approx(a, rel=2e-4)
     assert lc.hysteresis == pytest.approx(eps, rel=1e-3)
+    # a reverse-acting loop (u goes high while y rises) is the same cycle
+    rev = measure_limit_cycle(exp.t, exp.y, -exp.u)
+    assert rev.period == pytest.approx(P, rel=1e-5)
+    assert rev.hysteresis == pytest.approx(eps, rel=1e-3)
     # any symmetric relay: a = K h tanh(P / (4 T1))
     assert lc.amplitude == pytest.approx(K * h * math.tanh(lc.period / (4 * T1)), rel=2e-4)
 

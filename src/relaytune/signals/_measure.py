@@ -305,7 +305,7 @@ def measure(
     # effective switching levels -> hysteresis
     in_used = (ev.times >= s0) & (ev.times <= s1)
     used_ev = _sw.Events(ev.times[in_used], ev.direction[in_used], ev.after[in_used],
-                         ev.raw_times, ev.raw_direction, ev.n_bursts)
+                         ev.raw_times, ev.raw_direction, ev.n_bursts, ev.levels, ev.reverse)
     if hysteresis is not None:
         eps = hysteresis
     elif u is not None:

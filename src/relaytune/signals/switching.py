@@ -57,6 +57,7 @@ class Events:
     raw_direction: NDArray[np.int8]
     n_bursts: int
     levels: tuple[float, float] = (float("nan"), float("nan"))  # (upper, lower) seen in y
+    reverse: bool = False  # u goes low when y falls (a plant with negative gain)
 
 
 def estimate_noise_std(y: NDArray[np.float64]) -> float:
@@ -198,13 +199,16 @@ def events_from_u(
         empty_f, empty_i = np.zeros(0), np.zeros(0, dtype=np.int8)
         return Events(empty_f, empty_i, np.zeros(0, dtype=np.intp), empty_f, empty_i, 0)
     y0, y1 = y[k], y[k + 1]
+    # direct action: u goes low while y rises through the upper level; reverse otherwise
+    to_low = direction == -1
+    reverse = bool(to_low.any() and np.median(np.sign(y1[to_low] - y0[to_low])) < 0)
     frac = np.full(k.size, 0.5)
     seen = {1: float("nan"), -1: float("nan")}
     for d in (1, -1):
         sel = direction == d
         if not sel.any():
             continue
-        rising = d == -1  # u goes low when y rises through the upper level
+        rising = (d == -1) != reverse  # u goes low when y rises through the upper level
         hint = None
         if centre is not None:
             hint = centre + (1.0 if rising else -1.0) * (hysteresis or 0.0)
@@ -236,8 +240,9 @@ def events_from_u(
     after = np.minimum(k[ends][odd] + 1, t.size - 1)
     n_bursts = int(np.count_nonzero(count[odd] > 1))
     times, dirs, after = _alternate(times, dirs, after)
+    lv = (seen[1], seen[-1]) if reverse else (seen[-1], seen[1])
     return Events(times, dirs.astype(np.int8), after.astype(np.intp), raw_t, direction, n_bursts,
-                  (seen[-1], seen[1]))
+                  lv, reverse)
 
 
 def _fit_crossing(t: NDArray[np.float64], y: NDArray[np.float64], i0: int, i1: int,
@@ -315,7 +320,7 @@ def switching_levels(
     var = ((tc - tm) ** 2).sum(axis=1)
     slope = np.where(var > 0, ((tc - tm) * (ys - ym)).sum(axis=1) / np.where(var > 0, var, 1), 0)
     level = ym[:, 0] - slope * tm[:, 0]
-    d = events.direction[ok]
+    d = events.direction[ok] * (-1 if events.reverse else 1)
     out = []
     for sel in (d == -1, d == 1):
         out.append(float(np.mean(level[sel])) if sel.any() else float("nan"))
