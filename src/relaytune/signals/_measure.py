@@ -327,6 +327,10 @@ def measure(
         notes.append(f"{ev.n_bursts} chattering switch bursts (noise near the switching level) "
                      "were merged into single switches; a relay hysteresis of 2-3 noise std "
                      "avoids chatter.")
+    per_period = n_valid / used
+    if per_period < 50:
+        notes.append(f"only {per_period:.0f} samples per period: peaks and switching instants "
+                     "are resolved to about a sample interval; sample faster if you can.")
     if used < 5:
         notes.append(f"only {used} settled cycles were used; record longer for a more "
                      "accurate measurement.")

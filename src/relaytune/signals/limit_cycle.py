@@ -139,7 +139,9 @@ class LimitCycle:
         Median sample interval (s).
     warnings : tuple of str
     cycle_periods, cycle_amplitudes : ndarray
-        Per-cycle period and amplitude of every complete cycle (the used ones last).
+        Per-cycle period of every complete cycle (the used ones are the last
+        `cycles_used`) and per-cycle amplitude (half the peak-to-peak of the
+        cycle's bin means; NaN for the dropped transient cycles).
     t, y, u : ndarray
         The analysed record (kept for :meth:`plot`).
     """
