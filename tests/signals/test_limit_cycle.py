@@ -305,6 +305,9 @@ def test_constant_signal_raises():
         measure_limit_cycle(t, np.ones_like(t))
     with pytest.raises(LimitCycleNotFoundError, match="`u` is constant"):
         measure_limit_cycle(t, np.sin(t), np.ones_like(t))
+    # the relay switches but the output does not move
+    with pytest.raises(LimitCycleNotFoundError, match="measurable oscillation"):
+        measure_limit_cycle(t, np.ones_like(t), np.sign(np.sin(3 * t)))
 
 
 def test_step_signal_raises():

@@ -239,6 +239,12 @@ def measure(
             f"{t[-1] - t[0]:.6g} s; need >= {min_cycles}. Record longer (several more periods "
             f"of about {float(np.median(periods)):.6g} s) or lower `min_cycles`."
         )
+    if not float(np.median(amp1)) > 0:
+        raise LimitCycleNotFoundError(
+            f"`y` holds no measurable oscillation: the relay switched {n_switch} times but `y` "
+            f"does not move with it (range {float(np.ptp(y)):.3g}). Check that `y` is the "
+            "process output of this relay test."
+        )
     first = _settled_from(periods, amp1, means, settle_tolerance)
     used = n_total - first if first >= 0 else 0
     if used < min_cycles:
@@ -342,7 +348,7 @@ def measure(
         notes.append(text)
         loud.append(text)
     scalars = (period, amplitude, y_mean)
-    if not all(math.isfinite(v) for v in scalars) or not period > 0:
+    if not all(math.isfinite(v) for v in scalars) or not period > 0 or not amplitude > 0:
         raise LimitCycleNotFoundError(
             f"the record does not hold a measurable oscillation (period {period!r}, amplitude "
             f"{amplitude!r}); check the data scaling and the relay switching."
