@@ -239,7 +239,8 @@ def measure(
             f"{t[-1] - t[0]:.6g} s; need >= {min_cycles}. Record longer (several more periods "
             f"of about {float(np.median(periods)):.6g} s) or lower `min_cycles`."
         )
-    if not float(np.median(amp1)) > 0:
+    level = float(np.max(np.abs(y))) + float(np.ptp(y))
+    if not float(np.median(amp1)) > 1e-9 * level:
         raise LimitCycleNotFoundError(
             f"`y` holds no measurable oscillation: the relay switched {n_switch} times but `y` "
             f"does not move with it (range {float(np.ptp(y)):.3g}). Check that `y` is the "
