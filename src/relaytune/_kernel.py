@@ -30,7 +30,7 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from numba import njit, prange
+from numba import njit
 
 # status codes returned by run_loop
 OK = 0
@@ -137,7 +137,193 @@ def _input_at(tau, fdt, g_before, g_after, level, ev_off, ev_d, n_ev):  # pragma
     return u
 
 
+# slots of the per-experiment integer state `ist` and float state `fst`, shared by
+# run_loop and the lane kernel so that both take the same event path
+Q_HEAD, Q_LEN, N_SW, STATUS, HIGH, EXT_I = 0, 1, 2, 3, 4, 5
+LEVEL, YT_NEXT = 0, 1
+N_IST, N_FST = 6, 2
+
+
 @njit(cache=True)
+def queue_capacity(m):  # pragma: no cover - numba
+    """Capacity of the event queue for a dead time of ``m`` whole samples."""
+    return 32 * (m + 3) + 64
+
+
+@njit(cache=True)
+def _event_step(  # pragma: no cover - numba
+    A, B, C, Dff, Phi, G1, G2, dt, fdt, D, norm_a,
+    x, xe, tk, g_b, g_a,
+    relay_on, exact, high, low, eps, rk, upid, uext, umin, umax, u0, y0, nk, nk1,
+    ext_t, ext_d, q_t, q_d, ev_off, ev_d, sw_times, ist, fst,
+):
+    """Advance one step that has input events or a relay crossing inside it.
+
+    Collects the step's events (queued relay edges reaching the plant after the
+    dead time, external steps), propagates exactly through them, finds and
+    applies analog-comparator crossings, then stores ``x(t_k+1)`` in `x` and the
+    true output at ``t_k+1^-`` in ``fst[YT_NEXT]``.
+    """
+    n = x.shape[0]
+    qcap = q_t.shape[0]
+    max_sw = sw_times.shape[0]
+    level = fst[LEVEL]
+    t_next = tk + dt
+    n_ev = 0
+    q_head = ist[Q_HEAD]
+    q_len = ist[Q_LEN]
+    while q_len > 0 and q_t[q_head] < t_next:
+        if n_ev < MAX_STEP_EVENTS:
+            ev_off[n_ev] = max(q_t[q_head] - tk, 0.0)
+            ev_d[n_ev] = q_d[q_head]
+            n_ev += 1
+        else:
+            level += q_d[q_head]
+        q_head = (q_head + 1) % qcap
+        q_len -= 1
+    ext_i = ist[EXT_I]
+    n_ext = ext_t.shape[0]
+    while ext_i < n_ext and ext_t[ext_i] + D < t_next:
+        if n_ev < MAX_STEP_EVENTS:
+            ev_off[n_ev] = max(ext_t[ext_i] + D - tk, 0.0)
+            ev_d[n_ev] = ext_d[ext_i]
+            n_ev += 1
+        ext_i += 1
+    ist[EXT_I] = ext_i
+    # keep the step's events sorted (queue and external streams interleave)
+    for a in range(1, n_ev if n_ev > 1 else 1):
+        j = a
+        while j > 0 and ev_off[j - 1] > ev_off[j]:
+            to = ev_off[j]
+            ev_off[j] = ev_off[j - 1]
+            ev_off[j - 1] = to
+            td = ev_d[j]
+            ev_d[j] = ev_d[j - 1]
+            ev_d[j - 1] = td
+            j -= 1
+    if n_ev == 0:
+        for i in range(n):
+            s = G1[i] * (g_b + level) + G2[i] * (g_a + level)
+            for l in range(n):
+                s += Phi[i, l] * x[l]
+            xe[i] = s
+    else:
+        _state_at(A, B, norm_a, x, dt, fdt, g_b, g_a, level, ev_off, ev_d, n_ev, xe)
+    state_high = ist[HIGH] != 0
+    n_sw = ist[N_SW]
+    # analog comparator: switch at the exact crossing inside the step
+    if relay_on and exact:
+        n_here = 0
+        tau_lo = 0.0
+        pending_end = 0.0
+        while n_here < MAX_SWITCH_PER_STEP:
+            thr = rk + eps if state_high else rk - eps
+            sgn = 1.0 if state_high else -1.0  # crossing when sgn*(y - thr) > 0
+            y_end = nk1 + y0
+            if Dff != 0.0:
+                y_end += Dff * _input_at(dt, fdt, g_b, g_a, level, ev_off, ev_d, n_ev)
+            for i in range(n):
+                y_end += C[i] * xe[i]
+            g_hi = sgn * (y_end - thr)
+            if g_hi <= 0.0:
+                break
+            # value at the lower bracket
+            _state_at(A, B, norm_a, x, tau_lo, fdt, g_b, g_a, level, ev_off, ev_d, n_ev, xe)
+            y_lo = y0 + Dff * _input_at(tau_lo, fdt, g_b, g_a, level, ev_off, ev_d, n_ev)
+            y_lo += nk + (nk1 - nk) * tau_lo / dt
+            for i in range(n):
+                y_lo += C[i] * xe[i]
+            g_lo = sgn * (y_lo - thr)
+            a_t = tau_lo
+            b_t = dt
+            if g_lo >= 0.0:
+                ts = tau_lo
+            else:
+                # Illinois regula falsi on the exact state
+                fa = g_lo
+                fb = g_hi
+                side = 0
+                ts = b_t
+                for _ in range(100):
+                    ts = (a_t * fb - b_t * fa) / (fb - fa)
+                    if not (a_t < ts < b_t):
+                        ts = 0.5 * (a_t + b_t)
+                    _state_at(A, B, norm_a, x, ts, fdt, g_b, g_a, level, ev_off, ev_d, n_ev, xe)
+                    ym_t = y0 + Dff * _input_at(ts, fdt, g_b, g_a, level, ev_off, ev_d, n_ev)
+                    ym_t += nk + (nk1 - nk) * ts / dt
+                    for i in range(n):
+                        ym_t += C[i] * xe[i]
+                    fts = sgn * (ym_t - thr)
+                    if fts > 0.0:
+                        b_t = ts
+                        fb = fts
+                        if side == 1:
+                            fa *= 0.5
+                        side = 1
+                    else:
+                        a_t = ts
+                        fa = fts
+                        if side == -1:
+                            fb *= 0.5
+                        side = -1
+                    if b_t - a_t <= 1e-13 * dt or fts == 0.0:
+                        break
+                ts = b_t
+            # switch at t_k + ts
+            old = high if state_high else low
+            state_high = not state_high
+            new = high if state_high else low
+            v_old = min(max(u0 + old + upid + uext, umin), umax)
+            v_new = min(max(u0 + new + upid + uext, umin), umax)
+            delta = v_new - v_old
+            if n_sw < max_sw:
+                sw_times[n_sw] = tk + ts
+            n_sw += 1
+            n_here += 1
+            pending_end += delta
+            t_on = tk + ts + D
+            if t_on < t_next:
+                # the switch reaches the plant within this step (short dead time)
+                pos = n_ev
+                if n_ev < MAX_STEP_EVENTS:
+                    while pos > 0 and ev_off[pos - 1] > t_on - tk:
+                        ev_off[pos] = ev_off[pos - 1]
+                        ev_d[pos] = ev_d[pos - 1]
+                        pos -= 1
+                    ev_off[pos] = t_on - tk
+                    ev_d[pos] = delta
+                    n_ev += 1
+            else:
+                q_t[(q_head + q_len) % qcap] = t_on
+                q_d[(q_head + q_len) % qcap] = delta
+                q_len += 1
+            _state_at(A, B, norm_a, x, dt, fdt, g_b, g_a, level, ev_off, ev_d, n_ev, xe)
+            tau_lo = ts
+            # guard: the new threshold must be checked strictly after the switch
+            if tau_lo >= dt:
+                break
+        if n_here >= MAX_SWITCH_PER_STEP:
+            ist[STATUS] = CHATTER_CAP
+        if pending_end != 0.0:
+            # the pulse ends when the next grid sample (which carries the new state) arrives
+            q_t[(q_head + q_len) % qcap] = t_next + D
+            q_d[(q_head + q_len) % qcap] = -pending_end
+            q_len += 1
+    for e in range(n_ev):
+        level += ev_d[e]
+    yt_next = y0 + Dff * (g_a + level) if Dff != 0.0 else y0
+    for i in range(n):
+        x[i] = xe[i]
+        yt_next += C[i] * xe[i]
+    ist[Q_HEAD] = q_head
+    ist[Q_LEN] = q_len
+    ist[N_SW] = n_sw
+    ist[HIGH] = 1 if state_high else 0
+    fst[LEVEL] = level
+    fst[YT_NEXT] = yt_next
+
+
+@njit(cache=True, fastmath=False)
 def run_loop(  # pragma: no cover - numba
     A, B, C, Dff, Phi, G1, G2, m, f, dt, norm_a,
     n_steps,
@@ -147,50 +333,52 @@ def run_loop(  # pragma: no cover - numba
     r0, r_step_k, r_step,
     ext_u, ext_t, ext_d,
     noise, quant,
-    y_out, ytrue_out, u_out, sw_times, sw_state,
+    y_out, ytrue_out, u_out, sw_times,
 ):
     """Simulate one loop; fill the output arrays; return (status, n_switches)."""
     n = A.shape[0]
     x = np.zeros(n)
     xe = np.zeros(n)
     L = m + 2
-    ring = np.zeros(L)  # grid inputs v_j (deviation), v_j = 0 for j < 0
-    level = 0.0
+    # grid inputs v_j (deviation) in a ring of m + 2 slots; unwritten slots read as
+    # v_j = 0 for j < 0. Slot pointers advance instead of `%`, which is slow in the hot loop.
+    ring = np.zeros(L)
+    pw = 0  # slot of v_k
+    pb = 1 % L  # slot of v_{k-m-1}
+    pa = 2 % L  # slot of v_{k-m}
     # event queue (absolute times at the plant input), FIFO in time order
-    qcap = 32 * (m + 3) + 64
+    qcap = queue_capacity(m)
     q_t = np.empty(qcap)
     q_d = np.empty(qcap)
-    q_head = 0
-    q_len = 0
     ev_off = np.empty(MAX_STEP_EVENTS)
     ev_d = np.empty(MAX_STEP_EVENTS)
-    ext_i = 0
+    ist = np.zeros(N_IST, dtype=np.int64)
+    fst = np.zeros(N_FST)
+    ist[HIGH] = 1 if init_high else 0
+    fst[YT_NEXT] = y0  # true output at t_k^-, carried over from the end of the previous step
     n_ext = ext_t.shape[0]
     have_ext_u = ext_u.shape[0] > 0
     have_noise = noise.shape[0] > 0
     max_sw = sw_times.shape[0]
-    n_sw = 0
-    status = OK
-    state_high = init_high
     i_term = 0.0
     d_term = 0.0
     y_prev = 0.0
     r_prev = r0
     D = (m + f) * dt
     fdt = f * dt
+    prev_high = init_high
     for k in range(n_steps):
         tk = k * dt
-        g_before = ring[(k - m - 1) % L] if k - m - 1 >= 0 else 0.0
+        g_before = ring[pb]
         # 1. measurement at t_k^- (true output, noise, quantisation)
-        yt = y0 + Dff * (g_before + level)
-        for i in range(n):
-            yt += C[i] * x[i]
+        yt = fst[YT_NEXT]
         nk = noise[k] if have_noise else 0.0
         ym = yt + nk
         if quant > 0.0:
             ym = quant * math.floor(ym / quant + 0.5)
         rk = r0 + (r_step if k >= r_step_k else 0.0)
         # 2. controller
+        state_high = ist[HIGH] != 0
         if relay_on:
             if exact:
                 # analog comparator: a threshold already passed at t_k switches now
@@ -224,199 +412,65 @@ def run_loop(  # pragma: no cover - numba
                 i_term += dt / tt * (v_sat - v_unsat)
             y_prev = ym
             r_prev = rk
-        ring[k % L] = v_sat - u0
+        ring[pw] = v_sat - u0
         y_out[k] = ym
         ytrue_out[k] = yt
         u_out[k] = v_sat
-        if relay_on and k > 0:
-            # record a switch decided at a sample (sample mode, or an analog switch at exactly t_k)
-            prev_high = sw_state[0] > 0.5
-            if prev_high != state_high:
-                if n_sw < max_sw:
-                    sw_times[n_sw] = tk
-                n_sw += 1
-        sw_state[0] = 1.0 if state_high else 0.0
+        if relay_on and k > 0 and prev_high != state_high:
+            # a switch decided at a sample (sample mode, or an analog switch at exactly t_k)
+            if ist[N_SW] < max_sw:
+                sw_times[ist[N_SW]] = tk
+            ist[N_SW] += 1
+        prev_high = state_high
+        ist[HIGH] = 1 if state_high else 0
         if k == n_steps - 1:
             break
-        # 3. propagate to t_{k+1}
-        g_b = g_before
-        g_a = ring[(k - m) % L] if k - m >= 0 else 0.0
+        # 3. propagate to t_{k+1}: one matrix-vector product unless something happens inside
+        g_a = ring[pa]
+        pw = pw + 1 if pw + 1 < L else 0
+        pb = pb + 1 if pb + 1 < L else 0
+        pa = pa + 1 if pa + 1 < L else 0
         t_next = tk + dt
-        n_ev = 0
-        while q_len > 0 and q_t[q_head] < t_next:
-            if n_ev < MAX_STEP_EVENTS:
-                ev_off[n_ev] = max(q_t[q_head] - tk, 0.0)
-                ev_d[n_ev] = q_d[q_head]
-                n_ev += 1
-            else:
-                level += q_d[q_head]
-            q_head = (q_head + 1) % qcap
-            q_len -= 1
-        while ext_i < n_ext and ext_t[ext_i] + D < t_next:
-            if n_ev < MAX_STEP_EVENTS:
-                ev_off[n_ev] = max(ext_t[ext_i] + D - tk, 0.0)
-                ev_d[n_ev] = ext_d[ext_i]
-                n_ev += 1
-            ext_i += 1
-        # keep the step's events sorted (queue and external streams interleave)
-        for a in range(1, n_ev):
-            j = a
-            while j > 0 and ev_off[j - 1] > ev_off[j]:
-                to = ev_off[j]
-                ev_off[j] = ev_off[j - 1]
-                ev_off[j - 1] = to
-                td = ev_d[j]
-                ev_d[j] = ev_d[j - 1]
-                ev_d[j - 1] = td
-                j -= 1
-        if n_ev == 0:
+        nk1 = noise[k + 1] if have_noise else 0.0
+        level = fst[LEVEL]
+        slow = (ist[Q_LEN] > 0 and q_t[ist[Q_HEAD]] < t_next) or (
+            ist[EXT_I] < n_ext and ext_t[ist[EXT_I]] + D < t_next)
+        yn = y0
+        if not slow:
             for i in range(n):
-                s = G1[i] * (g_b + level) + G2[i] * (g_a + level)
+                s = G1[i] * (g_before + level) + G2[i] * (g_a + level)
                 for l in range(n):
                     s += Phi[i, l] * x[l]
                 xe[i] = s
-        else:
-            _state_at(A, B, norm_a, x, dt, fdt, g_b, g_a, level, ev_off, ev_d, n_ev, xe)
-        # analog comparator: switch at the exact crossing inside the step
-        if relay_on and exact:
-            n_here = 0
-            tau_lo = 0.0
-            pending_end = 0.0
-            nk1 = noise[k + 1] if have_noise else 0.0
-            while n_here < MAX_SWITCH_PER_STEP:
+            if Dff != 0.0:
+                yn += Dff * (g_a + level)
+            for i in range(n):
+                yn += C[i] * xe[i]
+            if relay_on and exact:
                 thr = rk + eps if state_high else rk - eps
-                sgn = 1.0 if state_high else -1.0  # crossing when sgn*(y - thr) > 0
-                y_end = y0 + Dff * _input_at(dt, fdt, g_b, g_a, level, ev_off, ev_d, n_ev) + nk1
-                for i in range(n):
-                    y_end += C[i] * xe[i]
-                g_hi = sgn * (y_end - thr)
-                if g_hi <= 0.0:
-                    break
-                # value at the lower bracket
-                _state_at(A, B, norm_a, x, tau_lo, fdt, g_b, g_a, level, ev_off, ev_d, n_ev, xe)
-                y_lo = y0 + Dff * _input_at(tau_lo, fdt, g_b, g_a, level, ev_off, ev_d, n_ev)
-                y_lo += nk + (nk1 - nk) * tau_lo / dt
-                for i in range(n):
-                    y_lo += C[i] * xe[i]
-                g_lo = sgn * (y_lo - thr)
-                a_t = tau_lo
-                b_t = dt
-                if g_lo >= 0.0:
-                    ts = tau_lo
-                else:
-                    fa = g_lo
-                    fb = g_hi
-                    side = 0
-                    ts = b_t
-                    for _ in range(100):
-                        ts = (a_t * fb - b_t * fa) / (fb - fa)
-                        if not (a_t < ts < b_t):
-                            ts = 0.5 * (a_t + b_t)
-                        _state_at(A, B, norm_a, x, ts, fdt, g_b, g_a, level, ev_off, ev_d, n_ev, xe)
-                        ym_t = y0 + Dff * _input_at(ts, fdt, g_b, g_a, level, ev_off, ev_d, n_ev)
-                        ym_t += nk + (nk1 - nk) * ts / dt
-                        for i in range(n):
-                            ym_t += C[i] * xe[i]
-                        fts = sgn * (ym_t - thr)
-                        if fts > 0.0:
-                            b_t = ts
-                            fb = fts
-                            if side == 1:
-                                fa *= 0.5
-                            side = 1
-                        else:
-                            a_t = ts
-                            fa = fts
-                            if side == -1:
-                                fb *= 0.5
-                            side = -1
-                        if b_t - a_t <= 1e-13 * dt or fts == 0.0:
-                            break
-                    ts = b_t
-                # switch at t_k + ts
-                old = high if state_high else low
-                state_high = not state_high
-                new = high if state_high else low
-                v_old = min(max(u0 + old + upid + uext, umin), umax)
-                v_new = min(max(u0 + new + upid + uext, umin), umax)
-                delta = v_new - v_old
-                if n_sw < max_sw:
-                    sw_times[n_sw] = tk + ts
-                n_sw += 1
-                n_here += 1
-                pending_end += delta
-                t_on = tk + ts + D
-                if t_on < t_next:
-                    # the switch reaches the plant within this step (short dead time)
-                    pos = n_ev
-                    if n_ev < MAX_STEP_EVENTS:
-                        while pos > 0 and ev_off[pos - 1] > t_on - tk:
-                            ev_off[pos] = ev_off[pos - 1]
-                            ev_d[pos] = ev_d[pos - 1]
-                            pos -= 1
-                        ev_off[pos] = t_on - tk
-                        ev_d[pos] = delta
-                        n_ev += 1
-                else:
-                    q_t[(q_head + q_len) % qcap] = t_on
-                    q_d[(q_head + q_len) % qcap] = delta
-                    q_len += 1
-                _state_at(A, B, norm_a, x, dt, fdt, g_b, g_a, level, ev_off, ev_d, n_ev, xe)
-                tau_lo = ts
-                # guard: the new threshold must be checked strictly after the switch
-                if tau_lo >= dt:
-                    break
-            if n_here >= MAX_SWITCH_PER_STEP:
-                status = CHATTER_CAP
-            if pending_end != 0.0:
-                # the pulse ends when the next grid sample (which carries the new state) arrives
-                q_t[(q_head + q_len) % qcap] = t_next + D
-                q_d[(q_head + q_len) % qcap] = -pending_end
-                q_len += 1
-            sw_state[0] = 1.0 if state_high else 0.0
-        for e in range(n_ev):
-            level += ev_d[e]
-        big = 0.0
-        for i in range(n):
-            x[i] = xe[i]
-            big = max(big, abs(xe[i]))
-        if big > 1e12 or not math.isfinite(big):
-            status = DIVERGED
+                sgn = 1.0 if state_high else -1.0
+                slow = sgn * (nk1 + yn - thr) > 0.0
+        if slow:
+            _event_step(A, B, C, Dff, Phi, G1, G2, dt, fdt, D, norm_a, x, xe, tk, g_before, g_a,
+                        relay_on, exact, high, low, eps, rk, upid, uext, umin, umax, u0, y0, nk, nk1,
+                        ext_t, ext_d, q_t, q_d, ev_off, ev_d, sw_times, ist, fst)
+            yn = fst[YT_NEXT]
+            prev_high = ist[HIGH] != 0
+        else:
+            for i in range(n):
+                x[i] = xe[i]
+            fst[YT_NEXT] = yn
+        diverged = not abs(yn) < 1e12  # also catches NaN
+        if (k & 1023) == 0 and not diverged:
+            # an unobservable mode can grow without showing in y: check the state now and then
+            for i in range(n):
+                if not abs(x[i]) < 1e12:
+                    diverged = True
+        if diverged:
+            ist[STATUS] = DIVERGED
             for kk in range(k + 1, n_steps):
                 y_out[kk] = np.nan
                 ytrue_out[kk] = np.nan
                 u_out[kk] = np.nan
             break
-    return status, n_sw
-
-
-@njit(cache=True, parallel=True)
-def run_batch(  # pragma: no cover - numba
-    A, B, C, Dff, Phi, G1, G2, m, f, dt, norm_a,
-    n_steps,
-    relay_on, exact, high, low, eps, init_high,
-    pid_on, kp, ki, kd, tf, bw, cw, tt,
-    umin, umax, u0, y0,
-    r0, r_step_k, r_step,
-    noise, quant,
-    y_out, ytrue_out, u_out, sw_times, status_out, nsw_out,
-):
-    """`run_loop` over a batch (leading axis = experiment), in parallel threads."""
-    n_exp = A.shape[0]
-    empty = np.zeros(0)
-    for j in prange(n_exp):
-        sw_state = np.zeros(1)
-        nz = noise[j] if noise.shape[1] > 0 else empty
-        st, ns = run_loop(
-            A[j], B[j], C[j], Dff[j], Phi[j], G1[j], G2[j], m[j], f[j], dt, norm_a[j],
-            n_steps,
-            relay_on, exact, high[j], low[j], eps[j], init_high,
-            pid_on, kp[j], ki[j], kd[j], tf[j], bw[j], cw[j], tt[j],
-            umin[j], umax[j], u0[j], y0[j],
-            r0[j], r_step_k, r_step,
-            empty, empty, empty,
-            nz, quant[j],
-            y_out[j], ytrue_out[j], u_out[j], sw_times[j], sw_state,
-        )
-        status_out[j] = st
-        nsw_out[j] = ns
+    return ist[STATUS], ist[N_SW]

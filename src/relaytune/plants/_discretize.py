@@ -19,10 +19,11 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import NDArray
 from scipy.linalg import expm
+from threadpoolctl import threadpool_limits
 
 from relaytune.plants.base import StateSpaceRealization
 
-__all__ = ["Discretization", "discretize", "split_delay"]
+__all__ = ["Discretization", "discretize", "discretize_batch", "split_delay"]
 
 
 @dataclass(frozen=True, slots=True)
@@ -92,3 +93,51 @@ def discretize(ss: StateSpaceRealization, dt: float) -> Discretization:
         dt=float(dt),
         norm_a=norm_a,
     )
+
+
+def discretize_batch(realizations: list[StateSpaceRealization],
+                     dts: NDArray[np.float64]) -> list[Discretization]:
+    """:func:`discretize` for many realisations of one state dimension in a few stacked `expm` calls.
+
+    `scipy.linalg.expm` works matrix by matrix on a stack, so every result equals the
+    single-plant call; only the Python overhead is shared.
+    """
+    if not realizations:
+        return []
+    n = realizations[0].A.shape[0]
+    if any(ss.A.shape[0] != n for ss in realizations):
+        raise ValueError("discretize_batch needs realisations of one state dimension")
+    N = len(realizations)
+    A = np.stack([ss.A for ss in realizations])
+    B = np.stack([ss.B for ss in realizations])
+    splits = [split_delay(ss.dead_time, float(dt)) for ss, dt in zip(realizations, dts, strict=True)]
+    f = np.array([sp[1] for sp in splits])
+
+    def stacked(tau: NDArray[np.float64]) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+        M = np.zeros((N, n + 1, n + 1))
+        M[:, :n, :n] = A * tau[:, None, None]
+        M[:, :n, n] = B * tau[:, None]
+        E = expm(M)
+        return E[:, :n, :n], E[:, :n, n]
+
+    dts = np.asarray(dts, dtype=float)
+    # tiny matrices: BLAS threads only spin against the simulation's own threads
+    with threadpool_limits(limits=1):
+        Phi, G_full = stacked(dts)
+        Ea, Gf = stacked((1.0 - f) * dts)
+        _, Gfd = stacked(f * dts)
+    out = []
+    for j, ss in enumerate(realizations):
+        m_j, f_j = splits[j]
+        if f_j == 0.0:
+            G1, G2 = np.zeros_like(ss.B), G_full[j]
+        else:
+            G1, G2 = Ea[j] @ Gfd[j], Gf[j]
+        out.append(Discretization(
+            A=np.ascontiguousarray(ss.A), B=np.ascontiguousarray(ss.B),
+            C=np.ascontiguousarray(ss.C), Dff=float(ss.Dff),
+            Phi=np.ascontiguousarray(Phi[j]), G1=np.ascontiguousarray(G1),
+            G2=np.ascontiguousarray(G2), m=m_j, f=f_j, dt=float(dts[j]),
+            norm_a=float(np.abs(ss.A).sum(axis=1).max()) if ss.A.size else 0.0,
+        ))
+    return out

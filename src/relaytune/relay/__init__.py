@@ -4,11 +4,13 @@
 :class:`Relay`                      ideal, hysteresis or biased relay
 :class:`PID`                        practical PID (online scheme, closed-loop tests)
 :func:`simulate_relay_experiment`   one exact relay experiment -> RelayExperiment
+:func:`simulate_relay_batch`        many experiments at once (equal to single runs)
 :func:`default_step`                default sample interval for a plant
 :func:`default_duration`            default record length for a plant
 ==================================  ==================================================
 """
 
+from relaytune.relay.batch import simulate_relay_batch
 from relaytune.relay.elements import SWITCHING_MODES, Relay
 from relaytune.relay.experiment import (
     ExperimentSettings,
@@ -27,5 +29,6 @@ __all__ = [
     "RelayExperiment",
     "default_duration",
     "default_step",
+    "simulate_relay_batch",
     "simulate_relay_experiment",
 ]

@@ -9,7 +9,7 @@ from typing import Any, Literal
 import numpy as np
 from numpy.typing import NDArray
 
-from relaytune import _kernel
+from relaytune import _kernel, _relay_kernel
 from relaytune._validation import (
     as_float,
     as_rng,
@@ -306,6 +306,63 @@ def simulate_relay_experiment(
     >>> bool(abs(a - (1 - np.exp(-1.0))) < 1e-3)
     True
     """
+    job = prepare_job(
+        plant, relay, pid=pid, dt=dt, duration=duration, noise_std=noise_std,
+        noise_correlation_time=noise_correlation_time, quantization=quantization,
+        load_disturbance=load_disturbance, setpoint=setpoint, setpoint_step=setpoint_step,
+        operating_point=operating_point, rng=rng, max_switches=max_switches,
+    )
+    disc = discretize(job.plant.state_space(), job.dt)
+    out = _run_single(disc, job.n_steps, job.relay, job.pid, job.u0, job.y0, job.setpoint,
+                      job.setpoint_step, job.load, job.noise(), job.quantization, job.max_switches)
+    y, y_true, u, sw, status, n_sw = out
+    return assemble_experiment(job, y, y_true, u, sw, status, n_sw)
+
+
+@dataclass(frozen=True, slots=True)
+class _Job:
+    """A validated experiment request (shared by single runs and batches)."""
+
+    plant: Plant
+    relay: Relay | None
+    pid: PID | None
+    dt: float
+    n_steps: int
+    noise_std: float
+    noise_tau: float
+    quantization: float
+    load: tuple[float, float] | None
+    setpoint: float
+    setpoint_step: tuple[float, float] | None
+    u0: float
+    y0: float
+    max_switches: int
+    seed: int | None
+    gen: np.random.Generator
+
+    def noise(self) -> NDArray[np.float64]:
+        """The measurement noise of this experiment (empty when noise-free)."""
+        return _noise(self.gen, self.n_steps, self.noise_std, self.noise_tau, self.dt)
+
+
+def prepare_job(
+    plant: Plant,
+    relay: Relay | None = None,
+    *,
+    pid: PID | None = None,
+    dt: float | None = None,
+    duration: float | None = None,
+    noise_std: float = 0.0,
+    noise_correlation_time: float = 0.0,
+    quantization: float = 0.0,
+    load_disturbance: tuple[float, float] | None = None,
+    setpoint: float = 0.0,
+    setpoint_step: tuple[float, float] | None = None,
+    operating_point: tuple[float, float] = (0.0, 0.0),
+    rng: None | int | np.random.Generator | np.random.SeedSequence = None,
+    max_switches: int | None = None,
+) -> _Job:
+    """Validate the arguments of :func:`simulate_relay_experiment` (private to the relay layer)."""
     if not isinstance(plant, Plant):
         raise InvalidParameterError(f"`plant` must be a relaytune Plant; got {type(plant).__name__}.")
     if relay is None and pid is None:
@@ -346,36 +403,51 @@ def simulate_relay_experiment(
         max_switches = min(n_steps, 1_000_000)
     max_switches = check_int("max_switches", max_switches, minimum=0)
     seed = int(rng) if isinstance(rng, (int, np.integer)) and not isinstance(rng, bool) else None
-    gen = as_rng(rng)
+    return _Job(plant=plant, relay=relay, pid=pid, dt=float(dt), n_steps=n_steps,
+                noise_std=noise_std, noise_tau=noise_tau, quantization=quantization, load=load,
+                setpoint=setpoint, setpoint_step=sp_step, u0=u0, y0=y0,
+                max_switches=max_switches, seed=seed, gen=as_rng(rng))
 
-    disc = discretize(plant.state_space(), dt)
-    noise = _noise(gen, n_steps, noise_std, noise_tau, dt)
-    out = _run_single(disc, n_steps, relay, pid, u0, y0, setpoint, sp_step, load, noise,
-                      quantization, max_switches)
-    y, y_true, u, sw, status, n_sw = out
+
+def assemble_experiment(job: _Job, y: NDArray[np.float64], y_true: NDArray[np.float64],
+                        u: NDArray[np.float64], sw: NDArray[np.float64], status: int, n_sw: int,
+                        *, t: NDArray[np.float64] | None = None,
+                        r: NDArray[np.float64] | None = None) -> RelayExperiment:
+    """Wrap kernel outputs in a RelayExperiment (`t`, `r` may be shared read-only arrays)."""
+    plant = job.plant
     if status == _kernel.DIVERGED:
         raise SimulationError(
             f"the loop diverged for `plant` {plant.spec}: no bounded oscillation exists "
             "(an unstable plant needs D/T1 < ln 2 for an ideal relay, or a stabilising PID)."
         )
-    t = np.arange(n_steps) * dt
-    r = np.full(n_steps, setpoint)
-    if sp_step is not None:
-        r[t >= sp_step[0] - 1e-12 * dt] += sp_step[1]
+    n_steps = job.n_steps
+    if t is None:
+        t = np.arange(n_steps) * job.dt
+    if r is None:
+        r = time_setpoint(t, job.setpoint, job.setpoint_step, job.dt)
     settings = ExperimentSettings(
-        dt=float(dt), duration=float(t[-1]), scheme="online" if pid is not None else "offline",
-        noise_std=noise_std, noise_correlation_time=noise_tau, quantization=quantization,
-        load_disturbance=load, setpoint=setpoint, setpoint_step=sp_step,
-        operating_point=(u0, y0), seed=seed,
+        dt=job.dt, duration=float(t[-1]), scheme="online" if job.pid is not None else "offline",
+        noise_std=job.noise_std, noise_correlation_time=job.noise_tau,
+        quantization=job.quantization, load_disturbance=job.load, setpoint=job.setpoint,
+        setpoint_step=job.setpoint_step, operating_point=(job.u0, job.y0), seed=job.seed,
     )
-    relay_rec = relay if relay is not None else Relay(amplitude=1e-300)
+    relay_rec = job.relay if job.relay is not None else Relay(amplitude=1e-300)
     extra = {"chatter_capped": status == _kernel.CHATTER_CAP} if status else {}
     for arr in (t, u, y, y_true, r, sw):
         arr.setflags(write=False)
     return RelayExperiment(
         t=t, u=u, y=y, y_true=y_true, r=r, switch_times=sw, plant=plant, relay=relay_rec,
-        pid=pid, settings=settings, switches_truncated=n_sw > max_switches, extra=extra,
+        pid=job.pid, settings=settings, switches_truncated=n_sw > job.max_switches, extra=extra,
     )
+
+
+def time_setpoint(t: NDArray[np.float64], setpoint: float,
+                  step: tuple[float, float] | None, dt: float) -> NDArray[np.float64]:
+    """The setpoint signal ``r(t)`` of an experiment."""
+    r = np.full(t.size, setpoint)
+    if step is not None:
+        r[t >= step[0] - 1e-12 * dt] += step[1]
+    return r
 
 
 def _run_single(
@@ -398,8 +470,17 @@ def _run_single(
     y_true = np.empty(n_steps)
     u = np.empty(n_steps)
     sw = np.empty(max_switches)
-    sw_state = np.zeros(1)
     empty = np.zeros(0)
+    if (relay is not None and pid is None and sp_step is None and load is None and ext_u is None
+            and disc.Dff == 0.0):
+        # the relay-only kernel: same numbers as run_loop, several times faster (batches use it too)
+        status, n_sw = _relay_kernel.run_relay(
+            disc.A, disc.B, disc.C, disc.Phi, disc.G1, disc.G2, disc.m, disc.f, disc.dt,
+            disc.norm_a, n_steps, relay.switching == "exact", relay.high, relay.low,
+            relay.hysteresis, setpoint - y0 >= 0.0, umin, umax, u0, y0, setpoint, noise,
+            quantization, y, y_true, u, sw,
+        )
+        return y, y_true, u, sw[: min(n_sw, max_switches)].copy(), int(status), int(n_sw)
     r_step_k = n_steps + 1
     r_step = 0.0
     if sp_step is not None:
@@ -420,6 +501,6 @@ def _run_single(
         umin, umax, u0, y0, setpoint, r_step_k, r_step,
         ext_u if ext_u is not None else empty, ext_t, ext_d,
         noise, quantization,
-        y, y_true, u, sw, sw_state,
+        y, y_true, u, sw,
     )
     return y, y_true, u, sw[: min(n_sw, max_switches)].copy(), int(status), int(n_sw)

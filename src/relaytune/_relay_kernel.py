@@ -1,0 +1,194 @@
+"""Fast kernel for the commonest experiment: a relay alone on a strictly proper plant.
+
+Same loop and same floating-point operations as `_kernel.run_loop` (steps with
+something inside them go through the very same `_kernel._event_step`), but
+every piece of state lives in local variables and the plant update has a
+scalar path for first-order plants, which is what makes batches of thousands
+of experiments cheap. `run_relay_batch` runs it over experiments in parallel
+threads; each experiment is computed exactly as a single run would be.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from numba import njit, prange
+
+from relaytune._kernel import (
+    DIVERGED,
+    EXT_I,
+    HIGH,
+    LEVEL,
+    MAX_STEP_EVENTS,
+    N_FST,
+    N_IST,
+    N_SW,
+    Q_HEAD,
+    Q_LEN,
+    STATUS,
+    YT_NEXT,
+    _event_step,
+    queue_capacity,
+)
+
+
+@njit(cache=True)
+def run_relay(  # pragma: no cover - numba
+    A, B, C, Phi, G1, G2, m, f, dt, norm_a, n_steps,
+    exact, high, low, eps, init_high, umin, umax, u0, y0, r0,
+    noise, quant, y_out, ytrue_out, u_out, sw_times,
+):
+    """Relay-only loop (no PID, no external input, no feed-through); returns (status, n_switches)."""
+    n = A.shape[0]
+    x = np.zeros(n)
+    xe = np.zeros(n)
+    # power-of-two ring: slot of v_j is j & mask, and for j < 0 that slot is one not yet
+    # written (size > m + 1), so v_j = 0 before the start needs no branch
+    size = 1
+    while size < m + 2:
+        size *= 2
+    mask = size - 1
+    ring = np.zeros(size)
+    qcap = queue_capacity(m)
+    q_t = np.empty(qcap)
+    q_d = np.empty(qcap)
+    ev_off = np.empty(MAX_STEP_EVENTS)
+    ev_d = np.empty(MAX_STEP_EVENTS)
+    ist = np.zeros(N_IST, dtype=np.int64)
+    fst = np.zeros(N_FST)
+    empty = np.zeros(0)
+    have_noise = noise.shape[0] > 0
+    max_sw = sw_times.shape[0]
+    D = (m + f) * dt
+    fdt = f * dt
+    scalar = n == 1
+    phi0 = Phi[0, 0]
+    g10 = G1[0]
+    g20 = G2[0]
+    c0 = C[0]
+    x0 = 0.0
+    state_high = init_high
+    prev_high = init_high
+    level = 0.0
+    yt_next = y0
+    next_ev = np.inf  # when the next queued relay edge reaches the plant
+    n_sw = 0
+    status = 0
+    thr_hi = r0 + eps
+    thr_lo = r0 - eps
+    nk1 = noise[0] if have_noise else 0.0
+    for k in range(n_steps):
+        g_before = ring[(k - m - 1) & mask]
+        yt = yt_next
+        nk = nk1
+        ym = yt + nk
+        if quant > 0.0:
+            ym = quant * math.floor(ym / quant + 0.5)
+        if exact:
+            ya = yt + nk
+            if state_high and ya > thr_hi:
+                state_high = False
+            elif (not state_high) and ya < thr_lo:
+                state_high = True
+        else:
+            e_k = r0 - ym
+            if state_high and e_k < -eps:
+                state_high = False
+            elif (not state_high) and e_k > eps:
+                state_high = True
+        rel = high if state_high else low
+        v_sat = min(max(u0 + rel, umin), umax)
+        ring[k & mask] = v_sat - u0
+        y_out[k] = ym
+        ytrue_out[k] = yt
+        u_out[k] = v_sat
+        if k > 0 and prev_high != state_high:
+            if n_sw < max_sw:
+                sw_times[n_sw] = k * dt
+            n_sw += 1
+        prev_high = state_high
+        if k == n_steps - 1:
+            break
+        g_a = ring[(k - m) & mask]
+        tk = k * dt
+        t_next = tk + dt
+        nk1 = noise[k + 1] if have_noise else 0.0
+        slow = next_ev < t_next
+        if scalar:
+            xn = g10 * (g_before + level) + g20 * (g_a + level)
+            xn += phi0 * x0
+            yn = y0 + c0 * xn
+        else:
+            for i in range(n):
+                s = G1[i] * (g_before + level) + G2[i] * (g_a + level)
+                for l in range(n):
+                    s += Phi[i, l] * x[l]
+                xe[i] = s
+            yn = y0
+            for i in range(n):
+                yn += C[i] * xe[i]
+            xn = 0.0
+        if exact and not slow:
+            if state_high:
+                slow = nk1 + yn - thr_hi > 0.0
+            else:
+                slow = -(nk1 + yn - thr_lo) > 0.0
+        if slow:
+            if scalar:
+                x[0] = x0
+            ist[HIGH] = 1 if state_high else 0
+            ist[N_SW] = n_sw
+            ist[EXT_I] = 0
+            fst[LEVEL] = level
+            _event_step(A, B, C, 0.0, Phi, G1, G2, dt, fdt, D, norm_a, x, xe, tk, g_before, g_a,
+                        True, exact, high, low, eps, r0, 0.0, 0.0, umin, umax, u0, y0, nk, nk1,
+                        empty, empty, q_t, q_d, ev_off, ev_d, sw_times, ist, fst)
+            state_high = ist[HIGH] != 0
+            prev_high = state_high
+            n_sw = ist[N_SW]
+            level = fst[LEVEL]
+            yn = fst[YT_NEXT]
+            next_ev = q_t[ist[Q_HEAD]] if ist[Q_LEN] > 0 else np.inf
+            if ist[STATUS] != 0:
+                status = ist[STATUS]
+            x0 = x[0]
+        elif scalar:
+            x0 = xn
+        else:
+            for i in range(n):
+                x[i] = xe[i]
+        yt_next = yn
+        if (k & 255) != 0 and not slow:
+            continue
+        # divergence check now and then (an unstable loop grows over many steps)
+        diverged = not abs(yn) < 1e12
+        if not scalar:
+            for i in range(n):
+                if not abs(x[i]) < 1e12:
+                    diverged = True
+        if diverged:
+            status = DIVERGED
+            for kk in range(k + 1, n_steps):
+                y_out[kk] = np.nan
+                ytrue_out[kk] = np.nan
+                u_out[kk] = np.nan
+            break
+    return status, n_sw
+
+
+@njit(cache=True, parallel=True)
+def run_relay_batch(  # pragma: no cover - numba
+    A, B, C, Phi, G1, G2, m, f, dt, norm_a, n_steps,
+    exact, high, low, eps, init_high, umin, umax, u0, y0, r0,
+    noise, quant, y_out, ytrue_out, u_out, sw_times, status_out, nsw_out,
+):
+    """`run_relay` over a batch (leading axis = experiment) in parallel threads."""
+    for j in prange(A.shape[0]):
+        nz = noise[j] if noise.shape[1] > 0 else noise[j, :0]
+        st, ns = run_relay(A[j], B[j], C[j], Phi[j], G1[j], G2[j], m[j], f[j], dt[j], norm_a[j],
+                           n_steps, exact, high[j], low[j], eps[j], init_high[j], umin[j],
+                           umax[j], u0[j], y0[j], r0[j], nz, quant[j], y_out[j], ytrue_out[j],
+                           u_out[j], sw_times[j])
+        status_out[j] = st
+        nsw_out[j] = ns

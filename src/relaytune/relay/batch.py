@@ -1,0 +1,234 @@
+"""Many relay experiments in one call (datasets, sweeps, Monte-Carlo noise studies)."""
+
+from __future__ import annotations
+
+from collections.abc import Callable, Sequence
+from typing import Any
+
+import numpy as np
+from numpy.typing import NDArray
+
+from relaytune import _relay_kernel
+from relaytune._validation import check_int
+from relaytune.exceptions import InvalidParameterError
+from relaytune.plants import Plant
+from relaytune.plants._discretize import discretize_batch
+from relaytune.relay.elements import Relay
+from relaytune.relay.experiment import (
+    RelayExperiment,
+    _Job,
+    _limits,
+    _run_single,
+    assemble_experiment,
+    prepare_job,
+    time_setpoint,
+)
+
+__all__ = ["simulate_relay_batch"]
+
+#: bytes of kernel output (y, y_true, u) held at once per chunk when results are reduced
+CHUNK_BYTES = 256 * 2**20
+
+
+def _per_experiment(name: str, value: Any, n: int) -> list[Any]:
+    """Broadcast a scalar (or None) to `n` experiments, or check a sequence's length."""
+    if value is None or isinstance(value, (int, float, np.integer, np.floating, Relay)):
+        return [value] * n
+    values = list(value)
+    if len(values) != n:
+        raise InvalidParameterError(
+            f"`{name}` must be one value or one per plant ({n}); got {len(values)} values."
+        )
+    return values
+
+
+def _seeds(rng: Any, n: int) -> list[Any]:
+    if isinstance(rng, np.random.Generator):
+        # a Generator cannot be split reproducibly by callers; derive child seeds from it
+        return list(np.random.SeedSequence(int(rng.integers(2**63))).spawn(n))
+    if isinstance(rng, np.random.SeedSequence):
+        return list(rng.spawn(n))
+    return list(np.random.SeedSequence(rng).spawn(n))
+
+
+def simulate_relay_batch(
+    plants: Sequence[Plant],
+    relays: Relay | Sequence[Relay] | None = None,
+    *,
+    dt: float | Sequence[float] | None = None,
+    duration: float | Sequence[float] | None = None,
+    noise_std: float | Sequence[float] = 0.0,
+    noise_correlation_time: float = 0.0,
+    quantization: float | Sequence[float] = 0.0,
+    setpoint: float = 0.0,
+    rng: None | int | np.random.Generator | np.random.SeedSequence = None,
+    reduce: Callable[[RelayExperiment], Any] | None = None,
+    max_switches: int | None = None,
+    progress: Callable[[int], Any] | None = None,
+) -> list[Any]:
+    """Simulate many offline relay experiments; equal to one-by-one runs, much faster.
+
+    Experiment ``i`` is exactly ``simulate_relay_experiment(plants[i], relays[i],
+    dt=dt[i], duration=duration[i], noise_std=noise_std[i], ..., rng=seeds[i])``
+    where ``seeds = SeedSequence(rng).spawn(len(plants))``. Experiments of one
+    state dimension and length are advanced side by side in a vectorised,
+    multi-threaded kernel (numba threads; set ``NUMBA_NUM_THREADS`` to limit them).
+
+    Parameters
+    ----------
+    plants : sequence of Plant
+        Any plants; those sharing a state dimension and record length are grouped.
+    relays : Relay or sequence of Relay, optional
+        One relay for all, or one per plant (default: ideal, height 1).
+    dt, duration : float or sequence, optional
+        Sample interval and record length in seconds (default: per plant, as in
+        :func:`simulate_relay_experiment`).
+    noise_std, quantization : float or sequence
+        Measurement noise std and sensor quantisation step (output units).
+    noise_correlation_time : float
+        0 for white noise, else the correlation time of coloured noise (s).
+    setpoint : float
+        Setpoint (output units).
+    rng : None, int, SeedSequence or Generator
+        Root of the per-experiment seeds.
+    reduce : callable, optional
+        Applied to each experiment as soon as it is simulated; its results are
+        returned instead of the experiments, and the signals are released
+        (memory stays bounded for large batches).
+    max_switches : int, optional
+        Switching instants stored per experiment.
+    progress : callable, optional
+        Called with the number of experiments just finished (e.g. ``tqdm.update``).
+
+    Returns
+    -------
+    list
+        One :class:`RelayExperiment` (or `reduce` result) per plant, in order.
+
+    Examples
+    --------
+    >>> from relaytune.plants import FOPDT
+    >>> from relaytune.relay import Relay, simulate_relay_batch
+    >>> plants = [FOPDT(1.0, t1, 1.0) for t1 in (0.5, 2.0, 8.0)]
+    >>> periods = simulate_relay_batch(plants, Relay(), dt=0.01, duration=60.0,
+    ...                                reduce=lambda e: e.switch_times[-1] - e.switch_times[-3])
+    >>> [round(p, 3) for p in periods]   # exact: 2 T1 ln(2 e^{D/T1} - 1)
+    [2.406, 3.271, 3.96]
+    """
+    plants = list(plants)
+    n = len(plants)
+    if n == 0:
+        return []
+    relay_list = _per_experiment("relays", relays, n)
+    dts = _per_experiment("dt", dt, n)
+    durs = _per_experiment("duration", duration, n)
+    noises = _per_experiment("noise_std", noise_std, n)
+    quants = _per_experiment("quantization", quantization, n)
+    if max_switches is not None:
+        max_switches = check_int("max_switches", max_switches, minimum=0)
+    seeds = _seeds(rng, n)
+    jobs = [
+        prepare_job(plants[i], relay_list[i] if relay_list[i] is not None else Relay(),
+                    dt=dts[i], duration=durs[i], noise_std=noises[i],
+                    noise_correlation_time=noise_correlation_time, quantization=quants[i],
+                    setpoint=setpoint, rng=seeds[i], max_switches=max_switches)
+        for i in range(n)
+    ]
+    results: list[Any] = [None] * n
+    groups: dict[tuple[int, int, bool], list[int]] = {}
+    for i, job in enumerate(jobs):
+        ss = job.plant.state_space()
+        lanes_ok = ss.Dff == 0.0 and job.relay is not None and job.relay.switching in ("exact", "sample")
+        key = (ss.A.shape[0], job.n_steps, job.relay.switching == "exact") if lanes_ok else (-1, i, False)
+        groups.setdefault(key, []).append(i)
+    for key, idx in groups.items():
+        if key[0] < 0:
+            for i in idx:
+                results[i] = _finish(_single(jobs[i]), reduce)
+                if progress is not None:
+                    progress(1)
+            continue
+        n_steps = key[1]
+        per_chunk = max(8, CHUNK_BYTES // (24 * n_steps)) if reduce else len(idx)
+        for c0 in range(0, len(idx), per_chunk):
+            chunk = idx[c0: c0 + per_chunk]
+            exps = _run_group([jobs[i] for i in chunk], exact=key[2])
+            for i, e in zip(chunk, exps, strict=True):
+                results[i] = _finish(e, reduce)
+            if progress is not None:
+                progress(len(chunk))
+    return results
+
+
+def _finish(exp: RelayExperiment, reduce: Callable[[RelayExperiment], Any] | None) -> Any:
+    return exp if reduce is None else reduce(exp)
+
+
+def _single(job: _Job) -> RelayExperiment:
+    from relaytune.plants._discretize import discretize
+
+    disc = discretize(job.plant.state_space(), job.dt)
+    out = _run_single(disc, job.n_steps, job.relay, None, job.u0, job.y0, job.setpoint, None,
+                      None, job.noise(), job.quantization, job.max_switches)
+    return assemble_experiment(job, *out)
+
+
+def _run_group(jobs: list[_Job], *, exact: bool) -> list[RelayExperiment]:
+    """Run experiments of one state dimension and length in the parallel relay kernel."""
+    N = len(jobs)
+    n_steps = jobs[0].n_steps
+    dts = np.array([j.dt for j in jobs])
+    discs = discretize_batch([j.plant.state_space() for j in jobs], dts)
+    A = np.stack([d.A for d in discs])
+    B = np.stack([d.B for d in discs])
+    C = np.stack([d.C for d in discs])
+    Phi = np.stack([d.Phi for d in discs])
+    G1 = np.stack([d.G1 for d in discs])
+    G2 = np.stack([d.G2 for d in discs])
+    m = np.array([d.m for d in discs], dtype=np.int64)
+    f = np.array([d.f for d in discs])
+    norm_a = np.array([d.norm_a for d in discs])
+    relays = [j.relay for j in jobs]
+    assert all(r is not None for r in relays)
+    high = np.array([r.high for r in relays])  # type: ignore[union-attr]
+    low = np.array([r.low for r in relays])  # type: ignore[union-attr]
+    eps = np.array([r.hysteresis for r in relays])  # type: ignore[union-attr]
+    lims = np.array([_limits(r, None) for r in relays])
+    u0 = np.array([j.u0 for j in jobs])
+    y0 = np.array([j.y0 for j in jobs])
+    r0 = np.array([j.setpoint for j in jobs])
+    init_high = r0 - y0 >= 0.0
+    quant = np.array([j.quantization for j in jobs])
+    noises = [j.noise() for j in jobs]
+    if any(z.size for z in noises):
+        noise = np.zeros((N, n_steps))
+        for i, z in enumerate(noises):
+            if z.size:
+                noise[i] = z
+    else:
+        noise = np.zeros((N, 0))
+    max_sw = max(j.max_switches for j in jobs)
+    y = np.empty((N, n_steps))
+    y_true = np.empty((N, n_steps))
+    u = np.empty((N, n_steps))
+    sw = np.empty((N, max_sw))
+    status = np.zeros(N, dtype=np.int64)
+    nsw = np.zeros(N, dtype=np.int64)
+    _relay_kernel.run_relay_batch(
+        A, B, C, Phi, G1, G2, m, f, dts, norm_a, n_steps, exact, high, low, eps, init_high,
+        lims[:, 0].copy(), lims[:, 1].copy(), u0, y0, r0, noise, quant, y, y_true, u, sw,
+        status, nsw)
+    shared_t: dict[float, NDArray[np.float64]] = {}
+    shared_r: dict[tuple[float, float], NDArray[np.float64]] = {}
+    out = []
+    for i, job in enumerate(jobs):
+        t = shared_t.get(job.dt)
+        if t is None:
+            t = shared_t[job.dt] = np.arange(n_steps) * job.dt
+        r = shared_r.get((job.dt, job.setpoint))
+        if r is None:
+            r = shared_r[(job.dt, job.setpoint)] = time_setpoint(t, job.setpoint, None, job.dt)
+        k = min(int(nsw[i]), job.max_switches)
+        out.append(assemble_experiment(job, y[i], y_true[i], u[i], sw[i, :k].copy(),
+                                       int(status[i]), int(nsw[i]), t=t, r=r))
+    return out
