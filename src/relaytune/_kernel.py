@@ -191,7 +191,7 @@ def _event_step(  # pragma: no cover - numba
         ext_i += 1
     ist[EXT_I] = ext_i
     # keep the step's events sorted (queue and external streams interleave)
-    for a in range(1, n_ev if n_ev > 1 else 1):
+    for a in range(1, max(1, n_ev)):
         j = a
         while j > 0 and ev_off[j - 1] > ev_off[j]:
             to = ev_off[j]
