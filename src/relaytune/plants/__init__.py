@@ -13,6 +13,7 @@
 :func:`parse_plant_spec`   build a plant from ``'fopdt:K=1,T1=10,D=1'``
 :func:`plant_from_control` from a python-control ``TransferFunction``
 :func:`simulate_response`  exact open-loop response to a piecewise-constant input
+:func:`step_response`      step response on a default horizon
 =========================  ======================================================
 """
 
@@ -22,6 +23,7 @@ from relaytune.plants.fopdt import FOPDT, UnstableFOPDT
 from relaytune.plants.integrating import IFOPDT, IPDT
 from relaytune.plants.lags import LagCascade, ReferenceCircuit
 from relaytune.plants.rational import TransferFunctionPlant
+from relaytune.plants.response import simulate_response, step_response
 from relaytune.plants.sopdt import SOPDT, HigherOrderPDT
 from relaytune.plants.spec import SPEC_KINDS, parse_plant_spec
 
@@ -40,4 +42,6 @@ __all__ = [
     "UnstableFOPDT",
     "parse_plant_spec",
     "plant_from_control",
+    "simulate_response",
+    "step_response",
 ]

@@ -132,7 +132,22 @@ def parse_plant_spec(text: str) -> Plant:
             f"a {kind} plant needs {', '.join('`' + m + '`' for m in missing)}; got {text!r}."
         )
     parsed = {k: _parse_value(k, v, keys[k], text) for k, v in values.items()}
-    return _BUILDERS[kind](parsed)
+    try:
+        return _BUILDERS[kind](parsed)
+    except InvalidParameterError as exc:
+        # the constructors speak of `time_constant`; the user wrote `T1`
+        msg = str(exc)
+        for arg, key in _ARG_KEYS.items():
+            msg = msg.replace(f"`{arg}", f"`{key}")
+        raise InvalidParameterError(f"{msg} (in `plant` spec {text!r})") from None
+
+
+#: constructor argument -> spec key, for error messages
+_ARG_KEYS = {
+    "time_constant2": "T2", "time_constants": "T", "time_constant": "T1", "dead_time": "D",
+    "gain": "K", "zero_time": "T0", "order": "n", "resistances": "R", "capacitances": "C",
+    "num": "num", "den": "den",
+}
 
 
 def _parse_value(key: str, value: str, family: str, text: str) -> object:

@@ -1,0 +1,142 @@
+"""Experiment options: noise, quantisation, PID (online scheme), load steps, seeds, bad input."""
+
+from __future__ import annotations
+
+import control
+import numpy as np
+import pytest
+
+from relaytune import _kernel
+from relaytune.exceptions import InvalidParameterError, SimulationError
+from relaytune.plants import FOPDT, SOPDT, ReferenceCircuit, UnstableFOPDT
+from relaytune.plants._discretize import discretize
+from relaytune.relay import PID, Relay, simulate_relay_batch, simulate_relay_experiment
+from relaytune.relay.experiment import _run_single
+
+
+def test_same_seed_same_experiment_and_noise_statistics():
+    plant = FOPDT(1.0, 2.0, 1.0)
+    a = simulate_relay_experiment(plant, Relay(hysteresis=0.1), noise_std=0.02, rng=5, duration=60)
+    b = simulate_relay_experiment(plant, Relay(hysteresis=0.1), noise_std=0.02, rng=5, duration=60)
+    c = simulate_relay_experiment(plant, Relay(hysteresis=0.1), noise_std=0.02, rng=6, duration=60)
+    np.testing.assert_array_equal(a.y, b.y)
+    assert not np.array_equal(a.y, c.y)
+    resid = a.y - a.y_true
+    assert resid.std() == pytest.approx(0.02, rel=0.02)
+    assert a.settings.seed == 5
+
+
+def test_coloured_noise_has_the_requested_correlation():
+    exp = simulate_relay_experiment(FOPDT(1.0, 2.0, 1.0), Relay(), dt=0.01, duration=400,
+                                    noise_std=0.05, noise_correlation_time=0.1, rng=1)
+    w = exp.y - exp.y_true
+    lag1 = np.corrcoef(w[:-1], w[1:])[0, 1]
+    assert lag1 == pytest.approx(np.exp(-0.01 / 0.1), abs=0.01)
+    assert w.std() == pytest.approx(0.05, rel=0.05)
+
+
+def test_quantised_sensor():
+    exp = simulate_relay_experiment(FOPDT(1.0, 2.0, 1.0), Relay(), quantization=0.01, duration=30)
+    np.testing.assert_allclose(exp.y / 0.01, np.round(exp.y / 0.01), atol=1e-9)
+    assert np.abs(exp.y - exp.y_true).max() <= 0.005 + 1e-12
+
+
+def test_pid_closed_loop_matches_python_control_for_small_steps():
+    # relay=None with a PI controller: a plain closed loop; delay-free so python-control is exact
+    plant = SOPDT(1.0, 2.0, 0.0, 0.5)
+    pid = PID(kp=2.0, ki=1.0, kd=0.0)
+    exp = simulate_relay_experiment(plant, None, pid=pid, dt=0.001, duration=15.0,
+                                    setpoint_step=(0.0, 1.0))
+    loop = control.feedback(control.tf([2.0, 1.0], [1.0, 0.0]) * control.tf([1.0], [1.0, 2.5, 1.0]))
+    _, y_ref = control.forced_response(loop, exp.t, np.ones_like(exp.t))
+    # a digital PI (rectangular integration, one-sample measurement) differs by O(dt)
+    np.testing.assert_allclose(exp.y_true, y_ref, atol=3e-3)
+
+
+def test_load_step_offset_of_p_control():
+    # P control of K/(T s+1): a load step d on the input leaves y = K d/(1 + K kp)
+    plant = FOPDT(2.0, 1.0, 0.0)
+    exp = simulate_relay_experiment(plant, None, pid=PID(kp=1.5, ki=0.0, kd=0.0), dt=0.001,
+                                    duration=20.0, load_disturbance=(5.0, 0.4))
+    assert exp.y_true[-1] == pytest.approx(2.0 * 0.4 / (1 + 2.0 * 1.5), rel=1e-6)
+    assert abs(exp.y_true[exp.t < 5.0]).max() < 1e-12
+
+
+def test_online_scheme_oscillates_faster_with_parallel_pid():
+    # the PID adds phase lead: the online limit cycle is at a higher frequency than offline
+    plant = FOPDT(1.0, 3.0, 1.0)
+    off = simulate_relay_experiment(plant, Relay(), duration=80)
+    on = simulate_relay_experiment(plant, Relay(), pid=PID(kp=0.5, ki=0.1, kd=0.3), duration=80)
+    p_off = np.diff(off.switch_times[-9:]).mean() * 2
+    p_on = np.diff(on.switch_times[-9:]).mean() * 2
+    assert on.settings.scheme == "online"
+    assert p_on < p_off
+
+
+@pytest.mark.parametrize("plant", [FOPDT(1.0, 0.7, 0.3), SOPDT(2.0, 1.0, 0.4, 0.3), ReferenceCircuit()])
+@pytest.mark.parametrize("relay", [Relay(), Relay(amplitude=2.0, hysteresis=0.05, bias=0.4),
+                                   Relay(switching="sample", hysteresis=0.02)])
+def test_relay_kernel_agrees_with_general_loop(plant, relay, rng):
+    # two implementations: the relay-only kernel and the general loop (PID/load capable)
+    dt, n = 0.002, 8000
+    disc = discretize(plant.state_space(), dt)
+    noise = rng.normal(0.0, 0.01, n)
+    fast = _run_single(disc, n, relay, None, 0.0, 0.0, 0.0, None, None, noise, 0.0, 4000)
+    y, yt, u, sw = np.empty(n), np.empty(n), np.empty(n), np.empty(4000)
+    status, n_sw = _kernel.run_loop(
+        disc.A, disc.B, disc.C, disc.Dff, disc.Phi, disc.G1, disc.G2, disc.m, disc.f, dt,
+        disc.norm_a, n, True, relay.switching == "exact", relay.high, relay.low, relay.hysteresis,
+        True, False, 0.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0, -np.inf, np.inf, 0.0, 0.0, 0.0, n + 1, 0.0,
+        np.zeros(0), np.zeros(0), np.zeros(0), noise, 0.0, y, yt, u, sw)
+    assert status == 0
+    np.testing.assert_array_equal(fast[3], sw[:n_sw])
+    np.testing.assert_array_equal(fast[0], y)
+
+
+def test_batch_equals_single_runs():
+    rng = np.random.default_rng(3)
+    plants = [FOPDT(1.0, rng.uniform(0.2, 5), rng.uniform(0.1, 1)) for _ in range(5)]
+    plants += [SOPDT(1.0, rng.uniform(0.2, 3), rng.uniform(0.1, 1), 0.3) for _ in range(4)]
+    relays = [Relay(amplitude=rng.uniform(1, 3), hysteresis=rng.choice([0.0, 0.05]),
+                    bias=rng.choice([0.0, 0.2])) for _ in plants]
+    batch = simulate_relay_batch(plants, relays, dt=0.004, duration=40.0, noise_std=0.01, rng=42)
+    seeds = np.random.SeedSequence(42).spawn(len(plants))
+    for plant, relay, seed, got in zip(plants, relays, seeds, batch, strict=True):
+        one = simulate_relay_experiment(plant, relay, dt=0.004, duration=40.0, noise_std=0.01, rng=seed)
+        np.testing.assert_array_equal(got.y, one.y)
+        np.testing.assert_array_equal(got.u, one.u)
+        np.testing.assert_array_equal(got.switch_times, one.switch_times)
+
+
+def test_batch_reduce_and_progress():
+    plants = [FOPDT(1.0, t1, 1.0) for t1 in (0.5, 1.0, 2.0)]
+    seen = []
+    out = simulate_relay_batch(plants, dt=0.01, duration=30, reduce=lambda e: e.plant.spec,
+                               progress=seen.append)
+    assert out == [p.spec for p in plants]
+    assert sum(seen) == 3
+
+
+@pytest.mark.parametrize(
+    ("kwargs", "needle"),
+    [
+        ({"dt": -0.1}, "dt"),
+        ({"dt": 0.0}, "dt"),
+        ({"duration": float("nan")}, "duration"),
+        ({"noise_std": -1.0}, "noise_std"),
+        ({"load_disturbance": (1.0,)}, "load_disturbance"),
+        ({"dt": 1.0, "duration": 1.0}, "duration"),
+        ({"operating_point": 3.0}, "operating_point"),
+    ],
+)
+def test_bad_arguments(kwargs, needle):
+    with pytest.raises(InvalidParameterError, match=needle):
+        simulate_relay_experiment(FOPDT(1.0, 1.0, 1.0), Relay(), **kwargs)
+
+
+def test_bad_batch_lengths_and_divergence():
+    with pytest.raises(InvalidParameterError, match="dt"):
+        simulate_relay_batch([FOPDT(1, 1, 1)] * 2, dt=[0.1, 0.1, 0.1])
+    # an unstable FOPDT with D/T1 > ln 2 has no limit cycle under an ideal relay
+    with pytest.raises(SimulationError, match="diverged"):
+        simulate_relay_experiment(UnstableFOPDT(1.0, 1.0, 1.0), Relay(), dt=0.01, duration=200.0)
