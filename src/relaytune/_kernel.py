@@ -42,20 +42,31 @@ MAX_STEP_EVENTS = 64
 
 
 @njit(cache=True, fastmath=False)
-def _propagate(A, B, norm_a, x, u, tau, out):  # pragma: no cover - numba
-    """``out = e^{A tau} x + Gamma(tau) u`` by sub-stepped Taylor series of [A B; 0 0]."""
+def _propagate(A, B, norm_a, x, u, tau, out, work):  # pragma: no cover - numba
+    """``out = e^{A tau} x + Gamma(tau) u`` by sub-stepped Taylor series of [A B; 0 0].
+
+    `work` is a (3, n) scratch array (no allocation in the event path). A first-order
+    plant takes its closed form instead.
+    """
     n = x.shape[0]
     if tau <= 0.0:
         for i in range(n):
             out[i] = x[i]
         return
+    if n == 1:
+        at = A[0, 0] * tau
+        if at != 0.0:
+            out[0] = x[0] * math.exp(at) + B[0] * u * (math.expm1(at) / A[0, 0])
+        else:
+            out[0] = x[0] + B[0] * u * tau
+        return
     nsub = 1
     if norm_a * tau > 0.5:
         nsub = int(math.ceil(norm_a * tau / 0.5))
     h = tau / nsub
-    cur = np.empty(n)
-    term = np.empty(n)
-    nxt = np.empty(n)
+    cur = work[0]
+    term = work[1]
+    nxt = work[2]
     for i in range(n):
         cur[i] = x[i]
     for _ in range(nsub):
@@ -88,14 +99,14 @@ def _propagate(A, B, norm_a, x, u, tau, out):  # pragma: no cover - numba
 
 
 @njit(cache=True)
-def _state_at(A, B, norm_a, x0, tau, fdt, g_before, g_after, level, ev_off, ev_d, n_ev, out):  # pragma: no cover
+def _state_at(A, B, norm_a, x0, tau, fdt, g_before, g_after, level, ev_off, ev_d, n_ev, out, work):  # pragma: no cover
     """State at ``t_k + tau`` from ``x0`` at ``t_k``: chain the piecewise-constant input.
 
     Input on the step: grid value ``g_before`` until ``fdt`` then ``g_after``, plus the
     running event ``level``, plus the step's events (offsets ``ev_off`` sorted, jumps ``ev_d``).
     """
     n = x0.shape[0]
-    cur = np.empty(n)
+    cur = work[3]
     for i in range(n):
         cur[i] = x0[i]
     t0 = 0.0
@@ -111,7 +122,7 @@ def _state_at(A, B, norm_a, x0, tau, fdt, g_before, g_after, level, ev_off, ev_d
             nb = ev_off[e]
         u = (g_after if grid_switched else g_before) + lev
         if nb > t0:
-            _propagate(A, B, norm_a, cur, u, nb - t0, out)
+            _propagate(A, B, norm_a, cur, u, nb - t0, out, work)
             for i in range(n):
                 cur[i] = out[i]
         t0 = nb
@@ -151,11 +162,33 @@ def queue_capacity(m):  # pragma: no cover - numba
 
 
 @njit(cache=True)
+def phi_band(Phi):  # pragma: no cover - numba
+    """Column range of the non-zeros of each row of `Phi`.
+
+    Cascades (the reference circuit, lag chains) give a triangular `Phi`; skipping
+    its exact zeros halves the work of a step and changes no result.
+    """
+    n = Phi.shape[0]
+    lo = np.zeros(n, dtype=np.int64)
+    hi = np.zeros(n, dtype=np.int64)
+    for i in range(n):
+        first = n
+        last = -1
+        for l in range(n):
+            if Phi[i, l] != 0.0:
+                first = min(first, l)
+                last = l
+        lo[i] = first if last >= 0 else 0
+        hi[i] = last + 1 if last >= 0 else 0
+    return lo, hi
+
+
+@njit(cache=True)
 def _event_step(  # pragma: no cover - numba
     A, B, C, Dff, Phi, G1, G2, dt, fdt, D, norm_a,
     x, xe, tk, g_b, g_a,
     relay_on, exact, high, low, eps, rk, upid, uext, umin, umax, u0, y0, nk, nk1,
-    ext_t, ext_d, q_t, q_d, ev_off, ev_d, sw_times, ist, fst,
+    ext_t, ext_d, q_t, q_d, ev_off, ev_d, sw_times, ist, fst, work,
 ):
     """Advance one step that has input events or a relay crossing inside it.
 
@@ -208,7 +241,7 @@ def _event_step(  # pragma: no cover - numba
                 s += Phi[i, l] * x[l]
             xe[i] = s
     else:
-        _state_at(A, B, norm_a, x, dt, fdt, g_b, g_a, level, ev_off, ev_d, n_ev, xe)
+        _state_at(A, B, norm_a, x, dt, fdt, g_b, g_a, level, ev_off, ev_d, n_ev, xe, work)
     state_high = ist[HIGH] != 0
     n_sw = ist[N_SW]
     # analog comparator: switch at the exact crossing inside the step
@@ -228,7 +261,7 @@ def _event_step(  # pragma: no cover - numba
             if g_hi <= 0.0:
                 break
             # value at the lower bracket
-            _state_at(A, B, norm_a, x, tau_lo, fdt, g_b, g_a, level, ev_off, ev_d, n_ev, xe)
+            _state_at(A, B, norm_a, x, tau_lo, fdt, g_b, g_a, level, ev_off, ev_d, n_ev, xe, work)
             y_lo = y0 + Dff * _input_at(tau_lo, fdt, g_b, g_a, level, ev_off, ev_d, n_ev)
             y_lo += nk + (nk1 - nk) * tau_lo / dt
             for i in range(n):
@@ -248,7 +281,7 @@ def _event_step(  # pragma: no cover - numba
                     ts = (a_t * fb - b_t * fa) / (fb - fa)
                     if not (a_t < ts < b_t):
                         ts = 0.5 * (a_t + b_t)
-                    _state_at(A, B, norm_a, x, ts, fdt, g_b, g_a, level, ev_off, ev_d, n_ev, xe)
+                    _state_at(A, B, norm_a, x, ts, fdt, g_b, g_a, level, ev_off, ev_d, n_ev, xe, work)
                     ym_t = y0 + Dff * _input_at(ts, fdt, g_b, g_a, level, ev_off, ev_d, n_ev)
                     ym_t += nk + (nk1 - nk) * ts / dt
                     for i in range(n):
@@ -297,7 +330,7 @@ def _event_step(  # pragma: no cover - numba
                 q_t[(q_head + q_len) % qcap] = t_on
                 q_d[(q_head + q_len) % qcap] = delta
                 q_len += 1
-            _state_at(A, B, norm_a, x, dt, fdt, g_b, g_a, level, ev_off, ev_d, n_ev, xe)
+            _state_at(A, B, norm_a, x, dt, fdt, g_b, g_a, level, ev_off, ev_d, n_ev, xe, work)
             tau_lo = ts
             # guard: the new threshold must be checked strictly after the switch
             if tau_lo >= dt:
@@ -354,6 +387,7 @@ def run_loop(  # pragma: no cover - numba
     ev_d = np.empty(MAX_STEP_EVENTS)
     ist = np.zeros(N_IST, dtype=np.int64)
     fst = np.zeros(N_FST)
+    work = np.empty((4, n))
     ist[HIGH] = 1 if init_high else 0
     fst[YT_NEXT] = y0  # true output at t_k^-, carried over from the end of the previous step
     n_ext = ext_t.shape[0]
@@ -366,6 +400,7 @@ def run_loop(  # pragma: no cover - numba
     r_prev = r0
     D = (m + f) * dt
     fdt = f * dt
+    band_lo, band_hi = phi_band(Phi)
     prev_high = init_high
     for k in range(n_steps):
         tk = k * dt
@@ -439,7 +474,7 @@ def run_loop(  # pragma: no cover - numba
         if not slow:
             for i in range(n):
                 s = G1[i] * (g_before + level) + G2[i] * (g_a + level)
-                for l in range(n):
+                for l in range(band_lo[i], band_hi[i]):
                     s += Phi[i, l] * x[l]
                 xe[i] = s
             if Dff != 0.0:
@@ -453,7 +488,7 @@ def run_loop(  # pragma: no cover - numba
         if slow:
             _event_step(A, B, C, Dff, Phi, G1, G2, dt, fdt, D, norm_a, x, xe, tk, g_before, g_a,
                         relay_on, exact, high, low, eps, rk, upid, uext, umin, umax, u0, y0, nk, nk1,
-                        ext_t, ext_d, q_t, q_d, ev_off, ev_d, sw_times, ist, fst)
+                        ext_t, ext_d, q_t, q_d, ev_off, ev_d, sw_times, ist, fst, work)
             yn = fst[YT_NEXT]
             prev_high = ist[HIGH] != 0
         else:

@@ -29,6 +29,7 @@ from relaytune._kernel import (
     STATUS,
     YT_NEXT,
     _event_step,
+    phi_band,
     queue_capacity,
 )
 
@@ -57,6 +58,7 @@ def run_relay(  # pragma: no cover - numba
     ev_d = np.empty(MAX_STEP_EVENTS)
     ist = np.zeros(N_IST, dtype=np.int64)
     fst = np.zeros(N_FST)
+    work = np.empty((4, n))
     empty = np.zeros(0)
     have_noise = noise.shape[0] > 0
     max_sw = sw_times.shape[0]
@@ -78,6 +80,7 @@ def run_relay(  # pragma: no cover - numba
     thr_hi = r0 + eps
     thr_lo = r0 - eps
     nk1 = noise[0] if have_noise else 0.0
+    band_lo, band_hi = phi_band(Phi)
     for k in range(n_steps):
         g_before = ring[(k - m - 1) & mask]
         yt = yt_next
@@ -122,7 +125,7 @@ def run_relay(  # pragma: no cover - numba
         else:
             for i in range(n):
                 s = G1[i] * (g_before + level) + G2[i] * (g_a + level)
-                for l in range(n):
+                for l in range(band_lo[i], band_hi[i]):
                     s += Phi[i, l] * x[l]
                 xe[i] = s
             yn = y0
@@ -143,7 +146,7 @@ def run_relay(  # pragma: no cover - numba
             fst[LEVEL] = level
             _event_step(A, B, C, 0.0, Phi, G1, G2, dt, fdt, D, norm_a, x, xe, tk, g_before, g_a,
                         True, exact, high, low, eps, r0, 0.0, 0.0, umin, umax, u0, y0, nk, nk1,
-                        empty, empty, q_t, q_d, ev_off, ev_d, sw_times, ist, fst)
+                        empty, empty, q_t, q_d, ev_off, ev_d, sw_times, ist, fst, work)
             state_high = ist[HIGH] != 0
             prev_high = state_high
             n_sw = ist[N_SW]

@@ -1,0 +1,121 @@
+"""Speed of the relay-experiment engine against python-control and a plain scipy loop.
+
+Same loop everywhere: FOPDT K e^{-Ds}/(T1 s+1) (K=1, T1=2, D=1) under an ideal relay
+of height 1, dt = 1 ms. python-control has no dead time in `input_output_response`,
+so its loop uses a 5th-order Padé delay (and is then not even exact); the scipy loop
+is the textbook per-step simulation (ZOH matrices from `cont2discrete`, a deque as
+the delay line, relay decided at samples). relaytune runs the exact analog relay.
+
+Usage: python benchmarks/simulate.py [--quick]
+"""
+
+from __future__ import annotations
+
+import argparse
+import collections
+import math
+import os
+import time
+
+import control
+import numpy as np
+from scipy.signal import cont2discrete
+
+from relaytune.plants import FOPDT, ReferenceCircuit
+from relaytune.relay import Relay, simulate_relay_batch, simulate_relay_experiment
+
+K, T1, D, DT = 1.0, 2.0, 1.0, 1e-3
+
+
+def scipy_loop(n_steps: int) -> np.ndarray:
+    ad, bd, cd, _, _ = cont2discrete((np.array([[-1 / T1]]), np.array([[K / T1]]),
+                                      np.array([[1.0]]), np.array([[0.0]])), DT, method="zoh")
+    a, b, c = float(ad[0, 0]), float(bd[0, 0]), float(cd[0, 0])
+    delay = collections.deque([0.0] * int(round(D / DT)))
+    x, y = 0.0, np.empty(n_steps)
+    u = 1.0
+    for k in range(n_steps):
+        y[k] = c * x
+        u = -1.0 if y[k] > 0.0 else (1.0 if y[k] < 0.0 else u)
+        delay.append(u)
+        x = a * x + b * delay.popleft()
+    return y
+
+
+def control_loop(n_steps: int) -> np.ndarray:
+    num, den = control.pade(D, 5)
+    plant = control.tf([K], [T1, 1.0]) * control.tf(num, den)
+    ss = control.tf2ss(plant)
+    A, B, C = np.asarray(ss.A), np.asarray(ss.B).ravel(), np.asarray(ss.C).ravel()
+
+    def rhs(t, x, u, params):
+        y = C @ x
+        return A @ x + B * (-1.0 if y > 0 else 1.0)
+
+    sys = control.nlsys(rhs, lambda t, x, u, params: C @ x, states=A.shape[0], inputs=0,
+                        outputs=1)
+    t = np.arange(n_steps) * DT
+    res = control.input_output_response(sys, t, 0, np.zeros(A.shape[0]))
+    return np.asarray(res.outputs)
+
+
+def timed(fn, *args, repeat=1):
+    best = math.inf
+    for _ in range(repeat):
+        t0 = time.perf_counter()
+        fn(*args)
+        best = min(best, time.perf_counter() - t0)
+    return best
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap.add_argument("--quick", action="store_true", help="small sizes (a smoke run)")
+    args = ap.parse_args()
+    n_batch = 1000 if args.quick else 10_000
+    n_steps = 50_000
+    plant = FOPDT(K, T1, D)
+    print(f"machine: {os.cpu_count()} cores; numba threads: {os.environ.get('NUMBA_NUM_THREADS', 'all')}")
+    # warm-up: compile (cached on disk after the first run)
+    simulate_relay_batch([plant] * 4, Relay(), dt=DT, duration=(n_steps - 1) * DT, reduce=id)
+    simulate_relay_batch([ReferenceCircuit()] * 4, Relay(), dt=DT, duration=(n_steps - 1) * DT, reduce=id)
+
+    one = timed(lambda: simulate_relay_experiment(plant, Relay(), dt=DT, duration=(n_steps - 1) * DT),
+                repeat=5)
+    sci_steps = 20_000
+    sci = timed(scipy_loop, sci_steps) * n_steps / sci_steps
+    pc_steps = 2_000 if args.quick else 5_000
+    pc = timed(control_loop, pc_steps) * n_steps / pc_steps
+
+    rng = np.random.default_rng(1)
+    fopdts = [FOPDT(1.0, rng.uniform(0.2, 20.0), rng.uniform(0.2, 2.0)) for _ in range(n_batch)]
+    t0 = time.perf_counter()
+    sw = simulate_relay_batch(fopdts, Relay(), dt=DT, duration=(n_steps - 1) * DT,
+                              reduce=lambda e: e.switch_times.size)
+    batch_fopdt = time.perf_counter() - t0
+    assert min(sw) > 10, "every batch experiment oscillates"
+
+    circuits = [ReferenceCircuit(resistances=rng.uniform(5e3, 20e3, 8).tolist()) for _ in range(n_batch)]
+    t0 = time.perf_counter()
+    simulate_relay_batch(circuits, Relay(), dt=DT, duration=(n_steps - 1) * DT,
+                         reduce=lambda e: e.switch_times.size)
+    batch_circ = time.perf_counter() - t0
+
+    per = batch_fopdt / n_batch
+    print(f"\none FOPDT experiment of {n_steps} steps (dt = {DT} s):")
+    print(f"  relaytune single run      {one * 1e3:9.2f} ms")
+    print(f"  relaytune in a batch      {per * 1e3:9.3f} ms per experiment")
+    print(f"  scipy per-step loop       {sci * 1e3:9.1f} ms   (timed on {sci_steps} steps, scaled)")
+    print(f"  python-control i/o resp.  {pc * 1e3:9.0f} ms   (timed on {pc_steps} steps, scaled)")
+    print(f"  ratio python-control / relaytune batch: {pc / per:9.0f}x   (target >= 1000x)")
+    print(f"  ratio python-control / relaytune single: {pc / one:8.0f}x")
+    print(f"  ratio scipy loop / relaytune batch:     {sci / per:9.0f}x")
+    scale = 10_000 / n_batch
+    print(f"\nbatch of {n_batch} FOPDT experiments x {n_steps} steps: {batch_fopdt:.2f} s"
+          f"  (-> {batch_fopdt * scale:.2f} s per 10 000; target < 2 s)")
+    print(f"batch of {n_batch} eight-lag circuits x {n_steps} steps: {batch_circ:.2f} s"
+          f"  (-> {batch_circ * scale:.2f} s per 10 000; target < 15 s)")
+
+
+if __name__ == "__main__":
+    main()
