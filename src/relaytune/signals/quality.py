@@ -1,0 +1,393 @@
+"""Data-quality checks on measured traces: sampling regularity, resampling, clipping.
+
+Pure array functions, shared by the file readers (:mod:`relaytune.io`) and the
+limit-cycle measurement, so that a trace gets the same verdict wherever it enters.
+"""
+
+from __future__ import annotations
+
+import warnings
+from collections.abc import Sequence
+from dataclasses import dataclass
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
+from relaytune._validation import as_float, as_signal, check_int
+from relaytune.exceptions import DataWarning, InvalidDataError, InvalidParameterError
+
+__all__ = [
+    "MIN_SAMPLES",
+    "ClippingReport",
+    "SamplingReport",
+    "check_sampling",
+    "detect_clipping",
+    "resample_uniform",
+]
+
+#: fewest samples a record may have to be analysed at all
+MIN_SAMPLES = 20
+#: largest allowed sample interval, in multiples of the median interval
+MAX_GAP = 10.0
+#: relative jitter of the sample interval up to which sampling counts as uniform; 0.1 % is
+#: far above float rounding and printed-digit rounding of a uniform grid, far below a real jitter
+UNIFORM_RTOL = 1e-3
+
+
+@dataclass(frozen=True)
+class SamplingReport:
+    """Sampling of a time vector, as found by :func:`check_sampling`.
+
+    Attributes
+    ----------
+    n : int
+        Number of samples.
+    dt : float
+        Median sample interval in seconds.
+    dt_min, dt_max : float
+        Smallest and largest sample interval in seconds.
+    jitter : float
+        Largest ``|dt_i - dt| / dt`` (dimensionless).
+    uniform : bool
+        ``jitter <= rtol``: the record can be analysed as uniformly sampled.
+    max_gap : float
+        Largest interval in multiples of `dt`.
+    gap_index : int
+        Index ``i`` of the sample that ends the largest interval ``t[i] - t[i-1]``.
+    """
+
+    n: int
+    dt: float
+    dt_min: float
+    dt_max: float
+    jitter: float
+    uniform: bool
+    max_gap: float
+    gap_index: int
+
+    def to_dict(self) -> dict[str, float | int | bool]:
+        """JSON-ready copy of the fields."""
+        return {
+            "n": self.n, "dt": self.dt, "dt_min": self.dt_min, "dt_max": self.dt_max,
+            "jitter": self.jitter, "uniform": self.uniform, "max_gap": self.max_gap,
+            "gap_index": self.gap_index,
+        }
+
+
+@dataclass(frozen=True)
+class ClippingReport:
+    """Flat tops at the extremes of a signal, as found by :func:`detect_clipping`.
+
+    Attributes
+    ----------
+    fraction : float
+        Fraction of the samples sitting on a flat top or flat bottom (0..1).
+    fraction_high, fraction_low : float
+        The same for the top and the bottom separately.
+    high_clipped, low_clipped : bool
+        Whether the top (bottom) is flat, i.e. sits on one level far longer than a smooth
+        extremum would.
+    level_high, level_low : float
+        The extreme values (the clipping levels when clipped).
+    severity : str
+        ``'none'``, ``'mild'`` (warned) or ``'severe'`` (raised unless ``action='report'``).
+    """
+
+    fraction: float
+    fraction_high: float
+    fraction_low: float
+    high_clipped: bool
+    low_clipped: bool
+    level_high: float
+    level_low: float
+    severity: str
+
+    @property
+    def clipped(self) -> bool:
+        """True when either extreme is flat-topped."""
+        return self.high_clipped or self.low_clipped
+
+    def to_dict(self) -> dict[str, float | bool | str]:
+        """JSON-ready copy of the fields."""
+        return {
+            "fraction": self.fraction, "fraction_high": self.fraction_high,
+            "fraction_low": self.fraction_low, "high_clipped": self.high_clipped,
+            "low_clipped": self.low_clipped, "level_high": self.level_high,
+            "level_low": self.level_low, "severity": self.severity,
+        }
+
+
+def check_sampling(t: ArrayLike, *, name: str = "t", min_samples: int = MIN_SAMPLES,
+                   max_gap: float = MAX_GAP, rtol: float = UNIFORM_RTOL,
+                   row_labels: Sequence[str] | None = None) -> SamplingReport:
+    """Check a time vector and describe its sampling.
+
+    Parameters
+    ----------
+    t : array_like, shape (n,)
+        Sample times in seconds.
+    name : str, default 't'
+        Name used in error messages.
+    min_samples : int, default 20
+        Fewest samples accepted.
+    max_gap : float, default 10
+        Largest sample interval accepted, in multiples of the median interval; a longer gap
+        means missing data that no resampling can restore.
+    rtol : float, default 1e-3
+        Relative jitter of the interval up to which the sampling counts as uniform.
+    row_labels : sequence of str, optional
+        How to name sample ``i`` in messages (e.g. ``'row 3 (line 5)'`` for a file);
+        default ``'index i'``.
+
+    Returns
+    -------
+    SamplingReport
+
+    Raises
+    ------
+    InvalidDataError
+        If `t` holds NaN or inf, is not strictly increasing (unsorted or duplicated time
+        stamps, named by index), has fewer than `min_samples` samples, or has a gap longer
+        than `max_gap` median intervals.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> rep = check_sampling(np.arange(100) * 0.01)
+    >>> rep.uniform, round(rep.dt, 6)
+    (True, 0.01)
+    """
+    min_samples = check_int("min_samples", min_samples, minimum=2)
+    max_gap = as_float("max_gap", max_gap)
+    rtol = as_float("rtol", rtol)
+    if max_gap <= 1.0 or rtol < 0.0:
+        raise InvalidParameterError(
+            f"`max_gap` must be > 1 and `rtol` >= 0; got max_gap={max_gap!r}, rtol={rtol!r}."
+        )
+    arr = as_signal(name, t)
+    if arr.size < min_samples:
+        raise InvalidDataError(
+            f"`{name}` has {arr.size} samples; at least {min_samples} are needed to analyse a "
+            "record. Record longer or sample faster."
+        )
+    at = (lambda i: row_labels[i]) if row_labels is not None else (lambda i: f"index {i}")
+    d = np.diff(arr)
+    nonpos = np.flatnonzero(d <= 0)
+    if nonpos.size:
+        i = int(nonpos[0])
+        dup = np.flatnonzero(d == 0)
+        dec = np.flatnonzero(d < 0)
+        if dec.size:
+            j = int(dec[0])
+            raise InvalidDataError(
+                f"`{name}` is not sorted: it decreases at {at(j + 1)} ({arr[j]!r} then "
+                f"{arr[j + 1]!r}; {dec.size} decrease(s) in all). Sort the rows by time "
+                "(and check that the right column is used as time)."
+            )
+        raise InvalidDataError(
+            f"`{name}` has duplicated time stamps: {at(i)} and {at(i + 1)} both at {arr[i]!r} "
+            f"({dup.size} duplicate(s) in all). Drop or average the repeated rows; if the time "
+            "column was printed with too few digits, export it with more."
+        )
+    dt = float(np.median(d))
+    jitter = float(np.max(np.abs(d - dt)) / dt)
+    i_gap = int(np.argmax(d))
+    gap = float(d[i_gap] / dt)
+    if gap > max_gap:
+        raise InvalidDataError(
+            f"`{name}` has a gap of {d[i_gap]:.6g} s ({gap:.1f} x the median interval "
+            f"{dt:.6g} s) between {at(i_gap)} and {at(i_gap + 1)} (t = {arr[i_gap]!r} to "
+            f"{arr[i_gap + 1]!r}); gaps over {max_gap:g} intervals mean lost data. "
+            "Analyse the parts before and after the gap separately."
+        )
+    return SamplingReport(n=int(arr.size), dt=dt, dt_min=float(d.min()), dt_max=float(d.max()),
+                          jitter=jitter, uniform=jitter <= rtol, max_gap=gap,
+                          gap_index=i_gap + 1)
+
+
+def resample_uniform(t: ArrayLike, *signals: ArrayLike | None, dt: float | None = None,
+                     max_gap: float = MAX_GAP) -> tuple[NDArray[np.float64] | None, ...]:
+    """Resample irregularly sampled signals onto a uniform grid (linear interpolation).
+
+    Parameters
+    ----------
+    t : array_like, shape (n,)
+        Sample times in seconds, strictly increasing.
+    *signals : array_like, shape (n,), or None
+        Signals sampled at `t` (``None`` entries are passed through).
+    dt : float, optional
+        New sample interval in seconds; default the median interval of `t`.
+    max_gap : float, default 10
+        Refuse gaps longer than this many median intervals (see :func:`check_sampling`).
+
+    Returns
+    -------
+    tuple of ndarray
+        ``(t_uniform, *signals_uniform)``; the grid starts at ``t[0]`` and does not pass
+        ``t[-1]``.
+
+    Raises
+    ------
+    InvalidDataError
+        As :func:`check_sampling`, or if a signal has another length than `t`.
+    InvalidParameterError
+        If `dt` is not a positive number.
+
+    Warns
+    -----
+    DataWarning
+        Always: the data were changed, which the user must know.
+
+    Notes
+    -----
+    Linear interpolation keeps the signal between samples bounded by its neighbours, so it
+    adds no overshoot to a relay square wave (a switch is smeared over one interval).
+
+    Examples
+    --------
+    >>> import warnings, numpy as np
+    >>> t = np.array([0.0, 0.1, 0.25, 0.3])
+    >>> with warnings.catch_warnings():
+    ...     warnings.simplefilter("ignore")
+    ...     tu, yu = resample_uniform(t, 2 * t, dt=0.1, max_gap=5)
+    >>> tu.tolist(), yu.round(3).tolist()
+    ([0.0, 0.1, 0.2, 0.3], [0.0, 0.2, 0.4, 0.6])
+    """
+    rep = check_sampling(t, min_samples=2, max_gap=max_gap)
+    tt = np.asarray(t, dtype=np.float64)
+    step = rep.dt if dt is None else as_float("dt", dt, unit="s")
+    if step <= 0.0:
+        raise InvalidParameterError(f"`dt` must be > 0 s; got {step!r}.")
+    n_new = int(np.floor((tt[-1] - tt[0]) / step * (1 + 1e-12))) + 1
+    grid = tt[0] + step * np.arange(n_new)
+    out: list[NDArray[np.float64] | None] = [grid]
+    for k, sig in enumerate(signals):
+        if sig is None:
+            out.append(None)
+            continue
+        arr = as_signal(f"signals[{k}]", sig, n=tt.size)
+        out.append(np.interp(grid, tt, arr))
+    warnings.warn(
+        f"resampled {tt.size} irregular samples (interval {rep.dt_min:.6g} to {rep.dt_max:.6g} s, "
+        f"jitter {100 * rep.jitter:.3g} % of the median) onto a uniform grid of {n_new} samples "
+        f"at dt = {step:.6g} s by linear interpolation",
+        DataWarning, stacklevel=2,
+    )
+    return tuple(out)
+
+
+def detect_clipping(y: ArrayLike, *, name: str = "y", warn_fraction: float = 0.005,
+                    error_fraction: float = 0.05, action: str = "raise") -> ClippingReport:
+    """Find flat tops and bottoms (saturation, ADC or screen clipping) in a signal.
+
+    Parameters
+    ----------
+    y : array_like, shape (n,)
+        The measured process output.
+    name : str, default 'y'
+        Name used in messages.
+    warn_fraction : float, default 0.005
+        Clipped fraction of samples from which a :class:`DataWarning` is given (mild).
+    error_fraction : float, default 0.05
+        Clipped fraction from which the signal is refused (severe): an amplitude measured on
+        it would be the clipping level, not the oscillation.
+    action : {'raise', 'report'}, default 'raise'
+        ``'raise'``: raise on severe and warn on mild clipping. ``'report'``: only return the
+        report.
+
+    Returns
+    -------
+    ClippingReport
+
+    Raises
+    ------
+    InvalidDataError
+        With ``action='raise'``, if `y` is constant or the clipped fraction is at least
+        `error_fraction`.
+
+    Warns
+    -----
+    DataWarning
+        With ``action='raise'``, if the clipped fraction is at least `warn_fraction` but below
+        `error_fraction`.
+
+    Notes
+    -----
+    An extreme counts as flat when the samples on its level (within one quantisation step
+    of the recorded values) outnumber those on the next step inwards by more than 4 to 1,
+    and there are at least 3. A smooth extremum, locally parabolic, spends about 1.4 to 2.4
+    times as long on the last step as on the one before it, however fine the quantisation
+    (an 8-bit oscilloscope trace is not flagged); a flat top spends all of its time there.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> y = np.sin(np.linspace(0, 20 * np.pi, 2000))
+    >>> detect_clipping(y).clipped
+    False
+    >>> detect_clipping(np.clip(1.3 * y, -1, 1), action="report").severity
+    'severe'
+    """
+    check_choice_action = ("raise", "report")
+    if action not in check_choice_action:
+        raise InvalidParameterError(f"`action` must be 'raise' or 'report'; got {action!r}.")
+    warn_fraction = as_float("warn_fraction", warn_fraction)
+    error_fraction = as_float("error_fraction", error_fraction)
+    arr = as_signal(name, y)
+    if arr.size == 0:
+        raise InvalidDataError(f"`{name}` is empty.")
+    hi, lo = float(arr.max()), float(arr.min())
+    span = hi - lo
+    if span <= 0.0:
+        if action == "raise":
+            raise InvalidDataError(
+                f"`{name}` is constant ({hi!r} in all {arr.size} samples): nothing was recorded "
+                "or the channel is saturated. Check the channel mapping and the probe."
+            )
+        return ClippingReport(1.0, 1.0, 1.0, True, True, hi, lo, "severe")
+    q = _quantum(arr, span)
+    n_hi, ok_hi = _flat_extreme(arr, hi, -q)
+    n_lo, ok_lo = _flat_extreme(arr, lo, q)
+    f_hi = n_hi / arr.size if ok_hi else 0.0
+    f_lo = n_lo / arr.size if ok_lo else 0.0
+    frac = f_hi + f_lo
+    if frac >= error_fraction:
+        severity = "severe"
+    elif frac >= warn_fraction and frac > 0.0:
+        severity = "mild"
+    else:
+        severity = "none"
+    report = ClippingReport(frac, f_hi, f_lo, ok_hi, ok_lo, hi, lo, severity)
+    if action == "raise":
+        where = " and ".join(s for s, ok in (("top", ok_hi), ("bottom", ok_lo)) if ok)
+        if severity == "severe":
+            raise InvalidDataError(
+                f"`{name}` is clipped: {100 * frac:.1f} % of its samples sit flat on the {where} "
+                f"(levels {hi:.6g} / {lo:.6g}); the amplitude would be wrong. Reduce the relay "
+                "height or the probe/ADC gain (or widen the oscilloscope's vertical range) and "
+                "record again."
+            )
+        if severity == "mild":
+            warnings.warn(
+                f"`{name}` is mildly clipped: {100 * frac:.2f} % of its samples sit flat on the "
+                f"{where} (levels {hi:.6g} / {lo:.6g}); amplitudes may be slightly low",
+                DataWarning, stacklevel=2,
+            )
+    return report
+
+
+def _quantum(arr: NDArray[np.float64], span: float) -> float:
+    """Resolution of the recorded values: smallest step between distinct values."""
+    u = np.unique(arr)
+    steps = np.diff(u)
+    # float noise gives arbitrarily small steps; anything below 1e-9 of the span is "continuous"
+    return max(float(steps.min()) if steps.size else span, 1e-9 * span)
+
+
+def _flat_extreme(arr: NDArray[np.float64], level: float, step: float) -> tuple[int, bool]:
+    """Samples on the extreme `level` and whether that extreme is flat (see detect_clipping)."""
+    q = abs(step)
+    dist = np.abs(arr - level)
+    on = int(np.count_nonzero(dist <= 0.5 * q))
+    nxt = int(np.count_nonzero((dist > 0.5 * q) & (dist <= 1.5 * q)))
+    return on, on >= 3 and on > 4 * max(nxt, 1)
