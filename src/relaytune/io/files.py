@@ -224,11 +224,21 @@ def read_experiment(path: str | os.PathLike[str], *, columns: Mapping[str, str] 
     _check_time_unit(roles["t"], header_units.get(roles["t"]), time_unit, source)
     t = arrays["t"] if time_unit == "s" else arrays["t"] * TIME_UNITS[time_unit]
     signals = {r: arrays[r] for r in roles if r != "t"}
-    rep = check_sampling(t, name="t", row_labels=labels)
     read_info: dict[str, Any] = {
         "file": str(p), "format": fmt, "columns": dict(roles), "time_unit": time_unit,
-        "samples": rep.n, "resampled": False,
     }
+    return validated_recording(t, signals, labels, source=source, name=p.name,
+                               resample=resample, check_clipping=check_clipping,
+                               metadata=_read_sidecar(p), read_info=read_info)
+
+
+def validated_recording(t: NDArray[np.float64], signals: dict[str, NDArray[np.float64]],
+                        labels: list[str], *, source: str, name: str, resample: bool,
+                        check_clipping: bool, metadata: dict[str, Any],
+                        read_info: dict[str, Any]) -> Recording:
+    """Shared final checks of every reader: sampling (resampling), clipping, the Recording."""
+    rep = check_sampling(t, name="t", row_labels=labels)
+    read_info.update(samples=rep.n, resampled=False)
     if not rep.uniform:
         if not resample:
             raise InvalidDataError(
@@ -242,7 +252,7 @@ def read_experiment(path: str | os.PathLike[str], *, columns: Mapping[str, str] 
             t, *vals = resample_uniform(t, *(signals[r] for r in order))
         signals = dict(zip(order, vals, strict=True))
         for w in caught:
-            warnings.warn(f"{p.name}: {w.message}", DataWarning, stacklevel=2)
+            warnings.warn(f"{name}: {w.message}", DataWarning, stacklevel=3)
         read_info.update(resampled=True, samples=int(t.size), original_samples=rep.n,
                          original_dt_min=rep.dt_min, original_dt_max=rep.dt_max)
     if check_clipping:
@@ -253,12 +263,12 @@ def read_experiment(path: str | os.PathLike[str], *, columns: Mapping[str, str] 
             except InvalidDataError as err:
                 raise InvalidDataError(
                     f"{source}: {err} If the process truly settles flat between switches, "
-                    "pass check_clipping=False."
+                    "turn the clipping check off (check_clipping=False, --no-clip-check)."
                 ) from None
         for w in caught:
-            warnings.warn(f"{p.name}: {w.message}", DataWarning, stacklevel=2)
+            warnings.warn(f"{name}: {w.message}", DataWarning, stacklevel=3)
         read_info["clipping"] = clip.to_dict()
-    meta = _read_sidecar(p)
+    meta = dict(metadata)
     meta["read"] = read_info
     return Recording(t=t, y=signals["y"], u=signals.get("u"), r=signals.get("r"),
                      y_true=signals.get("y_true"), metadata=meta)

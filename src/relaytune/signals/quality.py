@@ -313,11 +313,16 @@ def detect_clipping(y: ArrayLike, *, name: str = "y", warn_fraction: float = 0.0
 
     Notes
     -----
-    An extreme counts as flat when the samples on its level (within one quantisation step
-    of the recorded values) outnumber those on the next step inwards by more than 4 to 1,
-    and there are at least 3. A smooth extremum, locally parabolic, spends about 1.4 to 2.4
-    times as long on the last step as on the one before it, however fine the quantisation
-    (an 8-bit oscilloscope trace is not flagged); a flat top spends all of its time there.
+    An extreme counts as clipped when two tests agree. (1) It is flat: the samples on its
+    level (within one quantisation step of the recorded values) outnumber those on the next
+    step inwards by more than 4 to 1, and there are at least 3. A smooth extremum, locally
+    parabolic, spends about 1.4 to 2.4 times as long on the last step as on the one before
+    it, however fine the quantisation (an 8-bit oscilloscope trace is not flagged). (2) It
+    is reached abruptly: a quadratic fitted to the approach before each flat run peaks
+    beyond the level, i.e. the signal was cut off on its way. A dead-time dominant process
+    that really settles onto a plateau between switches approaches it exponentially; the
+    fitted peak then stays below the level, so a coarsely quantised plateau is not taken
+    for clipping. The fraction counts the samples on flagged extremes only.
 
     Examples
     --------
@@ -385,9 +390,53 @@ def _quantum(arr: NDArray[np.float64], span: float) -> float:
 
 
 def _flat_extreme(arr: NDArray[np.float64], level: float, step: float) -> tuple[int, bool]:
-    """Samples on the extreme `level` and whether that extreme is flat (see detect_clipping)."""
+    """Samples on the extreme `level` and whether that extreme is a clipped flat top."""
     q = abs(step)
     dist = np.abs(arr - level)
-    on = int(np.count_nonzero(dist <= 0.5 * q))
+    on_mask = dist <= 0.5 * q
+    on = int(np.count_nonzero(on_mask))
     nxt = int(np.count_nonzero((dist > 0.5 * q) & (dist <= 1.5 * q)))
-    return on, on >= 3 and on > 4 * max(nxt, 1)
+    flat = on >= 3 and on > 4 * max(nxt, 1)
+    return on, flat and _abrupt(arr, on_mask, level, 1.0 if step < 0 else -1.0, q)
+
+
+def _abrupt(arr: NDArray[np.float64], on_mask: NDArray[np.bool_], level: float, sign: float,
+            q: float) -> bool:
+    """Whether the signal runs into its flat level as if cut off (clipping), not settling.
+
+    Before each flat run a quadratic is fitted to the approach; a clipped signal was still
+    heading beyond the level (the fitted peak lies above it), while a process settling onto
+    a plateau approaches it exponentially, so the fitted peak stays below it (about halfway
+    between the window start and the level).
+    """
+    z = sign * (arr - level)  # <= 0, the extreme at 0
+    span = float(np.ptp(arr))
+    edges = np.flatnonzero(np.diff(on_mask.astype(np.int8)) == 1) + 1
+    ends = np.flatnonzero(np.diff(on_mask.astype(np.int8)) == -1) + 1
+    falls = np.flatnonzero(np.diff(z) < 0.0)  # z[i+1] < z[i]
+    votes: list[bool] = []
+    for s in edges[:200]:
+        later = ends[ends > s]
+        length = int((later[0] if later.size else arr.size) - s)
+        # the approach: the monotonic stretch before the run (no longer than the run)
+        k = int(np.searchsorted(falls, s - 1)) - 1
+        start = int(falls[k]) + 1 if k >= 0 else 0
+        # ...and from where it leaves its starting level (a dead time holds it there first)
+        start += int(np.count_nonzero(z[start:s] <= z[start])) - 1 if s > start else 0
+        w = int(min(max(length, 5), s - start))
+        zw = z[s - w:s]
+        # only a clean approach can tell settling from clipping; noisy ones (noise before a
+        # clip breaks the flat run into pieces) are left undecided
+        if w < 5 or zw[0] > -0.05 * span:
+            continue
+        x = np.arange(-w, 0, dtype=np.float64) / w
+        c2, c1, c0 = np.polyfit(x, zw, 2)
+        if c2 >= 0.0:
+            peak = np.inf if c1 > 0.0 else c0
+        else:
+            xv = -c1 / (2.0 * c2)
+            peak = c0 - c1 * c1 / (4.0 * c2) if xv > 0.0 else c0
+        votes.append(peak > 0.1 * abs(zw[0]) + 0.5 * q)
+    if not votes:
+        return True  # nothing to judge by (noisy approach): report the flat top
+    return 2 * sum(votes) >= len(votes)
