@@ -250,7 +250,7 @@ def resample_uniform(t: ArrayLike, *signals: ArrayLike | None, dt: float | None 
     >>> with warnings.catch_warnings():
     ...     warnings.simplefilter("ignore")
     ...     tu, yu = resample_uniform(t, 2 * t, dt=0.1, max_gap=5)
-    >>> tu.tolist(), yu.round(3).tolist()
+    >>> tu.round(6).tolist(), yu.round(3).tolist()
     ([0.0, 0.1, 0.2, 0.3], [0.0, 0.2, 0.4, 0.6])
     """
     rep = check_sampling(t, min_samples=2, max_gap=max_gap)
