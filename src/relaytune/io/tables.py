@@ -152,7 +152,7 @@ def _check_domain(frame: pd.DataFrame, labels: list[str], source: str) -> None:
             rule = ">= 0" if col == "D" else "> 0"
             raise InvalidDataError(
                 f"{source}: column `{col}` must be {rule}; {labels[bad[0]]} has "
-                f"{vals[bad[0]]!r} ({bad.size} such rows). Check the units and signs."
+                f"{float(vals[bad[0]])!r} ({bad.size} such rows). Check the units and signs."
             )
 
 
