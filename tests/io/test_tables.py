@@ -121,5 +121,5 @@ def test_write_rejects_bad_frames(tmp_path):
     with pytest.raises(InvalidDataError, match="`A_p` holds 1 NaN"):
         write_reference_table(bad, tmp_path / "x.csv")
     assert not (tmp_path / "x.csv").exists()
-    with pytest.raises(InvalidParameterError, match="'5.1' or '5.2'"):
+    with pytest.raises(InvalidParameterError, match=r"'5\.1' or '5\.2'"):
         load_thesis_table("5.3")

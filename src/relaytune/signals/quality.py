@@ -180,12 +180,12 @@ def check_sampling(t: ArrayLike, *, name: str = "t", min_samples: int = MIN_SAMP
         if dec.size:
             j = int(dec[0])
             raise InvalidDataError(
-                f"`{name}` is not sorted: it decreases at {at(j + 1)} ({arr[j]!r} then "
-                f"{arr[j + 1]!r}; {dec.size} decrease(s) in all). Sort the rows by time "
+                f"`{name}` is not sorted: it decreases at {at(j + 1)} ({float(arr[j])!r} then "
+                f"{float(arr[j + 1])!r}; {dec.size} decrease(s) in all). Sort the rows by time "
                 "(and check that the right column is used as time)."
             )
         raise InvalidDataError(
-            f"`{name}` has duplicated time stamps: {at(i)} and {at(i + 1)} both at {arr[i]!r} "
+            f"`{name}` has duplicated time stamps: {at(i)} and {at(i + 1)} both at {float(arr[i])!r} "
             f"({dup.size} duplicate(s) in all). Drop or average the repeated rows; if the time "
             "column was printed with too few digits, export it with more."
         )
@@ -196,8 +196,8 @@ def check_sampling(t: ArrayLike, *, name: str = "t", min_samples: int = MIN_SAMP
     if gap > max_gap:
         raise InvalidDataError(
             f"`{name}` has a gap of {d[i_gap]:.6g} s ({gap:.1f} x the median interval "
-            f"{dt:.6g} s) between {at(i_gap)} and {at(i_gap + 1)} (t = {arr[i_gap]!r} to "
-            f"{arr[i_gap + 1]!r}); gaps over {max_gap:g} intervals mean lost data. "
+            f"{dt:.6g} s) between {at(i_gap)} and {at(i_gap + 1)} (t = {float(arr[i_gap])!r} to "
+            f"{float(arr[i_gap + 1])!r}); gaps over {max_gap:g} intervals mean lost data. "
             "Analyse the parts before and after the gap separately."
         )
     return SamplingReport(n=int(arr.size), dt=dt, dt_min=float(d.min()), dt_max=float(d.max()),
@@ -423,11 +423,11 @@ def _abrupt(arr: NDArray[np.float64], on_mask: NDArray[np.bool_], level: float, 
         start = int(falls[k]) + 1 if k >= 0 else 0
         # ...and from where it leaves its starting level (a dead time holds it there first)
         start += int(np.count_nonzero(z[start:s] <= z[start])) - 1 if s > start else 0
-        w = int(min(max(length, 5), s - start))
+        w = int(min(max(length, 10), s - start))
         zw = z[s - w:s]
-        # only a clean approach can tell settling from clipping; noisy ones (noise before a
-        # clip breaks the flat run into pieces) are left undecided
-        if w < 5 or zw[0] > -0.05 * span:
+        # only a clean approach, monotonic over >= 10 samples, can tell settling from
+        # clipping; under noise such stretches do not occur and the flat top is reported
+        if w < 10 or zw[0] > -0.05 * span:
             continue
         x = np.arange(-w, 0, dtype=np.float64) / w
         c2, c1, c0 = np.polyfit(x, zw, 2)
