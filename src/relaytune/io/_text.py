@@ -21,6 +21,7 @@ from relaytune.exceptions import InvalidDataError, InvalidParameterError
 
 __all__ = [
     "PARQUET_MAGIC",
+    "RowLabels",
     "check_finite",
     "existing_file",
     "parse_columns",
@@ -36,8 +37,30 @@ _BOMS = (
 )
 # C0 control characters other than tab, LF, VT, FF, CR (and the EOF mark some DOS tools append)
 _BINARY = re.compile(r"[\x00-\x08\x0e-\x19\x1b-\x1f\x7f]")
+_BINARY_BYTES = bytes([*range(0x09), *range(0x0E, 0x1A), *range(0x1B, 0x20), 0x7F])
 #: how many offending rows an error message lists
 SHOW_ROWS = 5
+
+
+class RowLabels(Sequence[str]):
+    """Names of data rows for messages, made only when a message needs them.
+
+    ``RowLabels(range(5, 9))[0] == 'row 1 (line 5)'``; without line numbers (Parquet),
+    ``RowLabels(None, 4)[0] == 'row 0'`` (the DataFrame index).
+    """
+
+    def __init__(self, line_numbers: Sequence[int] | None, n: int | None = None) -> None:
+        self._lines = line_numbers
+        self._n = len(line_numbers) if line_numbers is not None else int(n or 0)
+
+    def __len__(self) -> int:
+        return self._n
+
+    def __getitem__(self, i):  # type: ignore[override]  # int -> str only
+        i = int(i)
+        if self._lines is None:
+            return f"row {i}"
+        return f"row {i + 1} (line {self._lines[i]})"
 
 
 def existing_file(path: str | os.PathLike[str], *, name: str = "path") -> Path:
@@ -89,6 +112,10 @@ def read_text(path: Path, *, encoding: str | None = None) -> str:
             f"offset {err.start} (line {line}). Re-save the file as UTF-8, or pass the encoding "
             "it was written in (e.g. encoding='cp1252' for a Windows export)."
         ) from None
+    ascii_compatible = enc.replace("-", "").lower() in ("utf8", "utf8sig", "cp1252", "latin1",
+                                                         "iso88591", "ascii")
+    if ascii_compatible and len(data.translate(None, _BINARY_BYTES)) == len(data):
+        return text.replace("\x1a", "")  # fast path: no control characters at all
     m = _BINARY.search(text)
     if m is not None:
         line = text.count("\n", 0, m.start()) + 1
@@ -137,14 +164,14 @@ def _float_column(cells: list[str], label: str, labels: Sequence[str], source: s
 
 def parse_columns(lines: Sequence[str], line_numbers: Sequence[int], delimiter: str | None,
                   n_fields: int, wanted: dict[str, int], source: str,
-                  ) -> tuple[dict[str, NDArray[np.float64]], list[str]]:
+                  ) -> tuple[dict[str, NDArray[np.float64]], RowLabels]:
     """Parse the data lines of a table into float columns.
 
     `wanted` maps an output label to a field index. Returns the columns and a label per
     row (``'row 3 (line 5)'``) for later messages. Fast path: pandas' C parser (exact
     round-trip floats); on any irregularity the slow path finds the offending line.
     """
-    labels = [f"row {i + 1} (line {n})" for i, n in enumerate(line_numbers)]
+    labels = RowLabels(line_numbers)
     if not lines:
         raise InvalidDataError(f"{source}: the header is not followed by any data rows.")
     fast = _parse_fast(lines, delimiter, n_fields, wanted)

@@ -11,7 +11,7 @@ import json
 import os
 import re
 import warnings
-from collections.abc import Callable, Mapping
+from collections.abc import Callable, Mapping, Sequence
 from pathlib import Path
 from typing import Any
 
@@ -22,6 +22,7 @@ from numpy.typing import NDArray
 from relaytune.exceptions import DataWarning, InvalidDataError, InvalidParameterError
 from relaytune.io._text import (
     PARQUET_MAGIC,
+    RowLabels,
     check_finite,
     existing_file,
     parse_columns,
@@ -134,7 +135,7 @@ ALIASES: dict[str, tuple[str, ...]] = {
 _UNIT = re.compile(r"^(?P<name>.*?)\s*(?:[(\[](?P<unit>[^)\]]*)[)\]]|/\s*(?P<unit2>\w+))\s*$")
 #: (column names, getter of the float columns by role, row labels, unit per column)
 _Table = tuple[
-    list[str], Callable[[dict[str, str]], dict[str, NDArray[np.float64]]], list[str],
+    list[str], Callable[[dict[str, str]], dict[str, NDArray[np.float64]]], Sequence[str],
     dict[str, str | None],
 ]
 _UNIT_SPELLINGS = {"sec": "s", "second": "s", "seconds": "s", "msec": "ms", "usec": "us",
@@ -233,7 +234,7 @@ def read_experiment(path: str | os.PathLike[str], *, columns: Mapping[str, str] 
 
 
 def validated_recording(t: NDArray[np.float64], signals: dict[str, NDArray[np.float64]],
-                        labels: list[str], *, source: str, name: str, resample: bool,
+                        labels: Sequence[str], *, source: str, name: str, resample: bool,
                         check_clipping: bool, metadata: dict[str, Any],
                         read_info: dict[str, Any]) -> Recording:
     """Shared final checks of every reader: sampling (resampling), clipping, the Recording."""
@@ -364,9 +365,9 @@ def _read_csv_table(p: Path, source: str, encoding: str | None) -> _Table:
     while lines and not lines[-1].strip():
         lines.pop()
     body = lines[k + 1:]
-    numbers = list(range(header_line + 1, header_line + 1 + len(body)))
+    numbers = range(header_line + 1, header_line + 1 + len(body))
     header_units = {n: _split_unit(n)[1] for n in names}
-    labels = [f"row {i + 1} (line {n})" for i, n in enumerate(numbers)]
+    labels = RowLabels(numbers)
 
     def getter(roles: dict[str, str]) -> dict[str, NDArray[np.float64]]:
         wanted = {r: names.index(c) for r, c in roles.items()}
@@ -406,7 +407,7 @@ def _read_parquet_table(p: Path, source: str) -> _Table:
             "write it again."
         ) from None
     names = [str(c) for c in frame.columns]
-    labels = [f"row {i}" for i in range(len(frame))]
+    labels = RowLabels(None, len(frame))
 
     def getter(roles: dict[str, str]) -> dict[str, NDArray[np.float64]]:
         out = {}

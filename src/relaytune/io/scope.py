@@ -78,7 +78,7 @@ class _Table:
     style: str
     t: NDArray[np.float64]
     channels: dict[str, NDArray[np.float64]]
-    labels: list[str]
+    labels: Sequence[str]
     time_unit: str = "s"
     units: dict[str, str] = field(default_factory=dict)
     preamble: dict[str, str] = field(default_factory=dict)
@@ -410,11 +410,11 @@ def _parse_generic(lines: list[str], source: str) -> _Table:
                   if key in _TIME_NAMES or re.sub(r"\s*[(\[].*$", "", key) in _TIME_NAMES), 0)
     names = {j: channel_key(h) for j, h in enumerate(header) if j != t_col and h != ""}
     wanted = {"__t": t_col, **{names[j]: j for j in names}}
-    numbers = list(range(start + 1, len(lines) + 1))
+    numbers = range(start + 1, len(lines) + 1)
     body = lines[start:]
     while body and not body[-1].strip():
         body.pop()
-        numbers.pop()
+    numbers = numbers[:len(body)]
     body, numbers, dropped = _trim_empty(body, numbers, delim, wanted)
     cols, labels = parse_columns(body, numbers, delim, n_fields, wanted, source)
     t_unit = "s"
@@ -449,8 +449,8 @@ def _preamble(lines: list[str]) -> dict[str, str]:
     return out
 
 
-def _trim_empty(body: list[str], numbers: list[int], delim: str | None,
-                wanted: dict[str, int]) -> tuple[list[str], list[int], int]:
+def _trim_empty(body: list[str], numbers: Sequence[int], delim: str | None,
+                wanted: dict[str, int]) -> tuple[list[str], Sequence[int], int]:
     """Drop rows with empty channel cells at the start and end of a record (not acquired)."""
 
     def empty(ln: str) -> bool:
@@ -497,10 +497,10 @@ def _parse_rigol(lines: list[str], source: str) -> _Table:
     units = {names[j]: (meta[j] if j < len(meta) else "") for j in names}
     wanted = {"__x": 0, **{names[j]: j for j in names}}
     body = lines[2:]
-    numbers = list(range(3, len(lines) + 1))
+    numbers = range(3, len(lines) + 1)
     while body and not body[-1].strip():
         body.pop()
-        numbers.pop()
+    numbers = numbers[:len(body)]
     body, numbers, dropped = _trim_empty(body, numbers, delim, wanted)
     cols, labels = parse_columns(body, numbers, delim, len(head), wanted, source)
     x = cols.pop("__x")
@@ -522,10 +522,10 @@ def _parse_keysight(lines: list[str], source: str) -> _Table:
     names = {j: channel_key(head[j]) for j in range(1, len(head)) if head[j]}
     wanted = {"__t": 0, **{names[j]: j for j in names}}
     body = lines[2:]
-    numbers = list(range(3, len(lines) + 1))
+    numbers = range(3, len(lines) + 1)
     while body and not body[-1].strip():
         body.pop()
-        numbers.pop()
+    numbers = numbers[:len(body)]
     body, numbers, dropped = _trim_empty(body, numbers, delim, wanted)
     cols, labels = parse_columns(body, numbers, delim, len(head), wanted, source)
     units = {names[j]: (units_row[j] if j < len(units_row) else "") for j in names}
@@ -548,10 +548,10 @@ def _parse_tek_classic(lines: list[str], source: str) -> _Table:
     n_fields = len(split_fields(lines[0], delim))
     blocks = max(1, (n_fields + 1) // 6)
     body = list(lines)
-    numbers = list(range(1, len(lines) + 1))
+    numbers = range(1, len(lines) + 1)
     while body and not body[-1].strip():
         body.pop()
-        numbers.pop()
+    numbers = numbers[:len(body)]
     preambles: list[dict[str, str]] = [{} for _ in range(blocks)]
     for ln in body[:40]:
         f = split_fields(ln, delim)
@@ -598,10 +598,10 @@ def _parse_tek_mdo(lines: list[str], source: str) -> _Table:
     units = {names[j]: (vunits[j - 1] if j - 1 < len(vunits) else vunits[0]) for j in names}
     wanted = {"__t": 0, **{names[j]: j for j in names}}
     body = lines[k + 1:]
-    numbers = list(range(k + 2, len(lines) + 1))
+    numbers = range(k + 2, len(lines) + 1)
     while body and not body[-1].strip():
         body.pop()
-        numbers.pop()
+    numbers = numbers[:len(body)]
     body, numbers, dropped = _trim_empty(body, numbers, delim, wanted)
     cols, labels = parse_columns(body, numbers, delim, len(head), wanted, source)
     dt = None

@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import os
 import re
+from collections.abc import Sequence
 from importlib import resources
 from pathlib import Path
 
@@ -19,6 +20,7 @@ import pandas as pd
 
 from relaytune.exceptions import InvalidDataError, InvalidParameterError
 from relaytune.io._text import (
+    RowLabels,
     check_finite,
     existing_file,
     parse_columns,
@@ -121,7 +123,7 @@ def read_reference_table(path: str | os.PathLike[str]) -> pd.DataFrame:
     body = lines[k + 1:]
     while body and not body[-1].strip():
         body.pop()
-    numbers = list(range(k + 2, k + 2 + len(body)))
+    numbers = range(k + 2, k + 2 + len(body))
     wanted = dict(where)
     if index_col is not None:
         wanted[INDEX_NAME] = index_col
@@ -144,7 +146,7 @@ def read_reference_table(path: str | os.PathLike[str]) -> pd.DataFrame:
     return frame
 
 
-def _check_domain(frame: pd.DataFrame, labels: list[str], source: str) -> None:
+def _check_domain(frame: pd.DataFrame, labels: Sequence[str], source: str) -> None:
     for col in TABLE_COLUMNS:
         vals = frame[col].to_numpy()
         bad = np.flatnonzero(vals < 0 if col == "D" else vals <= 0)
@@ -202,7 +204,7 @@ def write_reference_table(df: pd.DataFrame, path: str | os.PathLike[str]) -> Pat
         values = {c: out[c].to_numpy(dtype=np.float64) for c in TABLE_COLUMNS}
     except (TypeError, ValueError) as err:
         raise InvalidDataError(f"`df` columns {TABLE_COLUMNS} must hold numbers; {err}.") from None
-    labels = [f"row {i}" for i in range(len(out))]
+    labels = RowLabels(None, len(out))
     check_finite(values, labels, "`df`")
     _check_domain(out, labels, "`df`")
     out.index.name = INDEX_NAME

@@ -397,7 +397,7 @@ def _flat_extreme(arr: NDArray[np.float64], level: float, step: float) -> tuple[
     on = int(np.count_nonzero(on_mask))
     nxt = int(np.count_nonzero((dist > 0.5 * q) & (dist <= 1.5 * q)))
     flat = on >= 3 and on > 4 * max(nxt, 1)
-    return on, flat and _abrupt(arr, on_mask, level, 1.0 if step < 0 else -1.0, q)
+    return on, bool(flat and _abrupt(arr, on_mask, level, 1.0 if step < 0 else -1.0, q))
 
 
 def _abrupt(arr: NDArray[np.float64], on_mask: NDArray[np.bool_], level: float, sign: float,
