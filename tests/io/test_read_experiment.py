@@ -201,3 +201,15 @@ def test_bad_columns_option(tmp_path):
         read_experiment(p, columns={"z": "y"})
     with pytest.raises(InvalidDataError, match=r"names the column 'CH9'.*'t', 'u', 'y'"):
         read_experiment(p, columns={"y": "CH9"})
+    with pytest.raises(InvalidParameterError, match="more than one signal to the column 'u'"):
+        read_experiment(p, columns={"y": "u", "u": "u"})
+
+
+def test_scope_export_read_as_experiment_points_to_read_scope():
+    from pathlib import Path
+
+    rigol = Path(__file__).parent.parent / "data" / "scope" / "rigol_ds1054z.csv"
+    with pytest.raises(InvalidDataError, match=r"no column for `t`"):
+        read_experiment(rigol)
+    with pytest.raises(InvalidDataError, match=r"'Sequence' at row 1 \(line 2\).*read_scope"):
+        read_experiment(rigol, columns={"t": "X", "y": "CH2"})

@@ -156,9 +156,14 @@ def _float_column(cells: list[str], label: str, labels: Sequence[str], source: s
     first = bad[0]
     what = "an empty cell" if cells[first] == "" else f"the non-numeric cell {cells[first]!r}"
     more = "" if len(bad) == 1 else f" ({len(bad)} such cells in all)"
+    hint = ""
+    if first == 0 and cells[0] and not cells[0][0].isdigit():
+        hint = (" A row of units or an oscilloscope export? Read scope files with read_scope "
+                "(relaytune import-scope).")
     raise InvalidDataError(
         f"{source}: column `{label}` has {what} at {labels[first]}{more}. Every cell of a "
         "data column must be a number; delete or fix that row (use '.' as the decimal mark)."
+        + hint
     )
 
 

@@ -293,6 +293,12 @@ def _check_mapping(columns: Mapping[str, str] | None) -> dict[str, str]:
                 f"`columns[{role!r}]` must be a column name (str); got {name!r}."
             )
         out[role] = name
+    names = list(out.values())
+    dup = next((n for n in names if names.count(n) > 1), None)
+    if dup is not None:
+        raise InvalidParameterError(
+            f"`columns` maps more than one signal to the column {dup!r}; give each its own."
+        )
     return out
 
 
