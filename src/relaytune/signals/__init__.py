@@ -6,13 +6,25 @@ from relaytune.signals.limit_cycle import (
     LimitCycle,
     measure_limit_cycle,
 )
+from relaytune.signals.quality import (
+    ClippingReport,
+    SamplingReport,
+    check_sampling,
+    detect_clipping,
+    resample_uniform,
+)
 from relaytune.signals.recording import Recording, check_time
 
 __all__ = [
+    "ClippingReport",
     "FoldedWaveform",
     "Harmonic",
     "LimitCycle",
     "Recording",
+    "SamplingReport",
+    "check_sampling",
     "check_time",
+    "detect_clipping",
     "measure_limit_cycle",
+    "resample_uniform",
 ]
