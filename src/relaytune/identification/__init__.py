@@ -1,1 +1,55 @@
-"""identification layer."""
+"""identification layer: models from relay limit cycles.
+
+====================================  ==================================================
+:func:`identify`                      one call: Recording/LimitCycle -> Identification
+:func:`identify_from_values`          from (amplitude, period, relay height) alone
+:mod:`.describing`                    describing-function formulas (reference eqs.)
+:mod:`.exact`                         exact limit-cycle relations (closed forms)
+:mod:`.forward`                       exact forward model ``predict_limit_cycle``
+:mod:`.harmonic`                      fit to measured harmonics ``G(j k w)``
+:mod:`.fit`                           least-squares fit of the whole waveform
+:mod:`.online`                        online scheme (relay in parallel with a PID)
+:mod:`.ultimate`                      ultimate gain/period, model vs. classic 4h/(pi a)
+====================================  ==================================================
+"""
+
+from relaytune.identification.describing import (
+    THESIS_PI,
+    describing_function,
+    df_fopdt,
+    df_ifopdt,
+    df_ipdt,
+    df_sopdt,
+    df_thesis_sopdt,
+    df_ufopdt,
+)
+from relaytune.identification.exact import (
+    exact_fopdt,
+    exact_fopdt_asymmetric,
+    exact_fopdt_unknown_gain,
+    exact_ifopdt,
+    exact_ipdt,
+    exact_sopdt,
+    exact_ufopdt,
+)
+from relaytune.identification.forward import PredictedLimitCycle, predict_limit_cycle
+
+__all__ = [
+    "THESIS_PI",
+    "PredictedLimitCycle",
+    "describing_function",
+    "df_fopdt",
+    "df_ifopdt",
+    "df_ipdt",
+    "df_sopdt",
+    "df_thesis_sopdt",
+    "df_ufopdt",
+    "exact_fopdt",
+    "exact_fopdt_asymmetric",
+    "exact_fopdt_unknown_gain",
+    "exact_ifopdt",
+    "exact_ipdt",
+    "exact_sopdt",
+    "exact_ufopdt",
+    "predict_limit_cycle",
+]

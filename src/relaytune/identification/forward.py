@@ -1,0 +1,302 @@
+"""Exact forward model of a relay limit cycle from the plant's state space.
+
+The stationary oscillation is a periodic solution of ``x' = A x + B u(t - D)``
+with ``u`` the relay output. Over one period the plant input is piecewise
+constant, so the state is propagated exactly with matrix exponentials, and the
+periodicity condition (``x(P) = x(0)``, or ``x(P/2) = -x(0)`` for a symmetric
+relay) gives the initial state as a linear solve. The switching conditions
+``y(0) = +eps`` (relay goes low) and ``y(t_low) = -eps`` (relay goes high) are
+solved for the half periods with scipy root finders. This covers every plant
+with a state space (any order, integrators, unstable poles) and every relay
+(ideal, hysteresis, biased), and is the second algorithm against which the
+closed forms of :mod:`relaytune.identification.exact` are tested.
+"""
+
+from __future__ import annotations
+
+import itertools
+import math
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+from numpy.typing import NDArray
+from scipy.optimize import brentq, minimize_scalar, root
+
+from relaytune.exceptions import IdentificationError, InvalidParameterError
+from relaytune.plants import Plant
+from relaytune.relay import Relay
+
+__all__ = ["PredictedLimitCycle", "predict_limit_cycle"]
+
+
+@dataclass(frozen=True)
+class PredictedLimitCycle:
+    """The exact stationary limit cycle of a plant under a relay.
+
+    Time zero is a switch of the relay to its low level (the output rising
+    through ``+eps``).
+
+    Attributes
+    ----------
+    period, half_period_high, half_period_low : float
+        Period and the time per period with the relay high / low (s).
+    y_max, y_min, amplitude : float
+        Output extremes (deviation from the operating point) and ``(y_max - y_min)/2``.
+    time_to_peak : float
+        Time from the switch at t = 0 to the output maximum (s).
+    t, y, u : ndarray
+        One period of the output and relay output on a uniform grid.
+    """
+
+    period: float
+    half_period_high: float
+    half_period_low: float
+    y_max: float
+    y_min: float
+    amplitude: float
+    time_to_peak: float
+    t: NDArray[np.float64]
+    y: NDArray[np.float64]
+    u: NDArray[np.float64]
+
+    def plot(self, ax: Any = None) -> Any:
+        """Plot one period of ``y`` and ``u``; returns the matplotlib figure."""
+        import matplotlib.pyplot as plt
+
+        if ax is None:
+            fig, ax = plt.subplots()
+        else:
+            fig = ax.figure
+        ax.plot(self.t, self.y, label="y (predicted)")
+        ax.step(self.t, self.u, where="post", label="u (relay)")
+        ax.set_xlabel("time since relay switch [s]")
+        ax.legend()
+        return fig
+
+
+def _expm_small(m: NDArray[np.float64]) -> NDArray[np.float64]:
+    """Matrix exponential of a tiny matrix: Taylor series with scaling and squaring.
+
+    scipy's ``expm`` calls threaded BLAS, which costs milliseconds per 3x3 call
+    on a busy machine; the plants here have at most a few states.
+    """
+    norm = float(np.abs(m).sum(axis=1).max()) if m.size else 0.0
+    k = max(0, int(math.ceil(math.log2(norm / 0.25)))) if norm > 0.25 else 0
+    a = m / (2.0**k)
+    term = np.eye(m.shape[0])
+    out = term.copy()
+    for j in range(1, 16):
+        term = term @ a / j
+        out = out + term
+    for _ in range(k):
+        out = out @ out
+    return out
+
+
+class _Model:
+    """Exact propagation of ``x' = A x + B v`` for piecewise-constant ``v``."""
+
+    def __init__(self, plant: Plant):
+        ss = plant.state_space()
+        self.A, self.B, self.C, self.Dff = ss.A, ss.B, ss.C, ss.Dff
+        self.D = ss.dead_time
+        self.n = self.A.shape[0]
+        self._m = np.zeros((self.n + 1, self.n + 1))
+
+    def phi_gamma(self, tau: float) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+        m = self._m
+        m[: self.n, : self.n] = self.A * tau
+        m[: self.n, self.n] = self.B * tau
+        e = _expm_small(m)
+        return e[: self.n, : self.n], e[: self.n, self.n]
+
+    def segments(self, t_low: float, period: float, low: float, high: float) -> list[tuple[float, float, float]]:
+        """Plant-input segments ``(start, end, level)`` on ``[0, period)``."""
+
+        def u_at(s: float) -> float:
+            return low if (s % period) < t_low else high
+
+        cuts = sorted({0.0, period, self.D % period, (t_low + self.D) % period})
+        return [(a, b, u_at(0.5 * (a + b) - self.D)) for a, b in itertools.pairwise(cuts)
+                if b - a > 0.0]
+
+    def forced(self, segs: list[tuple[float, float, float]], until: float) -> NDArray[np.float64]:
+        """State at `until` from x(0) = 0 under the segments."""
+        x = np.zeros(self.n)
+        for a, b, lev in segs:
+            if a >= until:
+                break
+            phi, gam = self.phi_gamma(min(b, until) - a)
+            x = phi @ x + gam * lev
+        return x
+
+    def state(self, x0: NDArray[np.float64], segs: list, tau: float) -> NDArray[np.float64]:
+        x = x0.copy()
+        for a, b, lev in segs:
+            if a >= tau:
+                break
+            phi, gam = self.phi_gamma(min(b, tau) - a)
+            x = phi @ x + gam * lev
+        return x
+
+    def output(self, x0, segs, tau: float) -> float:
+        x = self.state(x0, segs, tau)
+        lev = segs[-1][2]
+        for a, b, level in segs:
+            if a <= tau < b:
+                lev = level
+                break
+        return float(self.C @ x + self.Dff * lev)
+
+
+def _symmetric_state(model: _Model, ph: float, h: float) -> tuple[NDArray[np.float64], list]:
+    """Anti-periodic initial state for a symmetric relay with half period `ph`."""
+    segs = model.segments(ph, 2.0 * ph, -h, h)
+    half = [s for s in segs if s[0] < ph]
+    half = [(a, min(b, ph), lev) for a, b, lev in half]
+    phi, _ = model.phi_gamma(ph)
+    rhs = -model.forced(half, ph)
+    try:
+        x0 = np.linalg.solve(np.eye(model.n) + phi, rhs)
+    except np.linalg.LinAlgError:
+        raise IdentificationError("the symmetric limit-cycle condition is singular for this plant.") from None
+    return x0, segs
+
+
+def _periodic_state(model: _Model, t_low: float, period: float, low: float, high: float):
+    segs = model.segments(t_low, period, low, high)
+    phi, _ = model.phi_gamma(period)
+    rhs = model.forced(segs, period)
+    mat = np.eye(model.n) - phi
+    if np.linalg.cond(mat) > 1e12:
+        raise IdentificationError(
+            "a biased relay around an integrating plant has no isolated periodic state; "
+            "use a symmetric relay for integrating plants."
+        )
+    return np.linalg.solve(mat, rhs), segs
+
+
+def _guess_half_period(plant: Plant) -> float:
+    try:
+        return math.pi / plant.phase_crossover()
+    except InvalidParameterError:
+        raise IdentificationError(
+            f"`plant` {plant.spec} has no phase crossover, so a relay cannot sustain a limit cycle."
+        ) from None
+
+
+def _solve_symmetric(model: _Model, h: float, eps: float, guess: float) -> float:
+    def g(ph: float) -> float:
+        x0, segs = _symmetric_state(model, ph, h)
+        return float(model.C @ x0 + model.Dff * segs[0][2]) - eps
+
+    # the physical cycle has P/2 > D (the output keeps moving for D after a switch);
+    # shorter, unstable periodic solutions of the delay equation are skipped
+    lo = max(0.05 * guess, model.D * (1.0 + 1e-9))
+    grid = np.geomspace(lo, max(20.0 * guess, 2.0 * lo), 121)
+    vals = [g(p) for p in grid]
+    for i in range(len(grid) - 1):
+        if vals[i] == 0.0:
+            return float(grid[i])
+        if vals[i] * vals[i + 1] < 0.0:
+            ph = brentq(g, grid[i], grid[i + 1], xtol=1e-14 * guess, rtol=1e-15, maxiter=200)
+            x0, segs = _symmetric_state(model, ph, h)
+            ts = np.linspace(0.0, ph, 64)[1:-1]
+            ys = [model.output(x0, segs, t) for t in ts]
+            if min(ys) > -eps - 1e-9 * max(1.0, abs(h)):
+                return float(ph)
+    raise IdentificationError("no symmetric relay limit cycle was found for this plant and relay.")
+
+
+def predict_limit_cycle(
+    plant: Plant, relay: Relay | None = None, *, n_grid: int = 512, period_guess: float | None = None
+) -> PredictedLimitCycle:
+    """Compute the exact stationary relay limit cycle of `plant` (second algorithm and test oracle).
+
+    Parameters
+    ----------
+    plant : Plant
+        Any relaytune plant with a state space.
+    relay : Relay, optional
+        Ideal, hysteresis or biased relay (default ideal, height 1). Levels are
+        deviations from the operating point and the setpoint is the operating point.
+    n_grid : int
+        Samples of the returned period.
+    period_guess : float, optional
+        A rough period to start the root search from (default from the phase crossover).
+
+    Returns
+    -------
+    PredictedLimitCycle
+
+    Raises
+    ------
+    IdentificationError
+        If no limit cycle exists (e.g. an unstable plant with too long a dead time).
+
+    Examples
+    --------
+    >>> import math
+    >>> from relaytune.identification.forward import predict_limit_cycle
+    >>> from relaytune.plants import FOPDT
+    >>> lc = predict_limit_cycle(FOPDT(gain=1.0, time_constant=1.0, dead_time=1.0))
+    >>> round(lc.amplitude, 9) == round(1 - math.exp(-1), 9)
+    True
+    >>> round(lc.period, 9) == round(2 * math.log(2 * math.e - 1), 9)
+    True
+    """
+    if not isinstance(plant, Plant):
+        raise InvalidParameterError(f"`plant` must be a relaytune Plant; got {type(plant).__name__}.")
+    relay = Relay() if relay is None else relay
+    if not isinstance(relay, Relay):
+        raise InvalidParameterError(f"`relay` must be a Relay; got {type(relay).__name__}.")
+    model = _Model(plant)
+    eps = relay.hysteresis
+    high, low = relay.high, relay.low
+    guess = period_guess / 2.0 if period_guess else _guess_half_period(plant)
+    if relay.bias == 0.0:
+        ph = _solve_symmetric(model, relay.amplitude, eps, guess)
+        t_low = t_high = ph
+        x0, segs = _symmetric_state(model, ph, relay.amplitude)
+    else:
+        if not (high > 0 > low):
+            raise IdentificationError(
+                f"a biased relay must straddle the operating point (high > 0 > low); got "
+                f"high={high}, low={low}."
+            )
+
+        def eqs(z: NDArray[np.float64]) -> list[float]:
+            tl, th = np.exp(z)
+            x0, segs = _periodic_state(model, tl, tl + th, low, high)
+            return [model.output(x0, segs, 0.0) - eps, model.output(x0, segs, tl) - (-eps)]
+
+        start = 2.0 * guess
+        z0 = np.log([start * high / (high - low), start * -low / (high - low)])
+        sol = root(eqs, z0, method="hybr", options={"xtol": 1e-13})
+        if not sol.success or max(abs(v) for v in eqs(sol.x)) > 1e-9 * max(1.0, relay.amplitude):
+            raise IdentificationError(f"no biased-relay limit cycle was found ({sol.message}).")
+        t_low, t_high = (float(v) for v in np.exp(sol.x))
+        x0, segs = _periodic_state(model, t_low, t_low + t_high, low, high)
+    period = t_low + t_high
+    t = np.linspace(0.0, period, n_grid, endpoint=False)
+    y = np.array([model.output(x0, segs, tau) for tau in t])
+    u = np.where(t < t_low, low, high)
+    i_max, i_min = int(np.argmax(y)), int(np.argmin(y))
+    dt = period / n_grid
+
+    def refine(i: int, sign: float) -> tuple[float, float]:
+        res = minimize_scalar(lambda s: -sign * model.output(x0, segs, s % period),
+                              bounds=(t[i] - dt, t[i] + dt), method="bounded",
+                              options={"xatol": 1e-12 * period})
+        return float(res.x % period), -sign * float(res.fun)
+
+    tp, y_max = refine(i_max, 1.0)
+    _, y_min = refine(i_min, -1.0)
+    y_max, y_min = max(y_max, float(y.max())), min(y_min, float(y.min()))
+    for arr in (t, y, u):
+        arr.setflags(write=False)
+    return PredictedLimitCycle(
+        period=period, half_period_high=t_high, half_period_low=t_low, y_max=y_max, y_min=y_min,
+        amplitude=(y_max - y_min) / 2.0, time_to_peak=tp, t=t, y=y, u=u,
+    )
