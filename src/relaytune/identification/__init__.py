@@ -13,6 +13,7 @@
 ====================================  ==================================================
 """
 
+from relaytune.identification.api import METHODS, STRUCTURES, identify, identify_from_values
 from relaytune.identification.describing import (
     THESIS_PI,
     describing_function,
@@ -33,9 +34,19 @@ from relaytune.identification.exact import (
     exact_ufopdt,
 )
 from relaytune.identification.forward import PredictedLimitCycle, predict_limit_cycle
+from relaytune.identification.result import Identification
+from relaytune.identification.ultimate import UltimatePoint, relay_ultimate, ultimate_point
 
 __all__ = [
+    "METHODS",
+    "STRUCTURES",
     "THESIS_PI",
+    "Identification",
+    "UltimatePoint",
+    "identify",
+    "identify_from_values",
+    "relay_ultimate",
+    "ultimate_point",
     "PredictedLimitCycle",
     "describing_function",
     "df_fopdt",
