@@ -71,7 +71,7 @@ def _closed_form(method: str, structure: str, h: float, a: float, period: float,
 def _propagate(fn, x: dict[str, float], sx: dict[str, float]) -> dict[str, float]:
     """First-order propagation of independent input uncertainties through `fn`."""
     base = fn(**x)
-    var = {n: 0.0 for n in base}
+    var = dict.fromkeys(base, 0.0)
     for name, s in sx.items():
         if not (s > 0 and math.isfinite(s)):
             continue
@@ -154,7 +154,7 @@ def identify_from_values(
                      "inversion; use 'exact' or 'df' for identification.")
     params = _closed_form(method, structure, h, a, period, k, eps)
     model_ = build_model(structure, params)
-    unc = {n: math.nan for n in params}
+    unc = dict.fromkeys(params, math.nan)
     if source == "given":
         unc["K"] = 0.0
     return Identification(
@@ -317,7 +317,7 @@ def identify(
         unc.pop("_method")
     elif pid is not None and chosen in ("df", "exact"):
         params = identify_online(structure, h, mc.amplitude, mc.period, pid, k, hysteresis=eps)
-        unc = {n: math.nan for n in params}
+        unc = dict.fromkeys(params, math.nan)
         reason += " Online scheme: G(jw) = -1/(N + C(jw)) with the known PID."
     else:
         params, unc = _from_cycle(chosen, structure, mc, h, eps, k, bias)
@@ -390,7 +390,7 @@ def _from_cycle(method, structure, mc: MeasuredCycle, h, eps, k, bias):
             start = _closed_form("df", structure, h, a, mc.period, k, eps)
             params = invert_limit_cycle(structure, relay, k, period=mc.period, amplitude=a, start=start,
                                         half_period_low=mc.half_period_low)
-            return params, {n_: math.nan for n_ in params}
+            return params, dict.fromkeys(params, math.nan)
         h1, h2 = h + bias, h - bias
 
         def fn(y_max, t_off):

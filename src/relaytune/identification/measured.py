@@ -9,6 +9,7 @@ that module is not available.
 
 from __future__ import annotations
 
+import itertools
 import math
 from dataclasses import dataclass
 from typing import Any
@@ -115,7 +116,7 @@ def _basic(rec: Recording, relay_height, hysteresis, op) -> MeasuredCycle:
     starts = down[down.size // 3:]
     per = np.diff(starts)
     amps, ymean, umean, toff = [], [], [], []
-    for a, b in zip(starts[:-1], starts[1:], strict=True):
+    for a, b in itertools.pairwise(starts):
         m = (rec.t >= a) & (rec.t < b)
         amps.append((rec.y[m].max() - rec.y[m].min()) / 2.0)
         ymean.append(np.trapezoid(rec.y[m], rec.t[m]) / (rec.t[m][-1] - rec.t[m][0]))
@@ -124,7 +125,7 @@ def _basic(rec: Recording, relay_height, hysteresis, op) -> MeasuredCycle:
         toff.append(up[0] - a if up.size else (b - a) / 2.0)
     center = float(np.median(setpoint)) if np.ndim(setpoint) else float(setpoint)
     y_max = float(np.median([rec.y[(rec.t >= a) & (rec.t < b)].max()
-                             for a, b in zip(starts[:-1], starts[1:], strict=True)]))
+                             for a, b in itertools.pairwise(starts)]))
     h = relay_height if relay_height is not None else (hi - lo) / 2.0
     period = float(np.median(per))
     amp = float(np.median(amps))
@@ -139,8 +140,8 @@ def _basic(rec: Recording, relay_height, hysteresis, op) -> MeasuredCycle:
         y_mean=float(np.mean(ymean)), u_mean=float(np.mean(umean)), cycles_used=int(per.size),
         cycle_starts=starts, center=center, y_max_rel=y_max - center,
         starts_at_rest=_at_rest(rec, op, amp),
-        warnings=("limit cycle measured with the basic fallback (relay switches from u; "
-                  "relaytune.signals.limit_cycle unavailable).",), source=info,
+        warnings=(("limit cycle measured with the basic fallback (relay switches from u; "
+                  "relaytune.signals.limit_cycle unavailable)."),), source=info,
     )
 
 
