@@ -268,13 +268,17 @@ def identify(
     mc = measure(data, relay_height=relay_height, hysteresis=hysteresis, operating_point=op)
     warns = list(mc.warnings)
     h = relay_height if relay_height is not None else mc.relay_amplitude
-    eps = hysteresis if hysteresis is not None else mc.hysteresis
+    # the relay's setting locates the switches; under noise the exact formulas need the
+    # effective (earlier-triggering) level that the measurement estimates
+    eps_relay = mc.hysteresis_nominal
+    noisy = mc.noise_std > 1e-3 * mc.amplitude
+    eps = hysteresis if hysteresis is not None else (mc.hysteresis if noisy else eps_relay)
     have_wave = rec is not None and rec.u is not None and mc.cycle_starts is not None
     # ---- harmonics over the used cycles (also the biased-relay gain) -------------------
     ch = None
     if have_wave:
         sp = rec.r if rec.r is not None else (op[1] if op is not None else mc.center)
-        switches = relay_switches(rec.t, rec.y, rec.u, setpoint=sp, hysteresis=eps) if pid is None else None
+        switches = relay_switches(rec.t, rec.y, rec.u, setpoint=sp, hysteresis=eps_relay) if pid is None else None
         ch = cycle_harmonics(rec.t, rec.y, rec.u, mc.cycle_starts, HARMONICS, switches=switches)
     bias = mc.relay_bias - (op[0] if op is not None else mc.relay_bias)
     k_cycles = None
@@ -309,7 +313,7 @@ def identify(
             operating_point=op if op is not None else (mc.relay_bias, float(rec.y[0])),
             distinct_poles=distinct_poles,
             switches=relay_switches(rec.t, rec.y, rec.u, setpoint=rec.r if rec.r is not None else
-                                    (op[1] if op else mc.center), hysteresis=eps),
+                                    (op[1] if op else mc.center), hysteresis=eps_relay),
         )
         if source not in ("given", "biased-relay"):
             source = "fit"

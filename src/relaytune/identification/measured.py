@@ -1,15 +1,12 @@
 """The limit-cycle quantities the identification methods need, from a LimitCycle or a Recording.
 
 The measurement itself belongs to :mod:`relaytune.signals.limit_cycle`
-(``measure_limit_cycle``). This adapter reads what the methods use from its
-result, and holds a basic fallback measurement (relay switches from ``u``,
-the first third of the cycles dropped as transient) for installations where
-that module is not available.
+(``measure_limit_cycle``); this adapter reads what the methods use from its
+result, relative to the operating point where that is known.
 """
 
 from __future__ import annotations
 
-import itertools
 import math
 from dataclasses import dataclass
 from typing import Any
@@ -17,9 +14,8 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
-from relaytune.exceptions import InvalidDataError, LimitCycleNotFoundError
-from relaytune.identification.harmonic import relay_switches
 from relaytune.signals import Recording
+from relaytune.signals.limit_cycle import measure_limit_cycle
 
 __all__ = ["MeasuredCycle", "measure"]
 
@@ -37,6 +33,8 @@ class MeasuredCycle:
     relay_amplitude: float
     relay_bias: float
     hysteresis: float
+    hysteresis_nominal: float
+    noise_std: float
     y_mean: float | None
     u_mean: float | None
     cycles_used: int
@@ -53,12 +51,27 @@ def _get(obj: Any, name: str, default: Any = None) -> Any:
     return default if val is None else val
 
 
-def _from_limit_cycle(lc: Any, op, rec: Recording | None) -> MeasuredCycle:
+def _nominal_hysteresis(rec: Recording | None, given: float | None, measured: float) -> float:
+    """The relay's own hysteresis setting: given, else from the record's metadata, else measured.
+
+    The measured effective level differs from the setting under noise (early
+    triggering) and by sampling; the setting is what locates the switching
+    instants between samples.
+    """
+    if given is not None:
+        return float(given)
+    meta = dict(rec.metadata) if rec is not None else {}
+    relay = meta.get("relay")
+    if isinstance(relay, dict) and relay.get("hysteresis") is not None:
+        try:
+            return float(relay["hysteresis"])
+        except (TypeError, ValueError):
+            pass
+    return float(measured)
+
+
+def _from_limit_cycle(lc: Any, op, rec: Recording | None, given_eps: float | None = None) -> MeasuredCycle:
     amp = float(lc.amplitude)
-    wave = getattr(lc, "waveform", None)
-    if wave is not None and getattr(wave, "y", None) is not None and len(wave.y) > 8:
-        # the synchronous average removes most of the noise's upward bias of peak picking
-        amp = float((np.max(wave.y) - np.min(wave.y)) / 2.0)
     starts = _get(lc, "cycle_starts")
     if starts is not None:
         starts = np.asarray(starts, dtype=np.float64)
@@ -78,6 +91,8 @@ def _from_limit_cycle(lc: Any, op, rec: Recording | None) -> MeasuredCycle:
         half_period_high=float(_get(lc, "half_period_high", lc.period / 2.0)),
         relay_amplitude=float(_get(lc, "relay_amplitude", math.nan)),
         relay_bias=float(_get(lc, "relay_bias", 0.0)), hysteresis=float(_get(lc, "hysteresis", 0.0)),
+        hysteresis_nominal=_nominal_hysteresis(rec, given_eps, float(_get(lc, "hysteresis", 0.0))),
+        noise_std=float(_get(lc, "noise_std", 0.0)),
         y_mean=_get(lc, "y_mean"), u_mean=_get(lc, "u_mean"),
         cycles_used=int(_get(lc, "cycles_used", 0)), cycle_starts=starts, center=center,
         y_max_rel=None if y_max is None else float(y_max) - center,
@@ -92,66 +107,9 @@ def _at_rest(rec: Recording | None, op, amp: float) -> bool:
     return bool(abs(float(np.median(head)) - op[1]) < 0.05 * amp)
 
 
-def _basic(rec: Recording, relay_height, hysteresis, op) -> MeasuredCycle:
-    """Fallback measurement from the relay switches in ``u`` (used only without signals.limit_cycle)."""
-    if rec.u is None:
-        raise LimitCycleNotFoundError(
-            "the record has no relay output `u`, and the full limit-cycle measurement "
-            "(relaytune.signals.limit_cycle) is not available to find the switches from `y`."
-        )
-    meta = dict(rec.metadata)
-    relay_meta = meta.get("relay") if isinstance(meta.get("relay"), dict) else {}
-    eps = hysteresis if hysteresis is not None else float(relay_meta.get("hysteresis", 0.0) or 0.0)
-    setpoint = rec.r if rec.r is not None else (op[1] if op is not None else 0.0)
-    sw = relay_switches(rec.t, rec.y, rec.u, setpoint=setpoint, hysteresis=eps)
-    if sw is None:
-        raise InvalidDataError("`u` is not a two-level relay signal; cannot find the relay switches.")
-    times, levels, _ = sw
-    lo, hi = float(rec.u.min()), float(rec.u.max())
-    down = times[levels == lo]
-    if down.size < 4:
-        raise LimitCycleNotFoundError(
-            f"only {max(down.size - 1, 0)} relay period(s) found; record at least 4 settled cycles."
-        )
-    starts = down[down.size // 3:]
-    per = np.diff(starts)
-    amps, ymean, umean, toff = [], [], [], []
-    for a, b in itertools.pairwise(starts):
-        m = (rec.t >= a) & (rec.t < b)
-        amps.append((rec.y[m].max() - rec.y[m].min()) / 2.0)
-        ymean.append(np.trapezoid(rec.y[m], rec.t[m]) / (rec.t[m][-1] - rec.t[m][0]))
-        umean.append(np.trapezoid(rec.u[m], rec.t[m]) / (rec.t[m][-1] - rec.t[m][0]))
-        up = times[(times > a) & (times < b) & (levels == hi)]
-        toff.append(up[0] - a if up.size else (b - a) / 2.0)
-    center = float(np.median(setpoint)) if np.ndim(setpoint) else float(setpoint)
-    y_max = float(np.median([rec.y[(rec.t >= a) & (rec.t < b)].max()
-                             for a, b in itertools.pairwise(starts)]))
-    h = relay_height if relay_height is not None else (hi - lo) / 2.0
-    period = float(np.median(per))
-    amp = float(np.median(amps))
-    info = {"amplitude": amp, "period": period, "cycles": int(per.size), "method": "basic-fallback",
-            "hysteresis": eps, "relay_amplitude": h, "relay_bias": (hi + lo) / 2.0,
-            "half_period_low": float(np.median(toff)), "half_period_high": period - float(np.median(toff))}
-    return MeasuredCycle(
-        period=period, period_std=float(per.std(ddof=1)) if per.size > 1 else math.nan,
-        amplitude=amp, amplitude_std=float(np.std(amps, ddof=1)) if len(amps) > 1 else math.nan,
-        half_period_low=float(np.median(toff)), half_period_high=period - float(np.median(toff)),
-        relay_amplitude=h, relay_bias=(hi + lo) / 2.0, hysteresis=eps,
-        y_mean=float(np.mean(ymean)), u_mean=float(np.mean(umean)), cycles_used=int(per.size),
-        cycle_starts=starts, center=center, y_max_rel=y_max - center,
-        starts_at_rest=_at_rest(rec, op, amp),
-        warnings=(("limit cycle measured with the basic fallback (relay switches from u; "
-                  "relaytune.signals.limit_cycle unavailable)."),), source=info,
-    )
-
-
 def measure(data: Any, *, relay_height=None, hysteresis=None, operating_point=None) -> MeasuredCycle:
     """Measure (or read) the limit cycle of `data` (a Recording or a LimitCycle)."""
     if not isinstance(data, Recording):
-        return _from_limit_cycle(data, operating_point, None)
-    try:
-        from relaytune.signals.limit_cycle import measure_limit_cycle
-    except ImportError:
-        return _basic(data, relay_height, hysteresis, operating_point)
+        return _from_limit_cycle(data, operating_point, None, hysteresis)
     lc = measure_limit_cycle(data, relay_height=relay_height, hysteresis=hysteresis)
-    return _from_limit_cycle(lc, operating_point, data)
+    return _from_limit_cycle(lc, operating_point, data, hysteresis)
