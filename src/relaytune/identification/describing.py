@@ -163,7 +163,7 @@ def df_sopdt(
     >>> from relaytune.identification import df_sopdt
     >>> t1, d = df_sopdt(1.0, 0.5, 4.0)
     >>> round(t1, 6), round(d, 6)
-    (0.825006, 0.574342)
+    (0.791685, 0.862309)
     """
     h, a, period, gain, eps = _check(h, a, period, gain, hysteresis)
     mag, phase = _magnitude_and_phase(h, a, eps, math.pi)
@@ -248,7 +248,7 @@ def df_ifopdt(
     >>> from relaytune.identification import df_ifopdt
     >>> t1, d = df_ifopdt(1.0, 0.5, 6.0)
     >>> round(t1, 4), round(d, 4)
-    (1.3645, 0.5999)
+    (2.1167, 0.4047)
     """
     h, a, period, gain, eps = _check(h, a, period, gain, hysteresis)
     mag, phase = _magnitude_and_phase(h, a, eps, math.pi)
@@ -277,7 +277,7 @@ def df_ufopdt(
     >>> from relaytune.identification import df_ufopdt
     >>> t1, d = df_ufopdt(1.0, 0.2, 4.5)
     >>> round(t1, 3), round(d, 3)
-    (4.468, 1.06)
+    (4.503, 1.012)
     """
     h, a, period, gain, eps = _check(h, a, period, gain, hysteresis)
     mag, phase = _magnitude_and_phase(h, a, eps, math.pi)

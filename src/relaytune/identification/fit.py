@@ -73,7 +73,7 @@ def simulate_model(structure: str, params: dict[str, float], t: ArrayLike, v: Ar
     >>> from relaytune.identification.fit import simulate_model
     >>> t = np.linspace(0.0, 5.0, 501)
     >>> y = simulate_model("fopdt", {"K": 2.0, "T1": 1.0, "D": 1.0}, t, np.ones(500))
-    >>> round(float(y[-1]), 6) == round(2 * (1 - np.exp(-4.0)), 6)
+    >>> abs(float(y[-1]) - 2 * (1 - float(np.exp(-4.0)))) < 1e-12
     True
     """
     t = np.asarray(t, dtype=np.float64)

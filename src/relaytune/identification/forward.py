@@ -241,9 +241,9 @@ def predict_limit_cycle(
     >>> from relaytune.identification.forward import predict_limit_cycle
     >>> from relaytune.plants import FOPDT
     >>> lc = predict_limit_cycle(FOPDT(gain=1.0, time_constant=1.0, dead_time=1.0))
-    >>> round(lc.amplitude, 9) == round(1 - math.exp(-1), 9)
+    >>> abs(lc.amplitude - (1 - math.exp(-1))) < 1e-8     # K h (1 - e^{-D/T1})
     True
-    >>> round(lc.period, 9) == round(2 * math.log(2 * math.e - 1), 9)
+    >>> abs(lc.period - 2 * math.log(2 * math.e - 1)) < 1e-9   # 2 T1 ln(2 e^{D/T1} - 1)
     True
     """
     if not isinstance(plant, Plant):

@@ -162,11 +162,11 @@ def cycle_harmonics(
     >>> import numpy as np
     >>> from relaytune.identification.harmonic import cycle_harmonics
     >>> t = np.linspace(0, 10, 10001)
-    >>> u = np.sign(np.sin(2 * np.pi * t)); y = np.sin(2 * np.pi * t - 1.0)
+    >>> u = np.sin(2 * np.pi * t); y = 0.5 * np.sin(2 * np.pi * t - 1.0)
     >>> ch = cycle_harmonics(t, y, u, np.arange(0.0, 9.5, 1.0), ks=(1,))
     >>> g = ch.Y[:, 0] / ch.U[:, 0]
-    >>> bool(np.allclose(np.abs(g), np.pi / 4, rtol=1e-4)), bool(np.allclose(np.angle(g), -1.0, atol=1e-4))
-    (True, True)
+    >>> bool(np.allclose(g, 0.5 * np.exp(-1j), atol=1e-6))
+    True
     """
     t = np.asarray(t, dtype=np.float64)
     y = np.asarray(y, dtype=np.float64)

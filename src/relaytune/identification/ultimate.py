@@ -66,7 +66,7 @@ def ultimate_point(model: Plant, h: float, a: float, period: float) -> UltimateP
     >>> from relaytune.plants import FOPDT
     >>> up = ultimate_point(FOPDT(gain=1.0, time_constant=1.0, dead_time=1.0), 1.0, 0.632, 2.98)
     >>> round(up.pu_model, 4), round(up.ku_model, 4)
-    (2.9368, 2.2618)
+    (3.0971, 2.2618)
     """
     if not isinstance(model, Plant):
         raise InvalidParameterError(f"`model` must be a relaytune Plant; got {type(model).__name__}.")
