@@ -103,13 +103,40 @@ class _Model:
         self.D = ss.dead_time
         self.n = self.A.shape[0]
         self._m = np.zeros((self.n + 1, self.n + 1))
+        self._cache: dict[float, tuple[NDArray[np.float64], NDArray[np.float64]]] = {}
 
     def phi_gamma(self, tau: float) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+        hit = self._cache.get(tau)
+        if hit is not None:
+            return hit
         m = self._m
         m[: self.n, : self.n] = self.A * tau
         m[: self.n, self.n] = self.B * tau
         e = _expm_small(m)
-        return e[: self.n, : self.n], e[: self.n, self.n]
+        out = (e[: self.n, : self.n].copy(), e[: self.n, self.n].copy())
+        if len(self._cache) < 4096:
+            self._cache[tau] = out
+        return out
+
+    def trajectory(self, x0: NDArray[np.float64], segs: list, times: NDArray[np.float64]) -> NDArray[np.float64]:
+        """Output at increasing `times`, propagated step by step (uniform steps hit the cache)."""
+        out = np.empty(times.size)
+        x, t_now, j = x0.copy(), 0.0, 0
+        for i, tau in enumerate(times):
+            while t_now < tau:
+                _a, b, lev = segs[j]
+                end = min(b, tau)
+                if end > t_now:
+                    phi, gam = self.phi_gamma(end - t_now)
+                    x = phi @ x + gam * lev
+                    t_now = end
+                if t_now >= b and j < len(segs) - 1:
+                    j += 1
+                elif t_now >= b:
+                    break
+            lev = segs[j][2]
+            out[i] = float(self.C @ x + self.Dff * lev)
+        return out
 
     def segments(self, t_low: float, period: float, low: float, high: float) -> list[tuple[float, float, float]]:
         """Plant-input segments ``(start, end, level)`` on ``[0, period)``."""
@@ -169,6 +196,8 @@ def _periodic_state(model: _Model, t_low: float, period: float, low: float, high
     phi, _ = model.phi_gamma(period)
     rhs = model.forced(segs, period)
     mat = np.eye(model.n) - phi
+    if not np.all(np.isfinite(mat)):
+        raise IdentificationError("the periodic state overflows: the loop has no bounded limit cycle.")
     if np.linalg.cond(mat) > 1e12:
         raise IdentificationError(
             "a biased relay around an integrating plant has no isolated periodic state; "
@@ -186,26 +215,30 @@ def _guess_half_period(plant: Plant) -> float:
         ) from None
 
 
-def _solve_symmetric(model: _Model, h: float, eps: float, guess: float) -> float:
+def _solve_symmetric(model: _Model, h: float, eps: float, guess: float, narrow: bool = False) -> float:
     def g(ph: float) -> float:
-        x0, segs = _symmetric_state(model, ph, h)
-        return float(model.C @ x0 + model.Dff * segs[0][2]) - eps
+        with np.errstate(over="ignore", invalid="ignore"):
+            x0, segs = _symmetric_state(model, ph, h)
+            val = float(model.C @ x0 + model.Dff * segs[0][2]) - eps
+        return val if math.isfinite(val) else math.nan
 
     # the physical cycle has P/2 > D (the output keeps moving for D after a switch);
     # shorter, unstable periodic solutions of the delay equation are skipped
-    lo = max(0.05 * guess, model.D * (1.0 + 1e-9))
-    grid = np.geomspace(lo, max(20.0 * guess, 2.0 * lo), 121)
+    span, n = ((0.7, 1.4), 9) if narrow else ((0.05, 20.0), 121)
+    lo = max(span[0] * guess, model.D * (1.0 + 1e-9))
+    grid = np.geomspace(lo, max(span[1] * guess, 2.0 * lo), n)
     vals = [g(p) for p in grid]
     for i in range(len(grid) - 1):
         if vals[i] == 0.0:
             return float(grid[i])
-        if vals[i] * vals[i + 1] < 0.0:
+        if vals[i] * vals[i + 1] < 0.0:  # False for NaN (overflowing unstable modes)
             ph = brentq(g, grid[i], grid[i + 1], xtol=1e-14 * guess, rtol=1e-15, maxiter=200)
             x0, segs = _symmetric_state(model, ph, h)
-            ts = np.linspace(0.0, ph, 64)[1:-1]
-            ys = [model.output(x0, segs, t) for t in ts]
-            if min(ys) > -eps - 1e-9 * max(1.0, abs(h)):
+            ys = model.trajectory(x0, segs, np.linspace(0.0, ph, 48)[1:-1])
+            if np.min(ys) > -eps - 1e-9 * max(1.0, abs(h)):
                 return float(ph)
+    if narrow:
+        return _solve_symmetric(model, h, eps, guess, narrow=False)
     raise IdentificationError("no symmetric relay limit cycle was found for this plant and relay.")
 
 
@@ -256,7 +289,7 @@ def predict_limit_cycle(
     high, low = relay.high, relay.low
     guess = period_guess / 2.0 if period_guess else _guess_half_period(plant)
     if relay.bias == 0.0:
-        ph = _solve_symmetric(model, relay.amplitude, eps, guess)
+        ph = _solve_symmetric(model, relay.amplitude, eps, guess, narrow=period_guess is not None)
         t_low = t_high = ph
         x0, segs = _symmetric_state(model, ph, relay.amplitude)
     else:
@@ -267,20 +300,35 @@ def predict_limit_cycle(
             )
 
         def eqs(z: NDArray[np.float64]) -> list[float]:
-            tl, th = np.exp(z)
-            x0, segs = _periodic_state(model, tl, tl + th, low, high)
-            return [model.output(x0, segs, 0.0) - eps, model.output(x0, segs, tl) - (-eps)]
+            tl, th = np.exp(np.clip(z, -50.0, 50.0))
+            with np.errstate(over="ignore", invalid="ignore"):
+                try:
+                    x0, segs = _periodic_state(model, tl, tl + th, low, high)
+                except IdentificationError:
+                    return [1e6, 1e6]
+                out = [model.output(x0, segs, 0.0) - eps, model.output(x0, segs, tl) - (-eps)]
+            return [v if math.isfinite(v) else 1e6 for v in out]
 
         start = 2.0 * guess
-        z0 = np.log([start * high / (high - low), start * -low / (high - low)])
-        sol = root(eqs, z0, method="hybr", options={"xtol": 1e-13})
-        if not sol.success or max(abs(v) for v in eqs(sol.x)) > 1e-9 * max(1.0, relay.amplitude):
-            raise IdentificationError(f"no biased-relay limit cycle was found ({sol.message}).")
+        # lag-dominant loops split the period like the levels; dead-time-dominant ones evenly
+        starts = [(start * high / (high - low), start * -low / (high - low)), (guess, guess),
+                  (guess * 1.5, guess * 0.75), (guess * 0.75, guess * 1.5)]
+        sol = None
+        for z0 in starts:
+            trial = root(eqs, np.log(z0), method="hybr", options={"xtol": 1e-13})
+            if trial.success and max(abs(v) for v in eqs(trial.x)) <= 1e-9 * max(1.0, relay.amplitude):
+                sol = trial
+                break
+        if sol is None:
+            raise IdentificationError(
+                "no biased-relay limit cycle was found for this plant and relay (the root search "
+                "did not converge from any start)."
+            )
         t_low, t_high = (float(v) for v in np.exp(sol.x))
         x0, segs = _periodic_state(model, t_low, t_low + t_high, low, high)
     period = t_low + t_high
     t = np.linspace(0.0, period, n_grid, endpoint=False)
-    y = np.array([model.output(x0, segs, tau) for tau in t])
+    y = model.trajectory(x0, segs, t)
     u = np.where(t < t_low, low, high)
     i_max, i_min = int(np.argmax(y)), int(np.argmin(y))
     dt = period / n_grid
