@@ -195,6 +195,7 @@ def identify(
     pid: PID | None = None,
     operating_point: tuple[float, float] | None = None,
     distinct_poles: bool = False,
+    settle_tolerance: float = 0.02,
     rng: Any = None,
 ) -> Identification:
     """Identify a process model from a relay experiment.
@@ -220,6 +221,9 @@ def identify(
         ``(u0, y0)`` at rest; default from the recording's metadata.
     distinct_poles : bool
         SOPDT with two lags (``T2``), for the harmonic and fit methods.
+    settle_tolerance : float
+        Passed to the limit-cycle measurement (loosened up to 5x, with a warning, if
+        noisy cycles fail it).
     rng : optional
         Unused (all methods are deterministic); accepted for a uniform API.
 
@@ -265,7 +269,9 @@ def identify(
             f"`data` must be a Recording or a LimitCycle; got {type(data).__name__}."
         )
     op = _operating_point(rec, operating_point)
-    mc = measure(data, relay_height=relay_height, hysteresis=hysteresis, operating_point=op)
+    settle_tolerance = check_positive("settle_tolerance", settle_tolerance)
+    mc = measure(data, relay_height=relay_height, hysteresis=hysteresis, operating_point=op,
+                 settle_tolerance=settle_tolerance)
     warns = list(mc.warnings)
     h = relay_height if relay_height is not None else mc.relay_amplitude
     # the relay's setting locates the switches; under noise the exact formulas need the

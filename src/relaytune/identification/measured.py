@@ -8,12 +8,13 @@ result, relative to the operating point where that is known.
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from typing import Any
 
 import numpy as np
 from numpy.typing import NDArray
 
+from relaytune.exceptions import LimitCycleNotFoundError
 from relaytune.signals import Recording
 from relaytune.signals.limit_cycle import measure_limit_cycle
 
@@ -107,9 +108,26 @@ def _at_rest(rec: Recording | None, op, amp: float) -> bool:
     return bool(abs(float(np.median(head)) - op[1]) < 0.05 * amp)
 
 
-def measure(data: Any, *, relay_height=None, hysteresis=None, operating_point=None) -> MeasuredCycle:
+def measure(data: Any, *, relay_height=None, hysteresis=None, operating_point=None,
+            settle_tolerance: float = 0.02) -> MeasuredCycle:
     """Measure (or read) the limit cycle of `data` (a Recording or a LimitCycle)."""
     if not isinstance(data, Recording):
         return _from_limit_cycle(data, operating_point, None, hysteresis)
-    lc = measure_limit_cycle(data, relay_height=relay_height, hysteresis=hysteresis)
-    return _from_limit_cycle(lc, operating_point, data, hysteresis)
+    retry: list[str] = []
+    tolerances = (settle_tolerance, 2.5 * settle_tolerance, 5.0 * settle_tolerance)
+    for i, tol in enumerate(tolerances):
+        try:
+            lc = measure_limit_cycle(data, relay_height=relay_height, hysteresis=hysteresis,
+                                     settle_tolerance=tol)
+            break
+        except LimitCycleNotFoundError as err:
+            # noisy per-cycle periods/amplitudes can fail a tight settling test although the
+            # oscillation is stationary; loosen it twice, and say so, before giving up
+            if "not settled" not in str(err) or i == len(tolerances) - 1:
+                raise
+            retry.append(f"the cycles did not settle within settle_tolerance={tol:g} (noise?); "
+                         f"measured again with {tolerances[i + 1]:g}.")
+    mc = _from_limit_cycle(lc, operating_point, data, hysteresis)
+    if retry:
+        mc = replace(mc, warnings=(*mc.warnings, *retry))
+    return mc
