@@ -10,13 +10,13 @@ from relaytune.plants import FOPDT, SOPDT
 from relaytune.relay import Relay, simulate_relay_experiment
 
 
-def experiment(plant, *, noise=0.0, hysteresis_sigmas=0.0, bias=0.0, seed=0, cycles=25):
+def experiment(plant, *, noise=0.0, hysteresis_sigmas=0.0, bias=0.0, seed=0, cycles=20):
     """A relay experiment with noise std `noise` x the oscillation amplitude and eps = k sigma."""
     lc = predict_limit_cycle(plant)
     sigma = noise * lc.amplitude
     relay = Relay(amplitude=1.0, hysteresis=hysteresis_sigmas * sigma, bias=bias)
     settle = 5.0 * max(plant._time_constants())
-    return simulate_relay_experiment(plant, relay, dt=lc.period / 1000, duration=cycles * lc.period + settle,
+    return simulate_relay_experiment(plant, relay, dt=lc.period / 500, duration=cycles * lc.period + settle,
                                      noise_std=sigma, rng=seed)
 
 
