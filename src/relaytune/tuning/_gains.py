@@ -1,0 +1,36 @@
+"""The private record a tuning rule returns: gains in the form the rule is stated in."""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+from relaytune.tuning.forms import ParallelGains, ideal_to_parallel, series_to_ideal
+
+
+@dataclass(frozen=True, slots=True)
+class RuleGains:
+    """Gains ``kc, ti, td`` in `form` ('ideal' or 'series'), with the source and notes."""
+
+    kc: float
+    ti: float
+    td: float
+    form: str
+    source: str
+    notes: tuple[str, ...] = ()
+    parameters: dict[str, float] = field(default_factory=dict)
+
+    def parallel(self) -> ParallelGains:
+        """The same controller as parallel gains ``kp, ki, kd``."""
+        if self.form == "series":
+            ideal = series_to_ideal(self.kc, self.ti, self.td)
+            return ideal_to_parallel(ideal.kc, ideal.ti, ideal.td)
+        return ideal_to_parallel(self.kc, self.ti, self.td)
+
+
+def pi_only(kc: float, ti: float, source: str, **kw: object) -> RuleGains:
+    """A PI rule result in ideal form (series and ideal coincide without derivative)."""
+    return RuleGains(kc=kc, ti=ti, td=0.0, form="ideal", source=source, **kw)  # type: ignore[arg-type]
+
+
+INF = math.inf

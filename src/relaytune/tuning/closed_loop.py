@@ -1,0 +1,278 @@
+"""Closed-loop validation: setpoint and load-disturbance steps with the practical PID.
+
+The loop is simulated exactly by :func:`relaytune.relay.simulate_relay_experiment`
+(``relay=None``): ZOH plant with exact dead time and the discrete PID of
+:class:`relaytune.relay.PID` (filtered derivative on the measurement, setpoint weight,
+back-calculation anti-windup, output limits). The same code runs on the true plant in
+simulation and on an identified model.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, replace
+from typing import Any
+
+import numpy as np
+from numpy.typing import NDArray
+
+from relaytune._validation import as_float, check_positive
+from relaytune.exceptions import InvalidParameterError, SimulationError
+from relaytune.plants import Plant
+from relaytune.relay import PID, simulate_relay_experiment
+
+__all__ = ["ClosedLoopMetrics", "ClosedLoopResponse", "evaluate_closed_loop", "loop_horizon"]
+
+#: samples per simulated response
+STEPS = 12_000
+#: band (fraction of the step or of the peak deviation) for the settling time
+SETTLE_BAND = 0.02
+
+
+@dataclass(frozen=True, slots=True)
+class ClosedLoopResponse:
+    """One simulated closed-loop test.
+
+    Attributes
+    ----------
+    kind : {'setpoint', 'load'}
+        Which input was stepped at ``t = 0``.
+    size : float
+        Step size (output units for a setpoint step, input units for a load step).
+    t, y, u, r : ndarray
+        Time (s), plant output, plant input and setpoint.
+    """
+
+    kind: str
+    size: float
+    t: NDArray[np.float64]
+    y: NDArray[np.float64]
+    u: NDArray[np.float64]
+    r: NDArray[np.float64]
+
+    def plot(self, ax: Any = None) -> Any:
+        """Plot output and input against time; returns the figure."""
+        from relaytune.tuning._plot import plot_response
+
+        return plot_response(self, ax=ax)
+
+
+@dataclass(frozen=True, slots=True)
+class ClosedLoopMetrics:
+    """Performance of a PID on a plant for a setpoint step and a load step.
+
+    Attributes
+    ----------
+    iae_load, ise_load : float
+        ``∫|e| dt`` and ``∫e² dt`` after a load step of `load_step` at the plant input.
+    peak_load : float
+        Largest output deviation after the load step (output units).
+    settling_time_load : float
+        Time (s) after which the deviation stays within 2 % of its peak.
+    iae_setpoint, ise_setpoint : float
+        The same integrals after a setpoint step of `setpoint_step`.
+    overshoot : float
+        ``(max y - r) / step`` after the setpoint step, as a fraction (0.1 = 10 %).
+    rise_time : float
+        10 %-90 % rise time in seconds (NaN if never reached).
+    settling_time : float
+        Time (s) after which ``|y - r|`` stays within 2 % of the step.
+    peak_control : float
+        ``max |u|`` during the setpoint test (input units): the peak control effort.
+    peak_control_load : float
+        ``max |u|`` during the load test.
+    stable : bool
+        False if the simulation diverged (all integrals are then inf).
+    setpoint : ClosedLoopResponse or None
+    load : ClosedLoopResponse or None
+        The responses themselves (None when `stable` is False).
+    """
+
+    iae_load: float
+    ise_load: float
+    peak_load: float
+    settling_time_load: float
+    iae_setpoint: float
+    ise_setpoint: float
+    overshoot: float
+    rise_time: float
+    settling_time: float
+    peak_control: float
+    peak_control_load: float
+    stable: bool
+    setpoint: ClosedLoopResponse | None = None
+    load: ClosedLoopResponse | None = None
+
+    def to_dict(self) -> dict[str, float | bool]:
+        """The scalar metrics as a JSON-ready dict (responses left out)."""
+        keys = ("iae_load", "ise_load", "peak_load", "settling_time_load", "iae_setpoint",
+                "ise_setpoint", "overshoot", "rise_time", "settling_time", "peak_control",
+                "peak_control_load", "stable")
+        return {k: getattr(self, k) for k in keys}
+
+    def plot(self, ax: Any = None) -> Any:
+        """Setpoint and load responses side by side; returns the figure."""
+        from relaytune.tuning._plot import plot_metrics
+
+        return plot_metrics(self, ax=ax)
+
+
+def loop_horizon(plant: Plant, pid: PID) -> float:
+    """Default length (s) of a closed-loop test: long enough for the slowest mode to settle.
+
+    ``max(30 (D + sum of lags), 15 ti, 10 Pu)`` with ``ti = kp/ki`` and ``Pu`` the plant's
+    ultimate period when it has one.
+    """
+    lags = sum(plant._time_constants())
+    ti = abs(pid.kp / pid.ki) if pid.ki else 0.0
+    try:
+        pu = 2.0 * math.pi / plant.phase_crossover()
+    except InvalidParameterError:
+        pu = 0.0
+    return float(max(30.0 * (plant.dead_time + lags), 15.0 * ti, 10.0 * pu, 1e-9))
+
+
+def _simulate(plant: Plant, pid: PID, kind: str, size: float, dt: float,
+              duration: float) -> ClosedLoopResponse:
+    kw: dict[str, Any] = {"setpoint_step": (0.0, size)} if kind == "setpoint" else {
+        "load_disturbance": (0.0, size)}
+    exp = simulate_relay_experiment(plant, None, pid=pid, dt=dt, duration=duration, **kw)
+    return ClosedLoopResponse(kind=kind, size=size, t=exp.t, y=exp.y_true, u=exp.u, r=exp.r)
+
+
+def _integrals(resp: ClosedLoopResponse) -> tuple[float, float]:
+    e = resp.r - resp.y
+    dt = float(resp.t[1] - resp.t[0])
+    # trapezoidal rule on the exact ZOH samples
+    return float(np.trapezoid(np.abs(e), dx=dt)), float(np.trapezoid(e * e, dx=dt))
+
+
+def _settling(t: NDArray[np.float64], dev: NDArray[np.float64], band: float) -> float:
+    outside = np.flatnonzero(np.abs(dev) > band)
+    if outside.size == 0:
+        return 0.0
+    i = int(outside[-1])
+    return float(t[min(i + 1, t.size - 1)])
+
+
+def _crossing(t: NDArray[np.float64], y: NDArray[np.float64], level: float) -> float:
+    idx = np.flatnonzero(y >= level)
+    if idx.size == 0:
+        return math.nan
+    i = int(idx[0])
+    if i == 0:
+        return float(t[0])
+    return float(t[i - 1] + (level - y[i - 1]) * (t[i] - t[i - 1]) / (y[i] - y[i - 1]))
+
+
+def _settled(resp: ClosedLoopResponse, scale: float) -> bool:
+    tail = resp.y[int(0.9 * resp.y.size):] - resp.r[-1]
+    return bool(np.max(np.abs(tail)) < 1e-3 * scale)
+
+
+def evaluate_closed_loop(
+    plant: Plant,
+    pid: PID,
+    *,
+    setpoint_step: float = 1.0,
+    load_step: float = 1.0,
+    duration: float | None = None,
+    dt: float | None = None,
+    output_limits: tuple[float, float] | None = None,
+    setpoint_weight: float | None = None,
+) -> ClosedLoopMetrics:
+    """Simulate a setpoint step and a load step and measure the loop's performance.
+
+    Parameters
+    ----------
+    plant : Plant
+        True plant (in simulation) or identified model.
+    pid : PID
+        The controller (parallel form with derivative filter, anti-windup).
+    setpoint_step : float
+        Size of the setpoint step at ``t = 0`` (output units); non-zero.
+    load_step : float
+        Size of the load step added to the plant input at ``t = 0`` (input units); non-zero.
+    duration : float, optional
+        Length of each test in seconds; default :func:`loop_horizon`, extended (up to
+        9x) until the response has settled.
+    dt : float, optional
+        Sample interval in seconds; default ``duration / 12000``.
+    output_limits : (float, float), optional
+        Controller output limits (input units) to apply, overriding the PID's own.
+    setpoint_weight : float, optional
+        Setpoint weight ``b`` of the proportional term, overriding the PID's own.
+
+    Returns
+    -------
+    ClosedLoopMetrics
+
+    Raises
+    ------
+    InvalidParameterError
+        For a bad argument.
+
+    Examples
+    --------
+    >>> from relaytune.plants import FOPDT
+    >>> from relaytune.relay import PID
+    >>> m = evaluate_closed_loop(FOPDT(gain=1.0, time_constant=1.0, dead_time=0.0),
+    ...                          PID(kp=1.0, ki=1.0))
+    >>> round(m.iae_load, 3)    # e(t) = t e^{-t} for this loop: IAE = 1
+    1.0
+    """
+    if not isinstance(plant, Plant):
+        raise InvalidParameterError(f"`plant` must be a relaytune Plant; got {type(plant).__name__}.")
+    if not isinstance(pid, PID):
+        raise InvalidParameterError(f"`pid` must be a relaytune PID; got {type(pid).__name__}.")
+    sp = as_float("setpoint_step", setpoint_step)
+    ld = as_float("load_step", load_step)
+    if sp == 0.0 or ld == 0.0:
+        raise InvalidParameterError(
+            f"`setpoint_step` and `load_step` must be non-zero; got {sp} and {ld}."
+        )
+    if output_limits is not None or setpoint_weight is not None:
+        pid = replace(
+            pid,
+            output_limits=output_limits if output_limits is not None else pid.output_limits,
+            setpoint_weight=(pid.setpoint_weight if setpoint_weight is None
+                             else as_float("setpoint_weight", setpoint_weight)),
+        )
+    fixed = duration is not None
+    horizon = check_positive("duration", duration, unit="seconds") if fixed else loop_horizon(plant, pid)
+    try:
+        for _ in range(3):
+            step = check_positive("dt", dt, unit="seconds") if dt is not None else horizon / STEPS
+            r_sp = _simulate(plant, pid, "setpoint", sp, step, horizon)
+            r_ld = _simulate(plant, pid, "load", ld, step, horizon)
+            peak = float(np.max(np.abs(r_ld.y)))
+            if fixed or (_settled(r_sp, abs(sp)) and _settled(r_ld, max(peak, 1e-300))):
+                break
+            horizon *= 3.0
+    except SimulationError:
+        return _unstable()
+    if not (np.all(np.isfinite(r_sp.y)) and np.all(np.isfinite(r_ld.y))):
+        return _unstable()
+    iae_sp, ise_sp = _integrals(r_sp)
+    iae_ld, ise_ld = _integrals(r_ld)
+    y_sp = r_sp.y / sp
+    return ClosedLoopMetrics(
+        iae_load=iae_ld, ise_load=ise_ld, peak_load=peak,
+        settling_time_load=_settling(r_ld.t, r_ld.y, SETTLE_BAND * peak),
+        iae_setpoint=iae_sp, ise_setpoint=ise_sp,
+        overshoot=max(float(np.max(y_sp)) - 1.0, 0.0),
+        rise_time=_crossing(r_sp.t, y_sp, 0.9) - _crossing(r_sp.t, y_sp, 0.1),
+        settling_time=_settling(r_sp.t, y_sp - 1.0, SETTLE_BAND),
+        peak_control=float(np.max(np.abs(r_sp.u))),
+        peak_control_load=float(np.max(np.abs(r_ld.u))),
+        stable=True, setpoint=r_sp, load=r_ld,
+    )
+
+
+def _unstable() -> ClosedLoopMetrics:
+    inf, nan = math.inf, math.nan
+    return ClosedLoopMetrics(
+        iae_load=inf, ise_load=inf, peak_load=inf, settling_time_load=inf, iae_setpoint=inf,
+        ise_setpoint=inf, overshoot=inf, rise_time=nan, settling_time=inf, peak_control=inf,
+        peak_control_load=inf, stable=False,
+    )

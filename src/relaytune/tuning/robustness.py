@@ -1,0 +1,244 @@
+"""Robustness of a PID loop from the exact frequency response (dead time included).
+
+The loop transfer function is ``L(jw) = C(jw) G(jw)`` with the plant's exact
+``G(jw) = G0(jw) e^{-j w D}`` and the filtered PID ``C = kp + ki/s + kd s/(tf s + 1)``.
+Sensitivities ``S = 1/(1 + L)`` and ``T = L/(1 + L)`` are evaluated on a dense
+logarithmic grid and their peaks refined with a bounded scalar search; margins come from
+root-finding on the exact ``L(jw)``. Closed-loop stability is decided by the argument
+principle (Nyquist): along ``w = 0+ .. inf`` the phase of ``1 + L`` must turn by
+``pi (P + n0/2)``, with ``P`` the open-loop right-half-plane poles and ``n0`` the poles at
+the origin. This holds with the dead time exact, where pole counting on a Padé model would
+not.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+from numpy.typing import NDArray
+
+from relaytune.exceptions import InvalidParameterError
+from relaytune.plants import Plant
+from relaytune.relay import PID
+
+__all__ = ["Margins", "frequency_grid", "robustness"]
+
+#: points per decade of the default grid
+POINTS_PER_DECADE = 600
+
+
+@dataclass(frozen=True, slots=True)
+class Margins:
+    """Robustness measures of a loop ``L = C G``.
+
+    Attributes
+    ----------
+    ms : float
+        Maximum sensitivity ``max |1/(1+L)|`` (inverse of the stability margin).
+    ms_frequency : float
+        Frequency of ``ms`` in rad/s.
+    mt : float
+        Maximum complementary sensitivity ``max |L/(1+L)|``.
+    mt_frequency : float
+        Frequency of ``mt`` in rad/s.
+    gm : float
+        Gain margin ``1/|L|`` at the phase crossover with the smallest such value (inf if
+        the phase never crosses -180 deg).
+    phase_crossover : float
+        Its frequency (rad/s), NaN if none.
+    pm : float
+        Phase margin in degrees, the smallest over the gain crossovers (inf if ``|L|``
+        never crosses 1).
+    gain_crossover : float
+        Its frequency (rad/s), NaN if none.
+    delay_margin : float
+        Extra dead time (s) the loop tolerates: ``pm [rad] / gain_crossover``.
+    stable : bool
+        Closed-loop stability from the argument principle.
+    """
+
+    ms: float
+    ms_frequency: float
+    mt: float
+    mt_frequency: float
+    gm: float
+    phase_crossover: float
+    pm: float
+    gain_crossover: float
+    delay_margin: float
+    stable: bool
+
+    def to_dict(self) -> dict[str, Any]:
+        """JSON-ready dict (``gm``, ``pm`` in degrees, ``ms``, ``mt``, frequencies, ``stable``)."""
+        return {
+            "ms": self.ms, "ms_frequency": self.ms_frequency, "mt": self.mt,
+            "mt_frequency": self.mt_frequency, "gm": self.gm,
+            "phase_crossover": self.phase_crossover, "pm": self.pm,
+            "gain_crossover": self.gain_crossover, "delay_margin": self.delay_margin,
+            "stable": self.stable,
+        }
+
+    def plot(self, plant: Plant, pid: PID, *, ax: Any = None) -> Any:
+        """Nyquist plot of ``L`` with the ``1/ms`` circle around -1; returns the figure."""
+        from relaytune.tuning._plot import plot_nyquist
+
+        return plot_nyquist(self, plant, pid, ax=ax)
+
+
+def frequency_scale(plant: Plant) -> float:
+    """A characteristic frequency of `plant` in rad/s (its phase crossover, if any)."""
+    try:
+        return float(plant.phase_crossover())
+    except InvalidParameterError:
+        return 1.0 / plant._slowest_time()
+
+
+def frequency_grid(plant: Plant, *, decades_below: float = 4.0, decades_above: float = 3.0,
+                   points_per_decade: int = POINTS_PER_DECADE) -> NDArray[np.float64]:
+    """The dense logarithmic grid (rad/s) used for sensitivities and stability.
+
+    Examples
+    --------
+    >>> from relaytune.plants import FOPDT
+    >>> w = frequency_grid(FOPDT(gain=1.0, time_constant=1.0, dead_time=1.0))
+    >>> bool(w[0] < 1e-3 < 1e2 < w[-1])
+    True
+    """
+    w0 = frequency_scale(plant)
+    n = int(points_per_decade * (decades_below + decades_above)) + 1
+    return np.geomspace(w0 * 10.0**-decades_below, w0 * 10.0**decades_above, n)
+
+
+def _open_loop_counts(plant: Plant, pid: PID) -> tuple[int, int]:
+    """(right-half-plane poles, poles at the origin) of ``L = C G``."""
+    den = np.trim_zeros(plant._polynomials()[1], "f")
+    n_origin = 0
+    while den.size > 1 and den[-1] == 0.0:
+        den = den[:-1]
+        n_origin += 1
+    poles = np.roots(den) if den.size > 1 else np.array([])
+    rhp = int(np.sum(poles.real > 0))
+    return rhp, n_origin + (1 if pid.ki != 0.0 else 0)
+
+
+def plant_sign(plant: Plant) -> float:
+    """+1 or -1: the sign of the plant's low-frequency gain (integrators included)."""
+    den = np.trim_zeros(plant._polynomials()[1], "f")
+    n = 0
+    while den.size > 1 and den[-1] == 0.0:
+        den = den[:-1]
+        n += 1
+    w0 = 1e-6 / plant._slowest_time()
+    c = plant.frequency_response(w0) * (1j * w0) ** n
+    return 1.0 if float(np.real(c)) > 0 else -1.0
+
+
+def is_stable(w: NDArray[np.float64], loop: NDArray[np.complex128], rhp: int, n0: int) -> bool:
+    """Nyquist test on a grid: does ``arg(1 + L)`` turn by ``pi (rhp + n0/2)``?"""
+    f = 1.0 + loop
+    if np.any(f == 0):
+        return False
+    ang = np.unwrap(np.angle(f))
+    # the w -> 0+ limit of arg(1+L) is arg(c) - n0 pi/2, with L ~ c/(jw)^n0
+    if n0 > 0:
+        c = loop[0] * (1j * w[0]) ** n0
+        start = math.pi * round(float(np.angle(c)) / math.pi) - n0 * math.pi / 2.0
+        ang = ang + 2.0 * math.pi * round((start - ang[0]) / (2.0 * math.pi))
+        ang0 = start
+    else:
+        ang0 = float(ang[0])
+    turn = float(ang[-1]) - ang0
+    return abs(turn - math.pi * (rhp + n0 / 2.0)) < math.pi / 2.0
+
+
+def _refine_peak(fn: Any, w: NDArray[np.float64], vals: NDArray[np.float64]) -> tuple[float, float]:
+    from scipy.optimize import minimize_scalar
+
+    i = int(np.argmax(vals))
+    lo, hi = w[max(i - 1, 0)], w[min(i + 1, w.size - 1)]
+    if hi <= lo:
+        return float(vals[i]), float(w[i])
+    res = minimize_scalar(lambda x: -fn(x), bounds=(lo, hi), method="bounded",
+                          options={"xatol": lo * 1e-9})
+    if -res.fun > vals[i]:
+        return float(-res.fun), float(res.x)
+    return float(vals[i]), float(w[i])
+
+
+def robustness(plant: Plant, pid: PID, *, omega: NDArray[np.float64] | None = None) -> Margins:
+    """Ms, Mt, gain and phase margins of ``pid`` on ``plant`` (dead time exact).
+
+    Parameters
+    ----------
+    plant : Plant
+        The process (true plant or identified model).
+    pid : PID
+        The controller, parallel form with derivative filter ``tf``.
+    omega : ndarray, optional
+        Frequency grid in rad/s; default :func:`frequency_grid` (600 points per decade,
+        four decades below and three above the plant's phase crossover).
+
+    Returns
+    -------
+    Margins
+
+    Raises
+    ------
+    InvalidParameterError
+        If `plant` or `pid` has the wrong type.
+
+    Notes
+    -----
+    Margins follow python-control's ``stability_margins`` conventions: the smallest gain
+    margin over all phase crossovers and the smallest phase margin over all gain
+    crossovers. See Åström & Hägglund, *Advanced PID Control* (2006), §4.4 for Ms.
+
+    Examples
+    --------
+    >>> from relaytune.plants import FOPDT
+    >>> from relaytune.relay import PID
+    >>> m = robustness(FOPDT(gain=1.0, time_constant=1.0, dead_time=1.0), PID(kp=0.5, ki=0.5))
+    >>> round(m.ms, 3), m.stable
+    (1.59, True)
+    """
+    if not isinstance(plant, Plant):
+        raise InvalidParameterError(f"`plant` must be a relaytune Plant; got {type(plant).__name__}.")
+    if not isinstance(pid, PID):
+        raise InvalidParameterError(f"`pid` must be a relaytune PID; got {type(pid).__name__}.")
+    from scipy.optimize import brentq
+
+    w = frequency_grid(plant) if omega is None else np.asarray(omega, dtype=np.float64)
+
+    def loop_at(x: Any) -> Any:
+        return pid.frequency_response(x) * plant.frequency_response(x)
+
+    loop = loop_at(w)
+    sens = 1.0 / np.abs(1.0 + loop)
+    comp = np.abs(loop) * sens
+    ms, w_ms = _refine_peak(lambda x: 1.0 / abs(1.0 + loop_at(x)), w, sens)
+    mt, w_mt = _refine_peak(lambda x: abs(loop_at(x)) / abs(1.0 + loop_at(x)), w, comp)
+    rhp, n0 = _open_loop_counts(plant, pid)
+    stable = is_stable(w, loop, rhp, n0)
+
+    gm, w_pc = math.inf, math.nan
+    im = loop.imag
+    for i in np.flatnonzero((np.sign(im[:-1]) != np.sign(im[1:])) & (loop.real[:-1] < 0)):
+        wc = brentq(lambda x: float(loop_at(x).imag), w[i], w[i + 1], xtol=1e-14 * w[i])
+        val = loop_at(wc)
+        if val.real < 0 and 1.0 / abs(val) < gm:
+            gm, w_pc = float(1.0 / abs(val)), float(wc)
+    pm, w_gc = math.inf, math.nan
+    mag = np.abs(loop) - 1.0
+    for i in np.flatnonzero(np.sign(mag[:-1]) != np.sign(mag[1:])):
+        wc = brentq(lambda x: float(abs(loop_at(x))) - 1.0, w[i], w[i + 1], xtol=1e-14 * w[i])
+        p = math.degrees(float(np.angle(loop_at(wc)))) + 180.0
+        p = (p + 180.0) % 360.0 - 180.0
+        if p < pm:
+            pm, w_gc = p, float(wc)
+    delay_margin = math.radians(pm) / w_gc if math.isfinite(pm) else math.inf
+    return Margins(ms=ms, ms_frequency=w_ms, mt=mt, mt_frequency=w_mt, gm=gm,
+                   phase_crossover=w_pc, pm=pm, gain_crossover=w_gc,
+                   delay_margin=delay_margin, stable=stable)
