@@ -19,7 +19,8 @@ from numpy.typing import NDArray
 from relaytune._validation import as_float, check_positive
 from relaytune.exceptions import InvalidParameterError, SimulationError
 from relaytune.plants import Plant
-from relaytune.relay import PID, simulate_relay_experiment
+from relaytune.relay import PID
+from relaytune.tuning._fastsim import StepSimulator
 
 __all__ = ["ClosedLoopMetrics", "ClosedLoopResponse", "evaluate_closed_loop", "loop_horizon"]
 
@@ -132,12 +133,17 @@ def loop_horizon(plant: Plant, pid: PID) -> float:
     return float(max(30.0 * (plant.dead_time + lags), 15.0 * ti, 10.0 * pu, 1e-9))
 
 
-def _simulate(plant: Plant, pid: PID, kind: str, size: float, dt: float,
-              duration: float) -> ClosedLoopResponse:
-    kw: dict[str, Any] = {"setpoint_step": (0.0, size)} if kind == "setpoint" else {
-        "load_disturbance": (0.0, size)}
-    exp = simulate_relay_experiment(plant, None, pid=pid, dt=dt, duration=duration, **kw)
-    return ClosedLoopResponse(kind=kind, size=size, t=exp.t, y=exp.y_true, u=exp.u, r=exp.r)
+def _simulate_pair(plant: Plant, pid: PID, sp: float, ld: float, dt: float,
+                   duration: float) -> tuple[ClosedLoopResponse, ClosedLoopResponse]:
+    """Setpoint and load responses sharing one discretisation of the plant."""
+    sim = StepSimulator(plant, dt, duration)
+    t = sim.time()
+    y, u = sim.run(pid, setpoint_step=sp)
+    r = np.full(t.size, sp)
+    r_sp = ClosedLoopResponse(kind="setpoint", size=sp, t=t, y=y, u=u, r=r)
+    y, u = sim.run(pid, load_step=ld)
+    r_ld = ClosedLoopResponse(kind="load", size=ld, t=t, y=y, u=u, r=np.zeros(t.size))
+    return r_sp, r_ld
 
 
 def _integrals(resp: ClosedLoopResponse) -> tuple[float, float]:
@@ -243,8 +249,7 @@ def evaluate_closed_loop(
     try:
         for _ in range(3):
             step = check_positive("dt", dt, unit="seconds") if dt is not None else horizon / STEPS
-            r_sp = _simulate(plant, pid, "setpoint", sp, step, horizon)
-            r_ld = _simulate(plant, pid, "load", ld, step, horizon)
+            r_sp, r_ld = _simulate_pair(plant, pid, sp, ld, step, horizon)
             peak = float(np.max(np.abs(r_ld.y)))
             if fixed or (_settled(r_sp, abs(sp)) and _settled(r_ld, max(peak, 1e-300))):
                 break

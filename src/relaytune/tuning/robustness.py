@@ -225,11 +225,12 @@ def robustness(plant: Plant, pid: PID, *, omega: NDArray[np.float64] | None = No
 
     gm, w_pc = math.inf, math.nan
     im = loop.imag
-    for i in np.flatnonzero((np.sign(im[:-1]) != np.sign(im[1:])) & (loop.real[:-1] < 0)):
+    cand = np.flatnonzero((np.sign(im[:-1]) != np.sign(im[1:])) & (loop.real[:-1] < 0))
+    if cand.size:
+        # the smallest gain margin is at the crossing with the largest |L|: refine only that one
+        i = int(cand[np.argmax(np.abs(loop[cand]))])
         wc = brentq(lambda x: float(loop_at(x).imag), w[i], w[i + 1], xtol=1e-14 * w[i])
-        val = loop_at(wc)
-        if val.real < 0 and 1.0 / abs(val) < gm:
-            gm, w_pc = float(1.0 / abs(val)), float(wc)
+        gm, w_pc = float(1.0 / abs(loop_at(wc))), float(wc)
     pm, w_gc = math.inf, math.nan
     mag = np.abs(loop) - 1.0
     for i in np.flatnonzero(np.sign(mag[:-1]) != np.sign(mag[1:])):
