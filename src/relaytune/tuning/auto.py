@@ -21,7 +21,7 @@ from relaytune.tuning.rules_model import reduce_model
 __all__ = ["MODEL_MS_MARGIN", "AutoChoice", "recommend_rule"]
 
 #: how much tighter than the target the Ms on the model is made (room for model error)
-MODEL_MS_MARGIN = 0.0
+MODEL_MS_MARGIN = 0.05
 #: never design for an Ms below this on the model
 MODEL_MS_FLOOR = 1.2
 
@@ -105,6 +105,9 @@ def recommend_rule(model: Plant, *, controller: str = "pid", ms_target: float = 
         advice = "; derivative action gains little here, a PI (controller='pi') is nearly as good"
     elif regime in ("lag-dominant", "integrating") and controller == "pi":
         advice = "; derivative action would lower the load IAE markedly (controller='pid')"
+    if controller == "pid" and type(model).__name__ == "FOPDT":
+        advice += ("; an FOPDT model hides a second lag that derivative action could use: "
+                   "for a PID, identify an SOPDT model")
     reason = (
         f"{head}: least load-disturbance IAE found by optimisation on the model under "
         f"Ms <= {model_ms:.2f} ({ms_target - model_ms:.2f} below the {ms_target:g} target, "
