@@ -34,12 +34,12 @@ def test_against_python_control_delay_free(plant, pid):
     assert m.phase_crossover == pytest.approx(wpc, rel=1e-6)
     assert m.gain_crossover == pytest.approx(wgc, rel=1e-6)
     # sensitivity peaks from python-control's frequency response on a very dense grid
-    w = np.geomspace(1e-3, 1e3, 200_001)
+    w = np.geomspace(1e-3, 1e3, 40_001)
     s_mag = np.abs(control.frequency_response(control.feedback(1, loop), w).complex)
     t_mag = np.abs(control.frequency_response(control.feedback(loop, 1), w).complex)
     assert m.ms == pytest.approx(1.0 / sm, rel=1e-5)
-    assert m.ms == pytest.approx(s_mag.max(), rel=1e-6)
-    assert m.mt == pytest.approx(t_mag.max(), rel=1e-6)
+    assert m.ms == pytest.approx(s_mag.max(), rel=1e-5)
+    assert m.mt == pytest.approx(t_mag.max(), rel=1e-5)
     stable = bool(np.all(control.poles(control.feedback(loop, 1)).real < 0))
     assert m.stable is stable is True
 

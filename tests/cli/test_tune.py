@@ -1,0 +1,90 @@
+"""`relaytune tune` end to end (in-process)."""
+
+from __future__ import annotations
+
+import json
+import math
+import sys
+import types
+
+import pytest
+
+from relaytune.cli.main import main
+from relaytune.plants import FOPDT
+from relaytune.tuning import robustness, tune_pid
+
+
+def _json(capsys, argv):
+    assert main(argv) == 0
+    return json.loads(capsys.readouterr().out)
+
+
+def test_plant_spec_simc_json(capsys):
+    d = _json(capsys, ["tune", "--plant", "fopdt:K=1,T1=1,D=1", "--rule", "simc",
+                       "--controller", "pi", "--json"])
+    # Skogestad (2003): Kc = 0.5, tau_I = 1 -> kp = 0.5, ki = 0.5
+    assert (d["kp"], d["ki"], d["kd"], d["tf"]) == pytest.approx((0.5, 0.5, 0.0, 0.0))
+    assert d["form"] == "ideal" and d["rule"] == "simc"
+    ref = robustness(FOPDT(gain=1.0, time_constant=1.0, dead_time=1.0), tune_pid(
+        FOPDT(gain=1.0, time_constant=1.0, dead_time=1.0), "simc", controller="pi").pid)
+    assert d["Ms"] == pytest.approx(ref.ms)
+    assert d["margins"]["gm"] == pytest.approx(ref.gm)
+    assert d["margins"]["pm"] == pytest.approx(ref.pm)
+    assert d["metrics"]["iae_load"] > 0 and "overshoot" in d["metrics"]
+    assert d["relay_zn"] is None
+
+
+def test_from_json_with_limit_cycle_baseline(tmp_path, capsys):
+    ident = {"model": "sopdt", "K": 2.0, "T1": 5.0, "T2": 1.0, "D": 1.0,
+             "limit_cycle": {"amplitude": 0.5, "period": 8.0}, "relay_height": 1.0}
+    path = tmp_path / "ident.json"
+    path.write_text(json.dumps(ident))
+    d = _json(capsys, ["tune", "--from-json", str(path), "--rule", "amigo", "--json"])
+    assert d["model"] == "sopdt:K=2,T1=5,T2=1,D=1"
+    # ZN baseline from Ku = 4h/(pi a) = 8/(pi) / 1 ... = 4/(pi 0.5), Pu = 8
+    ku = 4.0 / (math.pi * 0.5)
+    assert d["relay_zn"]["ku"] == pytest.approx(ku)
+    assert d["relay_zn"]["kp"] == pytest.approx(0.6 * ku)
+    assert d["relay_zn"]["ki"] == pytest.approx(0.6 * ku / 4.0)
+
+
+def test_human_output_auto(capsys):
+    assert main(["tune", "--plant", "fopdt:K=1,T1=0.5,D=0.5", "--controller", "pi"]) == 0
+    out = capsys.readouterr().out
+    assert "reason" in out and "balanced" in out
+    assert "kp =" in out and "Ms =" in out and "ideal" in out
+
+
+@pytest.mark.parametrize(("argv", "message"), [
+    (["tune"], "give exactly one model source"),
+    (["tune", "run.csv", "--plant", "fopdt:K=1,T1=1,D=1"], "exactly one model source"),
+    (["tune", "--plant", "fopdt:K=1,T1=1,D=0", "--rule", "amigo"], "dead time"),
+    (["tune", "--plant", "ipdt:K=1,D=1", "--rule", "imc"], "integrating"),
+])
+def test_bad_inputs_exit_2_without_traceback(capsys, argv, message):
+    assert main(argv) == 2
+    err = capsys.readouterr().err
+    assert message in err and "Traceback" not in err
+
+
+def test_bad_json_files(tmp_path, capsys):
+    bad = tmp_path / "bad.json"
+    bad.write_text("{not json")
+    assert main(["tune", "--from-json", str(bad)]) == 2
+    assert "not valid JSON" in capsys.readouterr().err
+    bad.write_text(json.dumps({"model": "fopdt", "K": 1.0}))
+    assert main(["tune", "--from-json", str(bad)]) == 2
+    assert "lacks D, T1" in capsys.readouterr().err
+    bad.write_text(json.dumps({"model": "sixth-order", "K": 1.0}))
+    assert main(["tune", "--from-json", str(bad)]) == 2
+    assert "`model`" in capsys.readouterr().err
+    assert main(["tune", "--from-json", str(tmp_path / "missing.json")]) == 2
+    assert "missing.json" in capsys.readouterr().err
+
+
+def test_run_csv_needs_identification(monkeypatch, capsys):
+    # an installation without relaytune.identification.identify: a clear one-line error
+    monkeypatch.setitem(sys.modules, "relaytune.identification",
+                        types.ModuleType("relaytune.identification"))
+    assert main(["tune", "run.csv"]) == 2
+    assert "needs the identification module" in capsys.readouterr().err

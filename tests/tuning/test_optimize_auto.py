@@ -1,0 +1,121 @@
+"""Ms-constrained IAE optimisation, the 'auto' recommendation and the Tuning result."""
+
+from __future__ import annotations
+
+import json
+
+import numpy as np
+import pytest
+from scipy.optimize import brentq, minimize_scalar
+
+from relaytune.exceptions import InvalidParameterError
+from relaytune.plants import FOPDT, IPDT, SOPDT
+from relaytune.relay import PID
+from relaytune.tuning import (
+    evaluate_closed_loop,
+    optimize_pid,
+    recommend_rule,
+    robustness,
+    tune_pid,
+)
+
+PLANT = FOPDT(gain=1.0, time_constant=1.0, dead_time=1.0)
+
+
+def test_pi_optimum_agrees_with_a_search_along_the_ms_boundary():
+    # second algorithm: the optimum lies on Ms = 1.6; parametrise that boundary by kp, find ki
+    # on it by root finding, and minimise the simulated IAE over kp with a scalar search
+    res = optimize_pid(PLANT, ms_max=1.6, controller="pi")
+    assert res.success
+    assert robustness(PLANT, res.pid()).ms == pytest.approx(1.6, abs=2e-3)
+
+    def iae(pid):
+        return evaluate_closed_loop(PLANT, pid, duration=40.0, dt=0.01).iae_load
+
+    def ki_on_boundary(kp):
+        return brentq(lambda ki: robustness(PLANT, PID(kp=kp, ki=ki)).ms - 1.6, 0.05, 1.2,
+                      xtol=1e-6)
+
+    ref = minimize_scalar(lambda kp: iae(PID(kp=kp, ki=ki_on_boundary(kp))),
+                          bounds=(0.2, 0.8), method="bounded", options={"xatol": 1e-3})
+    assert iae(res.pid()) == pytest.approx(ref.fun, rel=5e-3)
+    assert res.kp == pytest.approx(ref.x, rel=0.05)
+
+
+def test_pid_beats_pi_and_respects_constraint_on_integrating_plant():
+    plant = IPDT(gain=1.0, dead_time=1.0)
+    pi = optimize_pid(plant, ms_max=1.6, controller="pi")
+    pid = optimize_pid(plant, ms_max=1.6, controller="pid")
+    for r in (pi, pid):
+        m = robustness(plant, r.pid())
+        assert m.stable and m.ms <= 1.6 * 1.003
+    assert pid.iae < 0.7 * pi.iae
+    assert pid.tf == pytest.approx(pid.kd / (10 * pid.kp))
+
+
+def test_auto_close_to_optimum_with_reason():
+    plant = SOPDT(gain=1.0, time_constant=2.0, time_constant2=0.5, dead_time=0.3)
+    best = optimize_pid(plant, ms_max=1.6)
+    auto = tune_pid(plant)
+    assert auto.rule == "optimal"
+    assert auto.form == "parallel"
+    assert "balanced" in auto.reason and "Ms <= 1.55" in auto.reason
+    assert auto.ms <= 1.55 * 1.003
+    iae_auto = evaluate_closed_loop(plant, auto.pid).iae_load
+    iae_best = evaluate_closed_loop(plant, best.pid()).iae_load
+    assert iae_best <= iae_auto <= 1.3 * iae_best
+    assert auto.metrics.iae_load == pytest.approx(iae_auto)
+
+
+def test_recommend_rule_regimes():
+    assert recommend_rule(FOPDT(gain=1.0, time_constant=9.0, dead_time=1.0)).regime == "lag-dominant"
+    c = recommend_rule(FOPDT(gain=1.0, time_constant=0.1, dead_time=0.9))
+    assert c.regime == "dead-time-dominant" and c.tau == pytest.approx(0.9)
+    assert "PI" in c.reason
+    assert recommend_rule(IPDT(gain=1.0, dead_time=1.0)).regime == "integrating"
+    assert recommend_rule(PLANT, ms_target=1.25).model_ms == pytest.approx(1.2)
+
+
+def test_auto_falls_back_to_simc(monkeypatch):
+    import relaytune.tuning.api as api
+
+    def fail(*args, **kwargs):
+        raise InvalidParameterError("no feasible start")
+
+    monkeypatch.setattr(api, "optimize_pid", fail)
+    t = tune_pid(PLANT, controller="pi", evaluate=False)
+    assert t.rule == "simc" and "fallback" in t.reason
+    assert (t.kp, t.ki) == pytest.approx((0.5, 0.5))
+    with pytest.raises(InvalidParameterError, match="no feasible controller"):
+        tune_pid(PLANT, "optimal", evaluate=False)
+
+
+def test_tuning_to_dict_is_json_and_consistent():
+    t = tune_pid(SOPDT(gain=2.0, time_constant=5.0, time_constant2=1.0, dead_time=1.0), "simc")
+    d = t.to_dict()
+    text = json.dumps(d, allow_nan=True)
+    assert json.loads(text)["rule"] == "simc"
+    assert d["Ms"] == pytest.approx(robustness(
+        SOPDT(gain=2.0, time_constant=5.0, time_constant2=1.0, dead_time=1.0), t.pid).ms)
+    assert set(d["margins"]) >= {"gm", "pm", "ms"}
+    assert set(d["metrics"]) >= {"iae_load", "overshoot", "rise_time", "settling_time"}
+    assert d["form"] == "series" and d["stated"]["td"] == pytest.approx(1.0)
+    # the parallel gains reproduce the stated series controller
+    s = 1j * np.array([0.1, 1.0, 10.0])
+    st = d["stated"]
+    series = st["kc"] * (1 + 1 / (st["ti"] * s)) * (1 + st["td"] * s)
+    np.testing.assert_allclose(d["kp"] + d["ki"] / s + d["kd"] * s, series, rtol=1e-12)
+    assert t.plot() is not None
+    assert t.margins.plot(SOPDT(gain=2.0, time_constant=5.0, time_constant2=1.0, dead_time=1.0),
+                          t.pid) is not None
+
+
+def test_optimize_bad_inputs():
+    with pytest.raises(InvalidParameterError, match="`ms_max` must be > 1"):
+        optimize_pid(PLANT, ms_max=1.0)
+    with pytest.raises(InvalidParameterError, match="`controller` must be one of"):
+        optimize_pid(PLANT, controller="pd")
+    with pytest.raises(InvalidParameterError, match="needs integral action"):
+        optimize_pid(PLANT, initial=(1.0, 0.0, 0.0))
+    with pytest.raises(InvalidParameterError, match="tunes 'pi' or 'pid'"):
+        tune_pid(PLANT, "auto", controller="p")
