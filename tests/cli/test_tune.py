@@ -24,13 +24,15 @@ def test_plant_spec_simc_json(capsys):
                        "--controller", "pi", "--json"])
     # Skogestad (2003): Kc = 0.5, tau_I = 1 -> kp = 0.5, ki = 0.5
     assert (d["kp"], d["ki"], d["kd"], d["tf"]) == pytest.approx((0.5, 0.5, 0.0, 0.0))
-    assert d["form"] == "ideal" and d["rule"] == "simc"
+    assert d["form"] == "ideal"
+    assert d["rule"] == "simc"
     ref = robustness(FOPDT(gain=1.0, time_constant=1.0, dead_time=1.0), tune_pid(
         FOPDT(gain=1.0, time_constant=1.0, dead_time=1.0), "simc", controller="pi").pid)
     assert d["Ms"] == pytest.approx(ref.ms)
     assert d["margins"]["gm"] == pytest.approx(ref.gm)
     assert d["margins"]["pm"] == pytest.approx(ref.pm)
-    assert d["metrics"]["iae_load"] > 0 and "overshoot" in d["metrics"]
+    assert d["metrics"]["iae_load"] > 0
+    assert "overshoot" in d["metrics"]
     assert d["relay_zn"] is None
 
 
@@ -51,8 +53,11 @@ def test_from_json_with_limit_cycle_baseline(tmp_path, capsys):
 def test_human_output_auto(capsys):
     assert main(["tune", "--plant", "fopdt:K=1,T1=0.5,D=0.5", "--controller", "pi"]) == 0
     out = capsys.readouterr().out
-    assert "reason" in out and "balanced" in out
-    assert "kp =" in out and "Ms =" in out and "ideal" in out
+    assert "reason" in out
+    assert "balanced" in out
+    assert "kp =" in out
+    assert "Ms =" in out
+    assert "ideal" in out
 
 
 @pytest.mark.parametrize(("argv", "message"), [
@@ -64,7 +69,8 @@ def test_human_output_auto(capsys):
 def test_bad_inputs_exit_2_without_traceback(capsys, argv, message):
     assert main(argv) == 2
     err = capsys.readouterr().err
-    assert message in err and "Traceback" not in err
+    assert message in err
+    assert "Traceback" not in err
 
 
 def test_bad_json_files(tmp_path, capsys):

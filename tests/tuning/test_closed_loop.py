@@ -56,8 +56,10 @@ def test_closed_form_iae_with_dead_time():
     # 1 = y(inf) = k * integral of e; for k D < 1/e (here k = 0.3) e(t) >= 0, so IAE = 1/k
     from relaytune.plants import IPDT
 
-    m = evaluate_closed_loop(IPDT(gain=1.0, dead_time=1.0), PID(kp=0.3))
-    assert m.iae_setpoint == pytest.approx(1.0 / 0.3, rel=1e-4)
+    # (the loop is sampled: the held-input identity gives sum(e) dt = 1/k, the continuous
+    # integral differs by dt/2, hence the small dt)
+    m = evaluate_closed_loop(IPDT(gain=1.0, dead_time=1.0), PID(kp=0.3), dt=1e-3, duration=60.0)
+    assert m.iae_setpoint == pytest.approx(1.0 / 0.3, rel=2e-4)
     assert m.overshoot == 0.0
 
 
@@ -69,7 +71,8 @@ def test_matches_public_simulator_and_reports_instability():
                                     load_disturbance=(0.0, 1.0))
     np.testing.assert_array_equal(m.load.y, exp.y_true)
     bad = evaluate_closed_loop(plant, PID(kp=5.0, ki=5.0))
-    assert bad.stable is False and math.isinf(bad.iae_load)
+    assert bad.stable is False
+    assert math.isinf(bad.iae_load)
     assert bad.to_dict()["stable"] is False
 
 

@@ -48,7 +48,8 @@ def test_pid_beats_pi_and_respects_constraint_on_integrating_plant():
     pid = optimize_pid(plant, ms_max=1.6, controller="pid")
     for r in (pi, pid):
         m = robustness(plant, r.pid())
-        assert m.stable and m.ms <= 1.6 * 1.003
+        assert m.stable
+        assert m.ms <= 1.6 * 1.003
     assert pid.iae < 0.7 * pi.iae
     assert pid.tf == pytest.approx(pid.kd / (10 * pid.kp))
 
@@ -59,7 +60,9 @@ def test_auto_close_to_optimum_with_reason():
     auto = tune_pid(plant)
     assert auto.rule == "optimal"
     assert auto.form == "parallel"
-    assert "balanced" in auto.reason and "Ms <= 1.55" in auto.reason
+    # half rule: T = 2.25, L = 0.55 -> tau = 0.196
+    assert "lag-dominant" in auto.reason
+    assert "Ms <= 1.55" in auto.reason
     assert auto.ms <= 1.55 * 1.003
     iae_auto = evaluate_closed_loop(plant, auto.pid).iae_load
     iae_best = evaluate_closed_loop(plant, best.pid()).iae_load
@@ -70,21 +73,23 @@ def test_auto_close_to_optimum_with_reason():
 def test_recommend_rule_regimes():
     assert recommend_rule(FOPDT(gain=1.0, time_constant=9.0, dead_time=1.0)).regime == "lag-dominant"
     c = recommend_rule(FOPDT(gain=1.0, time_constant=0.1, dead_time=0.9))
-    assert c.regime == "dead-time-dominant" and c.tau == pytest.approx(0.9)
+    assert c.regime == "dead-time-dominant"
+    assert c.tau == pytest.approx(0.9)
     assert "PI" in c.reason
     assert recommend_rule(IPDT(gain=1.0, dead_time=1.0)).regime == "integrating"
     assert recommend_rule(PLANT, ms_target=1.25).model_ms == pytest.approx(1.2)
 
 
 def test_auto_falls_back_to_simc(monkeypatch):
-    import relaytune.tuning.api as api
+    from relaytune.tuning import api
 
     def fail(*args, **kwargs):
         raise InvalidParameterError("no feasible start")
 
     monkeypatch.setattr(api, "optimize_pid", fail)
     t = tune_pid(PLANT, controller="pi", evaluate=False)
-    assert t.rule == "simc" and "fallback" in t.reason
+    assert t.rule == "simc"
+    assert "fallback" in t.reason
     assert (t.kp, t.ki) == pytest.approx((0.5, 0.5))
     with pytest.raises(InvalidParameterError, match="no feasible controller"):
         tune_pid(PLANT, "optimal", evaluate=False)
@@ -99,7 +104,8 @@ def test_tuning_to_dict_is_json_and_consistent():
         SOPDT(gain=2.0, time_constant=5.0, time_constant2=1.0, dead_time=1.0), t.pid).ms)
     assert set(d["margins"]) >= {"gm", "pm", "ms"}
     assert set(d["metrics"]) >= {"iae_load", "overshoot", "rise_time", "settling_time"}
-    assert d["form"] == "series" and d["stated"]["td"] == pytest.approx(1.0)
+    assert d["form"] == "series"
+    assert d["stated"]["td"] == pytest.approx(1.0)
     # the parallel gains reproduce the stated series controller
     s = 1j * np.array([0.1, 1.0, 10.0])
     st = d["stated"]

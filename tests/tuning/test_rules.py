@@ -132,11 +132,13 @@ def test_reverse_acting_plant_negates_gains():
     neg = tune_pid(FOPDT(gain=-2.0, time_constant=3.0, dead_time=1.0), "amigo", evaluate=False)
     assert (neg.kp, neg.ki, neg.kd) == pytest.approx((-pos.kp, -pos.ki, -pos.kd))
     zn = tune_pid(FOPDT(gain=-2.0, time_constant=3.0, dead_time=1.0), "zn", evaluate=False)
-    assert zn.kp < 0 and zn.ki < 0
+    assert zn.kp < 0
+    assert zn.ki < 0
 
 
 def test_relay_describing_function_with_hysteresis():
     ku, pu = ultimate_from_relay(0.5, 3.0, 2.0)
+    assert pu == 3.0
     assert ku == pytest.approx(8 / (math.pi * 0.5))
     ku, _ = ultimate_from_relay(0.5, 3.0, 2.0, hysteresis=0.3)
     assert ku == pytest.approx(8 / (math.pi * 0.4))

@@ -89,7 +89,7 @@ def recommend_rule(model: Plant, *, controller: str = "pid", ms_target: float = 
     >>> from relaytune.plants import FOPDT
     >>> c = recommend_rule(FOPDT(gain=1.0, time_constant=9.0, dead_time=1.0))
     >>> c.rule, c.regime, round(c.model_ms, 2)
-    ('optimal', 'lag-dominant', 1.5)
+    ('optimal', 'lag-dominant', 1.55)
     """
     regime, tau = _regime(model)
     model_ms = max(ms_target - MODEL_MS_MARGIN, MODEL_MS_FLOOR)

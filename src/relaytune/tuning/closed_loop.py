@@ -172,7 +172,8 @@ def _crossing(t: NDArray[np.float64], y: NDArray[np.float64], level: float) -> f
 
 
 def _settled(resp: ClosedLoopResponse, scale: float) -> bool:
-    tail = resp.y[int(0.9 * resp.y.size):] - resp.r[-1]
+    # settled = flat at the end (a loop without integral action settles off the setpoint)
+    tail = resp.y[int(0.9 * resp.y.size):] - resp.y[-1]
     return bool(np.max(np.abs(tail)) < 1e-3 * scale)
 
 
