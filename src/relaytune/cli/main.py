@@ -24,6 +24,7 @@ COMMANDS: dict[str, str] = {
     "simulate": "relaytune.cli.simulate",
     "import-scope": "relaytune.cli.import_scope",
     "identify": "relaytune.cli.identify",
+    "tune": "relaytune.cli.tune",
 }
 
 #: exit status for bad input or a failed analysis (argparse uses 2 for usage errors too)
