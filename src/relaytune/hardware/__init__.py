@@ -1,1 +1,25 @@
-"""hardware layer."""
+"""Hardware: the reference relay rig as an ngspice circuit twin, and hardware-like datasets.
+
+=====================================  ================================================
+:class:`CircuitParameters`             components and op-amp models of the rig (Ch. 4)
+:func:`netlist_text`, :func:`write_netlist`  the ngspice netlist
+:func:`run_spice`                      simulate the rig in ngspice -> Recording
+:func:`sweep_circuits`                 random rigs like the reference's 196 runs (5.1.1)
+:func:`run_spice_batch`                many runs in parallel processes
+:func:`spice_table`                    the reference's table columns H, A_p, T, T_1, D
+:func:`compare_table_statistics`       ours vs the printed Tables 5.3-5.4
+=====================================  ================================================
+"""
+
+from relaytune.hardware.netlist import CircuitParameters, netlist_text, write_netlist
+from relaytune.hardware.spice import estimate_limit_cycle, find_ngspice, parse_wrdata, run_spice
+
+__all__ = [
+    "CircuitParameters",
+    "estimate_limit_cycle",
+    "find_ngspice",
+    "netlist_text",
+    "parse_wrdata",
+    "run_spice",
+    "write_netlist",
+]
