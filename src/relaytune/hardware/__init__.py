@@ -13,13 +13,29 @@
 
 from relaytune.hardware.netlist import CircuitParameters, netlist_text, write_netlist
 from relaytune.hardware.spice import estimate_limit_cycle, find_ngspice, parse_wrdata, run_spice
+from relaytune.hardware.sweep import (
+    THESIS_TABLE_STATISTICS,
+    compare_table_statistics,
+    df_fopdt_labels,
+    df_sopdt_labels_as_printed,
+    run_spice_batch,
+    spice_table,
+    sweep_circuits,
+)
 
 __all__ = [
+    "THESIS_TABLE_STATISTICS",
     "CircuitParameters",
+    "compare_table_statistics",
+    "df_fopdt_labels",
+    "df_sopdt_labels_as_printed",
     "estimate_limit_cycle",
     "find_ngspice",
     "netlist_text",
     "parse_wrdata",
     "run_spice",
+    "run_spice_batch",
+    "spice_table",
+    "sweep_circuits",
     "write_netlist",
 ]
