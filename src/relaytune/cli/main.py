@@ -22,6 +22,7 @@ __all__ = ["COMMANDS", "build_parser", "main"]
 #: sub-command name -> module implementing it (imported lazily: ``--help`` stays fast)
 COMMANDS: dict[str, str] = {
     "simulate": "relaytune.cli.simulate",
+    "spice": "relaytune.cli.spice",
 }
 
 #: exit status for bad input or a failed analysis (argparse uses 2 for usage errors too)

@@ -320,6 +320,8 @@ def _run_ngspice(binary: str, netlist: Path, directory: Path, timeout: float) ->
 def estimate_limit_cycle(recording: Recording, *, cycles: int = 10) -> dict[str, float]:
     """Period and amplitude over the last `cycles` relay cycles of a run (zero crossings of u).
 
+    Only cycles in the second half of the record are used (at least one).
+
     A small helper for comparisons; the full analysis is
     :func:`relaytune.signals.measure_limit_cycle`.
 
@@ -342,7 +344,9 @@ def estimate_limit_cycle(recording: Recording, *, cycles: int = 10) -> dict[str,
             f"need at least 3 rising zero crossings of u to measure a cycle; got {k.size}."
         )
     rise = t[k] - u[k] * (t[k + 1] - t[k]) / (u[k + 1] - u[k])
-    n = int(min(cycles, rise.size - 1))
+    # only cycles in the second half of the record: the start-up transient is over there
+    late = int(np.count_nonzero(rise >= t[0] + 0.5 * (t[-1] - t[0])))
+    n = int(max(1, min(cycles, late - 1, rise.size - 1)))
     start, stop = rise[-n - 1], rise[-1]
     m = (t >= start) & (t <= stop)
     return {
