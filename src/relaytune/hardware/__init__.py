@@ -8,11 +8,18 @@
 :func:`run_spice_batch`                many runs in parallel processes
 :func:`spice_table`                    the reference's table columns H, A_p, T, T_1, D
 :func:`compare_table_statistics`       ours vs the printed Tables 5.3-5.4
+:func:`compare_with_simulation`        ngspice vs relaytune's simulator (non-idealities)
 =====================================  ================================================
 """
 
 from relaytune.hardware.netlist import CircuitParameters, netlist_text, write_netlist
-from relaytune.hardware.spice import estimate_limit_cycle, find_ngspice, parse_wrdata, run_spice
+from relaytune.hardware.spice import (
+    compare_with_simulation,
+    estimate_limit_cycle,
+    find_ngspice,
+    parse_wrdata,
+    run_spice,
+)
 from relaytune.hardware.sweep import (
     THESIS_TABLE_STATISTICS,
     compare_table_statistics,
@@ -27,6 +34,7 @@ __all__ = [
     "THESIS_TABLE_STATISTICS",
     "CircuitParameters",
     "compare_table_statistics",
+    "compare_with_simulation",
     "df_fopdt_labels",
     "df_sopdt_labels_as_printed",
     "estimate_limit_cycle",

@@ -33,6 +33,7 @@ from relaytune.signals import Recording
 __all__ = [
     "DEFAULT_PERIODS",
     "STEPS_PER_PERIOD",
+    "compare_with_simulation",
     "default_spice_settings",
     "estimate_limit_cycle",
     "find_ngspice",
@@ -355,3 +356,43 @@ def estimate_limit_cycle(recording: Recording, *, cycles: int = 10) -> dict[str,
         "cycles": float(n),
     }
 
+
+
+def compare_with_simulation(params: CircuitParameters, *, duration: float | None = None,
+                            cycles: int = 10, executable: str | None = None) -> dict[str, float]:
+    """The ngspice limit cycle next to relaytune's own simulation of the same transfer function.
+
+    relaytune simulates ``params.plant`` (eq. 4.3) under an ideal relay of
+    height ``vsat`` with the circuit's hysteresis, so the differences are what
+    the op-amp models (finite gain, slew rate, buffer gain and bandwidth) and
+    the SPICE integration add. Both are measured the same way
+    (:func:`estimate_limit_cycle`).
+
+    Returns
+    -------
+    dict
+        ``period_spice``, ``period_relaytune``, ``amplitude_spice``,
+        ``amplitude_relaytune`` (s, V) and ``period_error``, ``amplitude_error``
+        (relative, spice/relaytune - 1).
+
+    Examples
+    --------
+    >>> from relaytune.hardware import CircuitParameters, compare_with_simulation
+    >>> diff = compare_with_simulation(CircuitParameters.realistic())  # doctest: +SKIP
+    >>> abs(diff["amplitude_error"]) < 1e-3  # doctest: +SKIP
+    True
+    """
+    from relaytune.relay import Relay, simulate_relay_experiment
+
+    rec = run_spice(params, duration=duration, executable=executable)
+    exp = simulate_relay_experiment(params.plant, Relay(amplitude=params.vsat,
+                                                        hysteresis=params.hysteresis),
+                                    duration=float(rec.t[-1]))
+    ours = estimate_limit_cycle(exp.to_recording(), cycles=cycles)
+    spice = estimate_limit_cycle(rec, cycles=cycles)
+    return {
+        "period_spice": spice["period"], "period_relaytune": ours["period"],
+        "amplitude_spice": spice["amplitude"], "amplitude_relaytune": ours["amplitude"],
+        "period_error": spice["period"] / ours["period"] - 1.0,
+        "amplitude_error": spice["amplitude"] / ours["amplitude"] - 1.0,
+    }
