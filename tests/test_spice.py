@@ -26,6 +26,7 @@ from relaytune.hardware import (
 )
 from relaytune.plants import ReferenceCircuit, parse_plant_spec
 from relaytune.relay import Relay, simulate_relay_experiment
+from relaytune.signals import measure_limit_cycle
 
 pytestmark = pytest.mark.spice
 
@@ -36,14 +37,11 @@ EXACT_AMPLITUDE_PER_H = 0.679765
 DURATION = 20.0  # s of circuit time: ~13 cycles, settled after ~4 s
 
 
-def cycle(t, u, y, n=6):
-    """Period (mean of the last n cycles, rising zero crossings of u) and (max-min)/2 of y."""
-    t, u, y = (np.asarray(a, dtype=float) for a in (t, u, y))
-    k = np.flatnonzero((u[:-1] < 0) & (u[1:] >= 0))
-    rise = t[k] - u[k] * (t[k + 1] - t[k]) / (u[k + 1] - u[k])
-    assert rise.size > n + 2, f"only {rise.size} cycles"
-    m = (t >= rise[-n - 1]) & (t <= rise[-1])
-    return (rise[-1] - rise[-n - 1]) / n, (y[m].max() - y[m].min()) / 2
+def cycle(t, u, y):
+    """Period and amplitude of the settled limit cycle (relaytune.signals.measure_limit_cycle)."""
+    lc = measure_limit_cycle(np.asarray(t), np.asarray(y), np.asarray(u))
+    assert lc.cycles_used >= 5, f"only {lc.cycles_used} settled cycles"
+    return lc.period, lc.amplitude
 
 
 def own_cycle(plant, relay):

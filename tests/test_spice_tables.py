@@ -11,11 +11,10 @@ from relaytune.hardware import (
     THESIS_TABLE_STATISTICS,
     CircuitParameters,
     compare_table_statistics,
-    df_fopdt_labels,
-    df_sopdt_labels_as_printed,
     netlist_text,
     parse_wrdata,
     sweep_circuits,
+    thesis_labels,
     write_netlist,
 )
 from relaytune.hardware.sweep import E12
@@ -31,20 +30,19 @@ PRINTED_ROWS = [
 
 
 @pytest.mark.parametrize("row", PRINTED_ROWS)
-def test_df_labels_reproduce_the_printed_tables(row):
+def test_labels_reproduce_the_printed_tables(row):
     h, a, period, t1, d, d2, t12 = row
-    got_t1, got_d = df_fopdt_labels(h, a, period)
-    assert got_t1 == pytest.approx(t1, rel=2e-4)  # printed inputs have 3-4 digits
-    assert got_d == pytest.approx(d, rel=2e-4)
-    got_t12, got_d2 = df_sopdt_labels_as_printed(h, a, period)
-    assert got_d2 == pytest.approx(d2, rel=2e-4)
-    assert got_t12 == pytest.approx(t12, rel=2e-4)
+    got = thesis_labels(h, a, period)
+    assert got["T_1"] == pytest.approx(t1, rel=2e-4)  # the reference used pi = 3.1415
+    assert got["D"] == pytest.approx(d, rel=2e-4)
+    assert got["D_sopdt"] == pytest.approx(d2, rel=2e-4)
+    assert got["T_1_sopdt"] == pytest.approx(t12, rel=2e-4)
 
 
-def test_df_fopdt_is_nan_where_the_relay_gain_is_below_one():
-    t1, d = df_fopdt_labels(1.0, 2.0, 1.0)
-    assert np.isnan(t1)
-    assert np.isnan(d)
+def test_labels_are_nan_where_the_formulas_have_no_solution():
+    got = thesis_labels(1.0, 2.0, 1.0)  # 4h/(pi a) < 1 and |1 - pi a/(2h)| > 1
+    assert all(np.isnan(v) for v in got.values())
+    assert set(got) == {"T_1", "D", "T_1_sopdt", "D_sopdt"}
 
 
 def test_sweep_is_reproducible_and_varies_only_the_process_stages():

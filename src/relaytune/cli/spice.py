@@ -7,10 +7,11 @@ from typing import Any
 
 from relaytune.cli._common import emit_json, nonnegative_float, positive_float
 from relaytune.exceptions import InvalidParameterError
-from relaytune.hardware import CircuitParameters, estimate_limit_cycle, run_spice, write_netlist
+from relaytune.hardware import CircuitParameters, run_spice, write_netlist
 from relaytune.hardware.netlist import COMPARATOR_PRESETS, stage_values_from_text
 from relaytune.hardware.spice import default_spice_settings
 from relaytune.io import write_experiment
+from relaytune.signals import measure_limit_cycle
 
 __all__ = ["register", "run"]
 
@@ -94,13 +95,13 @@ def run(args: argparse.Namespace) -> int:
         return 0
     rec = run_spice(params, duration=args.duration, step=args.step, rng=args.seed)
     data_path, side = write_experiment(rec, args.out)
-    lc = estimate_limit_cycle(rec)
+    lc = measure_limit_cycle(rec, relay_height=params.vsat)
     summary = {"out": str(data_path), "sidecar": str(side), "samples": rec.n,
                "plant": params.plant.spec, "ngspice_version": rec.metadata["ngspice_version"],
-               "period": lc["period"], "amplitude": lc["amplitude"], "vsat": params.vsat}
+               "period": lc.period, "amplitude": lc.amplitude, "vsat": params.vsat}
     if args.json:
         emit_json(summary)
     else:
-        print(f"wrote {data_path} ({rec.n} samples; period {lc['period']:.6g} s, amplitude "
-              f"{lc['amplitude']:.6g} V at Vsat {params.vsat:g} V) and {side}")
+        print(f"wrote {data_path} ({rec.n} samples; period {lc.period:.6g} s, amplitude "
+              f"{lc.amplitude:.6g} V at Vsat {params.vsat:g} V) and {side}")
     return 0

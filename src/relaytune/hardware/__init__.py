@@ -15,7 +15,6 @@
 from relaytune.hardware.netlist import CircuitParameters, netlist_text, write_netlist
 from relaytune.hardware.spice import (
     compare_with_simulation,
-    estimate_limit_cycle,
     find_ngspice,
     parse_wrdata,
     run_spice,
@@ -23,11 +22,10 @@ from relaytune.hardware.spice import (
 from relaytune.hardware.sweep import (
     THESIS_TABLE_STATISTICS,
     compare_table_statistics,
-    df_fopdt_labels,
-    df_sopdt_labels_as_printed,
     run_spice_batch,
     spice_table,
     sweep_circuits,
+    thesis_labels,
 )
 
 __all__ = [
@@ -35,9 +33,6 @@ __all__ = [
     "CircuitParameters",
     "compare_table_statistics",
     "compare_with_simulation",
-    "df_fopdt_labels",
-    "df_sopdt_labels_as_printed",
-    "estimate_limit_cycle",
     "find_ngspice",
     "netlist_text",
     "parse_wrdata",
@@ -45,5 +40,6 @@ __all__ = [
     "run_spice_batch",
     "spice_table",
     "sweep_circuits",
+    "thesis_labels",
     "write_netlist",
 ]

@@ -28,14 +28,13 @@ from relaytune.exceptions import (
     LimitCycleNotFoundError,
 )
 from relaytune.hardware.netlist import CircuitParameters, netlist_text
-from relaytune.signals import Recording
+from relaytune.signals import Recording, measure_limit_cycle
 
 __all__ = [
     "DEFAULT_PERIODS",
     "STEPS_PER_PERIOD",
     "compare_with_simulation",
     "default_spice_settings",
-    "estimate_limit_cycle",
     "find_ngspice",
     "parse_wrdata",
     "run_spice",
@@ -318,55 +317,15 @@ def _run_ngspice(binary: str, netlist: Path, directory: Path, timeout: float) ->
     return log
 
 
-def estimate_limit_cycle(recording: Recording, *, cycles: int = 10) -> dict[str, float]:
-    """Period and amplitude over the last `cycles` relay cycles of a run (zero crossings of u).
-
-    Only cycles in the second half of the record are used (at least one).
-
-    A small helper for comparisons; the full analysis is
-    :func:`relaytune.signals.measure_limit_cycle`.
-
-    Returns
-    -------
-    dict
-        ``period`` (s, mean of the last cycles), ``amplitude`` ((max-min)/2 of y
-        over them, V), ``cycles`` used.
-
-    Raises
-    ------
-    LimitCycleNotFoundError
-        Fewer than 3 rising crossings of u.
-    """
-    t, u = np.asarray(recording.t), np.asarray(recording.u)
-    y = np.asarray(recording.y_true if recording.y_true is not None else recording.y)
-    k = np.flatnonzero((u[:-1] < 0) & (u[1:] >= 0))
-    if k.size < 3:
-        raise LimitCycleNotFoundError(
-            f"need at least 3 rising zero crossings of u to measure a cycle; got {k.size}."
-        )
-    rise = t[k] - u[k] * (t[k + 1] - t[k]) / (u[k + 1] - u[k])
-    # only cycles in the second half of the record: the start-up transient is over there
-    late = int(np.count_nonzero(rise >= t[0] + 0.5 * (t[-1] - t[0])))
-    n = int(max(1, min(cycles, late - 1, rise.size - 1)))
-    start, stop = rise[-n - 1], rise[-1]
-    m = (t >= start) & (t <= stop)
-    return {
-        "period": float((stop - start) / n),
-        "amplitude": float((y[m].max() - y[m].min()) / 2.0),
-        "cycles": float(n),
-    }
-
-
-
 def compare_with_simulation(params: CircuitParameters, *, duration: float | None = None,
-                            cycles: int = 10, executable: str | None = None) -> dict[str, float]:
+                            executable: str | None = None) -> dict[str, float]:
     """The ngspice limit cycle next to relaytune's own simulation of the same transfer function.
 
     relaytune simulates ``params.plant`` (eq. 4.3) under an ideal relay of
     height ``vsat`` with the circuit's hysteresis, so the differences are what
     the op-amp models (finite gain, slew rate, buffer gain and bandwidth) and
     the SPICE integration add. Both are measured the same way
-    (:func:`estimate_limit_cycle`).
+    (:func:`relaytune.signals.measure_limit_cycle`).
 
     Returns
     -------
@@ -388,11 +347,11 @@ def compare_with_simulation(params: CircuitParameters, *, duration: float | None
     exp = simulate_relay_experiment(params.plant, Relay(amplitude=params.vsat,
                                                         hysteresis=params.hysteresis),
                                     duration=float(rec.t[-1]))
-    ours = estimate_limit_cycle(exp.to_recording(), cycles=cycles)
-    spice = estimate_limit_cycle(rec, cycles=cycles)
+    ours = measure_limit_cycle(exp.to_recording(), relay_height=params.vsat)
+    spice = measure_limit_cycle(rec, relay_height=params.vsat)
     return {
-        "period_spice": spice["period"], "period_relaytune": ours["period"],
-        "amplitude_spice": spice["amplitude"], "amplitude_relaytune": ours["amplitude"],
-        "period_error": spice["period"] / ours["period"] - 1.0,
-        "amplitude_error": spice["amplitude"] / ours["amplitude"] - 1.0,
+        "period_spice": spice.period, "period_relaytune": ours.period,
+        "amplitude_spice": spice.amplitude, "amplitude_relaytune": ours.amplitude,
+        "period_error": spice.period / ours.period - 1.0,
+        "amplitude_error": spice.amplitude / ours.amplitude - 1.0,
     }

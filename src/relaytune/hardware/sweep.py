@@ -22,20 +22,20 @@ import numpy as np
 import pandas as pd
 
 from relaytune._validation import as_rng, check_choice, check_int, check_positive
-from relaytune.exceptions import InvalidParameterError, RelayTuneError
+from relaytune.exceptions import IdentificationError, InvalidParameterError, RelayTuneError
 from relaytune.hardware.netlist import N_PROCESS, N_STAGES, CircuitParameters
-from relaytune.hardware.spice import estimate_limit_cycle, run_spice
-from relaytune.signals import Recording
+from relaytune.hardware.spice import run_spice
+from relaytune.identification import df_fopdt, df_thesis_sopdt
+from relaytune.signals import Recording, measure_limit_cycle
 
 __all__ = [
     "E12",
     "THESIS_TABLE_STATISTICS",
     "compare_table_statistics",
-    "df_fopdt_labels",
-    "df_sopdt_labels_as_printed",
     "run_spice_batch",
     "spice_table",
     "sweep_circuits",
+    "thesis_labels",
 ]
 
 #: the E12 preferred-number series (one decade)
@@ -242,54 +242,37 @@ def run_spice_batch(params_list: Sequence[CircuitParameters], *, n_jobs: int | N
     return [Recording(**r) for r in results if isinstance(r, dict)]
 
 
-def df_fopdt_labels(h: Any, a: Any, period: Any, gain: float = 1.0) -> tuple[np.ndarray, np.ndarray]:
-    """Describing-function FOPDT ``(T_1, D)`` of eqs. 3.5-3.6 (the reference's Table 5.1 labels).
+def thesis_labels(h: float, a: float, period: float) -> dict[str, float]:
+    """The reference's labels for one limit cycle (relay height `h`, amplitude `a`, `period`).
 
-    ``w = 2π/T``, ``T_1 = sqrt((4Kh/(π a))² - 1)/w``, ``D = (π - atan(w T_1))/w``;
-    NaN where ``4Kh/(π a) < 1``.
-
-    Examples
-    --------
-    >>> t1, d = df_fopdt_labels(6.0, 0.0655, 2.5988)  # Table 5.1, row 0: 48.241712, 0.653227
-    >>> round(float(t1), 4), round(float(d), 4)
-    (48.2417, 0.6532)
-    """
-    h, a, period = (np.asarray(x, dtype=float) for x in (h, a, period))
-    w = 2.0 * np.pi / period
-    arg = (4.0 * gain * h / (np.pi * a)) ** 2 - 1.0
-    with np.errstate(invalid="ignore"):
-        t1 = np.where(arg >= 0, np.sqrt(np.maximum(arg, 0.0)), np.nan) / w
-    return t1, (np.pi - np.arctan(w * t1)) / w
-
-
-def df_sopdt_labels_as_printed(h: Any, a: Any, period: Any,
-                               gain: float = 1.0) -> tuple[np.ndarray, np.ndarray]:
-    """SOPDT ``(T_1, D)`` of eqs. 3.12-3.13 exactly as printed (Table 5.2 labels).
-
-    ``D = T asin(1 - π a/(2Kh))/π``, ``T_1 = -T tan((π D/T - π)/2)/π`` with ``T``
-    the full period. The project's notes show these are not a valid inversion
-    (they match the DF inversion only with the half period and ``acos``); they
-    are kept to reproduce the reference's labels.
+    ``T_1, D``: describing-function FOPDT, eqs. 3.5-3.6 with ``K = 1`` (Table
+    5.1); ``T_1_sopdt, D_sopdt``: eqs. 3.12-3.13 exactly as printed (Table 5.2;
+    not a valid inversion, see :func:`relaytune.identification.df_thesis_sopdt`).
+    NaN where a formula has no solution. Computed with the true pi (the
+    reference used 3.1415, a 3e-5 relative difference).
 
     Examples
     --------
-    >>> t1, d = df_sopdt_labels_as_printed(6.0, 0.0655, 2.5988)  # Table 5.2 row 0: 0.996787, 1.146022
-    >>> round(float(t1), 4), round(float(d), 4)
-    (0.9968, 1.146)
+    >>> from relaytune.hardware import thesis_labels
+    >>> {k: round(v, 3) for k, v in thesis_labels(6.0, 0.0655, 2.5988).items()}  # Tables 5.1/5.2 row 0
+    {'T_1': 48.242, 'D': 0.653, 'T_1_sopdt': 0.997, 'D_sopdt': 1.146}
     """
-    h, a, period = (np.asarray(x, dtype=float) for x in (h, a, period))
-    arg = 1.0 - np.pi * a / (2.0 * gain * h)
-    with np.errstate(invalid="ignore"):
-        d = np.where(np.abs(arg) <= 1, period * np.arcsin(np.clip(arg, -1, 1)) / np.pi, np.nan)
-    t1 = -period * np.tan((np.pi * d / period - np.pi) / 2.0) / np.pi
-    return t1, d
+    out = {}
+    for names, fn in ((("T_1", "D"), df_fopdt), (("T_1_sopdt", "D_sopdt"), df_thesis_sopdt)):
+        try:
+            values = fn(h, a, period)
+        except IdentificationError:
+            values = (math.nan, math.nan)
+        out.update(zip(names, (float(v) for v in values), strict=True))
+    return out
 
 
 def spice_table(recordings: Sequence[Recording]) -> pd.DataFrame:
     """The reference's table columns for ngspice runs, plus the true circuit.
 
-    Columns: ``H`` (relay height = Vsat), ``A_p`` (peak amplitude, (max-min)/2
-    of y over the last cycles), ``T`` (period), the FOPDT DF labels ``T_1, D``
+    Columns: ``H`` (relay height = Vsat), ``A_p`` (peak amplitude: median
+    (max-min)/2 of the measured y over the settled cycles), ``T`` (period;
+    both from :func:`relaytune.signals.measure_limit_cycle`), the FOPDT DF labels ``T_1, D``
     (eqs. 3.5-3.6, K = 1; Table 5.1), the SOPDT labels as printed ``T_1_sopdt,
     D_sopdt`` (eqs. 3.12-3.13; Table 5.2), ``vsat``, ``R1..R8`` (ohms),
     ``C1..C8`` (farads), ``hysteresis`` (V), ``comparator_gain``, ``slew_rate``
@@ -310,11 +293,10 @@ def spice_table(recordings: Sequence[Recording]) -> pd.DataFrame:
                 f"got {type(rec).__name__}."
             )
         params = CircuitParameters.from_dict(dict(rec.metadata["circuit"]))
-        lc = estimate_limit_cycle(rec)
-        row: dict[str, Any] = {"H": params.vsat, "A_p": lc["amplitude"], "T": lc["period"]}
-        row["T_1"], row["D"] = (float(v) for v in df_fopdt_labels(row["H"], row["A_p"], row["T"]))
-        row["T_1_sopdt"], row["D_sopdt"] = (
-            float(v) for v in df_sopdt_labels_as_printed(row["H"], row["A_p"], row["T"]))
+        lc = measure_limit_cycle(rec, relay_height=params.vsat,
+                                 hysteresis=params.hysteresis if params.hysteresis > 0 else None)
+        row: dict[str, Any] = {"H": params.vsat, "A_p": lc.amplitude, "T": lc.period}
+        row.update(thesis_labels(row["H"], row["A_p"], row["T"]))
         row["vsat"] = params.vsat
         row.update({f"R{k + 1}": v for k, v in enumerate(params.resistances)})
         row.update({f"C{k + 1}": v for k, v in enumerate(params.capacitances)})
