@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import json
 import os
+import shutil
 import stat
 import subprocess
 
@@ -251,3 +252,18 @@ def test_cli_bad_components_exit_2_without_traceback(tmp_path, capsys):
     assert "`--R` must be 1 or 8 component values" in err
     assert "Traceback" not in err
     assert not (tmp_path / "x.csv").exists()
+
+
+def test_keep_files_leaves_netlist_log_and_data(tmp_path):
+    rec = run_spice(CircuitParameters(vsat=6.0), duration=8.0, dt=2e-3, keep_files=True,
+                    workdir=tmp_path / "run")
+    kept = {p.name for p in (tmp_path / "run").iterdir()}
+    assert {"relaytune_rig.cir", "ngspice.log", "relaytune_spice.dat"} <= kept
+    assert rec.metadata["step"] == 2e-3
+    assert np.diff(rec.t).max() == pytest.approx(2e-3, rel=1e-6)
+    tmp = run_spice(CircuitParameters(vsat=6.0), duration=8.0, keep_files=True)
+    kept_dir = tmp.metadata["spice_dir"]
+    assert os.path.isfile(os.path.join(kept_dir, "relaytune_rig.cir"))
+    shutil.rmtree(kept_dir)
+    with pytest.raises(InvalidParameterError, match="not both"):
+        run_spice(CircuitParameters(), step=1e-3, dt=1e-3)

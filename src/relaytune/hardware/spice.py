@@ -173,6 +173,7 @@ def _check_oscillation(t: NDArray[np.float64], u: NDArray[np.float64], vsat: flo
 
 def run_spice(params: CircuitParameters, *, duration: float | None = None,
               step: float | None = None, rng: Any = None, keep_files: bool = False,
+              dt: float | None = None,
               executable: str | None = None, timeout: float = 600.0,
               workdir: str | Path | None = None) -> Recording:
     """Simulate the relay rig in ngspice (batch mode) and return ``t, u, y``.
@@ -192,6 +193,8 @@ def run_spice(params: CircuitParameters, *, duration: float | None = None,
     keep_files : bool
         Keep the netlist, the ngspice log and the raw data (in `workdir`, or a
         temporary directory named in ``metadata['spice_dir']``).
+    dt : float, optional
+        Same as `step` (the name used by the simulators); give one of them.
     executable : str, optional
         ngspice binary (default ``ngspice`` on PATH).
     timeout : float
@@ -231,6 +234,12 @@ def run_spice(params: CircuitParameters, *, duration: float | None = None,
             f"`params` must be a CircuitParameters; got {type(params).__name__}. Build one with "
             "CircuitParameters(vsat=..., resistances=..., capacitances=...)."
         )
+    if dt is not None:
+        if step is not None:
+            raise InvalidParameterError(
+                f"give `step` or its alias `dt`, not both; got step={step!r}, dt={dt!r}."
+            )
+        step = dt
     d_default, s_default = default_spice_settings(params)
     duration = d_default if duration is None else check_positive("duration", duration, unit="s")
     step = s_default if step is None else check_positive("step", step, unit="s")
@@ -246,10 +255,11 @@ def run_spice(params: CircuitParameters, *, duration: float | None = None,
     if workdir is not None:
         directory = Path(workdir)
         directory.mkdir(parents=True, exist_ok=True)
-        cleanup = None
+        temporary = False
     else:
-        cleanup = tempfile.TemporaryDirectory(prefix="relaytune-spice-")
-        directory = Path(cleanup.name)
+        # mkdtemp, not TemporaryDirectory: its finalizer would delete kept files
+        directory = Path(tempfile.mkdtemp(prefix="relaytune-spice-"))
+        temporary = True
     try:
         netlist = directory / _NETLIST
         netlist.write_text(netlist_text(params, duration=duration, max_step=step, step=step,
@@ -264,8 +274,8 @@ def run_spice(params: CircuitParameters, *, duration: float | None = None,
             raise ExternalToolError(f"{err} Last lines of the ngspice log:\n{_log_tail(log)}") from None
         version = _ngspice_version(log)
     finally:
-        if cleanup is not None and not keep_files:
-            cleanup.cleanup()
+        if temporary and not keep_files:
+            shutil.rmtree(directory, ignore_errors=True)
     _check_oscillation(t, u, params.vsat)
 
     y_true = None
