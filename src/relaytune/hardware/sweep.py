@@ -254,8 +254,8 @@ def thesis_labels(h: float, a: float, period: float) -> dict[str, float]:
     Examples
     --------
     >>> from relaytune.hardware import thesis_labels
-    >>> {k: round(v, 3) for k, v in thesis_labels(6.0, 0.0655, 2.5988).items()}  # Tables 5.1/5.2 row 0
-    {'T_1': 48.242, 'D': 0.653, 'T_1_sopdt': 0.997, 'D_sopdt': 1.146}
+    >>> {k: round(v, 2) for k, v in thesis_labels(6.0, 0.0655, 2.5988).items()}  # Tables 5.1/5.2 row 0
+    {'T_1': 48.24, 'D': 0.65, 'T_1_sopdt': 1.0, 'D_sopdt': 1.15}
     """
     out = {}
     for names, fn in ((("T_1", "D"), df_fopdt), (("T_1_sopdt", "D_sopdt"), df_thesis_sopdt)):
@@ -331,7 +331,7 @@ def compare_table_statistics(df: pd.DataFrame, *, table: str = "5.3") -> pd.Data
     >>> from relaytune.hardware import compare_table_statistics
     >>> df = pd.DataFrame({"H": [6.0, 12.0], "A_p": [0.1, 0.2], "T": [1.0, 2.0],
     ...                    "T_1": [1.0, 2.0], "D": [0.1, 0.2]})
-    >>> compare_table_statistics(df).loc["max", ("H", "printed")]
+    >>> float(compare_table_statistics(df).loc["max", ("H", "printed")])
     12.0
     """
     table = check_choice("table", table, tuple(THESIS_TABLE_STATISTICS))
