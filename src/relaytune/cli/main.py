@@ -25,6 +25,7 @@ COMMANDS: dict[str, str] = {
     "import-scope": "relaytune.cli.import_scope",
     "identify": "relaytune.cli.identify",
     "tune": "relaytune.cli.tune",
+    "spice": "relaytune.cli.spice",
 }
 
 #: exit status for bad input or a failed analysis (argparse uses 2 for usage errors too)

@@ -1,1 +1,45 @@
-"""hardware layer."""
+"""Hardware: the reference relay rig as an ngspice circuit twin, and hardware-like datasets.
+
+=====================================  ================================================
+:class:`CircuitParameters`             components and op-amp models of the rig (Ch. 4)
+:func:`netlist_text`, :func:`write_netlist`  the ngspice netlist
+:func:`run_spice`                      simulate the rig in ngspice -> Recording
+:func:`sweep_circuits`                 random rigs like the reference's 196 runs (5.1.1)
+:func:`run_spice_batch`                many runs in parallel processes
+:func:`spice_table`                    the reference's table columns H, A_p, T, T_1, D
+:func:`compare_table_statistics`       ours vs the printed Tables 5.3-5.4
+:func:`compare_with_simulation`        ngspice vs relaytune's simulator (non-idealities)
+=====================================  ================================================
+"""
+
+from relaytune.hardware.netlist import CircuitParameters, netlist_text, write_netlist
+from relaytune.hardware.spice import (
+    compare_with_simulation,
+    find_ngspice,
+    parse_wrdata,
+    run_spice,
+)
+from relaytune.hardware.sweep import (
+    THESIS_TABLE_STATISTICS,
+    compare_table_statistics,
+    run_spice_batch,
+    spice_table,
+    sweep_circuits,
+    thesis_labels,
+)
+
+__all__ = [
+    "THESIS_TABLE_STATISTICS",
+    "CircuitParameters",
+    "compare_table_statistics",
+    "compare_with_simulation",
+    "find_ngspice",
+    "netlist_text",
+    "parse_wrdata",
+    "run_spice",
+    "run_spice_batch",
+    "spice_table",
+    "sweep_circuits",
+    "thesis_labels",
+    "write_netlist",
+]
