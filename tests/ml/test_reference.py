@@ -66,3 +66,15 @@ def test_bad_input_is_refused_with_a_clear_message():
         reference_model(FOPDT(1, 1, 1), "pid")
     with pytest.raises(InvalidParameterError, match="stable and non-integrating"):
         reference_model(IPDT(1.0, 1.0), "fopdt")
+
+
+def test_double_pole_reference_recovers_a_double_pole_cascade():
+    plant = parse_plant_spec("lags:K=1.5,T=2x2,D=0.7")
+    ref = reference_model(plant, "sopdt", double_pole=True)
+    assert ref.double_pole
+    assert (ref.time_constant, ref.dead_time) == pytest.approx((2.0, 0.7), rel=1e-8)
+    # a SOPDT with distinct lags is not its own double-pole reference, but a fit
+    distinct = SOPDT(1.0, 3.0, 0.5, time_constant2=1.0)
+    fit = reference_model(distinct, "sopdt", double_pole=True)
+    assert fit.double_pole
+    assert 1.0 < fit.time_constant < 3.0

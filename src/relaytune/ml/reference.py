@@ -38,7 +38,7 @@ N_FREQUENCIES = 60
 BAND_LOW = 0.01
 
 
-def reference_frequencies(plant: Plant) -> NDArray[np.float64]:
+def reference_frequencies(plant: Plant, *, w180: float | None = None) -> NDArray[np.float64]:
     """The 60 log-spaced frequencies (rad/s) from ``0.01 w180`` to ``w180`` of `plant`.
 
     Examples
@@ -48,7 +48,8 @@ def reference_frequencies(plant: Plant) -> NDArray[np.float64]:
     >>> len(w), round(float(w[-1] / w[0]), 6)
     (60, 100.0)
     """
-    w180 = plant.phase_crossover()
+    if w180 is None:
+        w180 = plant.phase_crossover()
     return np.geomspace(BAND_LOW * w180, w180, N_FREQUENCIES)
 
 
@@ -59,6 +60,9 @@ def _model_response(
     if structure == "fopdt":
         t1, d = params
         return gain * np.exp(-s * d) / (t1 * s + 1.0)
+    if structure == "double":
+        t1, d = params
+        return gain * np.exp(-s * d) / (t1 * s + 1.0) ** 2
     t1, t2, d = params
     return gain * np.exp(-s * d) / ((t1 * s + 1.0) * (t2 * s + 1.0))
 
@@ -88,16 +92,22 @@ def _starts(g180: complex, w180: float, gain: float, structure: str) -> list[NDA
         d = max((np.pi - np.arctan(w180 * t1)) / w180, 1e-3 / w180)
         for f in (1.0, 0.3, 3.0):
             starts.append(np.array([t1 * f, d]))
+        return starts
+    t1 = np.sqrt(ratio - 1.0) / w180
+    d = max((np.pi - 2.0 * np.arctan(w180 * t1)) / w180, 1e-3 / w180)
+    if structure == "double":
+        for f in (1.0, 0.3, 3.0):
+            starts.append(np.array([t1 * f, d]))
     else:
-        t1 = np.sqrt(ratio - 1.0) / w180
-        d = max((np.pi - 2.0 * np.arctan(w180 * t1)) / w180, 1e-3 / w180)
         starts.append(np.array([t1, t1, d]))
         starts.append(np.array([2.0 * t1, 0.3 * t1, d]))
         starts.append(np.array([t1, 0.05 * t1, d]))
     return starts
 
 
-def reference_model(plant: Plant, structure: str = "fopdt") -> Plant:
+def reference_model(
+    plant: Plant, structure: str = "fopdt", *, double_pole: bool = False, w180: float | None = None
+) -> Plant:
     """The reference FOPDT or SOPDT of `plant` (the label definition of the ML layer).
 
     Parameters
@@ -108,6 +118,11 @@ def reference_model(plant: Plant, structure: str = "fopdt") -> Plant:
         ``'fopdt'``: ``K e^{-Ds}/(T1 s + 1)``. ``'sopdt'``:
         ``K e^{-Ds}/((T1 s + 1)(T2 s + 1))`` with ``T1 >= T2`` (a double pole
         when the best fit has ``T1 = T2``).
+    double_pole : bool
+        With ``structure='sopdt'``: fit the reference document's
+        ``K e^{-Ds}/(T1 s + 1)^2`` (eq. 3.14) instead of two free lags.
+    w180 : float, optional
+        The plant's phase crossover if already known (saves recomputing it).
 
     Returns
     -------
@@ -138,7 +153,7 @@ def reference_model(plant: Plant, structure: str = "fopdt") -> Plant:
         )
     if structure == "fopdt" and isinstance(plant, FOPDT):
         return plant
-    if structure == "sopdt" and isinstance(plant, SOPDT):
+    if structure == "sopdt" and isinstance(plant, SOPDT) and (plant.double_pole or not double_pole):
         return plant
     if plant.integrating or not plant.stable:
         raise InvalidParameterError(
@@ -150,7 +165,7 @@ def reference_model(plant: Plant, structure: str = "fopdt") -> Plant:
         raise InvalidParameterError(
             f"`plant` must have a finite non-zero static gain; got G(0)={gain} for {plant.spec}."
         )
-    w = reference_frequencies(plant)
+    w = reference_frequencies(plant, w180=w180)
     g = plant.frequency_response(w)
     w180 = float(w[-1])
     scale = 1.0 / w180
@@ -158,8 +173,10 @@ def reference_model(plant: Plant, structure: str = "fopdt") -> Plant:
     s = 1j * w
     absg = np.abs(g)
 
+    kind = "double" if structure == "sopdt" and double_pole else structure
+
     def model(x: NDArray[np.float64]) -> NDArray[np.complex128]:
-        return _model_response(np.exp(x), gain, w, structure)
+        return _model_response(np.exp(x), gain, w, kind)
 
     def residuals(x: NDArray[np.float64]) -> NDArray[np.float64]:
         rel = (g - model(x)) / absg
@@ -169,14 +186,15 @@ def reference_model(plant: Plant, structure: str = "fopdt") -> Plant:
         # derivatives with respect to the log-parameters, analytic
         p = np.exp(x)
         gh = model(x)
-        cols = [-gh * (-s * p[i] / (p[i] * s + 1.0)) for i in range(len(p) - 1)]
+        order = 2.0 if kind == "double" else 1.0
+        cols = [-gh * (-order * s * p[i] / (p[i] * s + 1.0)) for i in range(len(p) - 1)]
         cols.append(-gh * (-s * p[-1]))
         jc = np.stack(cols, axis=1) / absg[:, None]
         return np.concatenate([jc.real, jc.imag])
 
     lo, hi = np.log(1e-9 * scale), np.log(1e6 * scale)
     best = None
-    for x0 in _starts(complex(g[-1]), w180, gain, structure):
+    for x0 in _starts(complex(g[-1]), w180, gain, kind):
         sol = least_squares(
             residuals,
             np.clip(np.log(x0), lo, hi),
@@ -189,9 +207,47 @@ def reference_model(plant: Plant, structure: str = "fopdt") -> Plant:
             best = sol
     best_x = np.clip(best.x, lo, hi)
     p = np.exp(best_x)
-    if structure == "fopdt":
+    if kind == "fopdt":
         return FOPDT(gain=gain, time_constant=float(p[0]), dead_time=float(p[1]))
+    if kind == "double":
+        return SOPDT(gain=gain, time_constant=float(p[0]), dead_time=float(p[1]))
     t1, t2 = float(max(p[0], p[1])), float(min(p[0], p[1]))
     if np.isclose(t1, t2, rtol=1e-6):
         return SOPDT(gain=gain, time_constant=t1, dead_time=float(p[2]))
     return SOPDT(gain=gain, time_constant=t1, dead_time=float(p[2]), time_constant2=t2)
+
+
+#: target columns written by :func:`reference_targets` (structure -> parameter -> column)
+TARGET_COLUMNS = {
+    "fopdt": {"T1": "fopdt_T1", "D": "fopdt_D"},
+    "sopdt": {"T1": "sopdt_T1", "D": "sopdt_D"},
+}
+
+
+def reference_targets(plant: Plant) -> dict[str, float]:
+    """The training labels of `plant`: reference FOPDT and double-pole SOPDT parameters.
+
+    Returns
+    -------
+    dict
+        ``K`` (``G(0)``), ``w180``, ``fopdt_T1``, ``fopdt_D``, ``sopdt_T1``, ``sopdt_D``
+        (the SOPDT is the reference document's ``K e^{-Ds}/(T1 s+1)^2``).
+
+    Examples
+    --------
+    >>> from relaytune.plants import FOPDT
+    >>> t = reference_targets(FOPDT(1.0, 10.0, 1.0))
+    >>> t["fopdt_T1"], t["fopdt_D"]
+    (10.0, 1.0)
+    """
+    w180 = plant.phase_crossover()
+    f = reference_model(plant, "fopdt", w180=w180)
+    s = reference_model(plant, "sopdt", double_pole=True, w180=w180)
+    return {
+        "K": float(plant.static_gain),
+        "w180": float(w180),
+        "fopdt_T1": float(f.time_constant),
+        "fopdt_D": float(f.dead_time),
+        "sopdt_T1": float(s.time_constant),
+        "sopdt_D": float(s.dead_time),
+    }
