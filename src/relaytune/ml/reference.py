@@ -90,13 +90,13 @@ def _starts(g180: complex, w180: float, gain: float, structure: str) -> list[NDA
     if structure == "fopdt":
         t1 = np.sqrt(ratio**2 - 1.0) / w180
         d = max((np.pi - np.arctan(w180 * t1)) / w180, 1e-3 / w180)
-        for f in (1.0, 0.3, 3.0):
+        for f in (1.0, 3.0):
             starts.append(np.array([t1 * f, d]))
         return starts
     t1 = np.sqrt(ratio - 1.0) / w180
     d = max((np.pi - 2.0 * np.arctan(w180 * t1)) / w180, 1e-3 / w180)
     if structure == "double":
-        for f in (1.0, 0.3, 3.0):
+        for f in (1.0, 3.0):
             starts.append(np.array([t1 * f, d]))
     else:
         starts.append(np.array([t1, t1, d]))
@@ -175,8 +175,11 @@ def reference_model(
 
     kind = "double" if structure == "sopdt" and double_pole else structure
 
+    lo, hi = np.log(1e-9 * scale), np.log(1e6 * scale)
+
     def model(x: NDArray[np.float64]) -> NDArray[np.complex128]:
-        return _model_response(np.exp(x), gain, w, kind)
+        # 'lm' has no bounds: clip inside so that a wild step cannot overflow
+        return _model_response(np.exp(np.clip(x, lo, hi)), gain, w, kind)
 
     def residuals(x: NDArray[np.float64]) -> NDArray[np.float64]:
         rel = (g - model(x)) / absg
@@ -184,7 +187,7 @@ def reference_model(
 
     def jacobian(x: NDArray[np.float64]) -> NDArray[np.float64]:
         # derivatives with respect to the log-parameters, analytic
-        p = np.exp(x)
+        p = np.exp(np.clip(x, lo, hi))
         gh = model(x)
         order = 2.0 if kind == "double" else 1.0
         cols = [-gh * (-order * s * p[i] / (p[i] * s + 1.0)) for i in range(len(p) - 1)]
@@ -192,7 +195,6 @@ def reference_model(
         jc = np.stack(cols, axis=1) / absg[:, None]
         return np.concatenate([jc.real, jc.imag])
 
-    lo, hi = np.log(1e-9 * scale), np.log(1e6 * scale)
     best = None
     for x0 in _starts(complex(g[-1]), w180, gain, kind):
         sol = least_squares(
@@ -200,8 +202,8 @@ def reference_model(
             np.clip(np.log(x0), lo, hi),
             jac=jacobian,
             method="lm",
-            xtol=1e-12,
-            ftol=1e-12,
+            xtol=1e-11,
+            ftol=1e-11,
         )
         if best is None or sol.cost < best.cost:
             best = sol
@@ -224,7 +226,7 @@ TARGET_COLUMNS = {
 }
 
 
-def reference_targets(plant: Plant) -> dict[str, float]:
+def reference_targets(plant: Plant, *, w180: float | None = None) -> dict[str, float]:
     """The training labels of `plant`: reference FOPDT and double-pole SOPDT parameters.
 
     Returns
@@ -240,7 +242,8 @@ def reference_targets(plant: Plant) -> dict[str, float]:
     >>> t["fopdt_T1"], t["fopdt_D"]
     (10.0, 1.0)
     """
-    w180 = plant.phase_crossover()
+    if w180 is None:
+        w180 = plant.phase_crossover()
     f = reference_model(plant, "fopdt", w180=w180)
     s = reference_model(plant, "sopdt", double_pole=True, w180=w180)
     return {

@@ -1,0 +1,356 @@
+"""Training data: simulated relay experiments over plant families, with reference labels.
+
+Every row is one relay experiment: the plant spec, the relay, the
+non-idealities (noise, sampling, switching), the features of its limit cycle
+(:mod:`relaytune.ml.features`) and the targets, the plant's reference FOPDT and
+double-pole SOPDT (:func:`relaytune.ml.reference.reference_targets`). Several
+experiments share a plant (column ``plant_id``), so cross-validation can be
+grouped by plant.
+
+Randomness: the plants, relays and settings are drawn in the calling process
+from `rng`; each experiment gets its own integer seed (column ``seed``) for its
+noise. The rows therefore do not depend on how the work is split, locally or on
+a dask cluster.
+"""
+
+from __future__ import annotations
+
+import math
+import os
+import warnings
+from collections.abc import Sequence
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+import pandas as pd
+
+from relaytune._validation import as_rng, check_int
+from relaytune.exceptions import DataWarning, InvalidParameterError, RelayTuneError
+from relaytune.ml._cycle import summarize_experiment
+from relaytune.ml.features import extract_features
+from relaytune.ml.reference import reference_targets
+from relaytune.plants import FOPDT, SOPDT, HigherOrderPDT, LagCascade, Plant, ReferenceCircuit
+from relaytune.relay import Relay, simulate_relay_experiment
+
+__all__ = ["FAMILIES", "TARGET_NAMES", "generate_dataset", "sample_plant"]
+
+#: plant families a dataset can draw from
+FAMILIES = ("fopdt", "sopdt", "lags", "circuit", "zeros")
+#: label columns
+TARGET_NAMES = ("fopdt_T1", "fopdt_D", "sopdt_T1", "sopdt_D")
+#: number of experiments per plant (different relays and non-idealities)
+EXPERIMENTS_PER_PLANT = 8
+#: whole periods simulated per experiment and samples per period range
+PERIODS = 16
+SAMPLES_PER_PERIOD = (200, 400)
+#: rows handed to one worker task
+CHUNK_PLANTS = 100
+
+
+@dataclass(frozen=True, slots=True)
+class _Task:
+    plant_id: int
+    family: str
+    plant: Plant
+    w180: float
+    relays: tuple[Relay, ...]
+    dts: tuple[float, ...]
+    durations: tuple[float, ...]
+    noise: tuple[float, ...]
+    seeds: tuple[int, ...]
+
+
+def _log_uniform(rng: np.random.Generator, lo: float, hi: float) -> float:
+    return float(math.exp(rng.uniform(math.log(lo), math.log(hi))))
+
+
+def sample_plant(family: str, rng: np.random.Generator) -> Plant:
+    """Draw one plant of `family` (see :data:`FAMILIES`).
+
+    Time scales span 0.05-20 s (log-uniform), dead-time ratios 0.02-5, gains
+    0.5-2. ``circuit`` is the reference hardware's eight buffered RC stages with
+    every R and C drawn from E6 values around 10 kOhm / 10 uF (Section 5.1.1
+    varies the components). ``zeros`` are third-to-fifth order lags with a
+    left- or right-half-plane zero.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> sample_plant("fopdt", np.random.default_rng(0)).kind
+    'fopdt'
+    """
+    if family not in FAMILIES:
+        raise InvalidParameterError(f"`family` must be one of {FAMILIES}; got {family!r}.")
+    tau = _log_uniform(rng, 0.05, 20.0)
+    k = _log_uniform(rng, 0.5, 2.0)
+    if family == "fopdt":
+        return FOPDT(gain=k, time_constant=tau, dead_time=tau * _log_uniform(rng, 0.02, 5.0))
+    if family == "sopdt":
+        t2 = tau * rng.uniform(0.05, 1.0)
+        return SOPDT(
+            gain=k,
+            time_constant=tau,
+            dead_time=tau * _log_uniform(rng, 0.02, 5.0),
+            time_constant2=t2,
+        )
+    if family == "lags":
+        n = int(rng.integers(2, 9))
+        taus = tuple(sorted((tau * _log_uniform(rng, 0.01, 1.0) for _ in range(n)), reverse=True))
+        d = 0.0 if rng.random() < 0.3 else tau * _log_uniform(rng, 0.01, 2.0)
+        return LagCascade(gain=k, time_constants=taus, dead_time=d)
+    if family == "circuit":
+        e6 = np.array([1.0, 1.5, 2.2, 3.3, 4.7, 6.8])
+        r = tuple(float(rng.choice(e6) * 10 ** rng.integers(3, 5)) for _ in range(8))
+        c = tuple(float(rng.choice(e6) * 10.0 ** rng.integers(-6, -4)) for _ in range(8))
+        return ReferenceCircuit(resistances=r, capacitances=c)
+    n = int(rng.integers(3, 6))
+    t0 = tau * rng.uniform(-2.0, 0.5)
+    return HigherOrderPDT(
+        gain=k,
+        time_constant=tau,
+        order=n,
+        zero_time=t0,
+        dead_time=tau * _log_uniform(rng, 0.02, 1.0),
+    )
+
+
+def _draw_tasks(
+    n_plants: int, families: Sequence[str], rng: np.random.Generator, per_plant: int
+) -> list[_Task]:
+    tasks = []
+    pid = 0
+    while len(tasks) < n_plants:
+        family = families[int(rng.integers(len(families)))]
+        plant = sample_plant(family, rng)
+        try:
+            ku, pu = plant.ultimate_point()
+        except RelayTuneError:
+            continue
+        relays, dts, durs, noise, seeds = [], [], [], [], []
+        for _ in range(per_plant):
+            h = float(rng.uniform(6.0, 12.0))
+            a_est = 4.0 * h / (math.pi * ku)  # DF amplitude of the ideal relay
+            eps = float(rng.uniform(0.0, 0.3) * a_est) if rng.random() < 0.4 else 0.0
+            bias = float(rng.uniform(-0.15, 0.15) * h) if rng.random() < 0.3 else 0.0
+            switching = "sample" if rng.random() < 0.25 else "exact"
+            relays.append(Relay(amplitude=h, hysteresis=eps, bias=bias, switching=switching))
+            stretch = (
+                1.0 + 3.0 * eps / a_est + 2.0 * abs(bias) / h
+            )  # hysteresis and bias slow the cycle
+            dts.append(pu / float(rng.uniform(*SAMPLES_PER_PERIOD)))
+            durs.append(PERIODS * pu * stretch)
+            noise.append(float(rng.uniform(0.0, 0.03) * a_est) if rng.random() < 0.5 else 0.0)
+            seeds.append(int(rng.integers(2**31 - 1)))
+        tasks.append(
+            _Task(
+                pid,
+                family,
+                plant,
+                2 * math.pi / pu,
+                tuple(relays),
+                tuple(dts),
+                tuple(durs),
+                tuple(noise),
+                tuple(seeds),
+            )
+        )
+        pid += 1
+    return tasks
+
+
+def _run_tasks(tasks: Sequence[_Task]) -> list[dict[str, Any]]:
+    """Simulate, summarise and label a chunk of plants (runs in a worker)."""
+    from threadpoolctl import threadpool_limits
+
+    # many tiny matrix exponentials: threaded BLAS only adds contention between workers
+    with threadpool_limits(1):
+        return _run_tasks_serial(tasks)
+
+
+def _run_tasks_serial(tasks: Sequence[_Task]) -> list[dict[str, Any]]:
+    rows = []
+    for task in tasks:
+        try:
+            targets = reference_targets(task.plant, w180=task.w180)
+        except RelayTuneError:
+            continue
+        for j, relay in enumerate(task.relays):
+            try:
+                exp = simulate_relay_experiment(
+                    task.plant,
+                    relay,
+                    dt=task.dts[j],
+                    duration=task.durations[j],
+                    noise_std=task.noise[j],
+                    rng=task.seeds[j],
+                )
+                cycle = summarize_experiment(exp)
+                feats = extract_features(cycle, relay, gain=targets["K"])
+            except RelayTuneError:
+                continue
+            row: dict[str, Any] = {
+                "plant_id": task.plant_id,
+                "family": task.family,
+                "plant": task.plant.spec,
+                "relay_height": relay.amplitude,
+                "relay_hysteresis": relay.hysteresis,
+                "relay_bias": relay.bias,
+                "switching": relay.switching,
+                "dt": task.dts[j],
+                "duration": task.durations[j],
+                "noise_std": task.noise[j],
+                "seed": task.seeds[j],
+                "cycles": cycle.cycles_used,
+            }
+            row.update(feats)
+            row.update(targets)
+            rows.append(row)
+    return rows
+
+
+def _chunks(tasks: list[_Task], size: int) -> list[list[_Task]]:
+    return [tasks[i : i + size] for i in range(0, len(tasks), size)]
+
+
+def generate_dataset(
+    n: int,
+    *,
+    families: Sequence[str] = FAMILIES,
+    rng: None | int | np.random.Generator | np.random.SeedSequence = None,
+    scheduler: str | None = None,
+    n_jobs: int | None = None,
+    progress: bool = True,
+    experiments_per_plant: int = EXPERIMENTS_PER_PLANT,
+) -> pd.DataFrame:
+    """Simulate `n` relay experiments and return features, targets and provenance per row.
+
+    Parameters
+    ----------
+    n : int
+        Number of experiments (rows). Experiments that do not reach a settled
+        limit cycle are dropped (``df.attrs['dropped']`` counts them).
+    families : sequence of str
+        Plant families to draw from, equally often (:data:`FAMILIES`).
+    rng : seed or Generator
+        Randomness of the plants, relays, settings and noise.
+    scheduler : str, optional
+        Address of a dask.distributed scheduler (``'tcp://host:8786'``); the
+        chunks run there instead of on local processes.
+    n_jobs : int, optional
+        Local worker processes; default all cores. 1 runs in this process.
+    progress : bool
+        Show a progress bar (tqdm) over chunks.
+    experiments_per_plant : int
+        Experiments sharing one plant (different relays and non-idealities).
+
+    Returns
+    -------
+    pandas.DataFrame
+        One row per experiment: ``plant_id``, ``family``, ``plant`` (spec),
+        relay and non-ideality settings, ``seed``, the features of
+        :func:`relaytune.ml.features.extract_features` and the targets
+        :data:`TARGET_NAMES` (plus ``K`` and ``w180``).
+
+    Examples
+    --------
+    >>> df = generate_dataset(8, families=("fopdt",), rng=1, n_jobs=1, progress=False)
+    >>> len(df), bool((abs(df.fopdt_exact_T1 / df.fopdt_T1 - 1) < 0.05).all())
+    (8, True)
+    """
+    n = check_int("n", n, minimum=1)
+    per = check_int("experiments_per_plant", experiments_per_plant, minimum=1)
+    families = tuple(families)
+    if not families or any(f not in FAMILIES for f in families):
+        raise InvalidParameterError(
+            f"`families` must be a non-empty subset of {FAMILIES}; got {families!r}."
+        )
+    gen = as_rng(rng)
+    n_plants = -(-n // per)
+    tasks = _draw_tasks(n_plants, families, gen, per)
+    # trim the last plant's experiments so exactly n are attempted
+    extra = n_plants * per - n
+    if extra:
+        last = tasks[-1]
+        k = per - extra
+        tasks[-1] = _Task(
+            last.plant_id, last.family, last.plant, last.w180, last.relays[:k], last.dts[:k],
+            last.durations[:k], last.noise[:k], last.seeds[:k],
+        )  # fmt: skip
+    chunks = _chunks(
+        tasks, CHUNK_PLANTS if n_plants > 4 * CHUNK_PLANTS else max(1, n_plants // 8 or 1)
+    )
+    if scheduler is not None:
+        results = _run_dask(chunks, scheduler, progress)
+    else:
+        jobs = n_jobs if n_jobs is not None else (os.cpu_count() or 1)
+        jobs = check_int("n_jobs", jobs, minimum=1)
+        results = _run_local(chunks, jobs, progress)
+    rows = [r for chunk in results for r in chunk]
+    df = pd.DataFrame(rows)
+    dropped = n - len(df)
+    df.attrs["dropped"] = dropped
+    if dropped:
+        warnings.warn(
+            f"{dropped} of {n} experiments reached no settled limit cycle and were dropped.",
+            DataWarning,
+            stacklevel=2,
+        )
+    return df
+
+
+def _bar(total: int, progress: bool):
+    from tqdm.auto import tqdm
+
+    return tqdm(total=total, disable=not progress, desc="experiments", unit="chunk")
+
+
+def _run_local(chunks: list[list[_Task]], jobs: int, progress: bool) -> list[list[dict[str, Any]]]:
+    bar = _bar(len(chunks), progress)
+    try:
+        if jobs == 1 or len(chunks) == 1:
+            out = []
+            for c in chunks:
+                out.append(_run_tasks(c))
+                bar.update()
+            return out
+        from concurrent.futures import ProcessPoolExecutor
+
+        with ProcessPoolExecutor(max_workers=jobs) as pool:
+            out = []
+            for res in pool.map(_run_tasks, chunks):
+                out.append(res)
+                bar.update()
+            return out
+    finally:
+        bar.close()
+
+
+def _run_dask(
+    chunks: list[list[_Task]], scheduler: str, progress: bool
+) -> list[list[dict[str, Any]]]:
+    try:
+        from distributed import Client
+    except ImportError as err:  # pragma: no cover - dask is a declared dependency of [ml]
+        raise InvalidParameterError(
+            "`scheduler` needs dask.distributed; install relaytune[ml] or omit --scheduler."
+        ) from err
+    from relaytune.exceptions import ExternalToolError
+
+    try:
+        client = Client(scheduler, timeout=10, set_as_default=False)
+    except OSError as err:
+        raise ExternalToolError(
+            f"`scheduler` {scheduler!r} cannot be reached ({err}); start a dask scheduler there or omit it."
+        ) from err
+    bar = _bar(len(chunks), progress)
+    try:
+        futures = client.map(_run_tasks, chunks, pure=False)
+        from distributed import as_completed
+
+        for _ in as_completed(futures):
+            bar.update()
+        return client.gather(futures)
+    finally:
+        bar.close()
+        client.close()
