@@ -78,12 +78,8 @@ def main(argv: Sequence[str] | None = None) -> int:
         return EXIT_INTERRUPTED
     except OSError as exc:
         # files that cannot be read or written: name the file, no traceback
-        print(
-            f"relaytune {args.command}: error: {exc.strerror or exc}: {exc.filename or ''}".rstrip(
-                ": "
-            ),
-            file=sys.stderr,
-        )
+        print(f"relaytune {args.command}: error: {exc.strerror or exc}: {exc.filename or ''}".rstrip(": "),
+              file=sys.stderr)
         return EXIT_ERROR
 
 

@@ -24,128 +24,49 @@ descending powers of s). Times in seconds; R in ohms and C in farads with SI pre
 def register(sub: Any) -> argparse.ArgumentParser:
     """Add the ``simulate`` parser to the sub-command set."""
     p = sub.add_parser(
-        "simulate",
-        help="simulate a relay experiment and write t,u,y to CSV",
+        "simulate", help="simulate a relay experiment and write t,u,y to CSV",
         description="Simulate a relay-feedback experiment exactly (ZOH plant, exact dead time, relay "
         "switching at the exact crossing) and write a CSV with columns t,u,y,y_true,r plus a JSON "
         "sidecar (same name, .json) holding the plant spec, relay and settings.",
         formatter_class=argparse.RawDescriptionHelpFormatter,
     )
     p.add_argument("--plant", required=True, metavar="SPEC", help=PLANT_HELP)
-    p.add_argument(
-        "--relay-height",
-        type=positive_float,
-        default=1.0,
-        metavar="H",
-        help="relay output amplitude h (plant-input units, e.g. V); default 1",
-    )
-    p.add_argument(
-        "--hysteresis",
-        type=nonnegative_float,
-        default=0.0,
-        metavar="EPS",
-        help="relay hysteresis half-width eps (plant-output units); default 0 (ideal relay)",
-    )
-    p.add_argument(
-        "--bias",
-        type=float,
-        default=0.0,
-        metavar="B",
-        help="relay bias: output +h+B / -h+B (plant-input units); default 0",
-    )
-    p.add_argument(
-        "--switching",
-        choices=("exact", "sample"),
-        default="exact",
-        help="'exact': switch at the crossing inside a sample (analog comparator); "
-        "'sample': at sample instants (digital controller); default exact",
-    )
-    p.add_argument(
-        "--noise",
-        type=nonnegative_float,
-        default=0.0,
-        metavar="STD",
-        help="white measurement-noise standard deviation (plant-output units); default 0",
-    )
-    p.add_argument(
-        "--noise-correlation",
-        type=nonnegative_float,
-        default=0.0,
-        metavar="TAU",
-        help="correlation time of coloured noise in seconds; default 0 (white)",
-    )
-    p.add_argument(
-        "--quantization",
-        type=nonnegative_float,
-        default=0.0,
-        metavar="Q",
-        help="sensor quantisation step (plant-output units); default 0",
-    )
-    p.add_argument(
-        "--load-step",
-        default=None,
-        metavar="TIME,SIZE",
-        help="load-disturbance step on the plant input: time in s, size in input units",
-    )
-    p.add_argument(
-        "--setpoint",
-        type=float,
-        default=0.0,
-        metavar="R",
-        help="setpoint / operating point of the output (plant-output units); default 0",
-    )
-    p.add_argument(
-        "--dt",
-        type=positive_float,
-        default=None,
-        metavar="DT",
-        help="sample interval in seconds; default: estimated period / 5000",
-    )
-    p.add_argument(
-        "--duration",
-        type=positive_float,
-        default=None,
-        metavar="S",
-        help="record length in seconds; default: 30 estimated periods plus settling",
-    )
-    p.add_argument(
-        "--scheme",
-        choices=("offline", "online"),
-        default="offline",
-        help="'offline': relay alone (reference Fig. 1.1); 'online': relay in parallel "
-        "with a PID (Fig. 1.2, needs --pid); default offline",
-    )
-    p.add_argument(
-        "--pid",
-        default=None,
-        metavar="KP,KI,KD",
-        help="parallel-form PID gains C(s) = kp + ki/s + kd s for --scheme online",
-    )
-    p.add_argument(
-        "--pid-tf",
-        type=nonnegative_float,
-        default=None,
-        metavar="TF",
-        help="derivative filter time constant in seconds; default kd/kp/10",
-    )
-    p.add_argument(
-        "--seed",
-        type=int,
-        default=None,
-        metavar="N",
-        help="seed of the noise generator (the same seed gives the same file)",
-    )
-    p.add_argument(
-        "--out",
-        required=True,
-        metavar="FILE",
-        help="output file, .csv or .parquet; the sidecar is FILE with suffix .json",
-    )
-    p.add_argument(
-        "--json",
-        action="store_true",
-        help="print a JSON summary (files, samples, switches) on stdout",
-    )
+    p.add_argument("--relay-height", type=positive_float, default=1.0, metavar="H",
+                   help="relay output amplitude h (plant-input units, e.g. V); default 1")
+    p.add_argument("--hysteresis", type=nonnegative_float, default=0.0, metavar="EPS",
+                   help="relay hysteresis half-width eps (plant-output units); default 0 (ideal relay)")
+    p.add_argument("--bias", type=float, default=0.0, metavar="B",
+                   help="relay bias: output +h+B / -h+B (plant-input units); default 0")
+    p.add_argument("--switching", choices=("exact", "sample"), default="exact",
+                   help="'exact': switch at the crossing inside a sample (analog comparator); "
+                   "'sample': at sample instants (digital controller); default exact")
+    p.add_argument("--noise", type=nonnegative_float, default=0.0, metavar="STD",
+                   help="white measurement-noise standard deviation (plant-output units); default 0")
+    p.add_argument("--noise-correlation", type=nonnegative_float, default=0.0, metavar="TAU",
+                   help="correlation time of coloured noise in seconds; default 0 (white)")
+    p.add_argument("--quantization", type=nonnegative_float, default=0.0, metavar="Q",
+                   help="sensor quantisation step (plant-output units); default 0")
+    p.add_argument("--load-step", default=None, metavar="TIME,SIZE",
+                   help="load-disturbance step on the plant input: time in s, size in input units")
+    p.add_argument("--setpoint", type=float, default=0.0, metavar="R",
+                   help="setpoint / operating point of the output (plant-output units); default 0")
+    p.add_argument("--dt", type=positive_float, default=None, metavar="DT",
+                   help="sample interval in seconds; default: estimated period / 5000")
+    p.add_argument("--duration", type=positive_float, default=None, metavar="S",
+                   help="record length in seconds; default: 30 estimated periods plus settling")
+    p.add_argument("--scheme", choices=("offline", "online"), default="offline",
+                   help="'offline': relay alone (reference Fig. 1.1); 'online': relay in parallel "
+                   "with a PID (Fig. 1.2, needs --pid); default offline")
+    p.add_argument("--pid", default=None, metavar="KP,KI,KD",
+                   help="parallel-form PID gains C(s) = kp + ki/s + kd s for --scheme online")
+    p.add_argument("--pid-tf", type=nonnegative_float, default=None, metavar="TF",
+                   help="derivative filter time constant in seconds; default kd/kp/10")
+    p.add_argument("--seed", type=int, default=None, metavar="N",
+                   help="seed of the noise generator (the same seed gives the same file)")
+    p.add_argument("--out", required=True, metavar="FILE",
+                   help="output file, .csv or .parquet; the sidecar is FILE with suffix .json")
+    p.add_argument("--json", action="store_true",
+                   help="print a JSON summary (files, samples, switches) on stdout")
     p.set_defaults(func=run)
     return p
 
@@ -153,12 +74,8 @@ def register(sub: Any) -> argparse.ArgumentParser:
 def run(args: argparse.Namespace) -> int:
     """Execute ``relaytune simulate``."""
     plant = parse_plant_spec(args.plant)
-    relay = Relay(
-        amplitude=args.relay_height,
-        hysteresis=args.hysteresis,
-        bias=args.bias,
-        switching=args.switching,
-    )
+    relay = Relay(amplitude=args.relay_height, hysteresis=args.hysteresis, bias=args.bias,
+                  switching=args.switching)
     pid = None
     if args.scheme == "online":
         if args.pid is None:
@@ -166,38 +83,22 @@ def run(args: argparse.Namespace) -> int:
         kp, ki, kd = parse_floats("--pid", args.pid, 3)
         pid = PID(kp=kp, ki=ki, kd=kd, tf=args.pid_tf)
     elif args.pid is not None:
-        raise InvalidParameterError(
-            "`--pid` is only used with `--scheme online`; add `--scheme online`."
-        )
+        raise InvalidParameterError("`--pid` is only used with `--scheme online`; add `--scheme online`.")
     load = parse_floats("--load-step", args.load_step, 2) if args.load_step else None
     exp = simulate_relay_experiment(
-        plant,
-        relay,
-        pid=pid,
-        dt=args.dt,
-        duration=args.duration,
-        noise_std=args.noise,
-        noise_correlation_time=args.noise_correlation,
-        quantization=args.quantization,
-        load_disturbance=load,
-        setpoint=args.setpoint,
-        rng=args.seed,
+        plant, relay, pid=pid, dt=args.dt, duration=args.duration, noise_std=args.noise,
+        noise_correlation_time=args.noise_correlation, quantization=args.quantization,
+        load_disturbance=load, setpoint=args.setpoint, rng=args.seed,
     )
     data_path, side = write_experiment(exp.to_recording(), args.out)
     summary = {
-        "out": str(data_path),
-        "sidecar": str(side),
-        "plant": plant.spec,
-        "samples": int(exp.t.size),
-        "dt": exp.settings.dt,
-        "duration": exp.settings.duration,
+        "out": str(data_path), "sidecar": str(side), "plant": plant.spec,
+        "samples": int(exp.t.size), "dt": exp.settings.dt, "duration": exp.settings.duration,
         "switches": int(exp.switch_times.size),
     }
     if args.json:
         emit_json(summary)
     else:
-        print(
-            f"wrote {data_path} ({summary['samples']} samples, dt = {summary['dt']:.6g} s, "
-            f"{summary['switches']} relay switches) and {side}"
-        )
+        print(f"wrote {data_path} ({summary['samples']} samples, dt = {summary['dt']:.6g} s, "
+              f"{summary['switches']} relay switches) and {side}")
     return 0

@@ -33,12 +33,13 @@ def _format_of(path: Path) -> str:
         return "parquet"
     if suffix in ("csv", "txt"):
         return "csv"
-    raise InvalidParameterError(f"`out` must end in .csv or .parquet; got {path.name!r}.")
+    raise InvalidParameterError(
+        f"`out` must end in .csv or .parquet; got {path.name!r}."
+    )
 
 
-def write_experiment(
-    recording: Recording, path: str | os.PathLike[str], *, metadata: dict[str, Any] | None = None
-) -> tuple[Path, Path]:
+def write_experiment(recording: Recording, path: str | os.PathLike[str],
+                     *, metadata: dict[str, Any] | None = None) -> tuple[Path, Path]:
     """Write `recording` to CSV or Parquet (by suffix) and its metadata to a JSON sidecar.
 
     Both files are written atomically (temporary file, then rename).
@@ -85,9 +86,7 @@ def write_experiment(
         with atomic_path(target) as tmp:
             frame.to_parquet(tmp, index=False)
     side = sidecar_path(target)
-    atomic_write_text(
-        side, json.dumps(meta, indent=2, sort_keys=True, default=_json_default) + "\n"
-    )
+    atomic_write_text(side, json.dumps(meta, indent=2, sort_keys=True, default=_json_default) + "\n")
     return target, side
 
 

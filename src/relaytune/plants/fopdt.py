@@ -41,9 +41,7 @@ class FOPDT(Plant):
 
     def __post_init__(self) -> None:
         object.__setattr__(self, "gain", c.nonzero_gain("gain", self.gain))
-        object.__setattr__(
-            self, "time_constant", c.time_constant("time_constant", self.time_constant)
-        )
+        object.__setattr__(self, "time_constant", c.time_constant("time_constant", self.time_constant))
         object.__setattr__(self, "dead_time", c.dead_time(self.dead_time))
 
     def _delay_free(self, s: NDArray[np.complex128]) -> NDArray[np.complex128]:
@@ -59,11 +57,7 @@ class FOPDT(Plant):
         return (self.time_constant,)
 
     def _spec_items(self) -> list[tuple[str, str]]:
-        return [
-            ("K", c.fmt(self.gain)),
-            ("T1", c.fmt(self.time_constant)),
-            ("D", c.fmt(self.dead_time)),
-        ]
+        return [("K", c.fmt(self.gain)), ("T1", c.fmt(self.time_constant)), ("D", c.fmt(self.dead_time))]
 
 
 @dataclass(frozen=True, slots=True)
@@ -95,9 +89,7 @@ class UnstableFOPDT(Plant):
 
     def __post_init__(self) -> None:
         object.__setattr__(self, "gain", c.nonzero_gain("gain", self.gain))
-        object.__setattr__(
-            self, "time_constant", c.time_constant("time_constant", self.time_constant)
-        )
+        object.__setattr__(self, "time_constant", c.time_constant("time_constant", self.time_constant))
         object.__setattr__(self, "dead_time", c.dead_time(self.dead_time))
 
     def _delay_free(self, s: NDArray[np.complex128]) -> NDArray[np.complex128]:
@@ -114,8 +106,4 @@ class UnstableFOPDT(Plant):
         return (self.time_constant,)
 
     def _spec_items(self) -> list[tuple[str, str]]:
-        return [
-            ("K", c.fmt(self.gain)),
-            ("T1", c.fmt(self.time_constant)),
-            ("D", c.fmt(self.dead_time)),
-        ]
+        return [("K", c.fmt(self.gain)), ("T1", c.fmt(self.time_constant)), ("D", c.fmt(self.dead_time))]

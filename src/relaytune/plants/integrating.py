@@ -83,9 +83,7 @@ class IFOPDT(Plant):
 
     def __post_init__(self) -> None:
         object.__setattr__(self, "gain", c.nonzero_gain("gain", self.gain))
-        object.__setattr__(
-            self, "time_constant", c.time_constant("time_constant", self.time_constant)
-        )
+        object.__setattr__(self, "time_constant", c.time_constant("time_constant", self.time_constant))
         object.__setattr__(self, "dead_time", c.dead_time(self.dead_time))
 
     def _delay_free(self, s: NDArray[np.complex128]) -> NDArray[np.complex128]:
@@ -101,8 +99,4 @@ class IFOPDT(Plant):
         return (self.time_constant,)
 
     def _spec_items(self) -> list[tuple[str, str]]:
-        return [
-            ("K", c.fmt(self.gain)),
-            ("T1", c.fmt(self.time_constant)),
-            ("D", c.fmt(self.dead_time)),
-        ]
+        return [("K", c.fmt(self.gain)), ("T1", c.fmt(self.time_constant)), ("D", c.fmt(self.dead_time))]

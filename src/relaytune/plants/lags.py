@@ -64,9 +64,7 @@ class LagCascade(Plant):
                 f"`time_constants` must be a non-empty sequence of seconds; got {self.time_constants!r}."
             )
         if len(tcs) > 40:
-            raise InvalidParameterError(
-                f"`time_constants` may hold at most 40 lags; got {len(tcs)}."
-            )
+            raise InvalidParameterError(f"`time_constants` may hold at most 40 lags; got {len(tcs)}.")
         tcs = tuple(c.time_constant(f"time_constants[{i}]", t) for i, t in enumerate(tcs))
         object.__setattr__(self, "time_constants", tcs)
         object.__setattr__(self, "dead_time", c.dead_time(self.dead_time))

@@ -69,9 +69,7 @@ class TransferFunctionPlant(Plant):
         while out and out[0] == 0.0:
             out.pop(0)
         if not out:
-            raise InvalidParameterError(
-                f"`{name}` must have a non-zero coefficient; got {values!r}."
-            )
+            raise InvalidParameterError(f"`{name}` must have a non-zero coefficient; got {values!r}.")
         return tuple(out)
 
     def _polynomials(self) -> tuple[NDArray[np.float64], NDArray[np.float64]]:

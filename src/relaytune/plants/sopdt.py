@@ -51,9 +51,7 @@ class SOPDT(Plant):
 
     def __post_init__(self) -> None:
         object.__setattr__(self, "gain", c.nonzero_gain("gain", self.gain))
-        object.__setattr__(
-            self, "time_constant", c.time_constant("time_constant", self.time_constant)
-        )
+        object.__setattr__(self, "time_constant", c.time_constant("time_constant", self.time_constant))
         object.__setattr__(self, "dead_time", c.dead_time(self.dead_time))
         if self.time_constant2 is not None:
             object.__setattr__(
@@ -124,9 +122,7 @@ class HigherOrderPDT(Plant):
 
     def __post_init__(self) -> None:
         object.__setattr__(self, "gain", c.nonzero_gain("gain", self.gain))
-        object.__setattr__(
-            self, "time_constant", c.time_constant("time_constant", self.time_constant)
-        )
+        object.__setattr__(self, "time_constant", c.time_constant("time_constant", self.time_constant))
         object.__setattr__(self, "order", check_int("order", self.order, minimum=1))
         object.__setattr__(self, "zero_time", as_float("zero_time", self.zero_time, unit="seconds"))
         object.__setattr__(self, "dead_time", c.dead_time(self.dead_time))
@@ -138,11 +134,7 @@ class HigherOrderPDT(Plant):
         return self.gain * (1.0 - self.zero_time * s) * lag**self.order
 
     def _polynomials(self) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
-        num = (
-            np.array([-self.gain * self.zero_time, self.gain])
-            if self.zero_time
-            else np.array([self.gain])
-        )
+        num = np.array([-self.gain * self.zero_time, self.gain]) if self.zero_time else np.array([self.gain])
         return num, c.lag_polynomial([self.time_constant] * self.order)
 
     def _realization(self) -> tuple[NDArray[np.float64], ...]:

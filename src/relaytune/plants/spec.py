@@ -138,9 +138,7 @@ def parse_plant_spec(text: str) -> Plant:
 def _parse_value(key: str, value: str, family: str, text: str) -> object:
     if family == "int":
         if not re.fullmatch(r"\d+", value):
-            raise InvalidParameterError(
-                f"`{key}` must be a positive integer; got {value!r} in {text!r}."
-            )
+            raise InvalidParameterError(f"`{key}` must be a positive integer; got {value!r} in {text!r}.")
         return int(value)
     if family == "coeffs":
         return [_number(key, v, "none", text) for v in re.split(r"[;\s]+", value) if v]
@@ -177,11 +175,8 @@ def _number(key: str, token: str, family: str, text: str) -> float:
             if family == "time" and prefix and not unit:
                 continue  # '5m' is ambiguous for a time; demand '5ms'
             return float(f"{mantissa}e{exp}") if exp else float(mantissa)
-    hint = {
-        "time": "seconds, e.g. 0.5, 0.5s or 500ms",
-        "ohm": "ohms, e.g. 10k or 4.7kohm",
-        "farad": "farads, e.g. 10u or 10uF",
-    }[family]
+    hint = {"time": "seconds, e.g. 0.5, 0.5s or 500ms", "ohm": "ohms, e.g. 10k or 4.7kohm",
+            "farad": "farads, e.g. 10u or 10uF"}[family]
     raise InvalidParameterError(f"bad unit {suffix!r} for `{key}` in {text!r}; give {hint}.")
 
 
@@ -189,16 +184,7 @@ def format_si(x: float) -> str:
     """Format `x` with an SI prefix so that it parses back exactly (``1e-05`` -> ``'10u'``)."""
     from relaytune.plants._common import fmt
 
-    for prefix, exp in (
-        ("G", 9),
-        ("M", 6),
-        ("k", 3),
-        ("", 0),
-        ("m", -3),
-        ("u", -6),
-        ("n", -9),
-        ("p", -12),
-    ):
+    for prefix, exp in (("G", 9), ("M", 6), ("k", 3), ("", 0), ("m", -3), ("u", -6), ("n", -9), ("p", -12)):
         if abs(x) >= 10.0**exp * (1 - 1e-9) or prefix == "p":
             for digits in range(1, 18):
                 mant = f"{x / 10.0**exp:.{digits}g}"
@@ -220,22 +206,15 @@ _BUILDERS: dict[str, Callable[[dict], Plant]] = {
     "ufopdt": _fopdt_like(UnstableFOPDT),
     "ifopdt": _fopdt_like(IFOPDT),
     "sopdt": lambda p: SOPDT(
-        gain=p.get("K", 1.0),
-        time_constant=p["T1"],
-        dead_time=p.get("D", 0.0),
+        gain=p.get("K", 1.0), time_constant=p["T1"], dead_time=p.get("D", 0.0),
         time_constant2=p.get("T2"),
     ),
     "hopdt": lambda p: HigherOrderPDT(
-        gain=p.get("K", 1.0),
-        time_constant=p["T1"],
-        order=p["n"],
-        zero_time=p.get("T0", 0.0),
+        gain=p.get("K", 1.0), time_constant=p["T1"], order=p["n"], zero_time=p.get("T0", 0.0),
         dead_time=p.get("D", 0.0),
     ),
     "ipdt": lambda p: IPDT(gain=p.get("K", 1.0), dead_time=p.get("D", 0.0)),
-    "lags": lambda p: LagCascade(
-        gain=p.get("K", 1.0), time_constants=p["T"], dead_time=p.get("D", 0.0)
-    ),
+    "lags": lambda p: LagCascade(gain=p.get("K", 1.0), time_constants=p["T"], dead_time=p.get("D", 0.0)),
     "circuit": lambda p: ReferenceCircuit(
         resistances=_stages("R", p.get("R", [10e3])), capacitances=_stages("C", p.get("C", [10e-6]))
     ),

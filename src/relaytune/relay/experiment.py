@@ -136,33 +136,23 @@ class RelayExperiment:
                 "high": self.relay.high,
                 "low": self.relay.low,
                 "switching": self.relay.switching,
-                "output_limits": list(self.relay.output_limits)
-                if self.relay.output_limits
-                else None,
+                "output_limits": list(self.relay.output_limits) if self.relay.output_limits else None,
             },
-            "pid": None
-            if self.pid is None
-            else {
-                "kp": self.pid.kp,
-                "ki": self.pid.ki,
-                "kd": self.pid.kd,
-                "tf": self.pid.tf,
+            "pid": None if self.pid is None else {
+                "kp": self.pid.kp, "ki": self.pid.ki, "kd": self.pid.kd, "tf": self.pid.tf,
                 "setpoint_weight": self.pid.setpoint_weight,
                 "derivative_weight": self.pid.derivative_weight,
                 "tracking_time": self.pid.effective_tracking_time,
             },
-            "settings": {
-                k: (list(v) if isinstance(v, tuple) else v)
-                for k, v in asdict(self.settings).items()
-            },
+            "settings": {k: (list(v) if isinstance(v, tuple) else v)
+                         for k, v in asdict(self.settings).items()},
             "n_switches": int(self.switch_times.size),
         }
 
     def to_recording(self) -> Recording:
         """The experiment as a :class:`~relaytune.signals.Recording` (what a rig would log)."""
-        return Recording(
-            t=self.t, y=self.y, u=self.u, r=self.r, y_true=self.y_true, metadata=self.metadata()
-        )
+        return Recording(t=self.t, y=self.y, u=self.u, r=self.r, y_true=self.y_true,
+                         metadata=self.metadata())
 
     def plot(self, ax: Any = None) -> Any:
         """Plot ``u`` and ``y`` against time; returns the matplotlib figure."""
@@ -207,15 +197,11 @@ def _check_pair(name: str, value: Any, unit: str) -> tuple[float, float] | None:
     try:
         a, b = value
     except (TypeError, ValueError):
-        raise InvalidParameterError(
-            f"`{name}` must be a pair (time_s, size); got {value!r}."
-        ) from None
+        raise InvalidParameterError(f"`{name}` must be a pair (time_s, size); got {value!r}.") from None
     return (check_nonnegative(f"{name}[0]", a, unit=unit), as_float(f"{name}[1]", b))
 
 
-def _noise(
-    rng: np.random.Generator, n: int, std: float, tau: float, dt: float
-) -> NDArray[np.float64]:
+def _noise(rng: np.random.Generator, n: int, std: float, tau: float, dt: float) -> NDArray[np.float64]:
     if std == 0.0:
         return np.zeros(0)
     w = rng.standard_normal(n)
@@ -321,9 +307,7 @@ def simulate_relay_experiment(
     True
     """
     if not isinstance(plant, Plant):
-        raise InvalidParameterError(
-            f"`plant` must be a relaytune Plant; got {type(plant).__name__}."
-        )
+        raise InvalidParameterError(f"`plant` must be a relaytune Plant; got {type(plant).__name__}.")
     if relay is None and pid is None:
         relay = Relay()
     if relay is not None and not isinstance(relay, Relay):
@@ -352,10 +336,8 @@ def simulate_relay_experiment(
     sp_step = _check_pair("setpoint_step", setpoint_step, "seconds")
     setpoint = as_float("setpoint", setpoint)
     try:
-        u0, y0 = (
-            as_float("operating_point[0]", operating_point[0]),
-            as_float("operating_point[1]", operating_point[1]),
-        )
+        u0, y0 = (as_float("operating_point[0]", operating_point[0]),
+                  as_float("operating_point[1]", operating_point[1]))
     except (TypeError, IndexError):
         raise InvalidParameterError(
             f"`operating_point` must be a pair (u0, y0); got {operating_point!r}."
@@ -368,20 +350,8 @@ def simulate_relay_experiment(
 
     disc = discretize(plant.state_space(), dt)
     noise = _noise(gen, n_steps, noise_std, noise_tau, dt)
-    out = _run_single(
-        disc,
-        n_steps,
-        relay,
-        pid,
-        u0,
-        y0,
-        setpoint,
-        sp_step,
-        load,
-        noise,
-        quantization,
-        max_switches,
-    )
+    out = _run_single(disc, n_steps, relay, pid, u0, y0, setpoint, sp_step, load, noise,
+                      quantization, max_switches)
     y, y_true, u, sw, status, n_sw = out
     if status == _kernel.DIVERGED:
         raise SimulationError(
@@ -393,35 +363,18 @@ def simulate_relay_experiment(
     if sp_step is not None:
         r[t >= sp_step[0] - 1e-12 * dt] += sp_step[1]
     settings = ExperimentSettings(
-        dt=float(dt),
-        duration=float(t[-1]),
-        scheme="online" if pid is not None else "offline",
-        noise_std=noise_std,
-        noise_correlation_time=noise_tau,
-        quantization=quantization,
-        load_disturbance=load,
-        setpoint=setpoint,
-        setpoint_step=sp_step,
-        operating_point=(u0, y0),
-        seed=seed,
+        dt=float(dt), duration=float(t[-1]), scheme="online" if pid is not None else "offline",
+        noise_std=noise_std, noise_correlation_time=noise_tau, quantization=quantization,
+        load_disturbance=load, setpoint=setpoint, setpoint_step=sp_step,
+        operating_point=(u0, y0), seed=seed,
     )
     relay_rec = relay if relay is not None else Relay(amplitude=1e-300)
     extra = {"chatter_capped": status == _kernel.CHATTER_CAP} if status else {}
     for arr in (t, u, y, y_true, r, sw):
         arr.setflags(write=False)
     return RelayExperiment(
-        t=t,
-        u=u,
-        y=y,
-        y_true=y_true,
-        r=r,
-        switch_times=sw,
-        plant=plant,
-        relay=relay_rec,
-        pid=pid,
-        settings=settings,
-        switches_truncated=n_sw > max_switches,
-        extra=extra,
+        t=t, u=u, y=y, y_true=y_true, r=r, switch_times=sw, plant=plant, relay=relay_rec,
+        pid=pid, settings=settings, switches_truncated=n_sw > max_switches, extra=extra,
     )
 
 
@@ -455,48 +408,18 @@ def _run_single(
     ext_t = np.array([load[0]]) if load is not None else empty
     ext_d = np.array([load[1]]) if load is not None else empty
     status, n_sw = _kernel.run_loop(
-        disc.A,
-        disc.B,
-        disc.C,
-        disc.Dff,
-        disc.Phi,
-        disc.G1,
-        disc.G2,
-        disc.m,
-        disc.f,
-        disc.dt,
-        disc.norm_a,
-        n_steps,
-        relay is not None,
-        relay is not None and relay.switching == "exact",
-        relay.high if relay else 0.0,
-        relay.low if relay else 0.0,
-        relay.hysteresis if relay else 0.0,
-        setpoint - y0 >= 0.0,
+        disc.A, disc.B, disc.C, disc.Dff, disc.Phi, disc.G1, disc.G2, disc.m, disc.f, disc.dt,
+        disc.norm_a, n_steps,
+        relay is not None, relay is not None and relay.switching == "exact",
+        relay.high if relay else 0.0, relay.low if relay else 0.0,
+        relay.hysteresis if relay else 0.0, setpoint - y0 >= 0.0,
         pid is not None,
-        pid.kp if pid else 0.0,
-        pid.ki if pid else 0.0,
-        pid.kd if pid else 0.0,
-        pid.tf if pid else 0.0,
-        pid.setpoint_weight if pid else 1.0,
-        pid.derivative_weight if pid else 0.0,
-        pid.effective_tracking_time if pid else 0.0,
-        umin,
-        umax,
-        u0,
-        y0,
-        setpoint,
-        r_step_k,
-        r_step,
-        ext_u if ext_u is not None else empty,
-        ext_t,
-        ext_d,
-        noise,
-        quantization,
-        y,
-        y_true,
-        u,
-        sw,
-        sw_state,
+        pid.kp if pid else 0.0, pid.ki if pid else 0.0, pid.kd if pid else 0.0,
+        pid.tf if pid else 0.0, pid.setpoint_weight if pid else 1.0,
+        pid.derivative_weight if pid else 0.0, pid.effective_tracking_time if pid else 0.0,
+        umin, umax, u0, y0, setpoint, r_step_k, r_step,
+        ext_u if ext_u is not None else empty, ext_t, ext_d,
+        noise, quantization,
+        y, y_true, u, sw, sw_state,
     )
     return y, y_true, u, sw[: min(n_sw, max_switches)].copy(), int(status), int(n_sw)

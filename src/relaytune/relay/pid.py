@@ -79,27 +79,19 @@ class PID:
         else:
             tf = check_nonnegative("tf", self.tf, unit="seconds")
         object.__setattr__(self, "tf", tf)
-        object.__setattr__(
-            self, "setpoint_weight", as_float("setpoint_weight", self.setpoint_weight)
-        )
+        object.__setattr__(self, "setpoint_weight", as_float("setpoint_weight", self.setpoint_weight))
         object.__setattr__(
             self, "derivative_weight", as_float("derivative_weight", self.derivative_weight)
         )
         if self.tracking_time is not None:
             object.__setattr__(
-                self,
-                "tracking_time",
-                check_nonnegative("tracking_time", self.tracking_time, unit="seconds"),
+                self, "tracking_time", check_nonnegative("tracking_time", self.tracking_time, unit="seconds")
             )
         if self.output_limits is not None:
-            lo, hi = (
-                as_float("output_limits[0]", self.output_limits[0]),
-                as_float("output_limits[1]", self.output_limits[1]),
-            )
+            lo, hi = (as_float("output_limits[0]", self.output_limits[0]),
+                      as_float("output_limits[1]", self.output_limits[1]))
             if not lo < hi:
-                raise InvalidParameterError(
-                    f"`output_limits` must satisfy low < high; got ({lo}, {hi})."
-                )
+                raise InvalidParameterError(f"`output_limits` must satisfy low < high; got ({lo}, {hi}).")
             object.__setattr__(self, "output_limits", (lo, hi))
 
     @property
