@@ -23,6 +23,7 @@ __all__ = ["COMMANDS", "build_parser", "main"]
 COMMANDS: dict[str, str] = {
     "simulate": "relaytune.cli.simulate",
     "identify": "relaytune.cli.identify",
+    "import-scope": "relaytune.cli.import_scope",
 }
 
 #: exit status for bad input or a failed analysis (argparse uses 2 for usage errors too)
