@@ -34,7 +34,12 @@ from sklearn.base import BaseEstimator, RegressorMixin
 from sklearn.model_selection import GridSearchCV, GroupKFold
 
 from relaytune._validation import check_choice
-from relaytune.exceptions import InvalidDataError, InvalidParameterError, NotFittedError, OutOfDomainWarning
+from relaytune.exceptions import (
+    InvalidDataError,
+    InvalidParameterError,
+    NotFittedError,
+    OutOfDomainWarning,
+)
 from relaytune.ml.features import CLOSED_FORM_METHODS, FEATURE_NAMES, THESIS_FEATURES
 
 __all__ = ["MODEL_LABELS", "MODEL_NAMES", "RelayModelRegressor", "make_regressor"]
