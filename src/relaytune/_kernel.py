@@ -162,25 +162,18 @@ def queue_capacity(m):  # pragma: no cover - numba
 
 
 @njit(cache=True)
-def phi_band(Phi):  # pragma: no cover - numba
-    """Column range of the non-zeros of each row of `Phi`.
+def lower_triangular(Phi):  # pragma: no cover - numba
+    """Whether `Phi` is lower triangular.
 
-    Cascades (the reference circuit, lag chains) give a triangular `Phi`; skipping
-    its exact zeros halves the work of a step and changes no result.
+    Cascades (the reference circuit, lag chains) give a lower-triangular `Phi`; the
+    regular step then skips its exact zeros, which halves the work and changes no sum.
     """
     n = Phi.shape[0]
-    lo = np.zeros(n, dtype=np.int64)
-    hi = np.zeros(n, dtype=np.int64)
     for i in range(n):
-        first = n
-        last = -1
-        for l in range(n):
+        for l in range(i + 1, n):
             if Phi[i, l] != 0.0:
-                first = min(first, l)
-                last = l
-        lo[i] = first if last >= 0 else 0
-        hi[i] = last + 1 if last >= 0 else 0
-    return lo, hi
+                return False
+    return True
 
 
 @njit(cache=True)
@@ -400,7 +393,7 @@ def run_loop(  # pragma: no cover - numba
     r_prev = r0
     D = (m + f) * dt
     fdt = f * dt
-    band_lo, band_hi = phi_band(Phi)
+    lower = lower_triangular(Phi)
     prev_high = init_high
     for k in range(n_steps):
         tk = k * dt
@@ -474,7 +467,7 @@ def run_loop(  # pragma: no cover - numba
         if not slow:
             for i in range(n):
                 s = G1[i] * (g_before + level) + G2[i] * (g_a + level)
-                for l in range(band_lo[i], band_hi[i]):
+                for l in range(i + 1 if lower else n):
                     s += Phi[i, l] * x[l]
                 xe[i] = s
             if Dff != 0.0:

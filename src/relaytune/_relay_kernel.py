@@ -29,9 +29,22 @@ from relaytune._kernel import (
     STATUS,
     YT_NEXT,
     _event_step,
-    phi_band,
+    lower_triangular,
     queue_capacity,
 )
+
+
+@njit(cache=True)
+def _first_step_after(t_ev, dt, n_steps):  # pragma: no cover - numba
+    """Smallest k with ``t_ev < k dt + dt`` (the float test run_loop makes every step)."""
+    if not t_ev < np.inf:
+        return n_steps
+    k = max(int(t_ev / dt) - 1, 0)
+    while k > 0 and t_ev < (k - 1) * dt + dt:
+        k -= 1
+    while not t_ev < k * dt + dt:
+        k += 1
+    return k
 
 
 @njit(cache=True)
@@ -80,8 +93,83 @@ def run_relay(  # pragma: no cover - numba
     thr_hi = r0 + eps
     thr_lo = r0 - eps
     nk1 = noise[0] if have_noise else 0.0
-    band_lo, band_hi = phi_band(Phi)
-    for k in range(n_steps):
+    lower = lower_triangular(Phi)
+    # the relay has two output values: saturate them once (same expression as run_loop)
+    u_hi = min(max(u0 + high + 0.0 + 0.0, umin), umax)
+    u_lo = min(max(u0 + low + 0.0 + 0.0, umin), umax)
+    v_hi = u_hi - u0
+    v_lo = u_lo - u0
+    k_ev = n_steps  # first step whose interval holds the next queued edge
+    k = 0
+    while k < n_steps:
+        # regular steps run in a call-free loop (the compiler keeps its state in registers)
+        (k, done, x0, yt_next, state_high, prev_high, n_sw, nk, nk1, g_before, g_a,
+         diverged) = _segment(
+            k, n_steps, scalar, x0, x, xe, Phi, G1, G2, C, lower, phi0, g10, g20, c0,
+            ring, mask, m, yt_next, state_high, prev_high, n_sw, level, k_ev, nk1, have_noise,
+            noise, quant, exact, thr_hi, thr_lo, r0, eps, u_hi, u_lo, v_hi, v_lo, y0, dt,
+            y_out, ytrue_out, u_out, sw_times, max_sw)
+        if diverged:
+            status = DIVERGED
+            for kk in range(k + 1, n_steps):
+                y_out[kk] = np.nan
+                ytrue_out[kk] = np.nan
+                u_out[kk] = np.nan
+            break
+        if done:
+            break
+        # step k holds an edge reaching the plant or a comparator crossing: exact event path
+        if scalar:
+            x[0] = x0
+        ist[HIGH] = 1 if state_high else 0
+        ist[N_SW] = n_sw
+        ist[EXT_I] = 0
+        fst[LEVEL] = level
+        _event_step(A, B, C, 0.0, Phi, G1, G2, dt, fdt, D, norm_a, x, xe, k * dt, g_before, g_a,
+                    True, exact, high, low, eps, r0, 0.0, 0.0, umin, umax, u0, y0, nk, nk1,
+                    empty, empty, q_t, q_d, ev_off, ev_d, sw_times, ist, fst, work)
+        state_high = ist[HIGH] != 0
+        prev_high = state_high
+        n_sw = ist[N_SW]
+        level = fst[LEVEL]
+        yt_next = fst[YT_NEXT]
+        next_ev = q_t[ist[Q_HEAD]] if ist[Q_LEN] > 0 else np.inf
+        k_ev = _first_step_after(next_ev, dt, n_steps)
+        if ist[STATUS] != 0:
+            status = ist[STATUS]
+        x0 = x[0]
+        bad = not abs(yt_next) < 1e12
+        for i in range(n):
+            if not abs(x[i]) < 1e12:
+                bad = True
+        if bad:
+            status = DIVERGED
+            for kk in range(k + 1, n_steps):
+                y_out[kk] = np.nan
+                ytrue_out[kk] = np.nan
+                u_out[kk] = np.nan
+            break
+        k += 1
+    return status, n_sw
+
+
+@njit(cache=True)
+def _segment(  # pragma: no cover - numba
+    k, n_steps, scalar, x0, x, xe, Phi, G1, G2, C, lower, phi0, g10, g20, c0,
+    ring, mask, m, yt_next, state_high, prev_high, n_sw, level, k_ev, nk1, have_noise,
+    noise, quant, exact, thr_hi, thr_lo, r0, eps, u_hi, u_lo, v_hi, v_lo, y0, dt,
+    y_out, ytrue_out, u_out, sw_times, max_sw,
+):
+    """Advance regular steps from `k`; stop at the end or at a step that needs the event path.
+
+    Returns the state and, for a stop at step k, the step's inputs, so the caller can
+    replay step k exactly through `_event_step` (its measurement part is already done).
+    """
+    n = x.shape[0]
+    g_before = 0.0
+    g_a = 0.0
+    nk = 0.0
+    while True:
         g_before = ring[(k - m - 1) & mask]
         yt = yt_next
         nk = nk1
@@ -100,24 +188,21 @@ def run_relay(  # pragma: no cover - numba
                 state_high = False
             elif (not state_high) and e_k > eps:
                 state_high = True
-        rel = high if state_high else low
-        v_sat = min(max(u0 + rel, umin), umax)
-        ring[k & mask] = v_sat - u0
+        ring[k & mask] = v_hi if state_high else v_lo
         y_out[k] = ym
         ytrue_out[k] = yt
-        u_out[k] = v_sat
+        u_out[k] = u_hi if state_high else u_lo
         if k > 0 and prev_high != state_high:
             if n_sw < max_sw:
                 sw_times[n_sw] = k * dt
             n_sw += 1
         prev_high = state_high
         if k == n_steps - 1:
-            break
+            return (k, True, x0, yt_next, state_high, prev_high, n_sw, nk, nk1, g_before, g_a,
+                    False)
         g_a = ring[(k - m) & mask]
-        tk = k * dt
-        t_next = tk + dt
         nk1 = noise[k + 1] if have_noise else 0.0
-        slow = next_ev < t_next
+        slow = k >= k_ev
         if scalar:
             xn = g10 * (g_before + level) + g20 * (g_a + level)
             xn += phi0 * x0
@@ -125,7 +210,7 @@ def run_relay(  # pragma: no cover - numba
         else:
             for i in range(n):
                 s = G1[i] * (g_before + level) + G2[i] * (g_a + level)
-                for l in range(band_lo[i], band_hi[i]):
+                for l in range(i + 1 if lower else n):
                     s += Phi[i, l] * x[l]
                 xe[i] = s
             yn = y0
@@ -138,46 +223,25 @@ def run_relay(  # pragma: no cover - numba
             else:
                 slow = -(nk1 + yn - thr_lo) > 0.0
         if slow:
-            if scalar:
-                x[0] = x0
-            ist[HIGH] = 1 if state_high else 0
-            ist[N_SW] = n_sw
-            ist[EXT_I] = 0
-            fst[LEVEL] = level
-            _event_step(A, B, C, 0.0, Phi, G1, G2, dt, fdt, D, norm_a, x, xe, tk, g_before, g_a,
-                        True, exact, high, low, eps, r0, 0.0, 0.0, umin, umax, u0, y0, nk, nk1,
-                        empty, empty, q_t, q_d, ev_off, ev_d, sw_times, ist, fst, work)
-            state_high = ist[HIGH] != 0
-            prev_high = state_high
-            n_sw = ist[N_SW]
-            level = fst[LEVEL]
-            yn = fst[YT_NEXT]
-            next_ev = q_t[ist[Q_HEAD]] if ist[Q_LEN] > 0 else np.inf
-            if ist[STATUS] != 0:
-                status = ist[STATUS]
-            x0 = x[0]
-        elif scalar:
+            return (k, False, x0, yt_next, state_high, prev_high, n_sw, nk, nk1, g_before, g_a,
+                    False)
+        if scalar:
             x0 = xn
         else:
             for i in range(n):
                 x[i] = xe[i]
         yt_next = yn
-        if (k & 255) != 0 and not slow:
-            continue
-        # divergence check now and then (an unstable loop grows over many steps)
-        diverged = not abs(yn) < 1e12
-        if not scalar:
-            for i in range(n):
-                if not abs(x[i]) < 1e12:
-                    diverged = True
-        if diverged:
-            status = DIVERGED
-            for kk in range(k + 1, n_steps):
-                y_out[kk] = np.nan
-                ytrue_out[kk] = np.nan
-                u_out[kk] = np.nan
-            break
-    return status, n_sw
+        if (k & 255) == 0:
+            # divergence check now and then (an unstable loop grows over many steps)
+            bad = not abs(yn) < 1e12
+            if not scalar:
+                for i in range(n):
+                    if not abs(x[i]) < 1e12:
+                        bad = True
+            if bad:
+                return (k, True, x0, yt_next, state_high, prev_high, n_sw, nk, nk1, g_before,
+                        g_a, True)
+        k += 1
 
 
 @njit(cache=True, parallel=True)
