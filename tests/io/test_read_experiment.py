@@ -61,7 +61,9 @@ def test_column_mapping_and_aliases(tmp_path):
     assert np.array_equal(rec.t, t)
     assert np.array_equal(rec.y, y)
     assert np.array_equal(rec.u, u)
-    rec2 = read_experiment(p, columns={"y": "Relay", "u": "PV"})
+    with pytest.raises(InvalidDataError, match=r"square wave.*channels of u and y are not swapped"):
+        read_experiment(p, columns={"y": "Relay", "u": "PV"})
+    rec2 = read_experiment(p, columns={"y": "Relay", "u": "PV"}, check_clipping=False)
     assert np.array_equal(rec2.y, u)
     assert rec2.metadata["read"]["columns"] == {"t": "Time (s)", "y": "Relay", "u": "PV"}
 

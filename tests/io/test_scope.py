@@ -181,3 +181,8 @@ def test_clipped_scope_trace_refused(tmp_path):
     p.write_text("\n".join(out) + "\n")
     with pytest.raises(InvalidDataError, match="`y` is clipped"):
         read_scope(p)
+
+
+def test_swapped_channels_are_diagnosed():
+    with pytest.raises(InvalidDataError, match="is a square wave: is it the relay output"):
+        read_scope(SAMPLES["keysight"][0], channels={"u": "CH2", "y": "CH1"})

@@ -86,7 +86,7 @@ class _Table:
     time_base: str = "as printed"
 
 
-def channel_key(name: str) -> str:
+def _channel_key(name: str) -> str:
     """Normalise a channel name: 'CH1', 'ch1', '1', 'CHAN1', 'X(CH1)', 'CH1 (V)' -> 'CH1'."""
     text = name.strip().strip('"').strip()
     text = re.sub(r"\s*[(\[][^)\]]*[)\]]\s*$", "", text) if not text.upper().startswith("X(") \
@@ -237,7 +237,7 @@ def read_scope(path: str | os.PathLike[str] | Sequence[str | os.PathLike[str]], 
     for role, name in mapping.items():
         if name is None:
             continue
-        key = channel_key(name)
+        key = _channel_key(name)
         if key not in table.channels:
             raise InvalidDataError(
                 f"{source}: `channels[{role!r}]` asks for {name!r}, which the export does not "
@@ -249,8 +249,8 @@ def read_scope(path: str | os.PathLike[str] | Sequence[str | os.PathLike[str]], 
     meta: dict[str, Any] = {
         "source": "oscilloscope", "scope_style": table.style,
         "scope_files": [str(p) for p in paths],
-        "channels": {r: (None if n is None else channel_key(n)) for r, n in mapping.items()},
-        "units": {"t": "s", **{r: table.units.get(channel_key(n), "") for r, n in mapping.items()
+        "channels": {r: (None if n is None else _channel_key(n)) for r, n in mapping.items()},
+        "units": {"t": "s", **{r: table.units.get(_channel_key(n), "") for r, n in mapping.items()
                                if n is not None}},
         "scale": {r: factors[r] for r in _ROLES}, "time_base": table.time_base,
         "preamble": table.preamble, "time_unit": "s",
@@ -290,7 +290,7 @@ def _check_channels(channels: Mapping[str, str | None] | None) -> dict[str, str 
     if out.get("y") is None:
         raise InvalidParameterError("`channels` must name the channel of `y`, the process output.")
     out.setdefault("u", None)
-    if out["u"] is not None and channel_key(out["u"]) == channel_key(out["y"]):
+    if out["u"] is not None and _channel_key(out["u"]) == _channel_key(out["y"]):
         raise InvalidParameterError(
             f"`channels` maps `u` and `y` to the same channel {out['y']!r}; they must differ."
         )
@@ -408,7 +408,7 @@ def _parse_generic(lines: list[str], source: str) -> _Table:
     keys = [h.strip().lower() for h in header]
     t_col = next((j for j, key in enumerate(keys)
                   if key in _TIME_NAMES or re.sub(r"\s*[(\[].*$", "", key) in _TIME_NAMES), 0)
-    names = {j: channel_key(h) for j, h in enumerate(header) if j != t_col and h != ""}
+    names = {j: _channel_key(h) for j, h in enumerate(header) if j != t_col and h != ""}
     wanted = {"__t": t_col, **{names[j]: j for j in names}}
     numbers = range(start + 1, len(lines) + 1)
     body = lines[start:]
@@ -493,7 +493,7 @@ def _parse_rigol(lines: list[str], source: str) -> _Table:
         raise InvalidDataError(
             f"{source}: the Increment (sample interval) must be a positive number; got {inc!r}."
         )
-    names = {j: channel_key(head[j]) for j in range(1, i_start) if head[j]}
+    names = {j: _channel_key(head[j]) for j in range(1, i_start) if head[j]}
     units = {names[j]: (meta[j] if j < len(meta) else "") for j in names}
     wanted = {"__x": 0, **{names[j]: j for j in names}}
     body = lines[2:]
@@ -519,7 +519,7 @@ def _parse_keysight(lines: list[str], source: str) -> _Table:
     units_row = split_fields(lines[1], delim)
     if head[0].lower() != "x-axis":
         raise InvalidDataError(f"{source}: line 1 must start with 'x-axis' (Keysight layout).")
-    names = {j: channel_key(head[j]) for j in range(1, len(head)) if head[j]}
+    names = {j: _channel_key(head[j]) for j in range(1, len(head)) if head[j]}
     wanted = {"__t": 0, **{names[j]: j for j in names}}
     body = lines[2:]
     numbers = range(3, len(lines) + 1)
@@ -558,7 +558,7 @@ def _parse_tek_classic(lines: list[str], source: str) -> _Table:
         for b in range(blocks):
             if 6 * b + 1 < len(f) and f[6 * b]:
                 preambles[b][f[6 * b]] = f[6 * b + 1]
-    names = [channel_key(preambles[b].get("Source", f"CH{b + 1}")) for b in range(blocks)]
+    names = [_channel_key(preambles[b].get("Source", f"CH{b + 1}")) for b in range(blocks)]
     wanted = {"__t": 3}
     for b, name in enumerate(names):
         wanted[name] = 6 * b + 4
@@ -592,7 +592,7 @@ def _parse_tek_mdo(lines: list[str], source: str) -> _Table:
         return table
     delim = sniff_delimiter(lines[k])
     head = split_fields(lines[k].lstrip("#"), delim)
-    names = {j: channel_key(head[j]) for j in range(1, len(head)) if head[j]}
+    names = {j: _channel_key(head[j]) for j in range(1, len(head)) if head[j]}
     pre = _preamble(lines[:k])
     vunits = pre.get("Vertical Units", "").split(",")
     units = {names[j]: (vunits[j - 1] if j - 1 < len(vunits) else vunits[0]) for j in names}

@@ -91,6 +91,9 @@ class ClippingReport:
         The extreme values (the clipping levels when clipped).
     severity : str
         ``'none'``, ``'mild'`` (warned) or ``'severe'`` (raised unless ``action='report'``).
+    two_level : bool
+        Fewer than 2 % of the samples lie between 10 % and 90 % of the range: a square wave,
+        such as a relay output recorded as `y` (swapped channels). Counted as severe.
     """
 
     fraction: float
@@ -101,6 +104,7 @@ class ClippingReport:
     level_high: float
     level_low: float
     severity: str
+    two_level: bool = False
 
     @property
     def clipped(self) -> bool:
@@ -113,7 +117,7 @@ class ClippingReport:
             "fraction": self.fraction, "fraction_high": self.fraction_high,
             "fraction_low": self.fraction_low, "high_clipped": self.high_clipped,
             "low_clipped": self.low_clipped, "level_high": self.level_high,
-            "level_low": self.level_low, "severity": self.severity,
+            "level_low": self.level_low, "severity": self.severity, "two_level": self.two_level,
         }
 
 
@@ -322,7 +326,10 @@ def detect_clipping(y: ArrayLike, *, name: str = "y", warn_fraction: float = 0.0
     beyond the level, i.e. the signal was cut off on its way. A dead-time dominant process
     that really settles onto a plateau between switches approaches it exponentially; the
     fitted peak then stays below the level, so a coarsely quantised plateau is not taken
-    for clipping. The fraction counts the samples on flagged extremes only.
+    for clipping. The fraction counts the samples on flagged extremes only. Independently,
+    a signal with fewer than 2 % of its samples between 10 % and 90 % of its range is a
+    square wave (``two_level``), refused as severe: a process output does not jump, a relay
+    output does.
 
     Examples
     --------
@@ -349,28 +356,35 @@ def detect_clipping(y: ArrayLike, *, name: str = "y", warn_fraction: float = 0.0
                 f"`{name}` is constant ({hi!r} in all {arr.size} samples): nothing was recorded "
                 "or the channel is saturated. Check the channel mapping and the probe."
             )
-        return ClippingReport(1.0, 1.0, 1.0, True, True, hi, lo, "severe")
+        return ClippingReport(1.0, 1.0, 1.0, True, True, hi, lo, "severe", True)
     q = _quantum(arr, span)
     n_hi, ok_hi = _flat_extreme(arr, hi, -q)
     n_lo, ok_lo = _flat_extreme(arr, lo, q)
     f_hi = n_hi / arr.size if ok_hi else 0.0
     f_lo = n_lo / arr.size if ok_lo else 0.0
     frac = f_hi + f_lo
+    inner = np.count_nonzero((arr > lo + 0.1 * span) & (arr < hi - 0.1 * span)) / arr.size
+    two_level = bool(inner < 0.02)
+    if two_level:
+        frac = max(frac, 1.0 - inner)
     if frac >= error_fraction:
         severity = "severe"
     elif frac >= warn_fraction and frac > 0.0:
         severity = "mild"
     else:
         severity = "none"
-    report = ClippingReport(frac, f_hi, f_lo, ok_hi, ok_lo, hi, lo, severity)
+    report = ClippingReport(frac, f_hi, f_lo, ok_hi, ok_lo, hi, lo, severity, two_level)
     if action == "raise":
-        where = " and ".join(s for s, ok in (("top", ok_hi), ("bottom", ok_lo)) if ok)
+        where = " and ".join(s for s, ok in (("top", ok_hi or two_level),
+                                             ("bottom", ok_lo or two_level)) if ok)
         if severity == "severe":
+            swapped = (" It is a square wave: is it the relay output? Check that the "
+                       "channels of u and y are not swapped." if two_level else "")
             raise InvalidDataError(
                 f"`{name}` is clipped: {100 * frac:.1f} % of its samples sit flat on the {where} "
                 f"(levels {hi:.6g} / {lo:.6g}); the amplitude would be wrong. Reduce the relay "
                 "height or the probe/ADC gain (or widen the oscilloscope's vertical range) and "
-                "record again."
+                "record again." + swapped
             )
         if severity == "mild":
             warnings.warn(
