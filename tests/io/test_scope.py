@@ -186,3 +186,41 @@ def test_clipped_scope_trace_refused(tmp_path):
 def test_swapped_channels_are_diagnosed():
     with pytest.raises(InvalidDataError, match="is a square wave: is it the relay output"):
         read_scope(SAMPLES["keysight"][0], channels={"u": "CH2", "y": "CH1"})
+
+
+def test_tektronix_classic_channels_side_by_side(tmp_path):
+    # some TDS models save both channels into one file: two six-column blocks per row
+    a = SAMPLES["tektronix-tbs"][0].read_text().splitlines()
+    b = SAMPLES["tektronix-tbs"][1].read_text().splitlines()
+    p = tmp_path / "ALL.CSV"
+    p.write_text("\n".join(f"{x},{y}" for x, y in zip(a, b, strict=True)) + "\n")
+    rec = read_scope(p)
+    ref = read_scope(SAMPLES["tektronix-tbs"])
+    np.testing.assert_array_equal(rec.y, ref.y)
+    np.testing.assert_array_equal(rec.u, ref.u)
+    np.testing.assert_array_equal(rec.t, ref.t)
+
+
+def test_tektronix_hash_prefixed_preamble(tmp_path):
+    lines = SAMPLES["tektronix-mdo"][0].read_text().splitlines()
+    k = lines.index("TIME,CH1,CH2")
+    p = tmp_path / "mdo.csv"
+    p.write_text("\n".join(["#" + ln for ln in lines[:k + 1]] + lines[k + 1:]) + "\n")
+    rec = read_scope(p)
+    assert rec.metadata["scope_style"] == "tektronix"
+    assert rec.metadata["preamble"]["Model"] == "MDO3024"
+    np.testing.assert_array_equal(rec.y, read_scope(SAMPLES["tektronix-mdo"][0]).y)
+
+
+def test_old_rigol_ds1000e_layout_and_decimal_comma(tmp_path):
+    # DS1000E: 'Time,X(CH1),X(CH2)' / 'Second,Volt,Volt'; a European export with ';' and ','
+    t = -0.1 + np.arange(40) * 5e-3
+    rows = "".join(f"{a:.4e};{np.sign(np.sin(60 * a)):.2f};{np.cos(60 * a):.3f}\n".replace(".", ",")
+                   for a in t)
+    p = tmp_path / "ds1000e.csv"
+    p.write_text("Time;X(CH1);X(CH2)\nSecond;Volt;Volt\n" + rows)
+    rec = read_scope(p)
+    assert rec.metadata["scope_style"] == "generic"
+    np.testing.assert_allclose(rec.t, t, atol=1e-12)
+    np.testing.assert_allclose(rec.y, np.round(np.cos(60 * t), 3), atol=1e-12)
+    assert rec.metadata["units"]["y"] == "Volt"

@@ -127,10 +127,14 @@ def read_text(path: Path, *, encoding: str | None = None) -> str:
 
 
 def sniff_delimiter(line: str) -> str | None:
-    """The field delimiter of a header line: ',', ';' or tab (most frequent), else whitespace."""
-    counts = {d: line.count(d) for d in (",", ";", "\t")}
-    best = max(counts, key=lambda d: counts[d])
-    return best if counts[best] else None
+    """The field delimiter of a line: tab, else ';', else ',', else whitespace (None).
+
+    Tab and ';' win over ',' because a comma may be a decimal mark ('1,5;2,0').
+    """
+    for d in ("\t", ";", ","):
+        if d in line:
+            return d
+    return None
 
 
 def split_fields(line: str, delimiter: str | None) -> list[str]:
@@ -194,7 +198,11 @@ def parse_columns(lines: Sequence[str], line_numbers: Sequence[int], delimiter: 
             )
     out = {}
     for label, j in wanted.items():
-        out[label] = _float_column([r[j] for r in rows], label, labels, source)
+        cells = [r[j] for r in rows]
+        if delimiter != "," and any("," in c and "." not in c for c in cells[:1000]):
+            # a decimal comma ('1,5'), as European spreadsheet and logger exports write
+            cells = [c.replace(",", ".") for c in cells]
+        out[label] = _float_column(cells, label, labels, source)
     return out, labels
 
 

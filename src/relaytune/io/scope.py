@@ -375,8 +375,10 @@ def _parse_generic(lines: list[str], source: str) -> _Table:
     for i, ln in enumerate(lines):
         if not ln.strip() or ln.lstrip().startswith("#"):
             continue
-        fields = split_fields(ln, sniff_delimiter(ln))
-        fields = [f for f in fields if f != ""]
+        delim = sniff_delimiter(ln)
+        fields = [f for f in split_fields(ln, delim) if f != ""]
+        if delim != ",":  # a decimal comma ('1,5') where fields are split by ';' or tab
+            fields = [f.replace(",", ".") for f in fields]
         if len(fields) >= 2 and all(_is_number(f) for f in fields):
             start = i
             break
@@ -417,20 +419,30 @@ def _parse_generic(lines: list[str], source: str) -> _Table:
     numbers = numbers[:len(body)]
     body, numbers, dropped = _trim_empty(body, numbers, delim, wanted)
     cols, labels = parse_columns(body, numbers, delim, n_fields, wanted, source)
-    t_unit = "s"
-    m = re.search(r"[(\[]\s*([^)\]]+?)\s*[)\]]", header[t_col])
-    if m:
-        t_unit = _unit_of(m.group(1))
+    t_unit = _header_unit(header[t_col])
+    if t_unit is not None:
+        t_unit = _unit_of(t_unit)
     elif units is not None and t_col < len(units):
         t_unit = _unit_of(units[t_col])
+    else:
+        t_unit = "s"
     ch_units = {}
     for j, name in names.items():
-        m = re.search(r"[(\[]\s*([^)\]]+?)\s*[)\]]", header[j])
-        ch_units[name] = m.group(1) if m else (units[j] if units and j < len(units) else "")
+        unit = _header_unit(header[j])
+        ch_units[name] = unit if unit is not None else (
+            units[j] if units and j < len(units) else "")
     table = _Table("generic", cols.pop("__t"), cols, labels, time_unit=t_unit, units=ch_units,
                    preamble=_preamble(lines[:pre_end]))
     _warn_dropped(dropped, source)
     return table
+
+
+def _header_unit(name: str) -> str | None:
+    """'time (s)' -> 's', 'CH1 [V]' -> 'V'; None without one ('X(CH1)' names a channel)."""
+    if name.strip().upper().startswith("X("):
+        return None
+    m = re.search(r"[(\[]\s*([^)\]]+?)\s*[)\]]\s*$", name)
+    return m.group(1) if m else None
 
 
 def _looks_like_units(fields: list[str]) -> bool:
