@@ -87,6 +87,15 @@ def test_semicolon_comments_and_utf16(tmp_path):
     assert np.array_equal(read_experiment(p16).u, u)
 
 
+def test_decimal_comma_with_semicolons(tmp_path):
+    t, y, u = _lines()
+    text = "t;u;y\n" + "".join(f"{a:.2f};{c:.1f};{b:.6f}\n".replace(".", ",")
+                               for a, b, c in zip(t, y, u, strict=True))
+    rec = read_experiment(_write(tmp_path, text))
+    np.testing.assert_allclose(rec.t, t, atol=1e-12)
+    np.testing.assert_allclose(rec.y, np.round(y, 6), atol=1e-12)
+
+
 def test_irregular_sampling_is_resampled_with_warning(tmp_path):
     t = np.cumsum(np.r_[0.0, np.tile([0.09, 0.11], 30)])
     y = 0.5 * t - 2.0  # linear: exact under linear interpolation

@@ -151,8 +151,8 @@ def read_experiment(path: str | os.PathLike[str], *, columns: Mapping[str, str] 
     ----------
     path : path-like
         A CSV file with one header row (comment lines starting with ``#`` may precede it;
-        delimiter ``,``, ``;``, tab or whitespace) or a Parquet file (recognised by its
-        content, whatever the suffix). A sidecar ``<name>.json`` next to it is merged into
+        delimiter ``,``, ``;``, tab or whitespace; with ``;`` or tab a decimal comma is
+        accepted) or a Parquet file (recognised by its content, whatever the suffix). A sidecar ``<name>.json`` next to it is merged into
         the metadata.
     columns : mapping, optional
         Which file column holds which signal, e.g. ``{'t': 'time', 'y': 'T_oven', 'u': 'P'}``;
