@@ -1,5 +1,11 @@
 """Analysis of measured traces (noisy): recordings, limit-cycle measurement."""
 
+from relaytune.signals.limit_cycle import (
+    FoldedWaveform,
+    Harmonic,
+    LimitCycle,
+    measure_limit_cycle,
+)
 from relaytune.signals.quality import (
     ClippingReport,
     SamplingReport,
@@ -11,10 +17,14 @@ from relaytune.signals.recording import Recording, check_time
 
 __all__ = [
     "ClippingReport",
+    "FoldedWaveform",
+    "Harmonic",
+    "LimitCycle",
     "Recording",
     "SamplingReport",
     "check_sampling",
     "check_time",
     "detect_clipping",
+    "measure_limit_cycle",
     "resample_uniform",
 ]
