@@ -81,3 +81,16 @@ def test_zero_scale_is_a_usage_error(tmp_path, capsys):
               "--out", str(tmp_path / "o.csv")])
     assert info.value.code == 2
     assert "finite non-zero" in capsys.readouterr().err
+
+
+def test_bench_to_model(tmp_path, capsys):
+    # The samples record a relay test on K e^{-0.3 s}/(1 s + 1) with a +-6 V relay (see
+    # tests/data/scope/README.md): importing then identifying must recover that plant through
+    # 8-bit quantisation and probe noise.
+    out = tmp_path / "run.csv"
+    assert main(["import-scope", str(DATA / "keysight_dsox1204g.csv"), "--out", str(out)]) == 0
+    capsys.readouterr()
+    assert main(["identify", str(out), "--model", "fopdt", "--gain", "1", "--json"]) == 0
+    res = json.loads(capsys.readouterr().out)
+    assert res["T1"] == pytest.approx(1.0, rel=0.02)
+    assert res["D"] == pytest.approx(0.3, rel=0.02)
