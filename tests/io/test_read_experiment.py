@@ -61,7 +61,9 @@ def test_column_mapping_and_aliases(tmp_path):
     assert np.array_equal(rec.t, t)
     assert np.array_equal(rec.y, y)
     assert np.array_equal(rec.u, u)
-    rec2 = read_experiment(p, columns={"y": "Relay", "u": "PV"})
+    with pytest.raises(InvalidDataError, match=r"square wave.*channels of u and y are not swapped"):
+        read_experiment(p, columns={"y": "Relay", "u": "PV"})
+    rec2 = read_experiment(p, columns={"y": "Relay", "u": "PV"}, check_clipping=False)
     assert np.array_equal(rec2.y, u)
     assert rec2.metadata["read"]["columns"] == {"t": "Time (s)", "y": "Relay", "u": "PV"}
 
@@ -83,6 +85,15 @@ def test_semicolon_comments_and_utf16(tmp_path):
     assert np.array_equal(read_experiment(_write(tmp_path, body)).y, y)
     p16 = _write(tmp_path, _csv(t, y, u), name="w.csv", encoding="utf-16")
     assert np.array_equal(read_experiment(p16).u, u)
+
+
+def test_decimal_comma_with_semicolons(tmp_path):
+    t, y, u = _lines()
+    text = "t;u;y\n" + "".join(f"{a:.2f};{c:.1f};{b:.6f}\n".replace(".", ",")
+                               for a, b, c in zip(t, y, u, strict=True))
+    rec = read_experiment(_write(tmp_path, text))
+    np.testing.assert_allclose(rec.t, t, atol=1e-12)
+    np.testing.assert_allclose(rec.y, np.round(y, 6), atol=1e-12)
 
 
 def test_irregular_sampling_is_resampled_with_warning(tmp_path):
