@@ -313,21 +313,32 @@ def measure_limit_cycle(
        Without ``u``: a Schmitt trigger on ``y`` whose band is 4 robust noise
        standard deviations (MAD of second differences), each instant from a
        straight-line fit through the crossing.
-    2. *Transient.* A cycle is settled when its period, fundamental amplitude
-       and mean are within `settle_tolerance` of the median of the last half of
-       the cycles (widened to 3 robust std where noise scatters the cycles);
-       cycles before the last unsettled one are dropped.
+    2. *Transient.* A cycle is settled when its period and fundamental
+       amplitude are within `settle_tolerance`, and its mean within a quarter
+       of it (relative to the amplitude: the biased-relay gain needs the mean
+       settled), of the median of the last half of the cycles; the tolerance is
+       widened to 3 robust std where noise scatters single cycles, and a median
+       of 5 cycles ignores single outliers. Cycles up to the last unsettled one
+       are dropped. A drift across the last half larger than twice the
+       tolerance (and than 4 standard errors) means not settled at all.
     3. *Folding.* Samples are placed on a phase proportional to the time since
-       the last switch and averaged in bins; the bin count balances noise
-       averaging against peak rounding. The amplitude is half the peak-to-peak
-       of this average, so noise averages out (the raw max-min of noisy data is
-       biased upwards by the extreme noise samples).
+       the last switch (a peak a dead time after each switch stays sharp even
+       when noise jitters the switches) and averaged in bins; the bin count
+       balances noise averaging against peak rounding. Without ``u`` (and for a
+       chattering relay) each half cycle is first time-aligned on the average
+       by least squares. The extremes come from a local hinge-plus-quadratic
+       least-squares fit (exact for corners, flat tops and smooth peaks alike),
+       and the amplitude is half their difference: noise averages out, whereas
+       the raw max-min of noisy data is biased upwards by the extreme noise
+       samples (+3 ... +14 % at 2-5 % noise, see docs/benchmarks.md).
     4. *Harmonics.* ``Y_k`` by the trapezoid rule over the whole used periods,
        ``U_k`` exactly for a two-level ``u`` (piecewise constant between the
        timed switches); ``G(jkw) = Y_k/U_k`` (Åström & Hägglund 1984; Wang,
        Hang & Bi 1997).
     5. *Hysteresis.* The noise-free ``y`` at each switch, back-extrapolated from
-       the samples after it (their noise did not trigger the switch), averaged.
+       the samples after it (their noise did not trigger the switch), averaged;
+       under noise this effective level is below the relay's setting, because
+       noise triggers the switch early (first passage).
 
     Examples
     --------
