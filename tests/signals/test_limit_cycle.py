@@ -237,6 +237,8 @@ def test_y_only_under_noise():
     sw = exp.switch_times
     assert lc.period == pytest.approx((sw[-1] - sw[-41]) / 20, rel=5e-3)
     assert lc.amplitude == pytest.approx(_true_cycle_amplitude(exp, ref), rel=0.01)
+    # the known hysteresis lets the relay be emulated: its peak follows a dead time later
+    assert lc.time_to_peak == pytest.approx(1.0, rel=0.01)
 
 
 def test_transient_cycles_are_dropped():

@@ -143,14 +143,16 @@ def _find_events(
         centre = float(np.median(r)) if r is not None else float(np.median(y[y.size // 2:]))
         eps = hysteresis or 0.0
         band = 4.0 * sigma
-        ev = _sw.events_from_y(t, y, centre, eps, band)
+        # a known hysteresis well above the noise: emulate the relay (first passage)
+        first_passage = eps > 2.0 * sigma
+        ev = _sw.events_from_y(t, y, centre, eps, band, first_passage)
         if r is None and ev.times.size >= 4:
             # refine the centre: the mean over whole cycles of the first pass
             ups = ev.times[ev.direction > 0]
             if ups.size >= 2:
                 tt, yy = _hm.span(t, y, float(ups[0]), float(ups[-1]))
                 centre = float(np.trapezoid(yy, tt) / (tt[-1] - tt[0]))
-                ev = _sw.events_from_y(t, y, centre, eps, band)
+                ev = _sw.events_from_y(t, y, centre, eps, band, first_passage)
     return levels, ev
 
 

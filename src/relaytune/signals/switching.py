@@ -263,6 +263,7 @@ def _fit_crossing(t: NDArray[np.float64], y: NDArray[np.float64], i0: int, i1: i
 
 def events_from_y(
     t: NDArray[np.float64], y: NDArray[np.float64], centre: float, hysteresis: float, band: float,
+    first_passage: bool = False,
 ) -> Events:
     """Switching events from `y` alone with a Schmitt trigger of half-width ``hysteresis + band``.
 
@@ -271,8 +272,25 @@ def events_from_y(
     of that level by a straight line fitted to the samples between the last
     sample on the far side of the noise band and the detecting sample, so noise
     averages out instead of triggering early.
+
+    With `first_passage` (a known hysteresis well above the noise) the trigger
+    is the relay itself: thresholds exactly at the switching levels, each
+    instant the interpolated first crossing, as an analog comparator on this
+    ``y`` would switch (noise makes it switch early; this reproduces that).
     """
     upper, lower = centre + hysteresis, centre - hysteresis
+    if first_passage:
+        state = schmitt_state(y, lower, upper, bool(y[0] >= centre))
+        k = np.flatnonzero(state[1:] != state[:-1])  # crossing between samples k and k+1
+        direction = np.where(state[k + 1], -1, 1).astype(np.int8)
+        level = np.where(direction < 0, upper, lower)
+        dy = y[k + 1] - y[k]
+        with np.errstate(divide="ignore", invalid="ignore"):
+            f = np.clip(np.where(dy != 0, (level - y[k]) / dy, 0.5), 0.0, 1.0)
+        times = t[k] + f * (t[k + 1] - t[k])
+        after = np.minimum(k + 1, y.size - 1).astype(np.intp)
+        times, direction, after = _alternate(times, direction, after)
+        return Events(times, direction, after, np.zeros(0), np.zeros(0, dtype=np.int8), 0)
     state = schmitt_state(y, lower - band, upper + band, bool(y[0] >= centre))
     k = np.flatnonzero(state[1:] != state[:-1]) + 1  # detecting samples
     n = y.size
