@@ -53,9 +53,9 @@ def test_fopdt_ideal_relay_matches_closed_form(K, T1, D, h):
     assert lc.period == pytest.approx(P, rel=1e-5)
     assert lc.half_period_high == pytest.approx(P / 2, rel=1e-4)
     assert lc.half_period_low == pytest.approx(P / 2, rel=1e-4)
-    assert lc.amplitude == pytest.approx(a, rel=2e-4)
-    assert lc.y_max == pytest.approx(a, rel=2e-4)
-    assert lc.y_min == pytest.approx(-a, rel=2e-4)
+    assert lc.amplitude == pytest.approx(a, rel=5e-5)
+    assert lc.y_max == pytest.approx(a, rel=5e-5)
+    assert lc.y_min == pytest.approx(-a, rel=5e-5)
     # FOPDT: the extremum follows the switch by exactly the dead time
     assert lc.time_to_peak == pytest.approx(D, rel=1e-3)
     assert lc.relay_amplitude == pytest.approx(h)
@@ -86,7 +86,7 @@ def test_fopdt_hysteresis_relay_matches_closed_form():
     exp = _experiment(FOPDT(K, T1, D), Relay(h, hysteresis=eps))
     lc = measure_limit_cycle(exp.to_recording())
     assert lc.period == pytest.approx(P, rel=1e-5)
-    assert lc.amplitude == pytest.approx(a, rel=2e-4)
+    assert lc.amplitude == pytest.approx(a, rel=5e-5)
     assert lc.hysteresis == pytest.approx(eps, rel=1e-3)
     # a reverse-acting loop (u goes high while y rises) is the same cycle
     rev = measure_limit_cycle(exp.t, exp.y, -exp.u)

@@ -158,6 +158,9 @@ def fit_extremum(phase: NDArray[np.float64], yb: NDArray[np.float64], counts: ND
     ``max(2 %, 10 noise_bin / range)`` of the range below the extremum, so that
     it is narrow on clean data (tiny model error) and wide under noise.
 
+    The location is the breakpoint where the fit has a clear kink (a corner),
+    else the fitted maximum.
+
     Returns ``(value, phase)``; ``sign`` = +1 for the maximum, -1 for the minimum.
     """
     n = yb.size
@@ -179,6 +182,35 @@ def fit_extremum(phase: NDArray[np.float64], yb: NDArray[np.float64], counts: ND
     order_l = (i_pk - np.arange(1, n // 2)) % n
     left = int(np.argmax(below[order_l])) if below[order_l].any() else n // 4
     right, left = max(right, 6), max(left, 6)
+    value, at, x0, kink = _hinge_fit(z, counts, i_pk, left, right, rng, noise_bin, float(zs[i_pk]))
+    # the location from a window at most 3:1 lopsided: on a flat top that ends in a steep
+    # drop it spans the corner at the plateau's end, not the plateau's soft start (the
+    # value keeps the wide window: more bins average more noise)
+    cap_r, cap_l = min(right, 3 * left), min(left, 3 * right)
+    if (cap_r, cap_l) != (right, left):
+        v_cap, at, x0, kink = _hinge_fit(z, counts, i_pk, cap_l, cap_r, rng, noise_bin, value)
+        left, right = cap_l, cap_r
+        if 10.0 * noise_bin < 0.02 * rng:  # noise negligible: the tighter model wins
+            value = v_cap
+    if noise_bin <= 1e-7 * rng:  # clean: the finest bins locate the extremum best
+        return float(sign * value), float(phase[int(np.argmax(z))])
+    # a corner (the kink explains far more than the noise across the window) sits at the
+    # breakpoint: the location of a max on a noisy flat top would wander over the plateau
+    if kink * min(left, right) > 10.0 * noise_bin:
+        at = x0
+    ph = (phase[i_pk] + at / n) % 1.0
+    return float(sign * value), float(ph)
+
+
+def _hinge_fit(z: NDArray[np.float64], counts: NDArray[np.int64], i_pk: int, left: int,
+               right: int, rng: float, noise_bin: float, start_val: float
+               ) -> tuple[float, float, float, float]:
+    """Hinge-quadratic fit on bins ``i_pk - left .. i_pk + right`` (circular).
+
+    Returns the fitted maximum, its (latest near-maximal) offset in bins, the
+    breakpoint offset and the kink (left minus right slope at the breakpoint).
+    """
+    n = z.size
     off = np.arange(-left, right + 1)
     idx = (i_pk + off) % n
     x, zw, cw = off.astype(float), z[idx], np.maximum(counts[idx], 1).astype(float)
@@ -190,7 +222,7 @@ def fit_extremum(phase: NDArray[np.float64], yb: NDArray[np.float64], counts: ND
         cw = wsum
     w = np.sqrt(cw)
     lo_x, hi_x = -left / 2.0, right / 2.0
-    best_x0, best_val, best_at = 0.0, float(zs[i_pk]), 0.0
+    best_x0, best_val, best_at, kink = 0.0, start_val, 0.0, 0.0
     for _ in range(3):  # grid search for the breakpoint, refined twice around the best
         x0 = np.linspace(lo_x, hi_x, 25)
         m = np.minimum(x[None, :] - x0[:, None], 0.0)
@@ -210,12 +242,10 @@ def fit_extremum(phase: NDArray[np.float64], yb: NDArray[np.float64], counts: ND
         near = val >= val.max() - (1e-4 * rng + 0.1 * noise_bin)
         jv = int(np.flatnonzero(near)[-1])
         best_x0, best_val, best_at = float(x0[c]), float(val.max()), float(fine[jv])
+        kink = float(k5[1] - k5[2])  # slope left of x0 minus slope right of it, per bin
         half = (hi_x - lo_x) / 24.0
         lo_x, hi_x = best_x0 - half, best_x0 + half
-    if noise_bin <= 1e-7 * rng:  # clean: the finest bins locate the extremum best
-        return float(sign * best_val), float(phase[int(np.argmax(z))])
-    ph = (phase[i_pk] + best_at / n) % 1.0
-    return float(sign * best_val), float(ph)
+    return best_val, best_at, best_x0, kink
 
 
 def register_events(
