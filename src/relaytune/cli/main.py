@@ -71,8 +71,9 @@ def main(argv: Sequence[str] | None = None) -> int:
         with warnings.catch_warnings(record=True) as caught:
             warnings.simplefilter("always")
             status = int(args.func(args) or 0)
-        for w in caught:
-            print(_format_warning(w), file=sys.stderr)
+        # one line per distinct warning (analysis steps may repeat what an earlier step said)
+        for line in dict.fromkeys(_format_warning(w) for w in caught):
+            print(line, file=sys.stderr)
         return status
     except RelayTuneError as exc:
         print(f"relaytune {args.command}: error: {exc}", file=sys.stderr)
