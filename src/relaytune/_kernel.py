@@ -162,6 +162,42 @@ def queue_capacity(m):  # pragma: no cover - numba
 
 
 @njit(cache=True)
+def zoh_matrices(A, B, norm_a, dt, f, Phi, G1, G2):  # pragma: no cover - numba
+    """Exact ZOH matrices with the fractional dead-time split (see plants._discretize).
+
+    ``Phi = e^{A dt}``; with ``f > 0`` ``G2 = Gamma((1-f) dt)`` and
+    ``G1 = e^{A (1-f) dt} Gamma(f dt)``, else ``G1 = 0`` and ``G2 = Gamma(dt)``. They are
+    computed with the same propagator as the event steps, so the regular and the
+    event path of the simulator integrate the same dynamics.
+    """
+    n = A.shape[0]
+    work = np.empty((4, n))
+    e = np.zeros(n)
+    col = np.zeros(n)
+    zero = np.zeros(n)
+    for j in range(n):
+        e[:] = 0.0
+        e[j] = 1.0
+        _propagate(A, B, norm_a, e, 0.0, dt, col, work)
+        for i in range(n):
+            Phi[i, j] = col[i]
+    if f == 0.0:
+        G1[:] = 0.0
+        _propagate(A, B, norm_a, zero, 1.0, dt, G2, work)
+    else:
+        _propagate(A, B, norm_a, zero, 1.0, (1.0 - f) * dt, G2, work)
+        _propagate(A, B, norm_a, zero, 1.0, f * dt, col, work)
+        _propagate(A, B, norm_a, col, 0.0, (1.0 - f) * dt, G1, work)
+
+
+@njit(cache=True)
+def zoh_batch(A, B, norm_a, dt, f, Phi, G1, G2):  # pragma: no cover - numba
+    """`zoh_matrices` over a stack of plants (leading axis)."""
+    for j in range(A.shape[0]):
+        zoh_matrices(A[j], B[j], norm_a[j], dt[j], f[j], Phi[j], G1[j], G2[j])
+
+
+@njit(cache=True)
 def lower_triangular(Phi):  # pragma: no cover - numba
     """Whether `Phi` is lower triangular.
 

@@ -18,9 +18,8 @@ from dataclasses import dataclass
 
 import numpy as np
 from numpy.typing import NDArray
-from scipy.linalg import expm
-from threadpoolctl import threadpool_limits
 
+from relaytune import _kernel
 from relaytune.plants.base import StateSpaceRealization
 
 __all__ = ["Discretization", "discretize", "discretize_batch", "split_delay"]
@@ -57,50 +56,19 @@ def split_delay(dead_time: float, dt: float) -> tuple[int, float]:
     return int(m), float(f)
 
 
-def _phi_gamma(A: NDArray[np.float64], B: NDArray[np.float64], tau: float):
-    n = A.shape[0]
-    M = np.zeros((n + 1, n + 1))
-    M[:n, :n] = A * tau
-    M[:n, n] = B * tau
-    E = expm(M)
-    return E[:n, :n], E[:n, n]
-
-
 def discretize(ss: StateSpaceRealization, dt: float) -> Discretization:
     """Discretise a realisation exactly for step `dt` (seconds), dead time included."""
-    A, B = ss.A, ss.B
-    m, f = split_delay(ss.dead_time, dt)
-    Phi, _ = _phi_gamma(A, B, dt)
-    if f == 0.0:
-        G1 = np.zeros_like(B)
-        _, G2 = _phi_gamma(A, B, dt)
-    else:
-        Ea, Gf = _phi_gamma(A, B, (1.0 - f) * dt)
-        _, Gfd = _phi_gamma(A, B, f * dt)
-        G1 = Ea @ Gfd
-        G2 = Gf
-    norm_a = float(np.abs(A).sum(axis=1).max()) if A.size else 0.0
-    return Discretization(
-        A=np.ascontiguousarray(A),
-        B=np.ascontiguousarray(B),
-        C=np.ascontiguousarray(ss.C),
-        Dff=float(ss.Dff),
-        Phi=np.ascontiguousarray(Phi),
-        G1=np.ascontiguousarray(G1),
-        G2=np.ascontiguousarray(G2),
-        m=m,
-        f=f,
-        dt=float(dt),
-        norm_a=norm_a,
-    )
+    return discretize_batch([ss], np.array([float(dt)]))[0]
 
 
 def discretize_batch(realizations: list[StateSpaceRealization],
                      dts: NDArray[np.float64]) -> list[Discretization]:
-    """:func:`discretize` for many realisations of one state dimension in a few stacked `expm` calls.
+    """:func:`discretize` for many realisations of one state dimension in one compiled loop.
 
-    `scipy.linalg.expm` works matrix by matrix on a stack, so every result equals the
-    single-plant call; only the Python overhead is shared.
+    The matrices come from the simulator's own propagator (a sub-stepped Taylor
+    series of the augmented system, closed form for first-order plants), accurate to
+    rounding; `scipy.linalg.expm` agrees to ~1e-15 (tested) but costs a Python call per
+    matrix, which dominates batches of thousands of small plants.
     """
     if not realizations:
         return []
@@ -108,36 +76,21 @@ def discretize_batch(realizations: list[StateSpaceRealization],
     if any(ss.A.shape[0] != n for ss in realizations):
         raise ValueError("discretize_batch needs realisations of one state dimension")
     N = len(realizations)
-    A = np.stack([ss.A for ss in realizations])
-    B = np.stack([ss.B for ss in realizations])
+    dts = np.asarray(dts, dtype=float)
+    A = np.ascontiguousarray(np.stack([ss.A for ss in realizations]).reshape(N, n, n))
+    B = np.ascontiguousarray(np.stack([ss.B for ss in realizations]).reshape(N, n))
     splits = [split_delay(ss.dead_time, float(dt)) for ss, dt in zip(realizations, dts, strict=True)]
     f = np.array([sp[1] for sp in splits])
-
-    def stacked(tau: NDArray[np.float64]) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
-        M = np.zeros((N, n + 1, n + 1))
-        M[:, :n, :n] = A * tau[:, None, None]
-        M[:, :n, n] = B * tau[:, None]
-        E = expm(M)
-        return E[:, :n, :n], E[:, :n, n]
-
-    dts = np.asarray(dts, dtype=float)
-    # tiny matrices: BLAS threads only spin against the simulation's own threads
-    with threadpool_limits(limits=1):
-        Phi, G_full = stacked(dts)
-        Ea, Gf = stacked((1.0 - f) * dts)
-        _, Gfd = stacked(f * dts)
-    out = []
-    for j, ss in enumerate(realizations):
-        m_j, f_j = splits[j]
-        if f_j == 0.0:
-            G1, G2 = np.zeros_like(ss.B), G_full[j]
-        else:
-            G1, G2 = Ea[j] @ Gfd[j], Gf[j]
-        out.append(Discretization(
-            A=np.ascontiguousarray(ss.A), B=np.ascontiguousarray(ss.B),
-            C=np.ascontiguousarray(ss.C), Dff=float(ss.Dff),
-            Phi=np.ascontiguousarray(Phi[j]), G1=np.ascontiguousarray(G1),
-            G2=np.ascontiguousarray(G2), m=m_j, f=f_j, dt=float(dts[j]),
-            norm_a=float(np.abs(ss.A).sum(axis=1).max()) if ss.A.size else 0.0,
-        ))
-    return out
+    norm_a = np.abs(A).sum(axis=2).max(axis=1) if n else np.zeros(N)
+    Phi = np.empty((N, n, n))
+    G1 = np.empty((N, n))
+    G2 = np.empty((N, n))
+    _kernel.zoh_batch(A, B, norm_a, dts, f, Phi, G1, G2)
+    return [
+        Discretization(
+            A=A[j], B=B[j], C=np.ascontiguousarray(ss.C), Dff=float(ss.Dff), Phi=Phi[j],
+            G1=G1[j], G2=G2[j], m=splits[j][0], f=splits[j][1], dt=float(dts[j]),
+            norm_a=float(norm_a[j]),
+        )
+        for j, ss in enumerate(realizations)
+    ]

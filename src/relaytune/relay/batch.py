@@ -137,7 +137,7 @@ def simulate_relay_batch(
     results: list[Any] = [None] * n
     groups: dict[tuple[int, int, bool], list[int]] = {}
     for i, job in enumerate(jobs):
-        ss = job.plant.state_space()
+        ss = job.ss
         lanes_ok = ss.Dff == 0.0 and job.relay is not None and job.relay.switching in ("exact", "sample")
         key = (ss.A.shape[0], job.n_steps, job.relay.switching == "exact") if lanes_ok else (-1, i, False)
         groups.setdefault(key, []).append(i)
@@ -167,7 +167,7 @@ def _finish(exp: RelayExperiment, reduce: Callable[[RelayExperiment], Any] | Non
 def _single(job: _Job) -> RelayExperiment:
     from relaytune.plants._discretize import discretize
 
-    disc = discretize(job.plant.state_space(), job.dt)
+    disc = discretize(job.ss, job.dt)
     out = _run_single(disc, job.n_steps, job.relay, None, job.u0, job.y0, job.setpoint, None,
                       None, job.noise(), job.quantization, job.max_switches)
     return assemble_experiment(job, *out)
@@ -178,7 +178,7 @@ def _run_group(jobs: list[_Job], *, exact: bool) -> list[RelayExperiment]:
     N = len(jobs)
     n_steps = jobs[0].n_steps
     dts = np.array([j.dt for j in jobs])
-    discs = discretize_batch([j.plant.state_space() for j in jobs], dts)
+    discs = discretize_batch([j.ss for j in jobs], dts)
     A = np.stack([d.A for d in discs])
     B = np.stack([d.B for d in discs])
     C = np.stack([d.C for d in discs])

@@ -18,7 +18,7 @@ from relaytune._validation import (
     check_positive,
 )
 from relaytune.exceptions import InvalidParameterError, SimulationError
-from relaytune.plants import Plant
+from relaytune.plants import Plant, StateSpaceRealization
 from relaytune.plants._discretize import Discretization, discretize
 from relaytune.relay.elements import Relay
 from relaytune.relay.pid import PID
@@ -312,7 +312,7 @@ def simulate_relay_experiment(
         load_disturbance=load_disturbance, setpoint=setpoint, setpoint_step=setpoint_step,
         operating_point=operating_point, rng=rng, max_switches=max_switches,
     )
-    disc = discretize(job.plant.state_space(), job.dt)
+    disc = discretize(job.ss, job.dt)
     out = _run_single(disc, job.n_steps, job.relay, job.pid, job.u0, job.y0, job.setpoint,
                       job.setpoint_step, job.load, job.noise(), job.quantization, job.max_switches)
     y, y_true, u, sw, status, n_sw = out
@@ -339,6 +339,7 @@ class _Job:
     max_switches: int
     seed: int | None
     gen: np.random.Generator
+    ss: StateSpaceRealization
 
     def noise(self) -> NDArray[np.float64]:
         """The measurement noise of this experiment (empty when noise-free)."""
@@ -406,7 +407,7 @@ def prepare_job(
     return _Job(plant=plant, relay=relay, pid=pid, dt=float(dt), n_steps=n_steps,
                 noise_std=noise_std, noise_tau=noise_tau, quantization=quantization, load=load,
                 setpoint=setpoint, setpoint_step=sp_step, u0=u0, y0=y0,
-                max_switches=max_switches, seed=seed, gen=as_rng(rng))
+                max_switches=max_switches, seed=seed, gen=as_rng(rng), ss=plant.state_space())
 
 
 def assemble_experiment(job: _Job, y: NDArray[np.float64], y_true: NDArray[np.float64],
