@@ -3,11 +3,12 @@
 For every plant: the best PID is found by direct Ms-constrained IAE optimisation on the
 TRUE plant (Ms <= 1.6, the baseline "best"). Each tuning rule is then applied to a model
 identified from the plant, and its load-step IAE and Ms are evaluated on the TRUE plant by
-exact closed-loop simulation. Claim checked: the 'auto' PID tuned from the SOPDT model (IPDT for
-an integrating plant; the structure relaytune recommends for PID tuning) stays within 1.3x
-of the best IAE with Ms <= 1.8 on the true plant, for every plant. Rows from FOPDT models
-are shown too; on second-order plants an FOPDT model hides the lag that derivative action
-exploits, so those rows are reported, not claimed.
+exact closed-loop simulation. Claim checked: the 'auto' PID tuned from the best-fitting model (of
+FOPDT and SOPDT, the structure with the smaller residual, per identification family; IPDT
+for an integrating plant) stays within 1.3x of the best IAE with Ms <= 1.8 on the true
+plant, for every plant. The worse-fitting structure is shown too: an FOPDT model of a
+second-order plant hides the lag that derivative action exploits, and a double-pole SOPDT
+model of a first-order plant invents a roll-off the plant does not have.
 Ziegler-Nichols from the relay estimate Ku = 4h/(pi a) is printed beside it as the
 baseline users have today.
 
@@ -68,7 +69,7 @@ MS_MAX_TRUE = 1.8
 MS_BEST = 1.6
 
 
-def fit_reference(plant: Plant, structure: str) -> Plant:
+def fit_reference(plant: Plant, structure: str) -> tuple[Plant, float]:
     """Least-squares fit of a model to G(jw) on [0.01 w180, w180] (relative complex error)."""
     w180 = plant.phase_crossover()
     w = np.geomspace(0.01 * w180, w180, 60)
@@ -106,12 +107,17 @@ def fit_reference(plant: Plant, structure: str) -> Plant:
                           bounds=(lo, hi))
         if best is None or r.cost < best.cost:
             best = r
-    return make(best.x)
+    # relative RMS misfit of G(jw), comparable between structures
+    return make(best.x), float(np.sqrt(2.0 * best.cost / w.size))
 
 
-def identified_models(plant: Plant) -> dict[str, Plant]:
-    """Models per identification method (reference fits; identify() when available)."""
-    out: dict[str, Plant] = {}
+def identified_models(plant: Plant) -> dict[str, tuple[Plant, float]]:
+    """(model, relative residual) per identification method.
+
+    Reference fits always; ``identify()`` on a simulated relay experiment when the
+    identification module is installed.
+    """
+    out: dict[str, tuple[Plant, float]] = {}
     structures = ("ipdt",) if plant.integrating else ("fopdt", "sopdt")
     for s in structures:
         out[f"fit-{s}"] = fit_reference(plant, s)
@@ -119,13 +125,28 @@ def identified_models(plant: Plant) -> dict[str, Plant]:
         from relaytune.identification import identify  # type: ignore[attr-defined]
     except ImportError:
         return out
-    exp = simulate_relay_experiment(plant, Relay(amplitude=1.0, bias=0.3))
+    # a biased relay gives the static gain of a self-regulating plant (it would make an
+    # integrating plant drift, so that one gets a symmetric relay: K and D both show in the cycle)
+    relay = Relay(amplitude=1.0) if plant.integrating else Relay(amplitude=1.0, bias=0.3)
+    rec = simulate_relay_experiment(plant, relay).to_recording()
     for s in structures:
         try:
-            out[f"ident-{s}"] = identify(exp.to_recording(), model=s).model
+            ident = identify(rec, model=s)
         except Exception as err:  # noqa: BLE001 - a failed method is reported, not fatal
             print(f"  identify({s}) failed on {plant.spec}: {err}", file=sys.stderr)
+            continue
+        out[f"ident-{s}"] = (ident.model, float(ident.residual))
     return out
+
+
+def claimed_methods(models: dict[str, tuple[Plant, float]]) -> set[str]:
+    """Per family (fit, ident), the structure with the smallest residual: what a user keeps."""
+    best: dict[str, tuple[float, str]] = {}
+    for method, (_, res) in models.items():
+        fam = method.split("-")[0]
+        if fam not in best or res < best[fam][0]:
+            best[fam] = (res, method)
+    return {m for _, m in best.values()}
 
 
 def _short(model: Plant) -> str:
@@ -170,7 +191,7 @@ def main(argv: list[str] | None = None) -> int:
         plants = args.plants.split(";")
     lines: list[str] = []
     failures: list[str] = []
-    fopdt_auto: list[float] = []
+    other_auto: list[float] = []
     t_start = time.perf_counter()
 
     def emit(text: str = "") -> None:
@@ -180,7 +201,8 @@ def main(argv: list[str] | None = None) -> int:
     emit(f"Best = Ms-constrained IAE optimum on the TRUE plant (PID, Ms <= {MS_BEST}). Cells: "
          "load-step IAE ratio to best / Ms on the true plant.")
     emit(f"Claim: 'auto' within {IAE_RATIO_MAX}x of best with Ms <= {MS_MAX_TRUE} on every "
-         "plant, tuned from the SOPDT (IPDT) model; FOPDT-model rows are shown, not claimed. "
+         "plant, tuned from the best-fitting model of each identification family (the "
+         "structure with the smaller residual, marked claimed); the other rows are shown. "
          "zn = ZN PID with the model's exact (Ku, Pu); zn-relay = ZN PID from Ku = 4h/(pi a) "
          "of a simulated relay test on the true plant. n/a: rule not defined for the model.")
     emit()
@@ -194,7 +216,10 @@ def main(argv: list[str] | None = None) -> int:
         ku, pu = relay_ultimate(plant)
         zn = tune_from_ultimate(ku, pu, "zn", "pid")
         zr_iae, zr_ms = true_metrics(plant, zn.pid)
-        for method, model in identified_models(plant).items():
+        models = identified_models(plant)
+        keep = claimed_methods(models)
+        for method, (model, residual) in models.items():
+            claimed = method in keep
             cells = []
             for rule in RULES:
                 try:
@@ -206,20 +231,20 @@ def main(argv: list[str] | None = None) -> int:
                 iae, ms = true_metrics(plant, tun.pid)
                 ratio = iae / best_iae
                 cells.append(f"{ratio:.2f} / {ms:.2f}")
-                if rule == "auto" and method.endswith("fopdt"):
-                    fopdt_auto.append(ratio)
-                claimed = not method.endswith("fopdt")
+                if rule == "auto" and not claimed:
+                    other_auto.append(ratio)
                 if rule == "auto" and claimed and not (ratio <= IAE_RATIO_MAX
                                                        and ms <= MS_MAX_TRUE):
                     failures.append(f"{spec} [{method}]: auto IAE ratio {ratio:.3f}, Ms {ms:.3f}")
-            emit(f"| {spec} | {method} `{_short(model)}` | {best_iae:.4g} | " + " | ".join(cells)
+            mark = " **(claimed)**" if claimed else ""
+            emit(f"| {spec} | {method}{mark} `{_short(model)}` res {residual:.2g} | {best_iae:.4g} | " + " | ".join(cells)
                  + f" | {zr_iae / best_iae:.2f} / {zr_ms:.2f} |")
     emit()
     verdict = "PASS" if not failures else "FAIL"
-    auto_fopdt = fopdt_auto
-    emit(f"auto from FOPDT models (not claimed): IAE ratio up to {max(auto_fopdt):.2f}"
-         if auto_fopdt else "")
-    emit(f"claim ('auto' from the SOPDT/IPDT model <= {IAE_RATIO_MAX}x best IAE and Ms <= "
+    if other_auto:
+        emit(f"'auto' from the worse-fitting structure (not claimed): IAE ratio "
+             f"{min(other_auto):.2f} .. {max(other_auto):.2f}")
+    emit(f"claim ('auto' from the best-fitting model <= {IAE_RATIO_MAX}x best IAE and Ms <= "
          f"{MS_MAX_TRUE} on the true plant): {verdict}" + ("" if not failures else ": " + "; ".join(failures)))
     emit(f"runtime {time.perf_counter() - t_start:.0f} s")
     if args.out:

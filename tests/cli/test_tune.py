@@ -94,3 +94,26 @@ def test_run_csv_needs_identification(monkeypatch, capsys):
                         types.ModuleType("relaytune.identification"))
     assert main(["tune", "run.csv"]) == 2
     assert "needs the identification module" in capsys.readouterr().err
+
+
+def test_run_csv_identify_then_tune(tmp_path, capsys):
+    # end to end: a recorded relay experiment -> identify (SOPDT) -> tune; the tuning
+    # must be the same as tuning the identified model directly
+    from relaytune.identification import identify
+    from relaytune.io import read_experiment, write_experiment
+    from relaytune.plants import SOPDT
+    from relaytune.relay import Relay, simulate_relay_experiment
+
+    plant = SOPDT(gain=2.0, time_constant=5.0, time_constant2=1.0, dead_time=1.0)
+    exp = simulate_relay_experiment(plant, Relay(amplitude=1.0, bias=0.3), dt=0.01,
+                                    duration=200.0)
+    data_path, _ = write_experiment(exp.to_recording(), tmp_path / "run.csv")
+    d = _json(capsys, ["tune", str(data_path), "--model", "sopdt", "--rule", "simc", "--json"])
+    model = identify(read_experiment(data_path), model="sopdt").model
+    ref = tune_pid(model, "simc")
+    assert d["model"] == model.spec
+    assert (d["kp"], d["ki"], d["kd"]) == pytest.approx((ref.kp, ref.ki, ref.kd), rel=1e-12)
+    # the limit cycle of the recording gives the classic relay baseline
+    assert d["relay_zn"]["ku"] > 0
+    # (a biased relay oscillates a little away from the ultimate frequency)
+    assert d["relay_zn"]["pu"] == pytest.approx(2 * math.pi / plant.phase_crossover(), rel=0.1)

@@ -66,7 +66,7 @@ def _number(obj: dict[str, Any], key: str, path: str) -> float | None:
 
 
 def model_from_json(data: dict[str, Any], path: str = "the JSON") -> Plant:
-    """Build the model of an identification JSON (keys model, K, T1, D, T2).
+    """Build the model of an identification JSON (keys model, K, T1, D, T2, or plant spec).
 
     Examples
     --------
@@ -82,6 +82,9 @@ def model_from_json(data: dict[str, Any], path: str = "the JSON") -> Plant:
         kind = kind.get("structure")
     if isinstance(kind, str) and ":" in kind:
         return parse_plant_spec(kind)
+    if isinstance(data.get("plant"), str) and ":" in data["plant"]:
+        # 'relaytune identify --json' also writes the exact model spec (keeps distinct poles)
+        return parse_plant_spec(data["plant"])
     if kind not in _STRUCTURES:
         raise InvalidDataError(
             f"`model` in {path} must be one of {', '.join(_STRUCTURES)}; got {kind!r}."
@@ -125,12 +128,17 @@ def _identify_run(path: str, structure: str) -> tuple[Plant, dict[str, Any]]:
 def _relay_baseline(data: dict[str, Any], path: str) -> dict[str, Any] | None:
     """ZN PID from the classic Ku = 4h/(pi a) of the limit cycle, if the JSON has it."""
     lc = data.get("limit_cycle")
-    h = data.get("relay_height")
-    if not isinstance(lc, dict) or h is None:
+    if not isinstance(lc, dict):
         return None
+    relay = data.get("relay") if isinstance(data.get("relay"), dict) else {}
+    # the relay amplitude h: top-level relay_height, else relay.amplitude, else the cycle's own
+    hh = _number(data, "relay_height", path)
+    if hh is None:
+        hh = _number(relay, "amplitude", path)
+    if hh is None:
+        hh = _number(lc, "relay_amplitude", path)
     a = _number(lc, "amplitude", path)
     period = _number(lc, "period", path)
-    hh = _number(data, "relay_height", path)
     eps = _number(lc, "hysteresis", path) or 0.0
     if a is None or period is None or hh is None:
         return None
