@@ -106,7 +106,7 @@ def test_run_csv_identify_then_tune(tmp_path, capsys):
 
     plant = SOPDT(gain=2.0, time_constant=5.0, time_constant2=1.0, dead_time=1.0)
     exp = simulate_relay_experiment(plant, Relay(amplitude=1.0, bias=0.3), dt=0.01,
-                                    duration=200.0)
+                                    duration=120.0)
     data_path, _ = write_experiment(exp.to_recording(), tmp_path / "run.csv")
     d = _json(capsys, ["tune", str(data_path), "--model", "sopdt", "--rule", "simc", "--json"])
     model = identify(read_experiment(data_path), model="sopdt").model

@@ -125,3 +125,20 @@ def test_optimize_bad_inputs():
         optimize_pid(PLANT, initial=(1.0, 0.0, 0.0))
     with pytest.raises(InvalidParameterError, match="tunes 'pi' or 'pid'"):
         tune_pid(PLANT, "auto", controller="p")
+
+
+def test_open_loop_unstable_plant_is_stabilised():
+    # K e^{-Ds}/(T s - 1): the controller sign follows kp K > 1, not G(0) = -K; stability is
+    # checked independently on python-control's closed-loop poles with a Padé delay
+    import control
+
+    from relaytune.plants import UnstableFOPDT
+
+    plant = UnstableFOPDT(gain=1.0, time_constant=5.0, dead_time=1.0)
+    t = tune_pid(plant, evaluate=False)
+    assert t.kp > 0
+    s = control.tf("s")
+    c = t.kp + t.ki / s + t.kd * s / (t.tf * s + 1)
+    loop = c * plant.to_control(pade_order=8)
+    assert np.all(control.poles(control.feedback(loop, 1)).real < 0)
+    assert robustness(plant, t.pid).ms <= 1.55 * 1.003

@@ -154,7 +154,14 @@ def tune_pid(
                 f"the Ms-constrained optimisation found no feasible controller for `model` "
                 f"{model.spec} under Ms <= {ms_target:g}; relax `ms_target` or use a rule."
             )
-        g = model_rule_gains("simc", model, controller, closed_loop_time)
+        try:
+            g = model_rule_gains("simc", model, controller, closed_loop_time)
+        except InvalidParameterError as err:
+            raise InvalidParameterError(
+                f"no controller found for `model` {model.spec}: the Ms-constrained optimisation "
+                f"found no feasible PID under Ms <= {bound:g} and the SIMC fallback does not "
+                f"apply ({err}). Relax `ms_target` or pass a standard model."
+            ) from None
         reason = f"optimisation failed, SIMC fallback; {choice.reason}"
         return _build(g, rule="simc", controller=controller, reason=reason,
                       ms_target=ms_target, **common)  # type: ignore[arg-type]

@@ -17,7 +17,7 @@ import numpy as np
 
 from relaytune._validation import check_choice, check_positive
 from relaytune.exceptions import InvalidParameterError
-from relaytune.plants import Plant
+from relaytune.plants import Plant, UnstableFOPDT
 from relaytune.relay import PID
 from relaytune.tuning._fastsim import LoadStepSimulator
 from relaytune.tuning.closed_loop import loop_horizon
@@ -130,11 +130,14 @@ def _feasible_start(prob: _Problem, kp: float, ki: float, kd: float) -> np.ndarr
     if any(v <= 0 or not math.isfinite(v) for v in vals):
         return None
     x0 = np.log(vals)
-    for k in range(40):
-        # lowering the loop gain and the integral action together moves L away from -1
-        x = x0 - np.array([0.08, 0.16, 0.08][: prob.nvar]) * k
-        if prob.constraint(x) >= 0 and prob.evaluate(x)[0] < 1e6:
-            return x
+    # lower loop gain and integral action together (moves L away from -1 on stable plants);
+    # failing that, less integral action only, or more gain (open-loop unstable plants)
+    steps = ([0.08, 0.16, 0.08], [0.0, 0.2, 0.0], [-0.08, 0.1, -0.04])
+    for step in steps:
+        for k in range(40):
+            x = x0 - np.array(step[: prob.nvar]) * k
+            if prob.constraint(x) >= 0 and prob.evaluate(x)[0] < 1e6:
+                return x
     return None
 
 
@@ -251,6 +254,11 @@ def _initial_gains(plant: Plant, controller: str) -> tuple[float, float, float]:
         return g.kp, g.ki, g.kd
     except InvalidParameterError:
         pass
+    if isinstance(plant, UnstableFOPDT):
+        # Skogestad (2003) treats an unstable lag as an integrator k' = K/T1 at the crossover
+        k, L = plant.gain / plant.time_constant, max(plant.dead_time, 1e-3 * plant.time_constant)
+        kc, ti = 1.0 / (k * 2.0 * L), 8.0 * L
+        return kc, kc / ti, (kc * L / 3.0 if controller == "pid" else 0.0)
     try:
         ku, pu = plant.ultimate_point()
     except InvalidParameterError:

@@ -28,6 +28,7 @@ __all__ = ["Margins", "frequency_grid", "robustness"]
 
 #: points per decade of the default grid
 POINTS_PER_DECADE = 600
+_P_ONLY = PID(kp=1.0)
 
 
 @dataclass(frozen=True, slots=True)
@@ -125,7 +126,11 @@ def _open_loop_counts(plant: Plant, pid: PID) -> tuple[int, int]:
 
 
 def plant_sign(plant: Plant) -> float:
-    """+1 or -1: the sign of the plant's low-frequency gain (integrators included)."""
+    """+1 or -1: the sign a stabilising controller's gain must have.
+
+    The sign of the low-frequency gain (integrators included), flipped once per real
+    right-half-plane pole: ``K/(T s - 1)`` has ``G(0) = -K`` but needs ``kp K > 1``.
+    """
     den = np.trim_zeros(plant._polynomials()[1], "f")
     n = 0
     while den.size > 1 and den[-1] == 0.0:
@@ -133,7 +138,9 @@ def plant_sign(plant: Plant) -> float:
         n += 1
     w0 = 1e-6 / plant._slowest_time()
     c = plant.frequency_response(w0) * (1j * w0) ** n
-    return 1.0 if float(np.real(c)) > 0 else -1.0
+    rhp, _ = _open_loop_counts(plant, _P_ONLY)
+    sign = 1.0 if float(np.real(c)) > 0 else -1.0
+    return sign * (-1.0) ** rhp
 
 
 def is_stable(w: NDArray[np.float64], loop: NDArray[np.complex128], rhp: int, n0: int) -> bool:
