@@ -108,8 +108,12 @@ def test_run_csv_identify_then_tune(tmp_path, capsys):
     exp = simulate_relay_experiment(plant, Relay(amplitude=1.0, bias=0.3), dt=0.01,
                                     duration=120.0)
     data_path, _ = write_experiment(exp.to_recording(), tmp_path / "run.csv")
-    d = _json(capsys, ["tune", str(data_path), "--model", "sopdt", "--rule", "simc", "--json"])
-    model = identify(read_experiment(data_path), model="sopdt").model
+    d = _json(capsys, ["tune", str(data_path), "--model", "best", "--rule", "simc", "--json"])
+    # 'best' keeps the structure with the smaller residual: SOPDT for this plant
+    fits = {s: identify(read_experiment(data_path), model=s) for s in ("fopdt", "sopdt")}
+    assert fits["sopdt"].residual < fits["fopdt"].residual
+    assert d["structure_residuals"] == pytest.approx({s: f.residual for s, f in fits.items()})
+    model = fits["sopdt"].model
     ref = tune_pid(model, "simc")
     assert d["model"] == model.spec
     assert (d["kp"], d["ki"], d["kd"]) == pytest.approx((ref.kp, ref.ki, ref.kd), rel=1e-12)

@@ -38,8 +38,10 @@ def register(sub: Any) -> argparse.ArgumentParser:
     src.add_argument("--from-json", default=None, metavar="IDENT.JSON",
                      help="the JSON written by 'relaytune identify --json' (keys model, K, T1, "
                      "D, T2, limit_cycle{amplitude, period}, relay_height)")
-    p.add_argument("--model", choices=_STRUCTURES, default="fopdt",
-                   help="model structure identified from RUN.CSV; default fopdt")
+    p.add_argument("--model", choices=(*_STRUCTURES, "best"), default="fopdt",
+                   help="model structure identified from RUN.CSV; 'best' identifies FOPDT and "
+                   "SOPDT and keeps the one with the smaller residual (recommended for a PID); "
+                   "default fopdt")
     p.add_argument("--rule", choices=tuple(RULES), default="auto",
                    help="tuning rule; default auto (Ms-constrained IAE optimisation with the "
                    "reason printed). zn/tl/pessen/some-overshoot/no-overshoot use the model's "
@@ -121,8 +123,18 @@ def _identify_run(path: str, structure: str) -> tuple[Plant, dict[str, Any]]:
             "installation lacks; identify the model first and pass `--plant SPEC` or "
             "`--from-json IDENT.JSON`."
         ) from None
-    ident = identify(read_experiment(path), model=structure)
-    return ident.model, ident.to_dict()
+    rec = read_experiment(path)
+    if structure != "best":
+        ident = identify(rec, model=structure)
+        return ident.model, ident.to_dict()
+    # the structure that reproduces the cycle better; the benchmark shows why it matters: an
+    # FOPDT of a second-order plant hides the lag derivative action uses, a double-pole SOPDT
+    # of a first-order plant invents a roll-off
+    fits = [identify(rec, model=s) for s in ("fopdt", "sopdt")]
+    ident = min(fits, key=lambda f: f.residual)
+    out = ident.to_dict()
+    out["structure_choice"] = {f.structure: f.residual for f in fits}
+    return ident.model, out
 
 
 def _relay_baseline(data: dict[str, Any], path: str) -> dict[str, Any] | None:
@@ -157,6 +169,7 @@ def run(args: argparse.Namespace) -> int:
             f"got {len(sources)}."
         )
     baseline = None
+    data: dict[str, Any] = {}
     if args.plant is not None:
         model = parse_plant_spec(args.plant)
     elif args.from_json is not None:
@@ -176,6 +189,8 @@ def run(args: argparse.Namespace) -> int:
                       closed_loop_time=args.closed_loop_time)
     out = tuning.to_dict()
     out["relay_zn"] = baseline
+    if isinstance(data.get("structure_choice"), dict):
+        out["structure_residuals"] = data["structure_choice"]
     if args.json:
         emit_json(out)
         return 0

@@ -123,6 +123,13 @@ def loop_horizon(plant: Plant, pid: PID) -> float:
 
     ``max(30 (D + sum of lags), 15 ti, 10 Pu)`` with ``ti = kp/ki`` and ``Pu`` the plant's
     ultimate period when it has one.
+
+    Examples
+    --------
+    >>> from relaytune.plants import FOPDT
+    >>> from relaytune.relay import PID
+    >>> loop_horizon(FOPDT(gain=1.0, time_constant=1.0, dead_time=1.0), PID(kp=0.5, ki=0.5))
+    60.0
     """
     lags = sum(plant._time_constants())
     ti = abs(pid.kp / pid.ki) if pid.ki else 0.0
