@@ -48,6 +48,10 @@ def test_from_json_with_limit_cycle_baseline(tmp_path, capsys):
     assert d["relay_zn"]["ku"] == pytest.approx(ku)
     assert d["relay_zn"]["kp"] == pytest.approx(0.6 * ku)
     assert d["relay_zn"]["ki"] == pytest.approx(0.6 * ku / 4.0)
+    from relaytune.plants import SOPDT
+
+    exact = SOPDT(gain=2.0, time_constant=5.0, time_constant2=1.0, dead_time=1.0).ultimate_point()
+    assert (d["ultimate_model"]["ku"], d["ultimate_model"]["pu"]) == pytest.approx(exact)
 
 
 def test_human_output_auto(capsys):

@@ -142,3 +142,16 @@ def test_open_loop_unstable_plant_is_stabilised():
     loop = c * plant.to_control(pade_order=8)
     assert np.all(control.poles(control.feedback(loop, 1)).real < 0)
     assert robustness(plant, t.pid).ms <= 1.55 * 1.003
+
+
+def test_tune_all_skips_inapplicable_rules():
+    from relaytune.tuning import tune_all
+
+    got = tune_all(IPDT(gain=1.0, dead_time=1.0), controller="pi", evaluate=False)
+    assert "imc" not in got
+    assert "cohen-coon" not in got
+    assert "pessen" not in got
+    assert got["simc"].kp == pytest.approx(0.5)          # 1/(k (tau_c + L)) = 1/2
+    assert got["auto"].rule == "optimal"
+    with pytest.raises(InvalidParameterError, match="`rules` must be one of"):
+        tune_all(PLANT, rules=("simc", "bogus"))

@@ -189,6 +189,11 @@ def run(args: argparse.Namespace) -> int:
                       closed_loop_time=args.closed_loop_time)
     out = tuning.to_dict()
     out["relay_zn"] = baseline
+    try:
+        ku, pu = model.ultimate_point()
+        out["ultimate_model"] = {"ku": ku, "pu": pu}
+    except InvalidParameterError:
+        out["ultimate_model"] = None
     if isinstance(data.get("structure_choice"), dict):
         out["structure_residuals"] = data["structure_choice"]
     if args.json:
@@ -228,6 +233,9 @@ def _print_human(d: dict[str, Any]) -> None:
               f"setpoint step: overshoot = {_fmt(100 * m['overshoot'])} %, rise = "
               f"{_fmt(m['rise_time'])} s, settling = {_fmt(m['settling_time'])} s, peak u = "
               f"{_fmt(m['peak_control'])}")
+    um = d.get("ultimate_model")
+    if um is not None:
+        print(f"ultimate   exact from the model: Ku = {_fmt(um['ku'])}, Pu = {_fmt(um['pu'])} s")
     zn = d.get("relay_zn")
     if zn is not None:
         print(f"baseline   Ziegler-Nichols from 4h/(pi a): Ku = {_fmt(zn['ku'])}, Pu = {_fmt(zn['pu'])} s, "

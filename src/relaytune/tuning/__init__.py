@@ -2,6 +2,7 @@
 
 ==================================  ====================================================
 :func:`tune_pid`                    tune from a model (rule='auto' recommends one)
+:func:`tune_all`                    every applicable rule on one model (reports)
 :func:`tune_from_ultimate`          ZN / TL / Pessen / overshoot rules from (Ku, Pu)
 :func:`ultimate_from_relay`         Ku = 4h/(pi sqrt(a^2 - eps^2)), Pu from a relay test
 :func:`optimize_pid`                least load IAE subject to Ms <= ms_max
@@ -13,7 +14,7 @@
 ==================================  ====================================================
 """
 
-from relaytune.tuning.api import CONTROLLERS, RULES, tune_from_ultimate, tune_pid
+from relaytune.tuning.api import CONTROLLERS, RULES, tune_all, tune_from_ultimate, tune_pid
 from relaytune.tuning.auto import AutoChoice, recommend_rule
 from relaytune.tuning.closed_loop import ClosedLoopMetrics, ClosedLoopResponse, evaluate_closed_loop
 from relaytune.tuning.forms import (
@@ -62,6 +63,7 @@ __all__ = [
     "reduce_model",
     "robustness",
     "series_to_ideal",
+    "tune_all",
     "tune_from_ultimate",
     "tune_pid",
     "ultimate_from_relay",

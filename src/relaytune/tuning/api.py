@@ -16,7 +16,7 @@ from relaytune.tuning.robustness import plant_sign, robustness
 from relaytune.tuning.rules_model import MODEL_RULES, model_rule_gains
 from relaytune.tuning.rules_ultimate import ULTIMATE_RULES, ultimate_rule_gains
 
-__all__ = ["CONTROLLERS", "RULES", "tune_from_ultimate", "tune_pid"]
+__all__ = ["CONTROLLERS", "RULES", "tune_all", "tune_from_ultimate", "tune_pid"]
 
 CONTROLLERS: tuple[str, ...] = ("p", "pi", "pid")
 
@@ -229,3 +229,54 @@ def tune_from_ultimate(
                   ms_target=None, evaluate=model is not None, filter_ratio=filter_ratio)
 
 
+
+
+def tune_all(
+    model: Plant,
+    *,
+    controller: str = "pid",
+    ms_target: float = 1.6,
+    rules: tuple[str, ...] | None = None,
+    evaluate: bool = True,
+) -> dict[str, Tuning]:
+    """Every applicable rule on one model (for reports and side-by-side comparison).
+
+    Rules that do not apply to the model or controller (e.g. 'imc' on an integrating
+    model, 'pessen' as a PI) are left out rather than raising.
+
+    Parameters
+    ----------
+    model : Plant
+        The identified model.
+    controller : {'pid', 'pi'}
+        Controller structure.
+    ms_target : float
+        Robustness target for 'auto' and 'optimal'.
+    rules : tuple of str, optional
+        Rules to try; default all of :data:`RULES` except 'optimal' (which 'auto' covers).
+    evaluate : bool
+        Predict margins and metrics on `model`.
+
+    Returns
+    -------
+    dict
+        Rule name -> :class:`Tuning`, in the order tried.
+
+    Examples
+    --------
+    >>> from relaytune.plants import IPDT
+    >>> sorted(tune_all(IPDT(gain=1.0, dead_time=1.0), controller="pi", evaluate=False,
+    ...                 rules=("simc", "imc", "zn", "pessen")))
+    ['simc', 'zn']
+    """
+    names = tuple(r for r in RULES if r != "optimal") if rules is None else tuple(rules)
+    for r in names:
+        check_choice("rules", r, RULES)
+    out: dict[str, Tuning] = {}
+    for r in names:
+        try:
+            out[r] = tune_pid(model, r, controller=controller, ms_target=ms_target,
+                              evaluate=evaluate)
+        except InvalidParameterError:
+            continue
+    return out
