@@ -192,6 +192,8 @@ def main(argv: list[str] | None = None) -> int:
     lines: list[str] = []
     failures: list[str] = []
     other_auto: list[float] = []
+    claimed_auto: list[tuple[float, float]] = []
+    zn_relay_ms: list[tuple[str, float]] = []
     t_start = time.perf_counter()
 
     def emit(text: str = "") -> None:
@@ -216,6 +218,7 @@ def main(argv: list[str] | None = None) -> int:
         ku, pu = relay_ultimate(plant)
         zn = tune_from_ultimate(ku, pu, "zn", "pid")
         zr_iae, zr_ms = true_metrics(plant, zn.pid)
+        zn_relay_ms.append((spec, zr_ms))
         models = identified_models(plant)
         keep = claimed_methods(models)
         for method, (model, residual) in models.items():
@@ -233,6 +236,8 @@ def main(argv: list[str] | None = None) -> int:
                 cells.append(f"{ratio:.2f} / {ms:.2f}")
                 if rule == "auto" and not claimed:
                     other_auto.append(ratio)
+                if rule == "auto" and claimed:
+                    claimed_auto.append((ratio, ms))
                 if rule == "auto" and claimed and not (ratio <= IAE_RATIO_MAX
                                                        and ms <= MS_MAX_TRUE):
                     failures.append(f"{spec} [{method}]: auto IAE ratio {ratio:.3f}, Ms {ms:.3f}")
@@ -241,6 +246,14 @@ def main(argv: list[str] | None = None) -> int:
                  + f" | {zr_iae / best_iae:.2f} / {zr_ms:.2f} |")
     emit()
     verdict = "PASS" if not failures else "FAIL"
+    if claimed_auto:
+        emit(f"'auto' from the best-fitting model: IAE ratio {min(r for r, _ in claimed_auto):.2f}"
+             f" .. {max(r for r, _ in claimed_auto):.2f}, Ms on the true plant "
+             f"{min(m for _, m in claimed_auto):.2f} .. {max(m for _, m in claimed_auto):.2f}")
+    finite = [m for _, m in zn_relay_ms if math.isfinite(m) and m < 50]
+    worst = max(zn_relay_ms, key=lambda x: x[1])
+    emit(f"baseline zn-relay (ZN PID from 4h/(pi a)): Ms on the true plant {min(finite):.2f} .. "
+         f"{max(finite):.2f} where stable; worst {worst[1]:.3g} on {worst[0]}")
     if other_auto:
         emit(f"'auto' from the worse-fitting structure (not claimed): IAE ratio "
              f"{min(other_auto):.2f} .. {max(other_auto):.2f}")
