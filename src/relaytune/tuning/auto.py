@@ -1,10 +1,13 @@
 """The recommended tuning for a model: which rule, and why.
 
 The recommendation is Ms-constrained IAE optimisation on the model (see
-:mod:`relaytune.tuning.optimize`) with a slightly tighter Ms than the user's target, so
+:mod:`relaytune.tuning.optimize`) with an Ms bound 0.05 tighter than the user's target, so
 that the Ms on the *true* plant, which differs from the identified model mostly above
-the phase crossover, stays below ``ms_target + 0.2``. SIMC is the fallback when the
-optimisation cannot run. The reason names the plant's regime by the normalised dead time
+the phase crossover, stays well below ``ms_target + 0.2``. ``benchmarks/autotune.py``
+measured the trade-off: with the best-fitting identified model the true-plant Ms stayed in
+1.52-1.63 for a 1.6 target and the load IAE within 1.14x of the best PID; a 0.1 margin
+cost up to 1.24x IAE on an exact model. SIMC is the fallback when the optimisation cannot
+run. The reason names the plant's regime by the normalised dead time
 ``tau = L/(T + L)`` (Åström & Hägglund, *Advanced PID Control*, 2006, §7.2), computed from
 the model (the half rule folds a second lag into ``T`` and ``L``).
 """

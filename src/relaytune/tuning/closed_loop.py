@@ -226,6 +226,13 @@ def evaluate_closed_loop(
     InvalidParameterError
         For a bad argument.
 
+    Notes
+    -----
+    Integrals use the trapezoidal rule on the exact samples of the sampled loop, so they
+    differ from those of a continuous PID by O(dt). Without integral action a load step
+    leaves a steady offset, and the load integrals then grow with `duration`. A diverging
+    loop gives ``stable=False`` and infinite integrals instead of an exception.
+
     Examples
     --------
     >>> from relaytune.plants import FOPDT
