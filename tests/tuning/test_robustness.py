@@ -7,6 +7,8 @@ import math
 import control
 import numpy as np
 import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
 from relaytune.exceptions import InvalidParameterError
 from relaytune.plants import FOPDT, IPDT, LagCascade, UnstableFOPDT
@@ -95,3 +97,23 @@ def test_bad_arguments():
         robustness("fopdt", PID(kp=1.0))
     with pytest.raises(InvalidParameterError, match="`pid` must be a relaytune PID"):
         robustness(FOPDT(gain=1.0, time_constant=1.0, dead_time=1.0), (1, 2, 3))
+
+
+@settings(max_examples=15, deadline=None)
+@given(lags=st.lists(st.floats(0.05, 5.0), min_size=2, max_size=4),
+       kp=st.floats(0.2, 3.0), ti=st.floats(0.5, 10.0))
+def test_property_margins_match_python_control(lags, kp, ti):
+    plant = LagCascade(gain=1.0, time_constants=tuple(lags))
+    pid = PID(kp=kp, ki=kp / ti)
+    loop = _control_loop(plant, pid)
+    stable = bool(np.all(control.poles(control.feedback(loop, 1)).real < 0))
+    m = robustness(plant, pid)
+    assert m.stable is stable
+    if not stable:
+        return
+    gm, pm, sm, *_ = control.stability_margins(loop)
+    assert m.ms == pytest.approx(1.0 / sm, rel=1e-4)
+    if math.isfinite(gm):
+        assert m.gm == pytest.approx(gm, rel=1e-5)
+    if math.isfinite(pm):
+        assert m.pm == pytest.approx(pm, rel=1e-5, abs=1e-6)
