@@ -15,7 +15,8 @@ baseline users have today.
 Identification: until `relaytune.identification.identify` exists, the models are reference
 fits of FOPDT / SOPDT (IPDT for integrating plants) to the true frequency response between
 0.01 w180 and w180 ('fit-fopdt', 'fit-sopdt'). When the identification module is present,
-its identify() on a simulated relay experiment is added ('ident-fopdt', 'ident-sopdt').
+its identify() on a simulated relay experiment is added ('ident-fopdt', 'ident-sopdt', default
+method) and, for comparison, its describing-function method ('df-fopdt', 'df-sopdt').
 
 Run:  PYTHONPATH=src python benchmarks/autotune.py [--quick] [--out docs/benchmarks.md]
 """
@@ -136,14 +137,27 @@ def identified_models(plant: Plant) -> dict[str, tuple[Plant, float]]:
             print(f"  identify({s}) failed on {plant.spec}: {err}", file=sys.stderr)
             continue
         out[f"ident-{s}"] = (ident.model, float(ident.residual))
+        try:
+            # the reference document's describing-function formulas, for comparison
+            ident = identify(rec, model=s, method="df")
+        except Exception as err:  # noqa: BLE001
+            print(f"  identify({s}, df) failed on {plant.spec}: {err}", file=sys.stderr)
+            continue
+        out[f"df-{s}"] = (ident.model, float(ident.residual))
     return out
 
 
 def claimed_methods(models: dict[str, tuple[Plant, float]]) -> set[str]:
-    """Per family (fit, ident), the structure with the smallest residual: what a user keeps."""
+    """Per family (fit, ident), the structure with the smallest residual: what a user keeps.
+
+    The describing-function rows ('df-*') are the reference document's baseline and are
+    reported, not claimed.
+    """
     best: dict[str, tuple[float, str]] = {}
     for method, (_, res) in models.items():
         fam = method.split("-")[0]
+        if fam == "df":
+            continue
         if fam not in best or res < best[fam][0]:
             best[fam] = (res, method)
     return {m for _, m in best.values()}
@@ -255,7 +269,7 @@ def main(argv: list[str] | None = None) -> int:
     emit(f"baseline zn-relay (ZN PID from 4h/(pi a)): Ms on the true plant {min(finite):.2f} .. "
          f"{max(finite):.2f} where stable; worst {worst[1]:.3g} on {worst[0]}")
     if other_auto:
-        emit(f"'auto' from the worse-fitting structure (not claimed): IAE ratio "
+        emit(f"'auto' from the unclaimed rows (worse-fitting structure, df models): IAE ratio "
              f"{min(other_auto):.2f} .. {max(other_auto):.2f}")
     emit(f"claim ('auto' from the best-fitting model <= {IAE_RATIO_MAX}x best IAE and Ms <= "
          f"{MS_MAX_TRUE} on the true plant): {verdict}" + ("" if not failures else ": " + "; ".join(failures)))
