@@ -28,8 +28,10 @@ lint: $(VENV)/.installed-dev
 	$(BIN)/ruff check src tests benchmarks scripts examples
 	$(BIN)/lint-imports
 
+# Two pytest workers on two cores: one BLAS thread each, or the workers' BLAS threads
+# spin against each other (scipy's expm becomes ~20x slower on small matrices).
 test: lint
-	$(BIN)/python -m pytest -n 2 $(PYTEST_ARGS)
+	OPENBLAS_NUM_THREADS=1 OMP_NUM_THREADS=1 $(BIN)/python -m pytest -n 2 $(PYTEST_ARGS)
 
 benchmarks: $(VENV)/.installed-dev
 	for b in benchmarks/*.py; do $(BIN)/python $$b || exit 1; done
