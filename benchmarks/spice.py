@@ -63,7 +63,7 @@ def main() -> None:
         f"{t_own:.3f} | {args.duration / t_own:.1f} | {t_spice / t_own:.0f}x faster |"),
         "",
         ("Limit cycle of the circuit models against relaytune's ideal-relay simulation of the same "
-        "G(s) (eq. 4.3), both measured over the last 10 cycles of a default-length run:"),
+        "G(s) (eq. 4.3), both measured with measure_limit_cycle (settled cycles of a default-length run):"),
         "",
         ("| circuit | period ngspice (s) | period relaytune (s) | Δ period | amplitude ngspice (V) | "
         "amplitude relaytune (V) | Δ amplitude |"),
