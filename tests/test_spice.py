@@ -267,3 +267,16 @@ def test_keep_files_leaves_netlist_log_and_data(tmp_path):
     shutil.rmtree(kept_dir)
     with pytest.raises(InvalidParameterError, match="not both"):
         run_spice(CircuitParameters(), step=1e-3, dt=1e-3)
+
+
+def test_unbuffered_ladder_matches_its_transfer_function():
+    """Without process buffers the stages load each other; SPICE must follow the ladder's G(s)."""
+    params = CircuitParameters(vsat=10.0, process_buffers=False)
+    rec = run_spice(params, duration=DURATION)
+    period, amp = cycle(rec.t, rec.u, rec.y)
+    ref_period, ref_amp = own_cycle(params.plant, Relay(amplitude=10.0))
+    assert period == pytest.approx(ref_period, rel=5e-3)
+    assert amp == pytest.approx(ref_amp, rel=5e-3)
+    # loading changes the loop markedly: slower and a third of the buffered amplitude
+    assert period > 1.2 * EXACT_PERIOD
+    assert amp / 10.0 < 0.5 * EXACT_AMPLITUDE_PER_H

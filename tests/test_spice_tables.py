@@ -181,3 +181,27 @@ def test_parse_wrdata_rejects_unusable_output(tmp_path, content, match):
         parse_wrdata(f)
     with pytest.raises(ExternalToolError, match="no output file"):
         parse_wrdata(tmp_path / "missing.dat")
+
+
+def test_ladder_netlist_and_transfer_function():
+    from relaytune.hardware.netlist import ladder_denominator
+
+    # two equal sections R, C: A(s) = (RC s)^2 + 3 RC s + 1 (textbook RC ladder)
+    np.testing.assert_allclose(ladder_denominator((2.0, 2.0), (0.5, 0.5)), [1.0, 3.0, 1.0])
+    p = CircuitParameters(process_buffers=False)
+    lines = netlist_text(p).splitlines()
+    assert not any(ln.startswith(("Ebuf1 ", "Ebuf2 ", "Ebuf3 ", "Ebuf4 ")) for ln in lines)
+    assert "R2 n1 n2 10000.0" in lines
+    assert "Ebuf5 b5 0 n5 0 1" in lines
+    # the ladder's static gain is 1 and its DC-to-w180 response follows the chain matrix
+    g = p.plant
+    assert abs(g.frequency_response(0.0)) == pytest.approx(1.0)
+    w = 3.0
+    s = 1j * w * 0.1
+    m = np.eye(2, dtype=complex)
+    for _ in range(5):
+        m = m @ np.array([[1 + s, 1.0], [s, 1.0]])  # per-unit R = 1, C s = s (RC = 0.1 s)
+    expected = 1.0 / m[0, 0] / (1 + s) ** 3
+    assert complex(g.frequency_response(w)) == pytest.approx(expected, rel=1e-9)
+    with pytest.raises(InvalidParameterError, match="`process_buffers` must be True or False"):
+        CircuitParameters(process_buffers="no")

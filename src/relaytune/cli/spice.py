@@ -38,6 +38,9 @@ def register(sub: Any) -> argparse.ArgumentParser:
     p.add_argument("--hysteresis", type=nonnegative_float, default=0.0, metavar="V",
                    help="comparator switching threshold eps in volts (positive-feedback resistor "
                    "pair); default 0")
+    p.add_argument("--ladder", action="store_true",
+                   help="process stages 1-5 as an unbuffered RC ladder (each stage loads the one "
+                   "before) instead of buffered stages (eq. 4.1)")
     p.add_argument("--noise", type=nonnegative_float, default=0.0, metavar="STD",
                    help="white measurement noise added to y (V); default 0")
     p.add_argument("--duration", type=positive_float, default=None, metavar="S",
@@ -72,6 +75,7 @@ def build_parameters(args: argparse.Namespace) -> CircuitParameters:
         "capacitances": _stages("--C", args.capacitances),
         "hysteresis": args.hysteresis,
         "noise_std": args.noise,
+        "process_buffers": not args.ladder,
     }
     if args.comparator == "opamp":
         return CircuitParameters.realistic(**fields)

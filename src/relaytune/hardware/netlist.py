@@ -33,13 +33,14 @@ import numpy as np
 from relaytune._validation import as_float, check_nonnegative, check_positive
 from relaytune.exceptions import InvalidParameterError
 from relaytune.io import atomic_write_text
-from relaytune.plants import ReferenceCircuit
+from relaytune.plants import Plant, ReferenceCircuit, TransferFunctionPlant
 
 __all__ = [
     "COMPARATOR_PRESETS",
     "N_PROCESS",
     "N_STAGES",
     "CircuitParameters",
+    "ladder_denominator",
     "netlist_text",
     "write_netlist",
 ]
@@ -115,6 +116,12 @@ class CircuitParameters:
     initial_output : float
         Initial voltage (V) of the last capacitor, i.e. ``y(0)``; non-zero so
         the comparator leaves the (unstable) rest point.
+    process_buffers : bool
+        True (default): a buffer after every process stage, so eq. 4.1 holds.
+        False: the five process stages form an unbuffered RC ladder (each stage
+        loads the one before, as in a plain cascade of RC sections); stage 5 is
+        still buffered before the delay stages. The transfer function is then
+        the ladder's, see :attr:`plant`.
 
     Examples
     --------
@@ -137,6 +144,7 @@ class CircuitParameters:
     buffer_rail: float | None = None
     noise_std: float = 0.0
     initial_output: float = -0.01
+    process_buffers: bool = True
 
     def __post_init__(self) -> None:
         set_ = object.__setattr__
@@ -169,6 +177,11 @@ class CircuitParameters:
                 f"magnitude; got {y0!r} V. Use e.g. -0.01."
             )
         set_(self, "initial_output", y0)
+        if not isinstance(self.process_buffers, (bool, np.bool_)):
+            raise InvalidParameterError(
+                f"`process_buffers` must be True or False; got {self.process_buffers!r}."
+            )
+        set_(self, "process_buffers", bool(self.process_buffers))
 
     @classmethod
     def realistic(cls, **kwargs: Any) -> CircuitParameters:
@@ -192,14 +205,25 @@ class CircuitParameters:
         return tuple(r * c for r, c in zip(self.resistances, self.capacitances, strict=True))
 
     @property
-    def plant(self) -> ReferenceCircuit:
-        """The circuit's transfer function (eq. 4.3) as a relaytune plant."""
-        return ReferenceCircuit(resistances=self.resistances, capacitances=self.capacitances)
+    def plant(self) -> Plant:
+        """The circuit's transfer function as a relaytune plant.
+
+        With buffered process stages this is eq. 4.3, a
+        :class:`~relaytune.plants.ReferenceCircuit`; with an unbuffered ladder a
+        :class:`~relaytune.plants.TransferFunctionPlant` ``1/(A(s) prod(tau_i s+1))``
+        where ``A(s)`` is the ladder's chain-matrix entry.
+        """
+        if self.process_buffers:
+            return ReferenceCircuit(resistances=self.resistances, capacitances=self.capacitances)
+        den = ladder_denominator(self.resistances[:N_PROCESS], self.capacitances[:N_PROCESS])
+        for tau in self.time_constants[N_PROCESS:]:
+            den = np.convolve(den, [tau, 1.0])
+        return TransferFunctionPlant(num=[1.0], den=(den / den[-1]).tolist())
 
     @property
     def ideal(self) -> bool:
         """True when the op-amp models are the ideal ones (the eq. 4.3 loop)."""
-        return (self.buffer_gain is None and self.hysteresis == 0.0
+        return (self.buffer_gain is None and self.hysteresis == 0.0 and self.process_buffers
                 and (self.comparator_gain, self.slew_rate) == COMPARATOR_PRESETS["ideal"])
 
     def replace(self, **changes: Any) -> CircuitParameters:
@@ -225,6 +249,27 @@ class CircuitParameters:
                 f"unknown circuit parameter(s) {', '.join(extra)}; valid: {', '.join(sorted(known))}."
             )
         return cls(**data)
+
+
+def ladder_denominator(resistances: tuple[float, ...],
+                       capacitances: tuple[float, ...]) -> np.ndarray:
+    """``A(s)`` (descending powers) of an unloaded RC ladder, ``V_out/V_in = 1/A(s)``.
+
+    Each section is a series R followed by a shunt C; the chain (ABCD) matrix
+    of the ladder is the product of ``[[1, R], [0, 1]] [[1, 0], [C s, 1]]``.
+
+    Examples
+    --------
+    >>> ladder_denominator((1.0, 1.0), (1.0, 1.0)).tolist()  # two RC sections: s^2 + 3 s + 1
+    [1.0, 3.0, 1.0]
+    """
+    P = np.polynomial.Polynomial
+    m = [[P([1.0]), P([0.0])], [P([0.0]), P([1.0])]]
+    for r, c in zip(resistances, capacitances, strict=True):
+        sec = [[P([1.0, r * c]), P([r])], [P([0.0, c]), P([1.0])]]  # series R then shunt C
+        m = [[m[0][0] * sec[0][0] + m[0][1] * sec[1][0], m[0][0] * sec[0][1] + m[0][1] * sec[1][1]],
+             [m[1][0] * sec[0][0] + m[1][1] * sec[1][0], m[1][0] * sec[0][1] + m[1][1] * sec[1][1]]]
+    return m[0][0].coef[::-1].copy()
 
 
 def _num(x: float) -> str:
@@ -294,7 +339,8 @@ def netlist_text(params: CircuitParameters, *, duration: float = 60.0, max_step:
         "Cslew us 0 1",
         "Rslew us 0 1e12",
         "Eout u 0 us 0 1",
-        "* RC stages; each stage output is buffered before the next stage",
+        "* RC stages; each stage output is buffered before the next stage"
+        + ("" if p.process_buffers else " (process stages 1-4: unbuffered ladder)"),
     ]
     src = "u"
     for i in range(1, N_STAGES + 1):
@@ -303,13 +349,16 @@ def netlist_text(params: CircuitParameters, *, duration: float = 60.0, max_step:
         lines.append(f"* stage {i} ({kind})")
         lines.append(f"R{i} {src} {node} {_num(p.resistances[i - 1])}")
         lines.append(f"C{i} {node} 0 {_num(p.capacitances[i - 1])}")
-        if i < N_STAGES:
+        if i < N_STAGES and (p.process_buffers or i >= N_PROCESS):
             lines += _buffer_lines(i, node, f"b{i}", p)
             src = f"b{i}"
+        elif i < N_STAGES:
+            src = node  # unbuffered ladder: the next R loads this node
     ics = [f"v(us)={vs}", f"v(y)={_num(p.initial_output)}"]
     ics += [f"v(n{i})=0" for i in range(1, N_STAGES)]
     if p.buffer_gain is not None:
-        ics += [f"v(a{i})=0" for i in range(1, N_STAGES)]
+        ics += [f"v(a{i})=0" for i in range(1, N_STAGES)
+                if p.process_buffers or i >= N_PROCESS]
     lines += [
         f".ic {' '.join(ics)}",
         # tight tolerances: the limit cycle is compared with the exact one to 1e-4
