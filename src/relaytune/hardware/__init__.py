@@ -1,15 +1,16 @@
 """Hardware: the reference relay rig as an ngspice circuit twin, and hardware-like datasets.
 
-=====================================  ================================================
-:class:`CircuitParameters`             components and op-amp models of the rig (Ch. 4)
-:func:`netlist_text`, :func:`write_netlist`  the ngspice netlist
-:func:`run_spice`                      simulate the rig in ngspice -> Recording
-:func:`sweep_circuits`                 random rigs like the reference's 196 runs (5.1.1)
-:func:`run_spice_batch`                many runs in parallel processes
-:func:`spice_table`                    the reference's table columns H, A_p, T, T_1, D
-:func:`compare_table_statistics`       ours vs the printed Tables 5.3-5.4
-:func:`compare_with_simulation`        ngspice vs relaytune's simulator (non-idealities)
-=====================================  ================================================
+============================================  =============================================
+:class:`CircuitParameters`                    components and op-amp models of the rig (Ch. 4)
+:func:`netlist_text`, :func:`write_netlist`   the ngspice netlist
+:func:`run_spice`                             simulate the rig in ngspice -> Recording
+:func:`compare_with_simulation`               ngspice vs relaytune's simulator (non-idealities)
+:func:`sweep_circuits`                        random rigs like the reference's 196 runs (5.1.1)
+:func:`run_spice_batch`                       many runs in parallel processes
+:func:`spice_table`                           the reference's columns H, A_p, T, T_1, D + parts
+:func:`thesis_labels`                         the DF labels of Tables 5.1-5.2 for one cycle
+:func:`compare_table_statistics`              ours vs the printed Tables 5.3-5.4
+============================================  =============================================
 """
 
 from relaytune.hardware.netlist import CircuitParameters, netlist_text, write_netlist
