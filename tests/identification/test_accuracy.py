@@ -15,8 +15,8 @@ def experiment(plant, *, noise=0.0, hysteresis_sigmas=0.0, bias=0.0, seed=0, cyc
     lc = predict_limit_cycle(plant)
     sigma = noise * lc.amplitude
     relay = Relay(amplitude=1.0, hysteresis=hysteresis_sigmas * sigma, bias=bias)
-    settle = 5.0 * max(plant._time_constants())
-    return simulate_relay_experiment(plant, relay, dt=lc.period / 500, duration=cycles * lc.period + settle,
+    settle = 5.0 * max([*plant._time_constants(), plant.dead_time])
+    return simulate_relay_experiment(plant, relay, dt=lc.period / 487, duration=cycles * lc.period + settle,
                                      noise_std=sigma, rng=seed)
 
 
