@@ -33,8 +33,9 @@ def _interval_means(t: NDArray[np.float64], u: NDArray[np.float64], switches) ->
     """Mean of the plant input over each sample interval ``[t_k, t_k+1)``.
 
     With the relay's switching instants the square wave is integrated exactly,
-    so the zero-order-hold model sees the switch at the right time inside the
-    interval instead of up to one sample late.
+    so the zero-order-hold model sees the right input area in the interval
+    instead of a switch up to one sample late (the remaining timing error within
+    the sample is of order ``(dt/T)^2``).
     """
     if switches is None:
         return 0.5 * (u[:-1] + u[1:])
