@@ -331,6 +331,7 @@ def identify(
         reason += " Online scheme: G(jw) = -1/(N + C(jw)) with the known PID."
     else:
         params, unc = _from_cycle(chosen, structure, mc, h, eps, k, bias)
+    _check_plausible(params, mc.period)
     if source in ("given",) and "K" in unc:
         unc["K"] = 0.0
     if chosen == "df-thesis":
@@ -345,6 +346,16 @@ def identify(
         limit_cycle=mc.source, ultimate=ultimate_point(model_, h, mc.amplitude, mc.period),
         relay={"amplitude": h, "hysteresis": eps, "bias": bias},
     )
+
+
+def _check_plausible(params: dict[str, float], period: float) -> None:
+    """Refuse numbers no relay experiment can support (noise or a wrong structure fitted)."""
+    for name, val in params.items():
+        if not math.isfinite(val) or val <= 0 or (name != "K" and val > 1e4 * period):
+            raise IdentificationError(
+                f"the identified {name} = {val:.6g} is implausible for an oscillation of period "
+                f"{period:.6g} s; the data do not look like a relay limit cycle of this model structure."
+            )
 
 
 def _harmonic(structure, ch, k, k_cycles, distinct_poles):
@@ -371,7 +382,9 @@ def _harmonic(structure, ch, k, k_cycles, distinct_poles):
     unc = {}
     for name in params:
         vals = np.array([p[name] for p in per])
-        unc[name] = float(vals.std(ddof=1) / math.sqrt(n)) if n >= 2 else math.nan
+        with np.errstate(over="ignore", invalid="ignore"):
+            sd = float(vals.std(ddof=1) / math.sqrt(n)) if n >= 2 else math.nan
+        unc[name] = sd if math.isfinite(sd) else math.nan
     if k_cycles is not None:
         params["K"] = float(k)
     return params, unc, residual

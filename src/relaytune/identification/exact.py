@@ -23,6 +23,7 @@ from __future__ import annotations
 
 import math
 
+import numpy as np
 from scipy.optimize import brentq
 
 from relaytune._validation import check_nonnegative, check_positive
@@ -47,6 +48,25 @@ def _base(h: float, a: float, period: float) -> tuple[float, float, float]:
 def _need(cond: bool, what: str) -> None:
     if not cond:
         raise IdentificationError(what)
+
+
+def _root(f, lo: float, hi: float, what: str, xtol: float = 1e-15) -> float:
+    """``brentq`` on ``[lo, hi]``, or an IdentificationError naming `what` if there is no sign change."""
+    with np.errstate(over="ignore", invalid="ignore"):
+        try:
+            flo, fhi = f(lo), f(hi)
+        except (OverflowError, ValueError, ZeroDivisionError):
+            flo = fhi = math.nan
+        if not (math.isfinite(flo) and math.isfinite(fhi)) or flo * fhi > 0:
+            raise IdentificationError(
+                f"no {what} reproduces the measured limit cycle: the values are outside what this "
+                "model structure can produce; check `gain`, `relay_height` and the model."
+            )
+        if flo == 0.0:
+            return lo
+        if fhi == 0.0:
+            return hi
+        return float(brentq(f, lo, hi, xtol=xtol, rtol=1e-15, maxiter=500))
 
 
 def exact_fopdt(
@@ -124,7 +144,7 @@ def exact_fopdt_unknown_gain(h: float, a: float, period: float, time_to_peak: fl
 
     lo, hi = d * 1e-6, d * 1e9
     _need(f(lo) * f(hi) < 0, "no FOPDT lag fits the half period and the time to peak.")
-    t1 = brentq(f, lo, hi, xtol=1e-15 * d, rtol=1e-15, maxiter=500)
+    t1 = _root(f, lo, hi, "FOPDT lag", xtol=1e-15 * d)
     k = a / (h * (1.0 - math.exp(-d / t1)))
     return k, t1, d
 
@@ -214,7 +234,7 @@ def exact_sopdt(h: float, a: float, period: float, gain: float = 1.0) -> tuple[f
 
     lo, hi = 1e-9, 60.0
     _need(amp(lo) < 0 < amp(hi), f"no SOPDT lag reproduces a/(K h) = {r:.6g}.")
-    p = brentq(amp, lo, hi, xtol=1e-15, rtol=1e-15, maxiter=500)
+    p = _root(amp, lo, hi, "SOPDT lag")
     q = math.exp(-p)
     c = p * q / (1.0 + q)
 
@@ -223,7 +243,7 @@ def exact_sopdt(h: float, a: float, period: float, gain: float = 1.0) -> tuple[f
 
     _need(switch(c) > 0 >= switch(p) - 1e-15,
           "the SOPDT switching condition has no root: the data are not from this structure.")
-    x = p if switch(p) >= 0 else brentq(switch, c, p, xtol=1e-15, rtol=1e-15, maxiter=500)
+    x = p if switch(p) >= 0 else _root(switch, c, p, "SOPDT dead time")
     t1 = ph / p
     return t1, (p - x) * t1
 
@@ -278,7 +298,7 @@ def exact_ifopdt(h: float, a: float, period: float, gain: float = 1.0) -> tuple[
         lncosh = z + math.log1p(math.exp(-2.0 * z)) - math.log(2.0)
         return t1 * lncosh - r
 
-    t1 = brentq(amp, period * 1e-9, period * 1e9, xtol=1e-15 * period, rtol=1e-15, maxiter=500)
+    t1 = _root(amp, period * 1e-9, period * 1e9, "IFOPDT lag", xtol=1e-15 * period)
     p = period / 2.0 / t1
     q = math.exp(-p)
     rhs = p / 2.0 - math.tanh(p / 2.0)
@@ -287,7 +307,7 @@ def exact_ifopdt(h: float, a: float, period: float, gain: float = 1.0) -> tuple[
         return x - 2.0 * (1.0 - math.exp(-x)) / (1.0 + q) - rhs
 
     # switch(0) = -rhs < 0 and switch(p) = p/2 - tanh(p/2) > 0: one root in (0, p)
-    x = brentq(switch, 0.0, p, xtol=1e-15, rtol=1e-15, maxiter=500)
+    x = _root(switch, 0.0, p, "IFOPDT dead time")
     return t1, (p - x) * t1
 
 

@@ -332,6 +332,9 @@ def fit_harmonics(
         raise IdentificationError("the relay input has no component at a requested harmonic.")
     g3 = complex(g[list(ks).index(3)]) if 3 in ks else None
     p0 = dict(start) if start else _initial(structure, omega, complex(g[0]), g3, gain)
+    for name, val in list(p0.items()):
+        if not (math.isfinite(val) and val > 0):
+            p0[name] = 1.0 / omega if name != "K" else 1.0  # unusable start: a neutral one
     if gain is not None and structure != "ipdt":
         p0["K"] = gain
     names = list(parameter_names(structure, distinct_poles=distinct_poles))
@@ -350,7 +353,7 @@ def fit_harmonics(
     def unpack(z: NDArray[np.float64]) -> dict[str, float]:
         p = dict(p0)
         for n, v in zip(free, z, strict=True):
-            p[n] = math.exp(v) if n != "D" else d_floor + v * v
+            p[n] = math.exp(min(v, 700.0)) if n != "D" else d_floor + v * v
         return p
 
     def resid(z: NDArray[np.float64]) -> NDArray[np.float64]:
@@ -358,9 +361,18 @@ def fit_harmonics(
         return np.concatenate([r.real, r.imag])
 
     z0 = np.array([math.log(p0[n]) if n != "D" else math.sqrt(max(p0[n] - d_floor, 0.0)) for n in free])
-    sol = least_squares(resid, z0, method="lm", xtol=1e-15, ftol=1e-15, gtol=1e-15, max_nfev=4000)
+    try:
+        with np.errstate(over="ignore", invalid="ignore"):
+            sol = least_squares(resid, z0, method="lm", xtol=1e-15, ftol=1e-15, gtol=1e-15, max_nfev=4000)
+    except (ValueError, OverflowError, np.linalg.LinAlgError) as err:
+        raise IdentificationError(f"the harmonic fit failed ({err}); the data do not look like a "
+                                  f"{structure} relay limit cycle.") from None
     p = unpack(sol.x)
+    if not all(math.isfinite(v) for v in p.values()):
+        raise IdentificationError(f"the harmonic fit diverged; the data do not look like a {structure} "
+                                  "relay limit cycle.")
     if "T2" in p and p["T2"] > p["T1"]:
         p["T1"], p["T2"] = p["T2"], p["T1"]
-    res = float(np.sqrt(np.mean(resid(sol.x) ** 2) * 2.0))
+    with np.errstate(over="ignore", invalid="ignore"):
+        res = float(np.sqrt(np.mean(resid(sol.x) ** 2) * 2.0))
     return {n: float(p[n]) for n in names}, res
