@@ -186,3 +186,12 @@ def test_harmonic_needs_a_waveform():
     with pytest.raises(IdentificationError, match="harmonic"):
         identify(lc, method="harmonic", gain=1.0)
     assert identify(lc, gain=1.0).method == "exact"
+
+
+def test_relay_switches_tolerate_a_slightly_noisy_logged_relay_output(rng):
+    exp = simulate_relay_experiment(FOPDT(1.0, 2.0, 1.0), Relay(), dt=0.0173, duration=40.0)
+    u = exp.u + rng.normal(0, 0.002, exp.u.size)
+    times, levels, _ = relay_switches(exp.t, exp.y, u)
+    n = min(times.size, exp.switch_times.size)
+    assert np.max(np.abs(times[:n] - exp.switch_times[:n])) < 0.05 * 0.0173
+    assert np.allclose(np.unique(levels), [-1.0, 1.0], atol=1e-3)

@@ -95,12 +95,16 @@ def relay_switches(
     t = np.asarray(t, dtype=np.float64)
     y = np.asarray(y, dtype=np.float64)
     u = np.asarray(u, dtype=np.float64)
-    hi, lo = float(u.max()), float(u.min())
-    swing = hi - lo
-    if swing <= 0 or np.any(np.minimum(np.abs(u - hi), np.abs(u - lo)) > 1e-6 * swing):
+    umax, umin = float(u.max()), float(u.min())
+    if not umax > umin:
+        return None
+    high = u > 0.5 * (umax + umin)
+    # a logged relay output may carry a little noise: the levels are the medians of the two
+    # clusters, and every sample must lie within 2 % of the swing of its level
+    hi, lo = float(np.median(u[high])), float(np.median(u[~high]))
+    if np.any(np.abs(u - np.where(high, hi, lo)) > 0.02 * (hi - lo)):
         return None
     r = np.broadcast_to(np.asarray(setpoint, dtype=np.float64), t.shape)
-    high = u > 0.5 * (hi + lo)
     idx = np.flatnonzero(high[1:] != high[:-1])
     times = np.empty(idx.size)
     levels = np.where(high[idx + 1], hi, lo)
