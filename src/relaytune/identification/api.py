@@ -313,6 +313,11 @@ def identify(
         if source is None:
             source = "fit"
     elif chosen == "fit":
+        if rec is None or rec.u is None:
+            raise IdentificationError("the waveform fit needs a recording with the plant input `u`.")
+        if op is None:
+            warns.append("operating point unknown: the fit assumes the record starts at rest at "
+                         "u0 = relay centre, y0 = first sample (give `operating_point`).")
         start = _fit_start(structure, ch, k, mc, h, eps, distinct_poles)
         params, unc, residual = fit_waveform(
             structure, rec.t, rec.y, rec.u, start, gain=k if source in ("given", "biased-relay") else None,
@@ -323,8 +328,6 @@ def identify(
         )
         if source not in ("given", "biased-relay"):
             source = "fit"
-        unc["_method"] = math.nan
-        unc.pop("_method")
     elif pid is not None and chosen in ("df", "exact"):
         params = identify_online(structure, h, mc.amplitude, mc.period, pid, k, hysteresis=eps)
         unc = dict.fromkeys(params, math.nan)
