@@ -21,6 +21,7 @@ from relaytune.exceptions import InvalidDataError, InvalidParameterError
 
 __all__ = [
     "PARQUET_MAGIC",
+    "RowLabels",
     "check_finite",
     "existing_file",
     "parse_columns",
@@ -36,8 +37,30 @@ _BOMS = (
 )
 # C0 control characters other than tab, LF, VT, FF, CR (and the EOF mark some DOS tools append)
 _BINARY = re.compile(r"[\x00-\x08\x0e-\x19\x1b-\x1f\x7f]")
+_BINARY_BYTES = bytes([*range(0x09), *range(0x0E, 0x1A), *range(0x1B, 0x20), 0x7F])
 #: how many offending rows an error message lists
 SHOW_ROWS = 5
+
+
+class RowLabels(Sequence[str]):
+    """Names of data rows for messages, made only when a message needs them.
+
+    ``RowLabels(range(5, 9))[0] == 'row 1 (line 5)'``; without line numbers (Parquet),
+    ``RowLabels(None, 4)[0] == 'row 0'`` (the DataFrame index).
+    """
+
+    def __init__(self, line_numbers: Sequence[int] | None, n: int | None = None) -> None:
+        self._lines = line_numbers
+        self._n = len(line_numbers) if line_numbers is not None else int(n or 0)
+
+    def __len__(self) -> int:
+        return self._n
+
+    def __getitem__(self, i):  # type: ignore[override]  # int -> str only
+        i = int(i)
+        if self._lines is None:
+            return f"row {i}"
+        return f"row {i + 1} (line {self._lines[i]})"
 
 
 def existing_file(path: str | os.PathLike[str], *, name: str = "path") -> Path:
@@ -89,6 +112,10 @@ def read_text(path: Path, *, encoding: str | None = None) -> str:
             f"offset {err.start} (line {line}). Re-save the file as UTF-8, or pass the encoding "
             "it was written in (e.g. encoding='cp1252' for a Windows export)."
         ) from None
+    ascii_compatible = enc.replace("-", "").lower() in ("utf8", "utf8sig", "cp1252", "latin1",
+                                                         "iso88591", "ascii")
+    if ascii_compatible and len(data.translate(None, _BINARY_BYTES)) == len(data):
+        return text.replace("\x1a", "")  # fast path: no control characters at all
     m = _BINARY.search(text)
     if m is not None:
         line = text.count("\n", 0, m.start()) + 1
@@ -100,10 +127,14 @@ def read_text(path: Path, *, encoding: str | None = None) -> str:
 
 
 def sniff_delimiter(line: str) -> str | None:
-    """The field delimiter of a header line: ',', ';' or tab (most frequent), else whitespace."""
-    counts = {d: line.count(d) for d in (",", ";", "\t")}
-    best = max(counts, key=lambda d: counts[d])
-    return best if counts[best] else None
+    """The field delimiter of a line: tab, else ';', else ',', else whitespace (None).
+
+    Tab and ';' win over ',' because a comma may be a decimal mark ('1,5;2,0').
+    """
+    for d in ("\t", ";", ","):
+        if d in line:
+            return d
+    return None
 
 
 def split_fields(line: str, delimiter: str | None) -> list[str]:
@@ -129,22 +160,27 @@ def _float_column(cells: list[str], label: str, labels: Sequence[str], source: s
     first = bad[0]
     what = "an empty cell" if cells[first] == "" else f"the non-numeric cell {cells[first]!r}"
     more = "" if len(bad) == 1 else f" ({len(bad)} such cells in all)"
+    hint = ""
+    if first == 0 and cells[0] and not cells[0][0].isdigit():
+        hint = (" A row of units or an oscilloscope export? Read scope files with read_scope "
+                "(relaytune import-scope).")
     raise InvalidDataError(
         f"{source}: column `{label}` has {what} at {labels[first]}{more}. Every cell of a "
         "data column must be a number; delete or fix that row (use '.' as the decimal mark)."
+        + hint
     )
 
 
 def parse_columns(lines: Sequence[str], line_numbers: Sequence[int], delimiter: str | None,
                   n_fields: int, wanted: dict[str, int], source: str,
-                  ) -> tuple[dict[str, NDArray[np.float64]], list[str]]:
+                  ) -> tuple[dict[str, NDArray[np.float64]], RowLabels]:
     """Parse the data lines of a table into float columns.
 
     `wanted` maps an output label to a field index. Returns the columns and a label per
     row (``'row 3 (line 5)'``) for later messages. Fast path: pandas' C parser (exact
     round-trip floats); on any irregularity the slow path finds the offending line.
     """
-    labels = [f"row {i + 1} (line {n})" for i, n in enumerate(line_numbers)]
+    labels = RowLabels(line_numbers)
     if not lines:
         raise InvalidDataError(f"{source}: the header is not followed by any data rows.")
     fast = _parse_fast(lines, delimiter, n_fields, wanted)
@@ -162,7 +198,11 @@ def parse_columns(lines: Sequence[str], line_numbers: Sequence[int], delimiter: 
             )
     out = {}
     for label, j in wanted.items():
-        out[label] = _float_column([r[j] for r in rows], label, labels, source)
+        cells = [r[j] for r in rows]
+        if delimiter != "," and any("," in c and "." not in c for c in cells[:1000]):
+            # a decimal comma ('1,5'), as European spreadsheet and logger exports write
+            cells = [c.replace(",", ".") for c in cells]
+        out[label] = _float_column(cells, label, labels, source)
     return out, labels
 
 

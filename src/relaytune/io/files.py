@@ -11,7 +11,7 @@ import json
 import os
 import re
 import warnings
-from collections.abc import Callable, Mapping
+from collections.abc import Callable, Mapping, Sequence
 from pathlib import Path
 from typing import Any
 
@@ -22,6 +22,7 @@ from numpy.typing import NDArray
 from relaytune.exceptions import DataWarning, InvalidDataError, InvalidParameterError
 from relaytune.io._text import (
     PARQUET_MAGIC,
+    RowLabels,
     check_finite,
     existing_file,
     parse_columns,
@@ -134,7 +135,7 @@ ALIASES: dict[str, tuple[str, ...]] = {
 _UNIT = re.compile(r"^(?P<name>.*?)\s*(?:[(\[](?P<unit>[^)\]]*)[)\]]|/\s*(?P<unit2>\w+))\s*$")
 #: (column names, getter of the float columns by role, row labels, unit per column)
 _Table = tuple[
-    list[str], Callable[[dict[str, str]], dict[str, NDArray[np.float64]]], list[str],
+    list[str], Callable[[dict[str, str]], dict[str, NDArray[np.float64]]], Sequence[str],
     dict[str, str | None],
 ]
 _UNIT_SPELLINGS = {"sec": "s", "second": "s", "seconds": "s", "msec": "ms", "usec": "us",
@@ -150,8 +151,8 @@ def read_experiment(path: str | os.PathLike[str], *, columns: Mapping[str, str] 
     ----------
     path : path-like
         A CSV file with one header row (comment lines starting with ``#`` may precede it;
-        delimiter ``,``, ``;``, tab or whitespace) or a Parquet file (recognised by its
-        content, whatever the suffix). A sidecar ``<name>.json`` next to it is merged into
+        delimiter ``,``, ``;``, tab or whitespace; with ``;`` or tab a decimal comma is
+        accepted) or a Parquet file (recognised by its content, whatever the suffix). A sidecar ``<name>.json`` next to it is merged into
         the metadata.
     columns : mapping, optional
         Which file column holds which signal, e.g. ``{'t': 'time', 'y': 'T_oven', 'u': 'P'}``;
@@ -224,11 +225,21 @@ def read_experiment(path: str | os.PathLike[str], *, columns: Mapping[str, str] 
     _check_time_unit(roles["t"], header_units.get(roles["t"]), time_unit, source)
     t = arrays["t"] if time_unit == "s" else arrays["t"] * TIME_UNITS[time_unit]
     signals = {r: arrays[r] for r in roles if r != "t"}
-    rep = check_sampling(t, name="t", row_labels=labels)
     read_info: dict[str, Any] = {
         "file": str(p), "format": fmt, "columns": dict(roles), "time_unit": time_unit,
-        "samples": rep.n, "resampled": False,
     }
+    return validated_recording(t, signals, labels, source=source, name=p.name,
+                               resample=resample, check_clipping=check_clipping,
+                               metadata=_read_sidecar(p), read_info=read_info)
+
+
+def validated_recording(t: NDArray[np.float64], signals: dict[str, NDArray[np.float64]],
+                        labels: Sequence[str], *, source: str, name: str, resample: bool,
+                        check_clipping: bool, metadata: dict[str, Any],
+                        read_info: dict[str, Any]) -> Recording:
+    """Shared final checks of every reader: sampling (resampling), clipping, the Recording."""
+    rep = check_sampling(t, name="t", row_labels=labels)
+    read_info.update(samples=rep.n, resampled=False)
     if not rep.uniform:
         if not resample:
             raise InvalidDataError(
@@ -242,7 +253,7 @@ def read_experiment(path: str | os.PathLike[str], *, columns: Mapping[str, str] 
             t, *vals = resample_uniform(t, *(signals[r] for r in order))
         signals = dict(zip(order, vals, strict=True))
         for w in caught:
-            warnings.warn(f"{p.name}: {w.message}", DataWarning, stacklevel=2)
+            warnings.warn(f"{name}: {w.message}", DataWarning, stacklevel=3)
         read_info.update(resampled=True, samples=int(t.size), original_samples=rep.n,
                          original_dt_min=rep.dt_min, original_dt_max=rep.dt_max)
     if check_clipping:
@@ -253,12 +264,12 @@ def read_experiment(path: str | os.PathLike[str], *, columns: Mapping[str, str] 
             except InvalidDataError as err:
                 raise InvalidDataError(
                     f"{source}: {err} If the process truly settles flat between switches, "
-                    "pass check_clipping=False."
+                    "turn the clipping check off (check_clipping=False, --no-clip-check)."
                 ) from None
         for w in caught:
-            warnings.warn(f"{p.name}: {w.message}", DataWarning, stacklevel=2)
+            warnings.warn(f"{name}: {w.message}", DataWarning, stacklevel=3)
         read_info["clipping"] = clip.to_dict()
-    meta = _read_sidecar(p)
+    meta = dict(metadata)
     meta["read"] = read_info
     return Recording(t=t, y=signals["y"], u=signals.get("u"), r=signals.get("r"),
                      y_true=signals.get("y_true"), metadata=meta)
@@ -282,6 +293,12 @@ def _check_mapping(columns: Mapping[str, str] | None) -> dict[str, str]:
                 f"`columns[{role!r}]` must be a column name (str); got {name!r}."
             )
         out[role] = name
+    names = list(out.values())
+    dup = next((n for n in names if names.count(n) > 1), None)
+    if dup is not None:
+        raise InvalidParameterError(
+            f"`columns` maps more than one signal to the column {dup!r}; give each its own."
+        )
     return out
 
 
@@ -354,9 +371,9 @@ def _read_csv_table(p: Path, source: str, encoding: str | None) -> _Table:
     while lines and not lines[-1].strip():
         lines.pop()
     body = lines[k + 1:]
-    numbers = list(range(header_line + 1, header_line + 1 + len(body)))
+    numbers = range(header_line + 1, header_line + 1 + len(body))
     header_units = {n: _split_unit(n)[1] for n in names}
-    labels = [f"row {i + 1} (line {n})" for i, n in enumerate(numbers)]
+    labels = RowLabels(numbers)
 
     def getter(roles: dict[str, str]) -> dict[str, NDArray[np.float64]]:
         wanted = {r: names.index(c) for r, c in roles.items()}
@@ -396,7 +413,7 @@ def _read_parquet_table(p: Path, source: str) -> _Table:
             "write it again."
         ) from None
     names = [str(c) for c in frame.columns]
-    labels = [f"row {i}" for i in range(len(frame))]
+    labels = RowLabels(None, len(frame))
 
     def getter(roles: dict[str, str]) -> dict[str, NDArray[np.float64]]:
         out = {}

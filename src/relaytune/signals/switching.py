@@ -56,6 +56,8 @@ class Events:
     raw_times: NDArray[np.float64]
     raw_direction: NDArray[np.int8]
     n_bursts: int
+    levels: tuple[float, float] = (float("nan"), float("nan"))  # (upper, lower) seen in y
+    reverse: bool = False  # u goes low when y falls (a plant with negative gain)
 
 
 def estimate_noise_std(y: NDArray[np.float64]) -> float:
@@ -67,7 +69,7 @@ def estimate_noise_std(y: NDArray[np.float64]) -> float:
     """
     if y.size < 5:
         return 0.0
-    d2 = np.diff(y, 2)
+    d2 = np.diff(y, 2)[:: max(y.size // 100000, 1)]  # a subsample of the differences will do
     mad = float(np.median(np.abs(d2 - np.median(d2))))
     return _MAD_TO_STD * mad / np.sqrt(6.0)
 
@@ -78,9 +80,11 @@ def cluster_levels(u: NDArray[np.float64]) -> RelayLevels | None:
     span = hi - lo
     if not span > 1e-12 * max(abs(hi), abs(lo), 1e-300):
         return None
+    # the levels from a subsample (medians are robust); the two-level check on every sample
+    sub = u[:: max(u.size // 20000, 1)]
     for _ in range(8):
         mid = 0.5 * (lo + hi)
-        below, above = u[u < mid], u[u >= mid]
+        below, above = sub[sub < mid], sub[sub >= mid]
         if below.size == 0 or above.size == 0:
             break
         new_lo, new_hi = float(np.median(below)), float(np.median(above))
@@ -90,7 +94,7 @@ def cluster_levels(u: NDArray[np.float64]) -> RelayLevels | None:
     if not hi > lo:
         return None
     dist = np.minimum(np.abs(u - lo), np.abs(u - hi))
-    two_level = float(np.quantile(dist, 0.995)) <= 0.02 * (hi - lo)
+    two_level = np.count_nonzero(dist > 0.02 * (hi - lo)) <= 0.005 * u.size
     return RelayLevels(high=hi, low=lo, two_level=two_level)
 
 
@@ -113,17 +117,21 @@ def _alternate(times: NDArray[np.float64], direction: NDArray[np.int8],
     return (times[keep], direction[keep], *(r[keep] for r in rest))
 
 
-def _crossing_level(y0: NDArray[np.float64], y1: NDArray[np.float64], rising: bool) -> float:
+def _crossing_level(y0: NDArray[np.float64], y1: NDArray[np.float64], rising: bool,
+                    hint: float | None) -> float:
     """The threshold consistent with every switch interval of one direction.
 
     An analog comparator on the (interpolated) measured ``y`` switched inside
     each interval, so the threshold lies in every ``[y_k, y_k+1]``; their
-    intersection pins it down. If the intervals do not intersect (digital
-    relay, noisy record) the median interval midpoint is used.
+    intersection pins it down, to the `hint` (the known setpoint +- hysteresis)
+    if it lies inside, else to the midpoint. If the intervals do not intersect
+    (digital relay, noisy record) the median interval midpoint is used.
     """
     lo_end, hi_end = (y0, y1) if rising else (y1, y0)
     lo_b, hi_b = float(lo_end.max()), float(hi_end.min())
     if lo_b <= hi_b:
+        if hint is not None and lo_b <= hint <= hi_b:
+            return hint
         return 0.5 * (lo_b + hi_b)
     return float(np.median(0.5 * (y0 + y1)))
 
@@ -174,13 +182,14 @@ def burst_scale(t: NDArray[np.float64], y: NDArray[np.float64], sigma: float,
 
 def events_from_u(
     t: NDArray[np.float64], y: NDArray[np.float64], u: NDArray[np.float64],
-    levels: RelayLevels, sigma: float,
+    levels: RelayLevels, sigma: float, centre: float | None = None, hysteresis: float | None = None,
 ) -> Events:
     """Switching events from level changes of `u`, chatter bursts merged.
 
     Each level change is timed inside its sample interval where the measured
     `y` crosses that direction's switching level (exact for an analog relay),
-    else at the interval midpoint. A burst (switches closer than
+    else at the interval midpoint; `centre` (the setpoint) and `hysteresis`, when
+    known, pin the levels within what the samples allow. A burst (switches closer than
     ``BURST_FRACTION`` of the shorter half period) becomes one event at its
     area-equivalent instant: the clean switch that gives the plant the same
     input integral over the burst.
@@ -190,13 +199,21 @@ def events_from_u(
         empty_f, empty_i = np.zeros(0), np.zeros(0, dtype=np.int8)
         return Events(empty_f, empty_i, np.zeros(0, dtype=np.intp), empty_f, empty_i, 0)
     y0, y1 = y[k], y[k + 1]
+    # direct action: u goes low while y rises through the upper level; reverse otherwise
+    to_low = direction == -1
+    reverse = bool(to_low.any() and np.median(np.sign(y1[to_low] - y0[to_low])) < 0)
     frac = np.full(k.size, 0.5)
+    seen = {1: float("nan"), -1: float("nan")}
     for d in (1, -1):
         sel = direction == d
         if not sel.any():
             continue
-        rising = d == -1  # u goes low when y rises through the upper level
-        level = _crossing_level(y0[sel], y1[sel], rising)
+        rising = (d == -1) != reverse  # u goes low when y rises through the upper level
+        hint = None
+        if centre is not None:
+            hint = centre + (1.0 if rising else -1.0) * (hysteresis or 0.0)
+        level = _crossing_level(y0[sel], y1[sel], rising, hint)
+        seen[d] = level
         dy = y1[sel] - y0[sel]
         with np.errstate(divide="ignore", invalid="ignore"):
             f = (level - y0[sel]) / dy
@@ -223,7 +240,9 @@ def events_from_u(
     after = np.minimum(k[ends][odd] + 1, t.size - 1)
     n_bursts = int(np.count_nonzero(count[odd] > 1))
     times, dirs, after = _alternate(times, dirs, after)
-    return Events(times, dirs.astype(np.int8), after.astype(np.intp), raw_t, direction, n_bursts)
+    lv = (seen[1], seen[-1]) if reverse else (seen[-1], seen[1])
+    return Events(times, dirs.astype(np.int8), after.astype(np.intp), raw_t, direction, n_bursts,
+                  lv, reverse)
 
 
 def _fit_crossing(t: NDArray[np.float64], y: NDArray[np.float64], i0: int, i1: int,
@@ -244,6 +263,7 @@ def _fit_crossing(t: NDArray[np.float64], y: NDArray[np.float64], i0: int, i1: i
 
 def events_from_y(
     t: NDArray[np.float64], y: NDArray[np.float64], centre: float, hysteresis: float, band: float,
+    first_passage: bool = False,
 ) -> Events:
     """Switching events from `y` alone with a Schmitt trigger of half-width ``hysteresis + band``.
 
@@ -252,8 +272,25 @@ def events_from_y(
     of that level by a straight line fitted to the samples between the last
     sample on the far side of the noise band and the detecting sample, so noise
     averages out instead of triggering early.
+
+    With `first_passage` (a known hysteresis well above the noise) the trigger
+    is the relay itself: thresholds exactly at the switching levels, each
+    instant the interpolated first crossing, as an analog comparator on this
+    ``y`` would switch (noise makes it switch early; this reproduces that).
     """
     upper, lower = centre + hysteresis, centre - hysteresis
+    if first_passage:
+        state = schmitt_state(y, lower, upper, bool(y[0] >= centre))
+        k = np.flatnonzero(state[1:] != state[:-1])  # crossing between samples k and k+1
+        direction = np.where(state[k + 1], -1, 1).astype(np.int8)
+        level = np.where(direction < 0, upper, lower)
+        dy = y[k + 1] - y[k]
+        with np.errstate(divide="ignore", invalid="ignore"):
+            f = np.clip(np.where(dy != 0, (level - y[k]) / dy, 0.5), 0.0, 1.0)
+        times = t[k] + f * (t[k + 1] - t[k])
+        after = np.minimum(k + 1, y.size - 1).astype(np.intp)
+        times, direction, after = _alternate(times, direction, after)
+        return Events(times, direction, after, np.zeros(0), np.zeros(0, dtype=np.int8), 0)
     state = schmitt_state(y, lower - band, upper + band, bool(y[0] >= centre))
     k = np.flatnonzero(state[1:] != state[:-1]) + 1  # detecting samples
     n = y.size
@@ -281,27 +318,28 @@ def switching_levels(
 
     The measured ``y`` at a switch is correlated with the noise that triggered
     it (first passage), so it overstates the noise-free level. Samples *after*
-    the switch carry independent noise: a straight line fitted to them over
+    the switch (but the first, which entered the comparator's interpolation)
+    carry independent noise: a straight line fitted to them over
     `window` seconds, extrapolated back to the switching instant, estimates the
     noise-free level without that bias; the mean over switches averages it.
     """
+    n = t.size
+    dt = float(np.median(np.diff(t)))
+    m = int(min(max(round(window / dt), 3), 200))
+    # skip the first sample after the switch: an analog comparator interpolates between
+    # the samples around the crossing, so that sample's noise helped trigger the switch
+    first = events.after + (t[np.minimum(events.after, n - 1)] <= events.times)
+    start = np.minimum(first + 1, n - m)
+    ok = start >= 0
+    idx = start[ok, None] + np.arange(m)[None, :]
+    tc = t[idx] - events.times[ok, None]  # local times: no cancellation
+    ys = y[idx]
+    tm, ym = tc.mean(axis=1, keepdims=True), ys.mean(axis=1, keepdims=True)
+    var = ((tc - tm) ** 2).sum(axis=1)
+    slope = np.where(var > 0, ((tc - tm) * (ys - ym)).sum(axis=1) / np.where(var > 0, var, 1), 0)
+    level = ym[:, 0] - slope * tm[:, 0]
+    d = events.direction[ok] * (-1 if events.reverse else 1)
     out = []
-    for d in (-1, 1):
-        vals = []
-        for te, a in zip(events.times[events.direction == d],
-                         events.after[events.direction == d], strict=True):
-            i0 = int(a)
-            while i0 < t.size and t[i0] <= te:
-                i0 += 1
-            i1 = int(np.searchsorted(t, t[min(i0, t.size - 1)] + window, side="right"))
-            i1 = max(i1, i0 + 3)
-            ts, ys = t[i0:i1], y[i0:i1]
-            if ts.size < 2:
-                continue
-            tc = ts - te
-            tm, ym = tc.mean(), ys.mean()
-            var = float(np.dot(tc - tm, tc - tm))
-            slope = float(np.dot(tc - tm, ys - ym)) / var if var > 0 else 0.0
-            vals.append(ym - slope * tm)
-        out.append(float(np.mean(vals)) if vals else float("nan"))
+    for sel in (d == -1, d == 1):
+        out.append(float(np.mean(level[sel])) if sel.any() else float("nan"))
     return out[0], out[1]
