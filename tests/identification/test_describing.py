@@ -149,3 +149,16 @@ def test_bad_values_raise_clear_errors():
         df_fopdt(1.0, 0.1, 2.0, hysteresis=0.2)
     with pytest.raises(IdentificationError, match=r"3\.12"):
         df_thesis_sopdt(1.0, 2.0, 2.0)
+
+
+@pytest.mark.parametrize("number", ["5.1", "5.2"])
+def test_package_tables_reproduced_to_six_digits(number):
+    # the io package's own transcription of the printed tables (an independent copy of the rows)
+    from relaytune.io import load_thesis_table
+
+    df = load_thesis_table(number)
+    fn = df_fopdt if number == "5.1" else df_thesis_sopdt
+    for row in df.itertuples(index=False):
+        t1, d = fn(row.H, row.A_p, row.T, 1.0, pi=THESIS_PI)
+        assert abs(t1 / row.T_1 - 1) < 1e-6
+        assert abs(d / row.D - 1) < 1e-6
