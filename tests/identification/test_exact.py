@@ -55,9 +55,9 @@ def test_forward_model_matches_integrating_and_unstable_values(plant, period, am
 @pytest.mark.parametrize("plant", [FOPDT(1.0, 3.0, 1.0), SOPDT(2.0, 1.5, 0.7, time_constant2=0.4)])
 def test_forward_model_matches_the_time_domain_simulator(plant, relay):
     lc = predict_limit_cycle(plant, relay)
-    exp = simulate_relay_experiment(plant, relay, dt=lc.period / 4000, duration=25 * lc.period)
-    tail = exp.t > 15 * lc.period
-    sw = exp.switch_times[exp.switch_times > 15 * lc.period]
+    exp = simulate_relay_experiment(plant, relay, dt=lc.period / 1500, duration=18 * lc.period)
+    tail = exp.t > 10 * lc.period
+    sw = exp.switch_times[exp.switch_times > 10 * lc.period]
     assert np.diff(sw[::2]).mean() == pytest.approx(lc.period, rel=1e-6)
     # a sampled peak can only fall short of the true one (FOPDT peaks are kinks: ~slope*dt)
     assert 0 <= lc.y_max - exp.y_true[tail].max() < 1e-3 * lc.amplitude

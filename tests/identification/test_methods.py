@@ -146,10 +146,13 @@ def test_identify_from_values_assumes_unit_gain_loudly():
     assert res.warnings
 
 
-def test_identification_plot_and_ultimate():
-    plant = FOPDT(1.0, 3.0, 1.0)
-    exp = simulate_relay_experiment(plant, Relay(), dt=0.0071, duration=60.0)
-    res = identify(exp.to_recording(), gain=1.0)
+@pytest.fixture(scope="module")
+def small_recording():
+    return simulate_relay_experiment(FOPDT(1.0, 3.0, 1.0), Relay(), dt=0.0071, duration=60.0).to_recording()
+
+
+def test_identification_plot_and_ultimate(small_recording):
+    res = identify(small_recording, gain=1.0)
     fig = res.plot()
     assert fig.axes
     assert res.to_dict()["limit_cycle"]["cycles"] >= 3
@@ -160,11 +163,9 @@ def test_identification_plot_and_ultimate():
     ({"model": "fopdt", "distinct_poles": True}, "distinct_poles"),
     ({"method": "df-thesis", "model": "fopdt", "gain": 1.0}, "df-thesis"),
 ])
-def test_identify_bad_options(kwargs, match):
-    plant = FOPDT(1.0, 3.0, 1.0)
-    exp = simulate_relay_experiment(plant, Relay(), dt=0.0071, duration=60.0)
+def test_identify_bad_options(kwargs, match, small_recording):
     with pytest.raises(InvalidParameterError, match=match):
-        identify(exp.to_recording(), **kwargs)
+        identify(small_recording, **kwargs)
 
 
 def test_identify_rejects_other_data_types():
@@ -179,10 +180,8 @@ def test_no_oscillation_is_a_clear_error():
         identify(rec, gain=1.0)
 
 
-def test_harmonic_needs_a_waveform():
-    plant = FOPDT(1.0, 3.0, 1.0)
-    exp = simulate_relay_experiment(plant, Relay(), dt=0.0071, duration=60.0)
-    lc = measure_limit_cycle(exp.to_recording())
+def test_harmonic_needs_a_waveform(small_recording):
+    lc = measure_limit_cycle(small_recording)
     with pytest.raises(IdentificationError, match="harmonic"):
         identify(lc, method="harmonic", gain=1.0)
     assert identify(lc, gain=1.0).method == "exact"
