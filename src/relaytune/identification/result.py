@@ -70,8 +70,9 @@ class Identification:
         Why this method (and, for ``auto``, why it was chosen).
     warnings : tuple of str
         Everything a user should know about the result.
-    limit_cycle : LimitCycle or None
-        The measured limit cycle (None when identified from values alone).
+    limit_cycle : LimitCycle or dict
+        The measured limit cycle; from values alone a dict
+        ``{'amplitude': A, 'period': T, 'cycles': None}``.
     ultimate : UltimatePoint
         Ultimate gain/period from the model and the classic ``4h/(pi a)``.
     relay : dict
