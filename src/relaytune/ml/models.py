@@ -107,12 +107,13 @@ def make_regressor(name: str, *, random_state: int = 0, n_jobs: int = 1) -> tupl
                 (
                     "model",
                     XGBRegressor(
-                        n_estimators=300,
-                        learning_rate=0.08,
+                        n_estimators=200,
+                        learning_rate=0.1,
                         tree_method="hist",
                         multi_strategy="one_output_per_tree",
                         random_state=random_state,
-                        n_jobs=n_jobs,
+                        # OpenMP threads spin-wait: on a shared 2-core machine n_jobs=2 is 20x slower
+                        n_jobs=1,
                     ),
                 )
             ]
@@ -271,6 +272,13 @@ class RelayModelRegressor(RegressorMixin, BaseEstimator):
             Plant identifier per row for the grouped cross-validation; without it
             every row is its own group (rows of one plant could then leak).
         """
+        from threadpoolctl import threadpool_limits
+
+        # OpenMP learners (hist gradient boosting) spin on a busy machine: cap their threads
+        with threadpool_limits(limits=max(int(self.n_jobs), 1)):
+            return self._fit(X, y, groups)
+
+    def _fit(self, X: Any, y: Any, groups: Any = None) -> RelayModelRegressor:
         check_choice("model", self.model, MODEL_NAMES)
         feats = self.feature_names
         Xm = _matrix(X, feats)
@@ -342,7 +350,10 @@ class RelayModelRegressor(RegressorMixin, BaseEstimator):
                     OutOfDomainWarning,
                     stacklevel=2,
                 )
-        pred = np.asarray(self.estimator_.predict(Xm), dtype=np.float64).reshape(len(Xm), -1)
+        from threadpoolctl import threadpool_limits
+
+        with threadpool_limits(limits=max(int(self.n_jobs), 1)):
+            pred = np.asarray(self.estimator_.predict(Xm), dtype=np.float64).reshape(len(Xm), -1)
         if self.residual:
             return self._base_values(X, self.base_) * np.exp(pred)
         return np.exp(pred)

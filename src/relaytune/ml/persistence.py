@@ -37,26 +37,10 @@ __all__ = ["MANIFEST", "SCHEMA_VERSION", "TRUSTED_TYPES", "load_models", "save_m
 SCHEMA_VERSION = 1
 MANIFEST = "manifest.json"
 
-#: the only non-default types a skops file may contain (checked before loading)
+#: the only types beyond skops' default-trusted ones a model file may contain (checked before loading)
 TRUSTED_TYPES = (
-    "numpy.dtype",
-    "sklearn.ensemble._hist_gradient_boosting.binning._BinMapper",
-    "sklearn.ensemble._hist_gradient_boosting.gradient_boosting.HistGradientBoostingRegressor",
-    "sklearn.ensemble._hist_gradient_boosting.predictor.TreePredictor",
-    "sklearn.ensemble._forest.RandomForestRegressor",
-    "sklearn._loss.link.IdentityLink",
-    "sklearn._loss.link.Interval",
-    "sklearn._loss.loss.HalfSquaredError",
-    "sklearn._loss._loss.CyHalfSquaredError",
-    "sklearn.multioutput.MultiOutputRegressor",
-    "sklearn.neighbors._kd_tree.KDTree",
-    "sklearn.neighbors._regression.KNeighborsRegressor",
-    "sklearn.pipeline.Pipeline",
-    "sklearn.preprocessing._data.StandardScaler",
-    "sklearn.svm._classes.SVR",
-    "sklearn.tree._classes.DecisionTreeRegressor",
     "sklearn.tree._tree.Tree",
-    "builtins.slice",
+    "sklearn.ensemble._hist_gradient_boosting.predictor.TreePredictor",
 )
 
 _KEY = re.compile(r"^[A-Za-z0-9_.-]+$")
