@@ -25,17 +25,29 @@ OUT = Path(__file__).resolve().parents[1] / "src" / "relaytune" / "data" / "defa
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--out", type=Path, default=OUT)
-    parser.add_argument("--jobs", type=int, default=None, help="dataset worker processes (results do not depend on it)")
+    parser.add_argument(
+        "--jobs",
+        type=int,
+        default=None,
+        help="dataset worker processes (results do not depend on it)",
+    )
     args = parser.parse_args(argv)
     df = generate_dataset(N_ROWS, rng=SEED, n_jobs=args.jobs, progress=False)
     models = {}
     for structure in ("fopdt", "sopdt"):
-        est = RelayModelRegressor("xgb", structure=structure, residual=True, cv=0, random_state=0, n_jobs=1)
+        est = RelayModelRegressor(
+            "xgb", structure=structure, residual=True, cv=0, random_state=0, n_jobs=1
+        )
         est.fit(df, df[[f"{structure}_T1", f"{structure}_D"]], groups=df.plant_id)
         models[structure] = est
     meta = {
         "default": {"fopdt": "fopdt", "sopdt": "sopdt"},
-        "dataset": {"rows": len(df), "seed": SEED, "plants": int(df.plant_id.nunique()), "generator": "generate_dataset"},
+        "dataset": {
+            "rows": len(df),
+            "seed": SEED,
+            "plants": int(df.plant_id.nunique()),
+            "generator": "generate_dataset",
+        },
         "script": "scripts/make_default_model.py",
     }
     path = save_models(models, args.out, metadata=meta)

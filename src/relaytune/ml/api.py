@@ -48,7 +48,9 @@ def _pick(model_dir: Path, structure: str):
     return key, load_models(model_dir)[key]
 
 
-def predict_from_features(features: dict[str, float], *, model: str = "fopdt", model_dir: str | Path | None = None):
+def predict_from_features(
+    features: dict[str, float], *, model: str = "fopdt", model_dir: str | Path | None = None
+):
     """``(T1, D)`` in seconds of one feature row (:func:`~relaytune.ml.features.extract_features`).
 
     Warns :class:`~relaytune.exceptions.OutOfDomainWarning` outside the training domain.
@@ -116,7 +118,16 @@ def identify_ml(
     structure = check_choice("model", model, ML_STRUCTURES)
     directory = default_model_dir() if model_dir is None else Path(model_dir)
     key, est = _pick(directory, structure)
-    base = identify(data, model=structure, method="auto", gain=gain, relay_height=relay_height, hysteresis=hysteresis)
+    # harmonic (fast, exact for any LTI plant's G(jw)) when K is known; else auto finds K
+    method = "harmonic" if gain is not None else "auto"
+    base = identify(
+        data,
+        model=structure,
+        method=method,
+        gain=gain,
+        relay_height=relay_height,
+        hysteresis=hysteresis,
+    )
     k = float(base.parameters["K"])
     cycle = base.limit_cycle if base.limit_cycle is not None else data
     feats = extract_features(cycle, None, gain=k)
@@ -133,7 +144,9 @@ def identify_ml(
         else:  # pragma: no cover - pass other warnings on unchanged
             warnings.warn(w.message, w.category, stacklevel=2)
     if not (math.isfinite(t1) and math.isfinite(d) and t1 > 0 and d > 0):
-        raise IdentificationError(f"the learned model returned T1={t1}, D={d}; use a closed-form method.")
+        raise IdentificationError(
+            f"the learned model returned T1={t1}, D={d}; use a closed-form method."
+        )
     params = {"K": k, "T1": float(t1), "D": float(d)}
     plant = build_model(structure, params)
     h, a, period = feats["h"], feats["A_p"], feats["T"]
@@ -162,8 +175,9 @@ class _Override:
 
     def __init__(self, cycle: Any, h: float, eps: float | None) -> None:
         self._cycle, self.relay_amplitude = cycle, float(h)
-        self.hysteresis = float(eps) if eps is not None else float(getattr(cycle, "hysteresis", 0.0) or 0.0)
+        self.hysteresis = (
+            float(eps) if eps is not None else float(getattr(cycle, "hysteresis", 0.0) or 0.0)
+        )
 
     def __getattr__(self, name: str) -> Any:
         return getattr(self._cycle, name)
-

@@ -34,10 +34,15 @@ from sklearn.base import BaseEstimator, RegressorMixin
 from sklearn.model_selection import GridSearchCV, GroupKFold
 
 from relaytune._validation import check_choice
-from relaytune.exceptions import InvalidDataError, InvalidParameterError, NotFittedError, OutOfDomainWarning
+from relaytune.exceptions import (
+    InvalidDataError,
+    InvalidParameterError,
+    NotFittedError,
+    OutOfDomainWarning,
+)
 from relaytune.ml.features import CLOSED_FORM_METHODS, FEATURE_NAMES, THESIS_FEATURES
 
-__all__ = ["MODEL_LABELS", "MODEL_NAMES", "RelayModelRegressor", "make_regressor"]
+__all__ = ["MODEL_LABELS", "MODEL_NAMES", "RelayModelRegressor", "make_regressor", "plant_splits"]
 
 #: short names of the six families, in the reference document's order
 MODEL_NAMES = ("dt", "rf", "svr", "xgb", "gb", "knn")
@@ -56,7 +61,9 @@ STRUCTURE_TARGETS = {"fopdt": ("T1", "D"), "sopdt": ("T1", "D")}
 SVR_MAX_ROWS = 8000
 
 
-def make_regressor(name: str, *, random_state: int = 0, n_jobs: int = 1) -> tuple[Any, dict[str, list]]:
+def make_regressor(
+    name: str, *, random_state: int = 0, n_jobs: int = 1
+) -> tuple[Any, dict[str, list]]:
     """The unfitted multi-output pipeline of family `name` and its hyperparameter grid.
 
     Parameters
@@ -93,11 +100,20 @@ def make_regressor(name: str, *, random_state: int = 0, n_jobs: int = 1) -> tupl
         grid = {"model__max_depth": [8, 14, None], "model__min_samples_leaf": [2, 8]}
     elif name == "rf":
         est = Pipeline(
-            [("model", RandomForestRegressor(n_estimators=60, random_state=random_state, n_jobs=n_jobs))]
+            [
+                (
+                    "model",
+                    RandomForestRegressor(
+                        n_estimators=60, random_state=random_state, n_jobs=n_jobs
+                    ),
+                )
+            ]
         )
         grid = {"model__max_features": [0.4, 1.0], "model__min_samples_leaf": [1, 4]}
     elif name == "svr":
-        est = Pipeline([("scale", StandardScaler()), ("model", MultiOutputRegressor(SVR(gamma="scale")))])
+        est = Pipeline(
+            [("scale", StandardScaler()), ("model", MultiOutputRegressor(SVR(gamma="scale")))]
+        )
         grid = {"model__estimator__C": [1.0, 10.0], "model__estimator__epsilon": [0.01, 0.05]}
     elif name == "xgb":
         from xgboost import XGBRegressor
@@ -126,16 +142,34 @@ def make_regressor(name: str, *, random_state: int = 0, n_jobs: int = 1) -> tupl
                 (
                     "model",
                     MultiOutputRegressor(
-                        HistGradientBoostingRegressor(max_iter=300, learning_rate=0.08, random_state=random_state)
+                        HistGradientBoostingRegressor(
+                            max_iter=300, learning_rate=0.08, random_state=random_state
+                        )
                     ),
                 )
             ]
         )
         grid = {"model__estimator__max_leaf_nodes": [15, 63]}
     else:
-        est = Pipeline([("scale", StandardScaler()), ("model", KNeighborsRegressor(weights="distance"))])
+        est = Pipeline(
+            [("scale", StandardScaler()), ("model", KNeighborsRegressor(weights="distance"))]
+        )
         grid = {"model__n_neighbors": [4, 8, 16]}
     return est, grid
+
+
+def plant_splits(groups: Any, n_splits: int) -> list[tuple[np.ndarray, np.ndarray]]:
+    """GroupKFold train/test index pairs: every plant's rows fall on one side only.
+
+    Examples
+    --------
+    >>> splits = plant_splits([0, 0, 1, 1, 2, 2], 3)
+    >>> [sorted(set(test)) for _, test in splits]
+    [[0, 1], [2, 3], [4, 5]]
+    """
+    g = np.asarray(groups)
+    dummy = np.zeros((len(g), 1))
+    return [(tr, te) for tr, te in GroupKFold(n_splits=n_splits).split(dummy, groups=g)]
 
 
 def _matrix(X: Any, features: Sequence[str]) -> np.ndarray:
@@ -153,7 +187,9 @@ def _matrix(X: Any, features: Sequence[str]) -> np.ndarray:
                 f"`X` must have {len(features)} columns ({', '.join(features)}); got shape {arr.shape}."
             )
     if not np.all(np.isfinite(arr)):
-        raise InvalidDataError("`X` contains NaN or infinite feature values; drop or repair those rows.")
+        raise InvalidDataError(
+            "`X` contains NaN or infinite feature values; drop or repair those rows."
+        )
     return arr
 
 
@@ -234,13 +270,17 @@ class RelayModelRegressor(RegressorMixin, BaseEstimator):
         if isinstance(self.features, str):
             if self.features == "thesis":
                 return THESIS_FEATURES
-            raise InvalidParameterError(f"`features` must be a list of names or 'thesis'; got {self.features!r}.")
+            raise InvalidParameterError(
+                f"`features` must be a list of names or 'thesis'; got {self.features!r}."
+            )
         return tuple(self.features)
 
     @property
     def target_names(self) -> tuple[str, ...]:
         """Output columns, e.g. ``('T1', 'D')``."""
-        return STRUCTURE_TARGETS[check_choice("structure", self.structure, tuple(STRUCTURE_TARGETS))]
+        return STRUCTURE_TARGETS[
+            check_choice("structure", self.structure, tuple(STRUCTURE_TARGETS))
+        ]
 
     def _base_columns(self, method: str) -> list[str]:
         return [f"{self.structure}_{method}_{p}" for p in self.target_names]
@@ -256,7 +296,9 @@ class RelayModelRegressor(RegressorMixin, BaseEstimator):
 
     def _check_fitted(self) -> None:
         if not hasattr(self, "estimator_"):
-            raise NotFittedError(f"this {type(self).__name__} is not fitted yet; call fit(X, y, groups=...) first.")
+            raise NotFittedError(
+                f"this {type(self).__name__} is not fitted yet; call fit(X, y, groups=...) first."
+            )
 
     # ---- sklearn API -------------------------------------------------------------------
     def fit(self, X: Any, y: Any, groups: Any = None) -> RelayModelRegressor:
@@ -289,12 +331,16 @@ class RelayModelRegressor(RegressorMixin, BaseEstimator):
                 f"{self.target_names}; got {ym.shape}."
             )
         if not np.all(np.isfinite(ym) & (ym > 0)):
-            raise InvalidDataError("`y` must be finite and > 0 (time constants and dead times in seconds).")
+            raise InvalidDataError(
+                "`y` must be finite and > 0 (time constants and dead times in seconds)."
+            )
         groups = np.arange(len(ym)) if groups is None else np.asarray(groups)
         if self.residual:
             methods = [m for s, m in CLOSED_FORM_METHODS if s == self.structure]
             if self.base == "auto":
-                errs = {m: float(np.mean(np.log(ym / self._base_values(X, m)) ** 2)) for m in methods}
+                errs = {
+                    m: float(np.mean(np.log(ym / self._base_values(X, m)) ** 2)) for m in methods
+                }
                 self.base_ = min(errs, key=errs.get)
             else:
                 self.base_ = check_choice("base", self.base, methods)
@@ -311,12 +357,21 @@ class RelayModelRegressor(RegressorMixin, BaseEstimator):
             rows = fit_rows
             uniq = np.unique(groups[rows])
             if len(rows) > self.cv_max_rows:
-                keep = rng.choice(uniq, max(self.cv, int(len(uniq) * self.cv_max_rows / len(rows))), replace=False)
+                keep = rng.choice(
+                    uniq, max(self.cv, int(len(uniq) * self.cv_max_rows / len(rows))), replace=False
+                )
                 rows = rows[np.isin(groups[rows], keep)]
+            self.cv_splits_ = plant_splits(groups[rows], self.cv)
             search = GridSearchCV(
-                est, grid, cv=GroupKFold(n_splits=self.cv), scoring="neg_mean_squared_error", n_jobs=1, refit=False
+                est,
+                grid,
+                cv=self.cv_splits_,
+                scoring="neg_mean_squared_error",
+                n_jobs=1,
+                refit=False,
             )
-            search.fit(Xm[rows], target[rows], groups=groups[rows])
+            search.fit(Xm[rows], target[rows])
+            self.cv_rows_ = rows
             self.best_params_ = dict(search.best_params_)
             self.cv_results_ = {
                 "params": list(search.cv_results_["params"]),
@@ -328,7 +383,9 @@ class RelayModelRegressor(RegressorMixin, BaseEstimator):
         est.fit(Xm[fit_rows], target[fit_rows])
         self.estimator_ = est
         self.n_features_in_ = Xm.shape[1]
-        self.domain_ = {f: [float(Xm[:, i].min()), float(Xm[:, i].max())] for i, f in enumerate(feats)}
+        self.domain_ = {
+            f: [float(Xm[:, i].min()), float(Xm[:, i].max())] for i, f in enumerate(feats)
+        }
         return self
 
     def predict(self, X: Any, *, check_domain: bool = True) -> np.ndarray:

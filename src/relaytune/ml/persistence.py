@@ -65,7 +65,10 @@ def _jsonable(value: Any) -> Any:
 
 
 def save_models(
-    models: Mapping[str, RelayModelRegressor], directory: str | Path, *, metadata: Mapping[str, Any] | None = None
+    models: Mapping[str, RelayModelRegressor],
+    directory: str | Path,
+    *,
+    metadata: Mapping[str, Any] | None = None,
 ) -> Path:
     """Save fitted models into `directory` (created if missing) with a manifest.
 
@@ -101,7 +104,9 @@ def save_models(
     entries: dict[str, Any] = {}
     for key, est in models.items():
         if not _KEY.match(key):
-            raise InvalidParameterError(f"model name {key!r} must use only letters, digits, '_', '.', '-'.")
+            raise InvalidParameterError(
+                f"model name {key!r} must use only letters, digits, '_', '.', '-'."
+            )
         if not isinstance(est, RelayModelRegressor) or not hasattr(est, "estimator_"):
             raise InvalidParameterError(f"`models[{key!r}]` must be a fitted RelayModelRegressor.")
         if est.model == "xgb":
@@ -152,7 +157,9 @@ def read_manifest(directory: str | Path) -> dict[str, Any]:
     try:
         manifest = json.loads(path.read_text(encoding="utf-8"))
     except (UnicodeDecodeError, json.JSONDecodeError) as err:
-        raise ModelFileError(f"{path} is not valid JSON ({err}); the file is truncated or corrupt.") from err
+        raise ModelFileError(
+            f"{path} is not valid JSON ({err}); the file is truncated or corrupt."
+        ) from err
     if not isinstance(manifest, dict) or manifest.get("format") != "relaytune-ml-models":
         raise ModelFileError(f"{path} is not a relaytune model manifest.")
     version = manifest.get("schema_version")
