@@ -24,6 +24,8 @@ COMMANDS: dict[str, str] = {
     "simulate": "relaytune.cli.simulate",
     "identify": "relaytune.cli.identify",
     "import-scope": "relaytune.cli.import_scope",
+    "dataset": "relaytune.cli.dataset",
+    "train": "relaytune.cli.train",
 }
 
 #: exit status for bad input or a failed analysis (argparse uses 2 for usage errors too)

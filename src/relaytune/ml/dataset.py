@@ -33,7 +33,7 @@ from relaytune.ml.reference import reference_targets
 from relaytune.plants import FOPDT, SOPDT, HigherOrderPDT, LagCascade, Plant, ReferenceCircuit
 from relaytune.relay import Relay, simulate_relay_experiment
 
-__all__ = ["FAMILIES", "TARGET_NAMES", "generate_dataset", "sample_plant"]
+__all__ = ["FAMILIES", "TARGET_NAMES", "generate_dataset", "read_measured_table", "sample_plant"]
 
 #: plant families a dataset can draw from
 FAMILIES = ("fopdt", "sopdt", "lags", "circuit", "zeros")
@@ -354,3 +354,37 @@ def _run_dask(
     finally:
         bar.close()
         client.close()
+
+
+def read_measured_table(path: Any, *, structure: str = "fopdt") -> pd.DataFrame:
+    """A measured dataset in the reference's table format (columns H, A_p, T, T_1, D) as training rows.
+
+    Every row is taken as its own plant (the reference varies R and C per run).
+    Only the reference's features ``h, A_p, T`` exist for such rows, so models
+    trained on them use ``features='thesis'``.
+
+    Examples
+    --------
+    >>> from relaytune.io.tables import load_thesis_table
+    >>> import tempfile, os
+    >>> path = os.path.join(tempfile.mkdtemp(), "t.csv")
+    >>> load_thesis_table("5.1").to_csv(path, index=False)
+    >>> read_measured_table(path)[["h", "A_p", "T", "fopdt_T1"]].shape[1]
+    4
+    """
+    from relaytune.io.tables import read_reference_table
+
+    if structure not in ("fopdt", "sopdt"):
+        raise InvalidParameterError(f"`structure` must be 'fopdt' or 'sopdt'; got {structure!r}.")
+    table = read_reference_table(path)
+    return pd.DataFrame(
+        {
+            "plant_id": np.arange(len(table)),
+            "family": "measured",
+            "h": table["H"].to_numpy(dtype=float),
+            "A_p": table["A_p"].to_numpy(dtype=float),
+            "T": table["T"].to_numpy(dtype=float),
+            f"{structure}_T1": table["T_1"].to_numpy(dtype=float),
+            f"{structure}_D": table["D"].to_numpy(dtype=float),
+        }
+    )

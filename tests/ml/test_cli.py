@@ -1,0 +1,67 @@
+"""`relaytune dataset` and `relaytune train` end to end on a tiny dataset, in process."""
+
+from __future__ import annotations
+
+import json
+
+import pandas as pd
+import pytest
+
+from relaytune.cli.main import main
+from relaytune.ml.persistence import load_models
+
+
+@pytest.mark.ml
+def test_dataset_then_train_end_to_end(tmp_path, capsys):
+    data = tmp_path / "d.parquet"
+    assert main(["dataset", "--n", "96", "--families", "lags,fopdt", "--seed", "3", "--jobs", "1",
+                 "--no-progress", "--out", str(data)]) == 0  # fmt: skip
+    df = pd.read_parquet(data)
+    assert len(df) == 96
+    assert set(df.family) == {"lags", "fopdt"}
+    assert {"fopdt_T1", "fopdt_D", "plant", "h", "A_p", "T"} <= set(df.columns)
+    out = tmp_path / "models"
+    assert main(["train", str(data), "--out", str(out), "--models", "dt,knn", "--cv", "2"]) == 0
+    text = capsys.readouterr().out
+    assert "fopdt-knn-residual" in text
+    assert "best held-out model" in text
+    models = load_models(out)
+    assert set(models) == {"fopdt-dt", "fopdt-dt-residual", "fopdt-knn", "fopdt-knn-residual"}
+    board = pd.read_csv(out / "leaderboard.csv")
+    assert set(board.target) == {"T1", "D"}
+    manifest = json.loads((out / "manifest.json").read_text())
+    assert manifest["metadata"]["default"]["fopdt"] in models
+
+
+def test_train_on_the_thesis_table_format(tmp_path, capsys):
+    from relaytune.io.tables import load_thesis_table
+
+    path = tmp_path / "t51.csv"
+    load_thesis_table("5.1").to_csv(path, index=False)
+    assert (
+        main(["train", str(path), "--out", str(tmp_path / "m"), "--models", "rf", "--cv", "0"]) == 0
+    )
+    assert load_models(tmp_path / "m")["fopdt-rf"].feature_names == ("h", "A_p", "T")
+
+
+def test_bad_arguments_exit_without_traceback(tmp_path, capsys):
+    assert main(["dataset", "--n", "0", "--out", str(tmp_path / "x.parquet")]) != 0
+    assert (
+        main(
+            [
+                "dataset",
+                "--n",
+                "4",
+                "--out",
+                str(tmp_path / "x.txt"),
+                "--jobs",
+                "1",
+                "--no-progress",
+            ]
+        )
+        != 0
+    )
+    assert main(["train", str(tmp_path / "missing.parquet"), "--out", str(tmp_path / "m")]) != 0
+    err = capsys.readouterr().err
+    assert "Traceback" not in err
+    assert "--out" in err
