@@ -88,7 +88,7 @@ def test_other_schema_and_untrusted_types_are_refused(saved, tmp_path):
     manifest = json.loads((e / MANIFEST).read_text())
     manifest["models"]["rf"]["sha256"] = hashlib.sha256((e / "rf.skops").read_bytes()).hexdigest()
     (e / MANIFEST).write_text(json.dumps(manifest))
-    with pytest.raises(ModelFileError, match="trusted list"):
+    with pytest.raises(ModelFileError, match=r"trusted list"):
         load_models(e)
-    with pytest.raises(ModelFileError, match="no manifest.json"):
+    with pytest.raises(ModelFileError, match=r"no manifest\.json"):
         load_models(tmp_path)

@@ -44,7 +44,7 @@ def _pick(model_dir: Path, structure: str):
             f"train one with `relaytune train DATA --target {structure}`."
         )
     default = manifest.get("metadata", {}).get("default", {}).get(structure)
-    key = default if default in names else sorted(names)[0]
+    key = default if default in names else min(names)
     return key, load_models(model_dir)[key]
 
 

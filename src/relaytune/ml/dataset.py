@@ -346,11 +346,11 @@ def _run_dask(
     bar = _bar(len(chunks), progress)
     try:
         futures = client.map(_run_tasks, chunks, pure=False)
-        from distributed import as_completed
-
-        for _ in as_completed(futures):
+        out = []
+        for fut in futures:  # in submission order: rows do not depend on completion order
+            out.append(fut.result())
             bar.update()
-        return client.gather(futures)
+        return out
     finally:
         bar.close()
         client.close()

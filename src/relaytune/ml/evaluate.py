@@ -12,6 +12,7 @@
 from __future__ import annotations
 
 from collections.abc import Mapping, Sequence
+from itertools import pairwise
 from typing import Any
 
 import numpy as np
@@ -204,7 +205,7 @@ def compare_methods(
     for name, model in models.items():
         preds[name] = model.predict(test, check_domain=False)
     ratio = truth[:, 0] / truth[:, 1]
-    labels = [f"{lo:g}-{hi:g}" for lo, hi in zip(bins[:-1], bins[1:], strict=True)]
+    labels = [f"{lo:g}-{hi:g}" for lo, hi in pairwise(bins)]
     which = np.digitize(ratio, bins[1:-1])
     fam = test.family.to_numpy() if "family" in test.columns else np.full(len(test), structure)
     groups = {
