@@ -26,6 +26,7 @@ __all__ = [
     "RATIO_BINS",
     "compare_methods",
     "data_statistics",
+    "format_markdown",
     "make_leaderboard",
     "plot_leaderboard",
     "plot_scatter",
@@ -276,3 +277,29 @@ def plot_scatter(df: pd.DataFrame, *, structure: str = "fopdt", fig: Any = None)
                 ax.set_yscale("log")
     fig.tight_layout()
     return fig
+
+
+def format_markdown(df: pd.DataFrame, *, digits: int = 4, index: bool = True) -> str:
+    """A DataFrame as a GitHub Markdown table (no optional dependency).
+
+    Examples
+    --------
+    >>> import pandas as pd
+    >>> print(format_markdown(pd.DataFrame({"a": [1.23456]}), index=False))
+    | a |
+    |---|
+    | 1.235 |
+    """
+    frame = df.reset_index() if index else df
+
+    def cell(v: Any) -> str:
+        if isinstance(v, float | np.floating):
+            return f"{v:.{digits}g}"
+        return str(v)
+
+    head = [" / ".join(map(str, c)) if isinstance(c, tuple) else str(c) for c in frame.columns]
+    lines = ["| " + " | ".join(head) + " |", "|" + "---|" * len(head)]
+    lines += [
+        "| " + " | ".join(cell(v) for v in row) + " |" for row in frame.itertuples(index=False)
+    ]
+    return "\n".join(lines)
