@@ -95,9 +95,10 @@ def run_thesis_examples(*, model_dir: str | Path | None = None) -> pd.DataFrame:
         printed = closed_form_estimates(h, a_p, t_p, gain=1.0)
         lc = ml.limit_cycle
 
-        def row(source: str, t1: float, d: float, a: float = np.nan, t: float = np.nan) -> None:
-            rows.append({"example": ex, "structure": structure, "plant": spec, "h": h, "source": source,
-                         "T1": t1, "D": d, "A": a, "T": t})  # fmt: skip
+        base = {"example": ex, "structure": structure, "plant": spec, "h": h}
+
+        def row(source: str, t1: float, d: float, a: float = np.nan, t: float = np.nan, base=base) -> None:
+            rows.append({**base, "source": source, "T1": t1, "D": d, "A": a, "T": t})
 
         row("thesis DF (printed)", *df_p, a_p, t_p)
         row("thesis ML (printed)", *ml_p, a_p, t_p)
