@@ -26,6 +26,7 @@ COMMANDS: dict[str, str] = {
     "import-scope": "relaytune.cli.import_scope",
     "dataset": "relaytune.cli.dataset",
     "train": "relaytune.cli.train",
+    "spice": "relaytune.cli.spice",
 }
 
 #: exit status for bad input or a failed analysis (argparse uses 2 for usage errors too)
