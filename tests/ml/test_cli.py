@@ -65,3 +65,21 @@ def test_bad_arguments_exit_without_traceback(tmp_path, capsys):
     err = capsys.readouterr().err
     assert "Traceback" not in err
     assert "--out" in err
+
+
+@pytest.mark.spice
+@pytest.mark.ml
+def test_spice_source_labels_each_rig_with_its_reference_model(tmp_path, capsys):
+    from relaytune.ml.reference import reference_model
+    from relaytune.plants import parse_plant_spec
+
+    out = tmp_path / "s.csv"
+    assert main(["dataset", "--n", "1", "--source", "spice", "--seed", "1", "--jobs", "1", "--no-progress",
+                 "--out", str(out)]) == 0  # fmt: skip
+    df = pd.read_csv(out)
+    assert len(df) == 1
+    for _, row in df.iterrows():
+        ref = reference_model(parse_plant_spec(row["plant"]), "fopdt")
+        assert row["fopdt_T1"] == pytest.approx(ref.time_constant, rel=1e-9)
+        # the harmonic FOPDT of the ngspice cycle sits near the label (same plant, op-amp relay)
+        assert row["fopdt_harmonic_D"] == pytest.approx(ref.dead_time, rel=0.3)

@@ -34,7 +34,7 @@ def register(sub: Any) -> argparse.ArgumentParser:
         choices=("sim", "spice"),
         default="sim",
         help="'sim': relaytune's exact simulator; 'spice': the reference rig in ngspice "
-        "(circuit family only, slow); default sim",
+        "(circuits drawn like Section 5.1.1, ~1 s per run; --families ignored); default sim",
     )
     p.add_argument(
         "--scheduler",
@@ -71,15 +71,10 @@ def _write(df: Any, out: Path) -> None:
 
 
 def _spice(args: argparse.Namespace) -> Any:
-    try:
-        from relaytune.hardware import run_spice_batch, sweep_circuits  # noqa: F401
-    except ImportError as err:
-        raise InvalidParameterError(
-            "`--source spice` needs relaytune.hardware's ngspice rig (sweep_circuits, run_spice_batch), "
-            "which this build lacks; use `--source sim`."
-        ) from err
-    raise InvalidParameterError(
-        "`--source spice` is not wired into `relaytune dataset` yet; use `--source sim`."
+    from relaytune.ml.dataset import generate_spice_dataset
+
+    return generate_spice_dataset(
+        args.n, rng=args.seed, n_jobs=args.jobs, progress=not args.no_progress
     )
 
 

@@ -33,7 +33,14 @@ from relaytune.ml.reference import reference_targets
 from relaytune.plants import FOPDT, SOPDT, HigherOrderPDT, LagCascade, Plant, ReferenceCircuit
 from relaytune.relay import Relay, simulate_relay_experiment
 
-__all__ = ["FAMILIES", "TARGET_NAMES", "generate_dataset", "read_measured_table", "sample_plant"]
+__all__ = [
+    "FAMILIES",
+    "TARGET_NAMES",
+    "generate_dataset",
+    "generate_spice_dataset",
+    "read_measured_table",
+    "sample_plant",
+]
 
 #: plant families a dataset can draw from
 FAMILIES = ("fopdt", "sopdt", "lags", "circuit", "zeros")
@@ -388,3 +395,46 @@ def read_measured_table(path: Any, *, structure: str = "fopdt") -> pd.DataFrame:
             f"{structure}_D": table["D"].to_numpy(dtype=float),
         }
     )
+
+
+def generate_spice_dataset(
+    n: int,
+    *,
+    rng: None | int | np.random.Generator | np.random.SeedSequence = None,
+    n_jobs: int | None = None,
+    progress: bool = True,
+) -> pd.DataFrame:
+    """`n` runs of the reference rig in ngspice, as training rows with reference-model labels.
+
+    The rigs are drawn by :func:`relaytune.hardware.sweep_circuits` (Section
+    5.1.1: supply 6-12 V, R and C varied), simulated with
+    :func:`relaytune.hardware.run_spice_batch`, measured with
+    :func:`relaytune.signals.limit_cycle.measure_limit_cycle` and labelled with
+    :func:`~relaytune.ml.reference.reference_targets` of the circuit's transfer
+    function. Needs ngspice; about a second per run.
+    """
+    from relaytune.hardware import run_spice_batch, sweep_circuits
+    from relaytune.signals.limit_cycle import measure_limit_cycle
+
+    n = check_int("n", n, minimum=1)
+    gen = as_rng(rng)
+    params = sweep_circuits(n, rng=gen)
+    recs = run_spice_batch(params, n_jobs=n_jobs, progress=progress, rng=gen, on_error="skip")
+    from relaytune.plants import parse_plant_spec
+
+    rows = []
+    for i, rec in enumerate(recs):  # failed runs are left out, so the plant comes from the metadata
+        try:
+            plant = parse_plant_spec(str(rec.metadata["plant"]))
+            targets = reference_targets(plant)
+            cycle = measure_limit_cycle(rec)
+            feats = extract_features(cycle, None, gain=targets["K"])
+        except (RelayTuneError, KeyError):
+            continue
+        row: dict[str, Any] = {"plant_id": i, "family": "spice", "plant": plant.spec}
+        row.update(feats)
+        row.update(targets)
+        rows.append(row)
+    df = pd.DataFrame(rows)
+    df.attrs["dropped"] = n - len(df)
+    return df

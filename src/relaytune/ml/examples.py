@@ -97,7 +97,9 @@ def run_thesis_examples(*, model_dir: str | Path | None = None) -> pd.DataFrame:
 
         base = {"example": ex, "structure": structure, "plant": spec, "h": h}
 
-        def row(source: str, t1: float, d: float, a: float = np.nan, t: float = np.nan, base=base) -> None:
+        def row(
+            source: str, t1: float, d: float, a: float = np.nan, t: float = np.nan, base=base
+        ) -> None:
             rows.append({**base, "source": source, "T1": t1, "D": d, "A": a, "T": t})
 
         row("thesis DF (printed)", *df_p, a_p, t_p)
