@@ -57,15 +57,12 @@ CHUNK_PLANTS = 100
 
 @dataclass(frozen=True, slots=True)
 class _Task:
+    """One plant and the raw random draws of its experiments (turned into settings in the worker)."""
+
     plant_id: int
     family: str
     plant: Plant
-    w180: float
-    relays: tuple[Relay, ...]
-    dts: tuple[float, ...]
-    durations: tuple[float, ...]
-    noise: tuple[float, ...]
-    seeds: tuple[int, ...]
+    draws: np.ndarray  # (experiments, 10) uniforms and a seed, see _settings
 
 
 def _log_uniform(rng: np.random.Generator, lo: float, hi: float) -> float:
@@ -102,7 +99,7 @@ def sample_plant(family: str, rng: np.random.Generator) -> Plant:
             time_constant2=t2,
         )
     if family == "lags":
-        n = int(rng.integers(2, 9))
+        n = int(rng.integers(3, 9))  # >= 3 lags: a phase crossover even without dead time
         taus = tuple(sorted((tau * _log_uniform(rng, 0.01, 1.0) for _ in range(n)), reverse=True))
         d = 0.0 if rng.random() < 0.3 else tau * _log_uniform(rng, 0.01, 2.0)
         return LagCascade(gain=k, time_constants=taus, dead_time=d)
@@ -125,45 +122,30 @@ def sample_plant(family: str, rng: np.random.Generator) -> Plant:
 def _draw_tasks(
     n_plants: int, families: Sequence[str], rng: np.random.Generator, per_plant: int
 ) -> list[_Task]:
+    # only random draws here: the ultimate point each setting depends on is computed in the workers
     tasks = []
-    pid = 0
-    while len(tasks) < n_plants:
+    for pid in range(n_plants):
         family = families[int(rng.integers(len(families)))]
         plant = sample_plant(family, rng)
-        try:
-            ku, pu = plant.ultimate_point()
-        except RelayTuneError:
-            continue
-        relays, dts, durs, noise, seeds = [], [], [], [], []
-        for _ in range(per_plant):
-            h = float(rng.uniform(6.0, 12.0))
-            a_est = 4.0 * h / (math.pi * ku)  # DF amplitude of the ideal relay
-            eps = float(rng.uniform(0.0, 0.3) * a_est) if rng.random() < 0.4 else 0.0
-            bias = float(rng.uniform(-0.15, 0.15) * h) if rng.random() < 0.3 else 0.0
-            switching = "sample" if rng.random() < 0.25 else "exact"
-            relays.append(Relay(amplitude=h, hysteresis=eps, bias=bias, switching=switching))
-            stretch = (
-                1.0 + 3.0 * eps / a_est + 2.0 * abs(bias) / h
-            )  # hysteresis and bias slow the cycle
-            dts.append(pu / float(rng.uniform(*SAMPLES_PER_PERIOD)))
-            durs.append(PERIODS * pu * stretch)
-            noise.append(float(rng.uniform(0.0, 0.03) * a_est) if rng.random() < 0.5 else 0.0)
-            seeds.append(int(rng.integers(2**31 - 1)))
-        tasks.append(
-            _Task(
-                pid,
-                family,
-                plant,
-                2 * math.pi / pu,
-                tuple(relays),
-                tuple(dts),
-                tuple(durs),
-                tuple(noise),
-                tuple(seeds),
-            )
-        )
-        pid += 1
+        draws = rng.random((per_plant, 10))
+        draws[:, 9] = rng.integers(2**31 - 1, size=per_plant)
+        tasks.append(_Task(pid, family, plant, draws))
     return tasks
+
+
+def _settings(draws: np.ndarray, ku: float, pu: float) -> tuple[Relay, float, float, float, int]:
+    """Relay, dt, duration, noise and seed of one experiment from its draws and the plant's ultimate point."""
+    h = 6.0 + 6.0 * draws[0]
+    a_est = 4.0 * h / (math.pi * ku)  # DF amplitude of the ideal relay
+    eps = 0.3 * draws[2] * a_est if draws[1] < 0.4 else 0.0
+    bias = (-0.15 + 0.3 * draws[4]) * h if draws[3] < 0.3 else 0.0
+    switching = "sample" if draws[5] < 0.25 else "exact"
+    relay = Relay(amplitude=h, hysteresis=eps, bias=bias, switching=switching)
+    stretch = 1.0 + 3.0 * eps / a_est + 2.0 * abs(bias) / h  # hysteresis and bias slow the cycle
+    lo, hi = SAMPLES_PER_PERIOD
+    dt = pu / (lo + (hi - lo) * draws[6])
+    noise = 0.03 * draws[8] * a_est if draws[7] < 0.5 else 0.0
+    return relay, float(dt), float(PERIODS * pu * stretch), float(noise), int(draws[9])
 
 
 def _run_tasks(tasks: Sequence[_Task]) -> list[dict[str, Any]]:
@@ -179,18 +161,15 @@ def _run_tasks_serial(tasks: Sequence[_Task]) -> list[dict[str, Any]]:
     rows = []
     for task in tasks:
         try:
-            targets = reference_targets(task.plant, w180=task.w180)
+            ku, pu = task.plant.ultimate_point()
+            targets = reference_targets(task.plant, w180=2.0 * math.pi / pu)
         except RelayTuneError:
             continue
-        for j, relay in enumerate(task.relays):
+        for draws in task.draws:
+            relay, dt, duration, noise, seed = _settings(draws, ku, pu)
             try:
                 exp = simulate_relay_experiment(
-                    task.plant,
-                    relay,
-                    dt=task.dts[j],
-                    duration=task.durations[j],
-                    noise_std=task.noise[j],
-                    rng=task.seeds[j],
+                    task.plant, relay, dt=dt, duration=duration, noise_std=noise, rng=seed
                 )
                 cycle = summarize_experiment(exp)
                 feats = extract_features(cycle, relay, gain=targets["K"])
@@ -204,10 +183,10 @@ def _run_tasks_serial(tasks: Sequence[_Task]) -> list[dict[str, Any]]:
                 "relay_hysteresis": relay.hysteresis,
                 "relay_bias": relay.bias,
                 "switching": relay.switching,
-                "dt": task.dts[j],
-                "duration": task.durations[j],
-                "noise_std": task.noise[j],
-                "seed": task.seeds[j],
+                "dt": dt,
+                "duration": duration,
+                "noise_std": noise,
+                "seed": seed,
                 "cycles": cycle.cycles_used,
             }
             row.update(feats)
@@ -279,11 +258,7 @@ def generate_dataset(
     extra = n_plants * per - n
     if extra:
         last = tasks[-1]
-        k = per - extra
-        tasks[-1] = _Task(
-            last.plant_id, last.family, last.plant, last.w180, last.relays[:k], last.dts[:k],
-            last.durations[:k], last.noise[:k], last.seeds[:k],
-        )  # fmt: skip
+        tasks[-1] = _Task(last.plant_id, last.family, last.plant, last.draws[: per - extra])
     chunks = _chunks(
         tasks, CHUNK_PLANTS if n_plants > 4 * CHUNK_PLANTS else max(1, n_plants // 8 or 1)
     )
