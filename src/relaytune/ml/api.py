@@ -134,6 +134,11 @@ def identify_ml(
     if relay_height is not None:
         feats = extract_features(_Override(cycle, relay_height, hysteresis), None, gain=k)
     notes = list(base.warnings)
+    if base.gain_source not in ("given", "biased-relay"):
+        notes.append(
+            f"static gain K={k:.4g} comes from method {base.method!r} ({base.gain_source}); the learned model "
+            "was trained with K known, so T1 and D inherit any error in K: pass gain= or use a biased relay."
+        )
     with warnings.catch_warnings(record=True) as caught:
         warnings.simplefilter("always", OutOfDomainWarning)
         t1, d = est.predict(pd.DataFrame([feats]))[0]
