@@ -164,7 +164,7 @@ def plant_splits(groups: Any, n_splits: int) -> list[tuple[np.ndarray, np.ndarra
     Examples
     --------
     >>> splits = plant_splits([0, 0, 1, 1, 2, 2], 3)
-    >>> [sorted(set(test)) for _, test in splits]
+    >>> sorted(sorted(int(i) for i in test) for _, test in splits)
     [[0, 1], [2, 3], [4, 5]]
     """
     g = np.asarray(groups)
