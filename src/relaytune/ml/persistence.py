@@ -37,26 +37,10 @@ __all__ = ["MANIFEST", "SCHEMA_VERSION", "TRUSTED_TYPES", "load_models", "save_m
 SCHEMA_VERSION = 1
 MANIFEST = "manifest.json"
 
-#: the only non-default types a skops file may contain (checked before loading)
+#: the only types beyond skops' default-trusted ones a model file may contain (checked before loading)
 TRUSTED_TYPES = (
-    "numpy.dtype",
-    "sklearn.ensemble._hist_gradient_boosting.binning._BinMapper",
-    "sklearn.ensemble._hist_gradient_boosting.gradient_boosting.HistGradientBoostingRegressor",
-    "sklearn.ensemble._hist_gradient_boosting.predictor.TreePredictor",
-    "sklearn.ensemble._forest.RandomForestRegressor",
-    "sklearn._loss.link.IdentityLink",
-    "sklearn._loss.link.Interval",
-    "sklearn._loss.loss.HalfSquaredError",
-    "sklearn._loss._loss.CyHalfSquaredError",
-    "sklearn.multioutput.MultiOutputRegressor",
-    "sklearn.neighbors._kd_tree.KDTree",
-    "sklearn.neighbors._regression.KNeighborsRegressor",
-    "sklearn.pipeline.Pipeline",
-    "sklearn.preprocessing._data.StandardScaler",
-    "sklearn.svm._classes.SVR",
-    "sklearn.tree._classes.DecisionTreeRegressor",
     "sklearn.tree._tree.Tree",
-    "builtins.slice",
+    "sklearn.ensemble._hist_gradient_boosting.predictor.TreePredictor",
 )
 
 _KEY = re.compile(r"^[A-Za-z0-9_.-]+$")
@@ -81,7 +65,10 @@ def _jsonable(value: Any) -> Any:
 
 
 def save_models(
-    models: Mapping[str, RelayModelRegressor], directory: str | Path, *, metadata: Mapping[str, Any] | None = None
+    models: Mapping[str, RelayModelRegressor],
+    directory: str | Path,
+    *,
+    metadata: Mapping[str, Any] | None = None,
 ) -> Path:
     """Save fitted models into `directory` (created if missing) with a manifest.
 
@@ -117,7 +104,9 @@ def save_models(
     entries: dict[str, Any] = {}
     for key, est in models.items():
         if not _KEY.match(key):
-            raise InvalidParameterError(f"model name {key!r} must use only letters, digits, '_', '.', '-'.")
+            raise InvalidParameterError(
+                f"model name {key!r} must use only letters, digits, '_', '.', '-'."
+            )
         if not isinstance(est, RelayModelRegressor) or not hasattr(est, "estimator_"):
             raise InvalidParameterError(f"`models[{key!r}]` must be a fitted RelayModelRegressor.")
         if est.model == "xgb":
@@ -168,7 +157,9 @@ def read_manifest(directory: str | Path) -> dict[str, Any]:
     try:
         manifest = json.loads(path.read_text(encoding="utf-8"))
     except (UnicodeDecodeError, json.JSONDecodeError) as err:
-        raise ModelFileError(f"{path} is not valid JSON ({err}); the file is truncated or corrupt.") from err
+        raise ModelFileError(
+            f"{path} is not valid JSON ({err}); the file is truncated or corrupt."
+        ) from err
     if not isinstance(manifest, dict) or manifest.get("format") != "relaytune-ml-models":
         raise ModelFileError(f"{path} is not a relaytune model manifest.")
     version = manifest.get("schema_version")
