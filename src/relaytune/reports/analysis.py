@@ -281,7 +281,7 @@ def _recommend_identification(idents: dict[str, Identification | str]) -> tuple[
         res = idents.get(key)
         if isinstance(res, Identification):
             if key == "auto":
-                return key, f"method 'auto' chose '{res.method}': {res.reason}"
+                return key, res.reason
             return key, (f"method '{key}' is the most accurate one that worked "
                          f"('auto' failed or was not run): {res.reason}")
     raise _NoModel(idents)
