@@ -232,7 +232,7 @@ def _identify_ml(recording: Recording, structure: str) -> Identification:
     try:
         from relaytune.ml import identify_ml  # type: ignore[attr-defined]
     except ImportError as exc:
-        raise _Unavailable(f"not available: relaytune.ml.identify_ml cannot be imported ({exc})") from None
+        raise _Unavailable(f"not available: relaytune.ml.identify_ml is not installed ({exc})") from None
     return identify_ml(recording, model=structure, model_dir=None)
 
 
