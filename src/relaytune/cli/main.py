@@ -26,6 +26,9 @@ COMMANDS: dict[str, str] = {
     "identify": "relaytune.cli.identify",
     "tune": "relaytune.cli.tune",
     "spice": "relaytune.cli.spice",
+    "report": "relaytune.cli.report",
+    "demo": "relaytune.cli.demo",
+    "examples": "relaytune.cli.examples",
 }
 
 #: exit status for bad input or a failed analysis (argparse uses 2 for usage errors too)

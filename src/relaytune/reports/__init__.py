@@ -18,6 +18,8 @@ from relaytune.reports.analysis import (
     TrueEvaluation,
     analyze_experiment,
 )
+from relaytune.reports.demo import DemoResult, format_summary, run_demo
+from relaytune.reports.examples import ExampleResult, format_examples, reproduce_examples
 from relaytune.reports.html import SECTIONS, RenderedReport, render_report, write_report
 
 __all__ = [
@@ -25,9 +27,15 @@ __all__ = [
     "BASELINE",
     "SECTIONS",
     "Analysis",
+    "DemoResult",
+    "ExampleResult",
     "RenderedReport",
     "TrueEvaluation",
     "analyze_experiment",
+    "format_examples",
+    "format_summary",
     "render_report",
+    "reproduce_examples",
+    "run_demo",
     "write_report",
 ]

@@ -232,8 +232,10 @@ def _identify_ml(recording: Recording, structure: str) -> Identification:
     try:
         from relaytune.ml import identify_ml  # type: ignore[attr-defined]
     except ImportError as exc:
-        raise _Unavailable(f"not available: relaytune.ml.identify_ml cannot be imported ({type(exc).__name__}); "
-                "install the [ml] extra and a trained model") from None
+        raise _Unavailable(
+            f"not available: relaytune.ml.identify_ml cannot be imported ({type(exc).__name__}); "
+            "install the [ml] extra and a trained model"
+        ) from None
     return identify_ml(recording, model=structure, model_dir=None)
 
 

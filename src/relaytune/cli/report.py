@@ -1,0 +1,86 @@
+"""``relaytune report``: one self-contained HTML page with all the evidence from a relay experiment."""
+
+from __future__ import annotations
+
+import argparse
+from pathlib import Path
+from typing import Any
+
+from relaytune.cli._common import emit_json, positive_float
+from relaytune.exceptions import InvalidParameterError
+
+__all__ = ["register", "run"]
+
+MODELS = ("fopdt", "sopdt", "ipdt", "ifopdt", "ufopdt")
+
+
+def register(sub: Any) -> argparse.ArgumentParser:
+    """Add the ``report`` parser to the sub-command set."""
+    p = sub.add_parser(
+        "report", help="analyse a relay experiment and write a self-contained HTML report",
+        description="Measure the limit cycle, identify a model by every method (ML included when "
+        "installed), tune by every rule with predicted metrics and margins, and write one "
+        "self-contained HTML page (figures embedded, no network) plus the figures as PNGs.",
+    )
+    p.add_argument("file", help="recorded experiment (CSV or Parquet, with its JSON sidecar if any)")
+    p.add_argument("--out", default="report.html", metavar="HTML",
+                   help="the HTML file to write; default report.html")
+    p.add_argument("--png-dir", default=None, metavar="DIR",
+                   help="directory for the PNG figures; default <stem>_figures/ beside the HTML")
+    p.add_argument("--model", choices=MODELS, default="fopdt", help="model structure; default fopdt")
+    p.add_argument("--gain", type=positive_float, default=None, metavar="K",
+                   help="known static gain K (from a steady-state test)")
+    p.add_argument("--plant", default=None, metavar="SPEC",
+                   help="the true plant when known (simulation), e.g. 'fopdt:K=1,T1=10,D=1': every "
+                   "tuning is also checked on it")
+    p.add_argument("--controller", choices=("pid", "pi"), default="pid", help="default pid")
+    p.add_argument("--ms-target", type=positive_float, default=1.6, metavar="MS",
+                   help="robustness target of the recommendation (max sensitivity); default 1.6")
+    p.add_argument("--methods", default=None, metavar="M1,M2,...",
+                   help="identification methods; default df,exact,harmonic,fit,auto,ml")
+    p.add_argument("--rules", default=None, metavar="R1,R2,...",
+                   help="tuning rules (see 'relaytune tune --help'); default all; auto always included")
+    p.add_argument("--columns", default=None, metavar="t=COL,y=COL,u=COL",
+                   help="map file columns to signals, e.g. 't=time,y=out,u=relay'")
+    p.add_argument("--no-clip-check", action="store_true",
+                   help="accept a flat-topped y (strongly dead-time-dominant processes)")
+    p.add_argument("--json", action="store_true",
+                   help="print the analysis summary as one JSON object instead of the table")
+    p.set_defaults(func=run)
+    return p
+
+
+def run(args: argparse.Namespace) -> int:
+    """Execute ``relaytune report``."""
+    from relaytune.cli.identify import _columns
+    from relaytune.io import read_experiment
+    from relaytune.plants import parse_plant_spec
+    from relaytune.reports import ANALYSIS_METHODS, analyze_experiment, write_report
+    from relaytune.reports.demo import format_summary
+
+    out = Path(args.out)
+    if out.suffix.lower() not in (".html", ".htm"):
+        raise InvalidParameterError(f"`--out` must name an .html file; got {args.out!r}.")
+    if not out.parent.is_dir():
+        raise InvalidParameterError(
+            f"the directory of `--out` does not exist: {out.parent}; create it or choose another path."
+        )
+    plant = parse_plant_spec(args.plant) if args.plant else None
+    methods = ANALYSIS_METHODS
+    if args.methods:
+        methods = tuple(m.strip() for m in args.methods.split(",") if m.strip())
+    rules = None
+    if args.rules:
+        rules = tuple(r.strip() for r in args.rules.split(",") if r.strip())
+    rec = read_experiment(args.file, columns=_columns(args.columns),
+                          check_clipping=not args.no_clip_check)
+    analysis = analyze_experiment(rec, model=args.model, true_plant=plant, gain=args.gain,
+                                  methods=methods, rules=rules, controller=args.controller,
+                                  ms_target=args.ms_target)
+    path = write_report(analysis, out, png_dir=args.png_dir)
+    if args.json:
+        emit_json({**analysis.to_dict(), "report": str(path)})
+    else:
+        print(format_summary(analysis))
+        print(f"\nreport: {path}")
+    return 0
