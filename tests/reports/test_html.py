@@ -1,0 +1,149 @@
+"""The report page: every section and figure, images embedded as PNG data URIs, nothing external."""
+
+from __future__ import annotations
+
+import base64
+import shutil
+import subprocess
+from html.parser import HTMLParser
+
+import pytest
+
+from relaytune.reports import SECTIONS, render_report, write_report
+from relaytune.reports.figures import FIGURES
+
+PNG_MAGIC = b"\x89PNG\r\n\x1a\n"
+
+
+class _Collect(HTMLParser):
+    def __init__(self):
+        super().__init__()
+        self.sections: list[str] = []
+        self.headings: list[str] = []
+        self.images: list[dict[str, str]] = []
+        self.urls: list[str] = []
+        self.tags: set[str] = set()
+        self._in_h2 = False
+
+    def handle_starttag(self, tag, attrs):
+        a = dict(attrs)
+        self.tags.add(tag)
+        if tag == "section":
+            self.sections.append(a.get("id", ""))
+        if tag == "h2":
+            self._in_h2 = True
+            self.headings.append("")
+        if tag == "img":
+            self.images.append(a)
+        for key in ("src", "href"):
+            if key in a:
+                self.urls.append(a[key] or "")
+
+    def handle_endtag(self, tag):
+        if tag == "h2":
+            self._in_h2 = False
+
+    def handle_data(self, data):
+        if self._in_h2:
+            self.headings[-1] += data
+
+
+def _parse(text):
+    p = _Collect()
+    p.feed(text)
+    p.close()
+    return p
+
+
+def test_report_has_every_section_in_order(demo):
+    page = _parse(demo[0].report.read_text(encoding="utf-8"))
+    assert page.sections == list(SECTIONS)
+    assert page.headings == list(SECTIONS.values())
+
+
+def test_every_figure_is_an_embedded_png(demo):
+    res = demo[0]
+    page = _parse(res.report.read_text(encoding="utf-8"))
+    assert len(page.images) == len(FIGURES)
+    files = {p.stem: p.read_bytes() for p in res.figures}
+    assert set(files) == set(FIGURES)
+    for img in page.images:
+        src = img["src"]
+        assert src.startswith("data:image/png;base64,")
+        png = base64.b64decode(src.split(",", 1)[1], validate=True)
+        assert png[:8] == PNG_MAGIC
+        assert png in files.values()  # the PNG written beside the page is the same image
+        assert img.get("alt")
+
+
+def test_nothing_external(demo):
+    text = demo[0].report.read_text(encoding="utf-8")
+    page = _parse(text)
+    assert not [u for u in page.urls if u.startswith(("http:", "https:", "//"))]
+    assert all(u.startswith(("data:", "#")) for u in page.urls)
+    assert not page.tags & {"script", "link", "iframe", "object", "embed"}
+
+
+def test_report_names_every_method_and_rule(demo):
+    from relaytune.tuning import RULES
+
+    res = demo[0]
+    text = res.report.read_text(encoding="utf-8")
+    for method in res.analysis.identifications:
+        assert f'<td class="text">{method}</td>' in text
+    for rule in RULES:
+        assert f'<td class="text">{rule}' in text
+    assert "Ms true" in text  # the true circuit is known in the demo
+
+
+def test_text_is_escaped(small_experiment, tmp_path):
+    from relaytune.reports import analyze_experiment
+    from relaytune.signals import Recording
+
+    rec = small_experiment.to_recording()
+    evil = Recording(t=rec.t, y=rec.y, u=rec.u,
+                     metadata={"source": '<script>alert("x")</script>', "plant": "<b>bold</b>"})
+    a = analyze_experiment(evil, gain=1.0, methods=("exact",), rules=("simc",))
+    page = render_report(a)
+    parsed = _parse(page.html)
+    assert "script" not in parsed.tags
+    assert "<b>bold" not in page.html
+    assert "&lt;b&gt;bold&lt;/b&gt;" in page.html
+    assert "&lt;script&gt;alert(&quot;x&quot;)&lt;/script&gt;" in page.html
+
+
+def test_write_report_png_dir_and_errors(small_analysis, tmp_path):
+    from relaytune.exceptions import InvalidParameterError
+
+    out = write_report(small_analysis, tmp_path / "r.html", png_dir=tmp_path / "png")
+    assert out.exists()
+    assert sorted(p.stem for p in (tmp_path / "png").glob("*.png")) == sorted(FIGURES)
+    with pytest.raises(InvalidParameterError, match="directory"):
+        write_report(small_analysis, tmp_path / "missing" / "r.html")
+    with pytest.raises(InvalidParameterError, match="Analysis"):
+        render_report("not an analysis")
+
+
+def _chromium():
+    for name in ("chromium", "chromium-browser", "google-chrome"):
+        path = shutil.which(name)
+        if path:
+            return path
+    return None
+
+
+def test_report_renders_in_headless_chromium(demo, tmp_path):
+    browser = _chromium()
+    if browser is None:
+        pytest.skip("Chromium is not installed (chromium, chromium-browser or google-chrome): "
+                    "the page was not rendered")
+    report = demo[0].report
+    run = subprocess.run(
+        [browser, "--headless", "--no-sandbox", "--disable-gpu", f"--user-data-dir={tmp_path}",
+         "--dump-dom", report.as_uri()],
+        capture_output=True, text=True, timeout=120, check=False,
+    )
+    assert run.returncode == 0, run.stderr[-2000:]
+    page = _parse(run.stdout)
+    assert page.sections == list(SECTIONS)
+    assert len(page.images) == len(FIGURES)
