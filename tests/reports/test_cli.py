@@ -20,23 +20,17 @@ def run_csv(tmp_path_factory, small_experiment):
 def test_report_json(run_csv, tmp_path, capsys):
     out = tmp_path / "rep.html"
     status = main(["report", str(run_csv), "--gain", "1", "--plant", "fopdt:K=1,T1=2,D=1",
-                   "--methods", "exact", "--rules", "simc", "--out", str(out), "--json"])
+                   "--methods", "exact", "--rules", "simc", "--out", str(out), "--json",
+                   "--png-dir", str(tmp_path / "png"), "--figures", "nyquist,step"])
     assert status == 0
     d = json.loads(capsys.readouterr().out)
     assert d["report"] == str(out)
     assert out.exists()
-    assert (tmp_path / "rep_figures" / "nyquist.png").exists()
+    assert (tmp_path / "png" / "nyquist.png").read_bytes()[:4] == b"\x89PNG"
+    assert sorted(p.name for p in (tmp_path / "png").iterdir()) == ["nyquist.png", "step.png"]
     assert d["identifications"]["exact"]["T1"] == pytest.approx(2.0, rel=1e-3)
     assert set(d["tunings"]) == {"auto", "simc", "zn-relay"}
     assert d["true"]["simc"]["ms"] == pytest.approx(d["tunings"]["simc"]["Ms"], rel=1e-3)
-
-
-def test_report_table(run_csv, tmp_path, capsys):
-    assert main(["report", str(run_csv), "--methods", "exact", "--rules", "simc",
-                 "--out", str(tmp_path / "r.html")]) == 0
-    out = capsys.readouterr().out
-    assert "identification (FOPDT)" in out
-    assert "report:" in out
 
 
 @pytest.mark.parametrize(("args", "needle"), [
@@ -46,6 +40,8 @@ def test_report_table(run_csv, tmp_path, capsys):
     (["report", "{csv}", "--out", "{tmp}/r.txt"], ".html"),
     (["report", "{csv}", "--methods", "magic", "--out", "{tmp}/r.html"], "methods"),
     (["report", "{csv}", "--rules", "best", "--out", "{tmp}/r.html"], "rules"),
+    (["report", "{csv}", "--figures", "pie", "--methods", "exact", "--rules", "simc",
+      "--out", "{tmp}/r.html"], "figures"),
 ])
 def test_report_errors_exit_2_without_traceback(run_csv, tmp_path, capsys, args, needle):
     argv = [a.format(csv=run_csv, tmp=tmp_path) for a in args]

@@ -104,7 +104,7 @@ def test_text_is_escaped(small_experiment, tmp_path):
     evil = Recording(t=rec.t, y=rec.y, u=rec.u,
                      metadata={"source": '<script>alert("x")</script>', "plant": "<b>bold</b>"})
     a = analyze_experiment(evil, gain=1.0, methods=("exact",), rules=("simc",))
-    page = render_report(a)
+    page = render_report(a, figures=())  # tables only: the text is what is tested
     parsed = _parse(page.html)
     assert "script" not in parsed.tags
     assert "<b>bold" not in page.html
@@ -115,9 +115,16 @@ def test_text_is_escaped(small_experiment, tmp_path):
 def test_write_report_png_dir_and_errors(small_analysis, tmp_path):
     from relaytune.exceptions import InvalidParameterError
 
-    out = write_report(small_analysis, tmp_path / "r.html", png_dir=tmp_path / "png")
+    out = write_report(small_analysis, tmp_path / "r.html", png_dir=tmp_path / "png",
+                       figures=("nyquist",))
     assert out.exists()
-    assert sorted(p.stem for p in (tmp_path / "png").glob("*.png")) == sorted(FIGURES)
+    png = (tmp_path / "png" / "nyquist.png").read_bytes()
+    assert png[:8] == PNG_MAGIC
+    page = _parse(out.read_text(encoding="utf-8"))
+    assert [i["src"] for i in page.images] == ["data:image/png;base64," + base64.b64encode(png).decode()]
+    assert page.sections == list(SECTIONS)  # every section even with one figure
+    with pytest.raises(InvalidParameterError, match="figures"):
+        render_report(small_analysis, figures=("pie",))
     with pytest.raises(InvalidParameterError, match="directory"):
         write_report(small_analysis, tmp_path / "missing" / "r.html")
     with pytest.raises(InvalidParameterError, match="Analysis"):

@@ -27,6 +27,9 @@ def register(sub: Any) -> argparse.ArgumentParser:
                    help="the HTML file to write; default report.html")
     p.add_argument("--png-dir", default=None, metavar="DIR",
                    help="directory for the PNG figures; default <stem>_figures/ beside the HTML")
+    p.add_argument("--figures", default=None, metavar="F1,F2,...",
+                   help="figures to include: data, limit_cycle, waveforms, nyquist, bode, step, "
+                   "closed_loop; default all")
     p.add_argument("--model", choices=MODELS, default="fopdt", help="model structure; default fopdt")
     p.add_argument("--gain", type=positive_float, default=None, metavar="K",
                    help="known static gain K (from a steady-state test)")
@@ -69,6 +72,13 @@ def run(args: argparse.Namespace) -> int:
     methods = ANALYSIS_METHODS
     if args.methods:
         methods = tuple(m.strip() for m in args.methods.split(",") if m.strip())
+    figures = None
+    if args.figures is not None:
+        from relaytune._validation import check_choice
+        from relaytune.reports.figures import FIGURES
+
+        figures = tuple(check_choice("--figures", f.strip(), FIGURES)
+                        for f in args.figures.split(",") if f.strip())
     rules = None
     if args.rules:
         rules = tuple(r.strip() for r in args.rules.split(",") if r.strip())
@@ -77,7 +87,7 @@ def run(args: argparse.Namespace) -> int:
     analysis = analyze_experiment(rec, model=args.model, true_plant=plant, gain=args.gain,
                                   methods=methods, rules=rules, controller=args.controller,
                                   ms_target=args.ms_target)
-    path = write_report(analysis, out, png_dir=args.png_dir)
+    path = write_report(analysis, out, png_dir=args.png_dir, figures=figures)
     if args.json:
         emit_json({**analysis.to_dict(), "report": str(path)})
     else:

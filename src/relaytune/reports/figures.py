@@ -57,7 +57,10 @@ CANDIDATE_RULES = ("auto", "simc", "amigo", "zn", BASELINE)
 def _figure(*, size: tuple[float, float] = (8.0, 5.0)) -> Any:
     from matplotlib.figure import Figure
 
-    return Figure(figsize=size, layout="constrained")
+    # fixed margins: constrained layout would double the cost of rendering a report
+    fig = Figure(figsize=size)
+    fig.subplots_adjust(left=0.1, right=0.97, bottom=0.1, top=0.91, hspace=0.3, wspace=0.25)
+    return fig
 
 
 def nyquist_frequencies(analysis: Analysis, n: int = 600) -> NDArray[np.float64]:
@@ -130,7 +133,7 @@ def plot_data(analysis: Analysis) -> Any:
 def plot_limit_cycle(analysis: Analysis) -> Any:
     """The measured limit cycle: used cycles shaded, switches marked, the folded cycle."""
     fig = _figure(size=(10.0, 6.0))
-    grid = fig.add_gridspec(2, 2, width_ratios=(3, 1))
+    grid = fig.add_gridspec(2, 2, width_ratios=(3, 1), left=0.08, right=0.92, wspace=0.4, hspace=0.3)
     ax_y = fig.add_subplot(grid[0, 0])
     ax_u = fig.add_subplot(grid[1, 0], sharex=ax_y)
     ax_f = fig.add_subplot(grid[:, 1])

@@ -15,6 +15,7 @@ import io
 import json
 import math
 import os
+from collections.abc import Sequence
 from dataclasses import dataclass
 from datetime import UTC, datetime
 from pathlib import Path
@@ -23,6 +24,7 @@ from typing import Any
 import numpy as np
 
 from relaytune import __version__
+from relaytune._validation import check_choice, check_int
 from relaytune.exceptions import InvalidParameterError, RelayTuneError
 from relaytune.identification import Identification
 from relaytune.io import atomic_write_bytes, atomic_write_text
@@ -140,10 +142,20 @@ def _figure_html(name: str, png: bytes) -> str:
             f'alt="{_e(caption)}"><figcaption>{_e(caption)}</figcaption></figure>')
 
 
-def _render_images(analysis: Analysis, dpi: int) -> tuple[dict[str, bytes], dict[str, str]]:
+def _figure_names(figures: Sequence[str] | None) -> tuple[str, ...]:
+    if figures is None:
+        return tuple(FIGURES)
+    if isinstance(figures, str):
+        figures = (figures,)
+    return tuple(check_choice("figures", f, FIGURES) for f in figures)
+
+
+def _render_images(analysis: Analysis, names: tuple[str, ...],
+                   dpi: int) -> tuple[dict[str, bytes], dict[str, str]]:
     images: dict[str, bytes] = {}
     failed: dict[str, str] = {}
-    for name, fn in FIGURES.items():
+    for name in names:
+        fn = FIGURES[name]
         try:
             fig = fn(analysis)
             buf = io.BytesIO()
@@ -304,8 +316,24 @@ def _summary(a: Analysis) -> str:
             f"kd = {_fmt(a.tuning.kd)}. {len(a.warnings)} warning(s).</p>")
 
 
-def render_report(analysis: Analysis, *, dpi: int = 90) -> RenderedReport:
+def render_report(analysis: Analysis, *, figures: Sequence[str] | None = None,
+                  dpi: int = 90) -> RenderedReport:
     """Build the HTML page and its PNG figures in memory.
+
+    Parameters
+    ----------
+    analysis : Analysis
+        From :func:`relaytune.reports.analyze_experiment`.
+    figures : sequence of str, optional
+        Names of the figures to include (keys of
+        :data:`relaytune.reports.figures.FIGURES`); default all. ``()`` gives a page of
+        tables only (fast).
+    dpi : int
+        Resolution of the figures.
+
+    Returns
+    -------
+    RenderedReport
 
     Examples
     --------
@@ -322,7 +350,8 @@ def render_report(analysis: Analysis, *, dpi: int = 90) -> RenderedReport:
         raise InvalidParameterError(
             f"`analysis` must be an Analysis from analyze_experiment(); got {type(analysis).__name__}."
         )
-    images, failed = _render_images(analysis, dpi)
+    dpi = check_int("dpi", dpi, minimum=20)
+    images, failed = _render_images(analysis, _figure_names(figures), dpi)
     figs: dict[str, list[str]] = {}
     for name, png in images.items():
         figs.setdefault(FIGURE_CAPTIONS[name][0], []).append(_figure_html(name, png))
@@ -354,7 +383,8 @@ def render_report(analysis: Analysis, *, dpi: int = 90) -> RenderedReport:
 
 
 def write_report(analysis: Analysis, path: str | os.PathLike[str], *,
-                 png_dir: str | os.PathLike[str] | None = None, dpi: int = 90) -> Path:
+                 png_dir: str | os.PathLike[str] | None = None,
+                 figures: Sequence[str] | None = None, dpi: int = 90) -> Path:
     """Write the self-contained HTML report and its figures as PNG files (atomically).
 
     Parameters
@@ -365,6 +395,8 @@ def write_report(analysis: Analysis, path: str | os.PathLike[str], *,
         The HTML file to write (its directory must exist).
     png_dir : path-like, optional
         Directory for the PNGs (created); default ``<stem>_figures/`` beside the HTML.
+    figures : sequence of str, optional
+        Figures to include (default all), as for :func:`render_report`.
     dpi : int
         Resolution of the figures.
 
@@ -392,7 +424,7 @@ def write_report(analysis: Analysis, path: str | os.PathLike[str], *,
         raise InvalidParameterError(
             f"the directory of `path` does not exist: {path.parent}; create it or choose another path."
         )
-    page = render_report(analysis, dpi=dpi)
+    page = render_report(analysis, figures=figures, dpi=dpi)
     figdir = Path(png_dir) if png_dir is not None else path.with_name(f"{path.stem}_figures")
     figdir.mkdir(parents=True, exist_ok=True)
     for name, png in page.images.items():
