@@ -25,6 +25,8 @@ COMMANDS: dict[str, str] = {
     "import-scope": "relaytune.cli.import_scope",
     "identify": "relaytune.cli.identify",
     "tune": "relaytune.cli.tune",
+    "dataset": "relaytune.cli.dataset",
+    "train": "relaytune.cli.train",
     "spice": "relaytune.cli.spice",
     "report": "relaytune.cli.report",
     "demo": "relaytune.cli.demo",
