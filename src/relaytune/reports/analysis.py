@@ -228,7 +228,7 @@ def _error(exc: BaseException) -> str:
     return f"{type(exc).__name__}: {exc}"
 
 
-def _identify_ml(recording: Recording, structure: str) -> Identification:
+def _identify_ml(recording: Recording, structure: str, gain: float | None) -> Identification:
     try:
         from relaytune.ml import identify_ml  # type: ignore[attr-defined]
     except ImportError as exc:
@@ -236,7 +236,7 @@ def _identify_ml(recording: Recording, structure: str) -> Identification:
             f"not available: relaytune.ml.identify_ml cannot be imported ({type(exc).__name__}); "
             "install the [ml] extra and a trained model"
         ) from None
-    return identify_ml(recording, model=structure, model_dir=None)
+    return identify_ml(recording, model=structure, model_dir=None, gain=gain)
 
 
 class _Unavailable(Exception):
@@ -441,7 +441,7 @@ def analyze_experiment(
         stage = f"identification {method}"
         try:
             if method == "ml":
-                res = col.run(stage, lambda: _identify_ml(rec, structure))
+                res = col.run(stage, lambda: _identify_ml(rec, structure, gain))
             else:
                 res = col.run(stage, lambda m=method: identify(rec, model=structure, method=m, gain=gain))
         except _Unavailable as exc:

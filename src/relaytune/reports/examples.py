@@ -164,8 +164,8 @@ def _ml(ex: ThesisExample, cycle_period: float) -> dict[str, float] | str:
                 "install the [ml] extra and a trained model")
     try:
         exp = simulate_relay_experiment(ex.plant, Relay(amplitude=ex.relay_height),
-                                        dt=cycle_period / 500.0, duration=20.0 * cycle_period)
-        res = identify_ml(exp.to_recording(), model=ex.structure)
+                                        dt=cycle_period / 400.0, duration=25.0 * cycle_period)
+        res = identify_ml(exp.to_recording(), model=ex.structure, gain=1.0)
     except RelayTuneError as exc:
         return f"failed: {type(exc).__name__}: {exc}"
     return _pair(res.parameters.get("T1", math.nan), res.parameters.get("D", math.nan))
@@ -199,6 +199,9 @@ def _one(ex: ThesisExample, *, with_ml: bool) -> ExampleResult:
         notes.append(f"the stated G(s) under a relay of {h:g} oscillates with A = {lc.amplitude:.4g}, "
                      f"T = {lc.period:.4g} s, not the printed A = {a:g}, T = {p:g} s")
     ml = _ml(ex, lc.period) if with_ml else "not run"
+    if isinstance(ml, dict):
+        notes.append("the ML row identifies the stated G(s) from its own simulated limit cycle; "
+                     f"it is not comparable with eq. {ex.g2_equation}, which came from the printed (A, T)")
     return ExampleResult(example=ex, reference_formula=ref, reference_formula_name=name,
                          matches=matches, df=df, exact=exact, stated_plant_cycle=cycle, ml=ml,
                          notes=tuple(notes))
