@@ -16,7 +16,8 @@ ML model ``G2`` (eqs. 6.3, 6.5, 6.8, 6.10). From the same ``(A, T, h)`` and
 * the ML path (``relaytune.ml.identify_ml``) on a simulated relay experiment of
   the stated plant, when it is installed.
 
-Documented discrepancies (also in ``docs/reference-discrepancies.md``): the
+Documented discrepancies (``docs/reference-discrepancies.md`` §§3-4; the stated plants'
+cycles also in ``docs/ml.md``): the
 printed FOPDT dead times (1.017, 1.4134) do not follow from eq. 3.6, which gives
 0.5453 and 0.7420 while the printed T1 does follow from eq. 3.5; eqs. 3.12–3.13
 reproduce the SOPDT models to the printed digits but are not a valid inversion of
