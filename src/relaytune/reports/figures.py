@@ -89,9 +89,16 @@ def measured_point(analysis: Analysis) -> complex:
     return -1.0 / describing_function(lc.relay_amplitude, lc.amplitude, eps)
 
 
+#: harmonics whose input |U_k| is below this fraction of |U_1| are not shown (noise over ~0)
+MIN_HARMONIC_INPUT = 0.05
+
+
 def _measured_harmonics(analysis: Analysis) -> list[Any]:
-    return [h for h in analysis.limit_cycle.harmonics
-            if np.isfinite(h.G.real) and np.isfinite(h.G.imag) and abs(h.U) > 0]
+    hs = analysis.limit_cycle.harmonics
+    u1 = abs(hs[0].U) if hs else 0.0
+    # even harmonics of a (nearly) symmetric relay have U_k ~ 0: their G = Y/U is noise
+    return [h for h in hs if np.isfinite(h.G.real) and np.isfinite(h.G.imag)
+            and abs(h.U) > MIN_HARMONIC_INPUT * u1]
 
 
 def model_label(res: Any) -> str:
