@@ -200,12 +200,16 @@ def _section_limit_cycle(a: Analysis) -> str:
             ("settled at [s]", _fmt(lc.settled_at)),
             ("-1/N(a), describing function", (f"{_fmt(p.real)} {'+' if p.imag >= 0 else '-'} "
                                               f"{_fmt(abs(p.imag))}j"))]
-    harm = [[str(h.k), _fmt(h.omega), _fmt(abs(h.G)), _fmt(math.degrees(math.atan2(h.G.imag, h.G.real)))]
+    u1 = abs(lc.harmonics[0].U) if lc.harmonics else math.nan
+    harm = [[str(h.k), _fmt(h.omega), _fmt(abs(h.U) / u1, 3), _fmt(abs(h.G)),
+             _fmt(math.degrees(math.atan2(h.G.imag, h.G.real)))]
             for h in lc.harmonics if math.isfinite(abs(h.G))]
     out = _kv(rows)
     if harm:
         out += "<p class='note'>Harmonics of the recorded cycle, G(jkw) = Y<sub>k</sub>/U<sub>k</sub>:</p>"
-        out += _table(["k", "w [rad/s]", "|G|", "phase [deg]"], harm)
+        out += _table(["k", "w [rad/s]", "|U_k|/|U_1|", "|G|", "phase [deg]"], harm)
+        out += ("<p class='note'>Where the relay hardly excites a harmonic (|U_k|/|U_1| small: the even "
+                "ones of a symmetric relay) its G is noise; the figures leave those out.</p>")
     return out
 
 
