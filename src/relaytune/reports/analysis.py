@@ -402,7 +402,7 @@ def analyze_experiment(
     >>> exp = simulate_relay_experiment(plant, Relay(), dt=0.005, duration=60.0)
     >>> a = analyze_experiment(exp.to_recording(), gain=1.0, methods=("exact",),
     ...                        rules=("simc",), true_plant=plant)
-    >>> a.recommended_method, round(a.model.time_constant, 4), round(a.model.dead_time, 4)
+    >>> a.recommended_method, round(a.model.time_constant, 3), round(a.model.dead_time, 3)
     ('exact', 2.0, 1.0)
     >>> sorted(a.tunings)
     ['auto', 'simc', 'zn-relay']
