@@ -136,3 +136,18 @@ def test_every_rule_is_tuned_or_explained(demo):
         if isinstance(tu, Tuning):
             assert tu.margins is not None
             assert tu.metrics is not None
+
+
+def test_record_without_u_needs_the_relay_height(small_experiment):
+    from relaytune.exceptions import IdentificationError
+    from relaytune.signals import Recording
+
+    rec = small_experiment.to_recording()
+    yonly = Recording(t=rec.t, y=rec.y)
+    with pytest.raises(IdentificationError, match="relay_height"):
+        analyze_experiment(yonly, gain=1.0, methods=("exact",), rules=("simc",))
+    a = analyze_experiment(yonly, gain=1.0, relay_height=H, methods=("exact", "harmonic"),
+                           rules=("simc",))
+    assert a.identification.parameters["T1"] == pytest.approx(T1, rel=1e-2)
+    assert a.identifications["harmonic"].startswith("IdentificationError")  # needs u
+    assert a.tunings[BASELINE].kp == pytest.approx(0.6 * 4 * H / (math.pi * AMPLITUDE), rel=5e-3)

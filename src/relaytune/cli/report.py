@@ -6,7 +6,7 @@ import argparse
 from pathlib import Path
 from typing import Any
 
-from relaytune.cli._common import emit_json, positive_float
+from relaytune.cli._common import emit_json, nonnegative_float, positive_float
 from relaytune.exceptions import InvalidParameterError
 
 __all__ = ["register", "run"]
@@ -33,6 +33,10 @@ def register(sub: Any) -> argparse.ArgumentParser:
     p.add_argument("--model", choices=MODELS, default="fopdt", help="model structure; default fopdt")
     p.add_argument("--gain", type=positive_float, default=None, metavar="K",
                    help="known static gain K (from a steady-state test)")
+    p.add_argument("--relay-height", type=positive_float, default=None, metavar="H",
+                   help="relay height h (default: measured from u; needed when u was not recorded)")
+    p.add_argument("--hysteresis", type=nonnegative_float, default=None, metavar="EPS",
+                   help="relay hysteresis eps in output units (default: measured)")
     p.add_argument("--plant", default=None, metavar="SPEC",
                    help="the true plant when known (simulation), e.g. 'fopdt:K=1,T1=10,D=1': every "
                    "tuning is also checked on it")
@@ -85,6 +89,7 @@ def run(args: argparse.Namespace) -> int:
     rec = read_experiment(args.file, columns=_columns(args.columns),
                           check_clipping=not args.no_clip_check)
     analysis = analyze_experiment(rec, model=args.model, true_plant=plant, gain=args.gain,
+                                  relay_height=args.relay_height, hysteresis=args.hysteresis,
                                   methods=methods, rules=rules, controller=args.controller,
                                   ms_target=args.ms_target)
     path = write_report(analysis, out, png_dir=args.png_dir, figures=figures)

@@ -24,8 +24,13 @@ from typing import Any
 
 import numpy as np
 
-from relaytune._validation import check_choice, check_positive
-from relaytune.exceptions import InvalidParameterError, LimitCycleNotFoundError, RelayTuneError
+from relaytune._validation import check_choice, check_nonnegative, check_positive
+from relaytune.exceptions import (
+    IdentificationError,
+    InvalidParameterError,
+    LimitCycleNotFoundError,
+    RelayTuneError,
+)
 from relaytune.identification import METHODS, STRUCTURES, Identification, identify
 from relaytune.plants import Plant
 from relaytune.signals import LimitCycle, Recording, measure_limit_cycle
@@ -224,11 +229,18 @@ class _Collector:
             self.messages.append(text)
 
 
+#: what a failing method may raise: our errors, and the numerical ones of a lower layer's bug
+#: (recorded with their type so that one method cannot cost the user the whole analysis)
+_METHOD_ERRORS = (RelayTuneError, ImportError, ValueError, IndexError, ArithmeticError,
+                  np.linalg.LinAlgError)
+
+
 def _error(exc: BaseException) -> str:
     return f"{type(exc).__name__}: {exc}"
 
 
-def _identify_ml(recording: Recording, structure: str, gain: float | None) -> Identification:
+def _identify_ml(recording: Recording, structure: str, gain: float | None,
+                 relay: dict[str, float | None]) -> Identification:
     try:
         from relaytune.ml import identify_ml  # type: ignore[attr-defined]
     except ImportError as exc:
@@ -236,7 +248,7 @@ def _identify_ml(recording: Recording, structure: str, gain: float | None) -> Id
             f"not available: relaytune.ml.identify_ml cannot be imported ({type(exc).__name__}); "
             "install the [ml] extra and a trained model"
         ) from None
-    return identify_ml(recording, model=structure, model_dir=None, gain=gain)
+    return identify_ml(recording, model=structure, model_dir=None, gain=gain, **relay)
 
 
 class _Unavailable(Exception):
@@ -287,13 +299,8 @@ def _recommend_identification(idents: dict[str, Identification | str]) -> tuple[
                 return key, res.reason
             return key, (f"method '{key}' is the most accurate one that worked "
                          f"('auto' failed or was not run): {res.reason}")
-    raise _NoModel(idents)
-
-
-class _NoModel(RelayTuneError):
-    def __init__(self, idents: dict[str, Identification | str]) -> None:
-        detail = "; ".join(f"{k}: {v}" for k, v in idents.items())
-        super().__init__(f"no identification method produced a model ({detail}).")
+    detail = "; ".join(f"{k}: {v}" for k, v in idents.items())
+    raise IdentificationError(f"no identification method produced a model ({detail}).")
 
 
 def _baseline(lc: LimitCycle, model: Plant, controller: str) -> Tuning:
@@ -304,11 +311,11 @@ def _baseline(lc: LimitCycle, model: Plant, controller: str) -> Tuning:
     return tune_from_ultimate(ku, pu, "zn", ctrl, model=model)
 
 
-def _measure(rec: Recording, col: _Collector) -> LimitCycle:
+def _measure(rec: Recording, col: _Collector, relay: dict[str, float | None]) -> LimitCycle:
     # noisy cycles scatter: loosen the settling test like identify() does, and say so
     for tol in (0.02, 0.05, 0.1):
         try:
-            lc = measure_limit_cycle(rec, settle_tolerance=tol)
+            lc = measure_limit_cycle(rec, settle_tolerance=tol, **relay)
         except LimitCycleNotFoundError:
             if tol == 0.1:
                 raise
@@ -346,6 +353,8 @@ def analyze_experiment(
     model: str = "fopdt",
     true_plant: Plant | None = None,
     gain: float | None = None,
+    relay_height: float | None = None,
+    hysteresis: float | None = None,
     methods: Sequence[str] = ANALYSIS_METHODS,
     rules: Sequence[str] | None = None,
     controller: str = "pid",
@@ -367,6 +376,10 @@ def analyze_experiment(
     gain : float, optional
         Known static gain K (from a steady-state test); otherwise each method measures
         it (biased relay, fit) or assumes 1 and says so.
+    relay_height, hysteresis : float, optional
+        Relay height ``h`` (input units) and hysteresis ``eps`` (output units); default
+        measured from ``u`` and the switching levels. A record without ``u`` needs
+        `relay_height`.
     methods : sequence of str
         Identification methods, among :data:`relaytune.identification.METHODS` and
         'ml'; default all of :data:`ANALYSIS_METHODS`. A method that fails (or 'ml'
@@ -422,6 +435,10 @@ def analyze_experiment(
             f"`true_plant` must be a relaytune Plant (e.g. parse_plant_spec('fopdt:K=1,T1=5,D=1')); "
             f"got {type(true_plant).__name__}."
         )
+    relay: dict[str, float | None] = {
+        "relay_height": None if relay_height is None else check_positive("relay_height", relay_height),
+        "hysteresis": None if hysteresis is None else check_nonnegative("hysteresis", hysteresis),
+    }
     methods_ = _methods(methods)
     rules_ = _rules(rules)
 
@@ -431,7 +448,7 @@ def analyze_experiment(
 
     col = _Collector()
     step("limit cycle")
-    lc = col.run("limit cycle", lambda: _measure(rec, col))
+    lc = col.run("limit cycle", lambda: _measure(rec, col, relay))
     for w in lc.warnings:
         col.add("limit cycle", w)
 
@@ -441,14 +458,15 @@ def analyze_experiment(
         stage = f"identification {method}"
         try:
             if method == "ml":
-                res = col.run(stage, lambda: _identify_ml(rec, structure, gain))
+                res = col.run(stage, lambda: _identify_ml(rec, structure, gain, relay))
             else:
-                res = col.run(stage, lambda m=method: identify(rec, model=structure, method=m, gain=gain))
+                res = col.run(stage, lambda m=method: identify(rec, model=structure, method=m, gain=gain,
+                                                           **relay))
         except _Unavailable as exc:
             idents[method] = str(exc)
             col.add(stage, str(exc))
             continue
-        except (RelayTuneError, ImportError) as exc:
+        except _METHOD_ERRORS as exc:
             idents[method] = _error(exc)
             col.add(stage, f"failed: {_error(exc)}")
             continue
