@@ -33,7 +33,14 @@ from relaytune.ml.reference import reference_targets
 from relaytune.plants import FOPDT, SOPDT, HigherOrderPDT, LagCascade, Plant, ReferenceCircuit
 from relaytune.relay import Relay, simulate_relay_experiment
 
-__all__ = ["FAMILIES", "TARGET_NAMES", "generate_dataset", "read_measured_table", "sample_plant"]
+__all__ = [
+    "FAMILIES",
+    "TARGET_NAMES",
+    "generate_dataset",
+    "generate_spice_dataset",
+    "read_measured_table",
+    "sample_plant",
+]
 
 #: plant families a dataset can draw from
 FAMILIES = ("fopdt", "sopdt", "lags", "circuit", "zeros")
@@ -50,15 +57,12 @@ CHUNK_PLANTS = 100
 
 @dataclass(frozen=True, slots=True)
 class _Task:
+    """One plant and the raw random draws of its experiments (turned into settings in the worker)."""
+
     plant_id: int
     family: str
     plant: Plant
-    w180: float
-    relays: tuple[Relay, ...]
-    dts: tuple[float, ...]
-    durations: tuple[float, ...]
-    noise: tuple[float, ...]
-    seeds: tuple[int, ...]
+    draws: np.ndarray  # (experiments, 10) uniforms and a seed, see _settings
 
 
 def _log_uniform(rng: np.random.Generator, lo: float, hi: float) -> float:
@@ -95,7 +99,7 @@ def sample_plant(family: str, rng: np.random.Generator) -> Plant:
             time_constant2=t2,
         )
     if family == "lags":
-        n = int(rng.integers(2, 9))
+        n = int(rng.integers(3, 9))  # >= 3 lags: a phase crossover even without dead time
         taus = tuple(sorted((tau * _log_uniform(rng, 0.01, 1.0) for _ in range(n)), reverse=True))
         d = 0.0 if rng.random() < 0.3 else tau * _log_uniform(rng, 0.01, 2.0)
         return LagCascade(gain=k, time_constants=taus, dead_time=d)
@@ -118,45 +122,30 @@ def sample_plant(family: str, rng: np.random.Generator) -> Plant:
 def _draw_tasks(
     n_plants: int, families: Sequence[str], rng: np.random.Generator, per_plant: int
 ) -> list[_Task]:
+    # only random draws here: the ultimate point each setting depends on is computed in the workers
     tasks = []
-    pid = 0
-    while len(tasks) < n_plants:
+    for pid in range(n_plants):
         family = families[int(rng.integers(len(families)))]
         plant = sample_plant(family, rng)
-        try:
-            ku, pu = plant.ultimate_point()
-        except RelayTuneError:
-            continue
-        relays, dts, durs, noise, seeds = [], [], [], [], []
-        for _ in range(per_plant):
-            h = float(rng.uniform(6.0, 12.0))
-            a_est = 4.0 * h / (math.pi * ku)  # DF amplitude of the ideal relay
-            eps = float(rng.uniform(0.0, 0.3) * a_est) if rng.random() < 0.4 else 0.0
-            bias = float(rng.uniform(-0.15, 0.15) * h) if rng.random() < 0.3 else 0.0
-            switching = "sample" if rng.random() < 0.25 else "exact"
-            relays.append(Relay(amplitude=h, hysteresis=eps, bias=bias, switching=switching))
-            stretch = (
-                1.0 + 3.0 * eps / a_est + 2.0 * abs(bias) / h
-            )  # hysteresis and bias slow the cycle
-            dts.append(pu / float(rng.uniform(*SAMPLES_PER_PERIOD)))
-            durs.append(PERIODS * pu * stretch)
-            noise.append(float(rng.uniform(0.0, 0.03) * a_est) if rng.random() < 0.5 else 0.0)
-            seeds.append(int(rng.integers(2**31 - 1)))
-        tasks.append(
-            _Task(
-                pid,
-                family,
-                plant,
-                2 * math.pi / pu,
-                tuple(relays),
-                tuple(dts),
-                tuple(durs),
-                tuple(noise),
-                tuple(seeds),
-            )
-        )
-        pid += 1
+        draws = rng.random((per_plant, 10))
+        draws[:, 9] = rng.integers(2**31 - 1, size=per_plant)
+        tasks.append(_Task(pid, family, plant, draws))
     return tasks
+
+
+def _settings(draws: np.ndarray, ku: float, pu: float) -> tuple[Relay, float, float, float, int]:
+    """Relay, dt, duration, noise and seed of one experiment from its draws and the plant's ultimate point."""
+    h = 6.0 + 6.0 * draws[0]
+    a_est = 4.0 * h / (math.pi * ku)  # DF amplitude of the ideal relay
+    eps = 0.3 * draws[2] * a_est if draws[1] < 0.4 else 0.0
+    bias = (-0.15 + 0.3 * draws[4]) * h if draws[3] < 0.3 else 0.0
+    switching = "sample" if draws[5] < 0.25 else "exact"
+    relay = Relay(amplitude=h, hysteresis=eps, bias=bias, switching=switching)
+    stretch = 1.0 + 3.0 * eps / a_est + 2.0 * abs(bias) / h  # hysteresis and bias slow the cycle
+    lo, hi = SAMPLES_PER_PERIOD
+    dt = pu / (lo + (hi - lo) * draws[6])
+    noise = 0.03 * draws[8] * a_est if draws[7] < 0.5 else 0.0
+    return relay, float(dt), float(PERIODS * pu * stretch), float(noise), int(draws[9])
 
 
 def _run_tasks(tasks: Sequence[_Task]) -> list[dict[str, Any]]:
@@ -172,18 +161,15 @@ def _run_tasks_serial(tasks: Sequence[_Task]) -> list[dict[str, Any]]:
     rows = []
     for task in tasks:
         try:
-            targets = reference_targets(task.plant, w180=task.w180)
+            ku, pu = task.plant.ultimate_point()
+            targets = reference_targets(task.plant, w180=2.0 * math.pi / pu)
         except RelayTuneError:
             continue
-        for j, relay in enumerate(task.relays):
+        for draws in task.draws:
+            relay, dt, duration, noise, seed = _settings(draws, ku, pu)
             try:
                 exp = simulate_relay_experiment(
-                    task.plant,
-                    relay,
-                    dt=task.dts[j],
-                    duration=task.durations[j],
-                    noise_std=task.noise[j],
-                    rng=task.seeds[j],
+                    task.plant, relay, dt=dt, duration=duration, noise_std=noise, rng=seed
                 )
                 cycle = summarize_experiment(exp)
                 feats = extract_features(cycle, relay, gain=targets["K"])
@@ -197,10 +183,10 @@ def _run_tasks_serial(tasks: Sequence[_Task]) -> list[dict[str, Any]]:
                 "relay_hysteresis": relay.hysteresis,
                 "relay_bias": relay.bias,
                 "switching": relay.switching,
-                "dt": task.dts[j],
-                "duration": task.durations[j],
-                "noise_std": task.noise[j],
-                "seed": task.seeds[j],
+                "dt": dt,
+                "duration": duration,
+                "noise_std": noise,
+                "seed": seed,
                 "cycles": cycle.cycles_used,
             }
             row.update(feats)
@@ -272,11 +258,7 @@ def generate_dataset(
     extra = n_plants * per - n
     if extra:
         last = tasks[-1]
-        k = per - extra
-        tasks[-1] = _Task(
-            last.plant_id, last.family, last.plant, last.w180, last.relays[:k], last.dts[:k],
-            last.durations[:k], last.noise[:k], last.seeds[:k],
-        )  # fmt: skip
+        tasks[-1] = _Task(last.plant_id, last.family, last.plant, last.draws[: per - extra])
     chunks = _chunks(
         tasks, CHUNK_PLANTS if n_plants > 4 * CHUNK_PLANTS else max(1, n_plants // 8 or 1)
     )
@@ -388,3 +370,46 @@ def read_measured_table(path: Any, *, structure: str = "fopdt") -> pd.DataFrame:
             f"{structure}_D": table["D"].to_numpy(dtype=float),
         }
     )
+
+
+def generate_spice_dataset(
+    n: int,
+    *,
+    rng: None | int | np.random.Generator | np.random.SeedSequence = None,
+    n_jobs: int | None = None,
+    progress: bool = True,
+) -> pd.DataFrame:
+    """`n` runs of the reference rig in ngspice, as training rows with reference-model labels.
+
+    The rigs are drawn by :func:`relaytune.hardware.sweep_circuits` (Section
+    5.1.1: supply 6-12 V, R and C varied), simulated with
+    :func:`relaytune.hardware.run_spice_batch`, measured with
+    :func:`relaytune.signals.limit_cycle.measure_limit_cycle` and labelled with
+    :func:`~relaytune.ml.reference.reference_targets` of the circuit's transfer
+    function. Needs ngspice; about a second per run.
+    """
+    from relaytune.hardware import run_spice_batch, sweep_circuits
+    from relaytune.signals.limit_cycle import measure_limit_cycle
+
+    n = check_int("n", n, minimum=1)
+    gen = as_rng(rng)
+    params = sweep_circuits(n, rng=gen)
+    recs = run_spice_batch(params, n_jobs=n_jobs, progress=progress, rng=gen, on_error="skip")
+    from relaytune.plants import parse_plant_spec
+
+    rows = []
+    for i, rec in enumerate(recs):  # failed runs are left out, so the plant comes from the metadata
+        try:
+            plant = parse_plant_spec(str(rec.metadata["plant"]))
+            targets = reference_targets(plant)
+            cycle = measure_limit_cycle(rec)
+            feats = extract_features(cycle, None, gain=targets["K"])
+        except (RelayTuneError, KeyError):
+            continue
+        row: dict[str, Any] = {"plant_id": i, "family": "spice", "plant": plant.spec}
+        row.update(feats)
+        row.update(targets)
+        rows.append(row)
+    df = pd.DataFrame(rows)
+    df.attrs["dropped"] = n - len(df)
+    return df
