@@ -72,7 +72,7 @@ def test_cli_prints_thesis_numbers_beside_ours(capsys):
     for n, (_a, _t, _h, _s, t1, d, g2t1, g2d) in PRINTED.items():
         assert f"Example {n}:" in out
         for v in (t1, d, g2t1, g2d):
-            assert f"{v:.4f}" in out
+            assert str(v) in out  # with the digits the reference prints
     assert "18.8798" in out
     assert "0.5453" in out
 

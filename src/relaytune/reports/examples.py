@@ -233,12 +233,12 @@ def reproduce_examples(*, with_ml: bool = True) -> tuple[ExampleResult, ...]:
     return tuple(_one(ex, with_ml=with_ml) for ex in EXAMPLES)
 
 
-def _v(x: Any) -> str:
+def _v(x: Any, digits: int = 4) -> str:
     try:
         v = float(x)
     except (TypeError, ValueError):
         return f"{'-':>9}"
-    return f"{v:>9.4f}" if math.isfinite(v) else f"{'-':>9}"
+    return f"{v:>9.{digits}f}" if math.isfinite(v) else f"{'-':>9}"
 
 
 def format_examples(results: tuple[ExampleResult, ...]) -> str:
@@ -262,8 +262,10 @@ def format_examples(results: tuple[ExampleResult, ...]) -> str:
                 ("ours: describing function, consistent (df)", r.df, ""),
                 ("ours: exact limit-cycle relations (exact)", r.exact, ""),
                 (f"thesis G2, eq. {ex.g2_equation} (ML)", ex.g2, "")]
-        for label, vals, note in rows:
-            lines.append(f"  {label:<46} {_v(vals.get('T1'))} {_v(vals.get('D'))}  {note}")
+        for i, (label, vals, note) in enumerate(rows):
+            # the reference's G1 with the digits it prints; everything else to 4 decimals
+            dt1, dd = (ex.digits["T1"], ex.digits["D"]) if i == 0 else (4, 4)
+            lines.append(f"  {label:<46} {_v(vals.get('T1'), dt1)} {_v(vals.get('D'), dd)}  {note}")
         if isinstance(r.ml, dict):
             lines.append(f"  {'ours: ML (identify_ml, simulated G(s))':<46} {_v(r.ml['T1'])} {_v(r.ml['D'])}")
         else:
