@@ -23,11 +23,17 @@ class _Collect(HTMLParser):
         self.images: list[dict[str, str]] = []
         self.urls: list[str] = []
         self.tags: set[str] = set()
+        self.stack: list[str] = []
+        self.mismatched: list[str] = []
         self._in_h2 = False
+
+    VOID = frozenset({"meta", "img", "br", "hr", "link", "input"})
 
     def handle_starttag(self, tag, attrs):
         a = dict(attrs)
         self.tags.add(tag)
+        if tag not in self.VOID:
+            self.stack.append(tag)
         if tag == "section":
             self.sections.append(a.get("id", ""))
         if tag == "h2":
@@ -40,6 +46,10 @@ class _Collect(HTMLParser):
                 self.urls.append(a[key] or "")
 
     def handle_endtag(self, tag):
+        if not self.stack or self.stack[-1] != tag:
+            self.mismatched.append(tag)
+        else:
+            self.stack.pop()
         if tag == "h2":
             self._in_h2 = False
 
@@ -57,6 +67,8 @@ def _parse(text):
 
 def test_report_has_every_section_in_order(demo):
     page = _parse(demo[0].report.read_text(encoding="utf-8"))
+    assert page.mismatched == []  # every element closed, properly nested
+    assert page.stack == []
     assert page.sections == list(SECTIONS)
     assert page.headings == list(SECTIONS.values())
 
