@@ -342,7 +342,7 @@ def _tune_all(model: Plant, rules: tuple[str, ...], controller: str, ms_target: 
         try:
             out[rule] = col.run(f"tuning {rule}", lambda r=rule: tune_pid(
                 model, r, controller=controller, ms_target=ms_target))
-        except RelayTuneError as exc:
+        except _METHOD_ERRORS as exc:
             out[rule] = _error(exc)
     return out
 
@@ -404,7 +404,7 @@ def analyze_experiment(
         For a bad option.
     LimitCycleNotFoundError
         If the data hold no settled relay oscillation.
-    RelayTuneError
+    IdentificationError
         If no identification method produced a model.
 
     Examples
@@ -481,7 +481,7 @@ def analyze_experiment(
     step(f"tuning {BASELINE}")
     try:
         tunings[BASELINE] = col.run(f"tuning {BASELINE}", lambda: _baseline(lc, chosen.model, controller))
-    except RelayTuneError as exc:
+    except _METHOD_ERRORS as exc:
         tunings[BASELINE] = _error(exc)
     rec_rule = "auto" if isinstance(tunings.get("auto"), Tuning) else next(
         (k for k, v in tunings.items() if isinstance(v, Tuning)), "auto")
@@ -502,7 +502,7 @@ def analyze_experiment(
             step(f"true plant {rule}")
             try:
                 true[rule] = col.run(f"true plant {rule}", lambda t=tu: _evaluate_true(true_plant, t))
-            except RelayTuneError as exc:
+            except _METHOD_ERRORS as exc:
                 true[rule] = _error(exc)
     step("done")
     return Analysis(

@@ -315,9 +315,16 @@ def _summary(a: Analysis) -> str:
     return (f"<p>Relay experiment <b>{_e(a.source)}</b>: limit cycle of period {_fmt(lc.period)} s and "
             f"amplitude {_fmt(lc.amplitude)} ({lc.cycles_used} cycles). Model "
             f"({_e(a.structure.upper())}, method {_e(a.recommended_method)}): "
-            f"<code>{_e(a.model.spec)}</code>. Recommended controller: rule "
-            f"{_e(a.tuning.rule)}, kp = {_fmt(a.tuning.kp)}, ki = {_fmt(a.tuning.ki)}, "
-            f"kd = {_fmt(a.tuning.kd)}. {len(a.warnings)} warning(s).</p>")
+            f"<code>{_e(a.model.spec)}</code>. " + _recommended_gains(a)
+            + f" {len(a.warnings)} warning(s).</p>")
+
+
+def _recommended_gains(a: Analysis) -> str:
+    tu = a.tunings.get(a.recommended_rule)
+    if not isinstance(tu, Tuning):
+        return "No tuning rule produced a controller."
+    return (f"Recommended controller: rule {_e(tu.rule)}, kp = {_fmt(tu.kp)}, ki = {_fmt(tu.ki)}, "
+            f"kd = {_fmt(tu.kd)}.")
 
 
 def render_report(analysis: Analysis, *, figures: Sequence[str] | None = None,
