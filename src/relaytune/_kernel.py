@@ -162,25 +162,54 @@ def queue_capacity(m):  # pragma: no cover - numba
 
 
 @njit(cache=True)
-def phi_band(Phi):  # pragma: no cover - numba
-    """Column range of the non-zeros of each row of `Phi`.
+def zoh_matrices(A, B, norm_a, dt, f, Phi, G1, G2):  # pragma: no cover - numba
+    """Exact ZOH matrices with the fractional dead-time split (see plants._discretize).
 
-    Cascades (the reference circuit, lag chains) give a triangular `Phi`; skipping
-    its exact zeros halves the work of a step and changes no result.
+    ``Phi = e^{A dt}``; with ``f > 0`` ``G2 = Gamma((1-f) dt)`` and
+    ``G1 = e^{A (1-f) dt} Gamma(f dt)``, else ``G1 = 0`` and ``G2 = Gamma(dt)``. They are
+    computed with the same propagator as the event steps, so the regular and the
+    event path of the simulator integrate the same dynamics.
+    """
+    n = A.shape[0]
+    work = np.empty((4, n))
+    e = np.zeros(n)
+    col = np.zeros(n)
+    zero = np.zeros(n)
+    for j in range(n):
+        e[:] = 0.0
+        e[j] = 1.0
+        _propagate(A, B, norm_a, e, 0.0, dt, col, work)
+        for i in range(n):
+            Phi[i, j] = col[i]
+    if f == 0.0:
+        G1[:] = 0.0
+        _propagate(A, B, norm_a, zero, 1.0, dt, G2, work)
+    else:
+        _propagate(A, B, norm_a, zero, 1.0, (1.0 - f) * dt, G2, work)
+        _propagate(A, B, norm_a, zero, 1.0, f * dt, col, work)
+        _propagate(A, B, norm_a, col, 0.0, (1.0 - f) * dt, G1, work)
+
+
+@njit(cache=True)
+def zoh_batch(A, B, norm_a, dt, f, Phi, G1, G2):  # pragma: no cover - numba
+    """`zoh_matrices` over a stack of plants (leading axis)."""
+    for j in range(A.shape[0]):
+        zoh_matrices(A[j], B[j], norm_a[j], dt[j], f[j], Phi[j], G1[j], G2[j])
+
+
+@njit(cache=True)
+def lower_triangular(Phi):  # pragma: no cover - numba
+    """Whether `Phi` is lower triangular.
+
+    Cascades (the reference circuit, lag chains) give a lower-triangular `Phi`; the
+    regular step then skips its exact zeros, which halves the work and changes no sum.
     """
     n = Phi.shape[0]
-    lo = np.zeros(n, dtype=np.int64)
-    hi = np.zeros(n, dtype=np.int64)
     for i in range(n):
-        first = n
-        last = -1
-        for l in range(n):
+        for l in range(i + 1, n):
             if Phi[i, l] != 0.0:
-                first = min(first, l)
-                last = l
-        lo[i] = first if last >= 0 else 0
-        hi[i] = last + 1 if last >= 0 else 0
-    return lo, hi
+                return False
+    return True
 
 
 @njit(cache=True)
@@ -400,7 +429,7 @@ def run_loop(  # pragma: no cover - numba
     r_prev = r0
     D = (m + f) * dt
     fdt = f * dt
-    band_lo, band_hi = phi_band(Phi)
+    lower = lower_triangular(Phi)
     prev_high = init_high
     for k in range(n_steps):
         tk = k * dt
@@ -474,7 +503,7 @@ def run_loop(  # pragma: no cover - numba
         if not slow:
             for i in range(n):
                 s = G1[i] * (g_before + level) + G2[i] * (g_a + level)
-                for l in range(band_lo[i], band_hi[i]):
+                for l in range(i + 1 if lower else n):
                     s += Phi[i, l] * x[l]
                 xe[i] = s
             if Dff != 0.0:

@@ -53,9 +53,9 @@ def test_fopdt_ideal_relay_matches_closed_form(K, T1, D, h):
     assert lc.period == pytest.approx(P, rel=1e-5)
     assert lc.half_period_high == pytest.approx(P / 2, rel=1e-4)
     assert lc.half_period_low == pytest.approx(P / 2, rel=1e-4)
-    assert lc.amplitude == pytest.approx(a, rel=2e-4)
-    assert lc.y_max == pytest.approx(a, rel=2e-4)
-    assert lc.y_min == pytest.approx(-a, rel=2e-4)
+    assert lc.amplitude == pytest.approx(a, rel=5e-5)
+    assert lc.y_max == pytest.approx(a, rel=5e-5)
+    assert lc.y_min == pytest.approx(-a, rel=5e-5)
     # FOPDT: the extremum follows the switch by exactly the dead time
     assert lc.time_to_peak == pytest.approx(D, rel=1e-3)
     assert lc.relay_amplitude == pytest.approx(h)
@@ -83,10 +83,15 @@ def test_fopdt_harmonics_equal_plant_frequency_response():
 def test_fopdt_hysteresis_relay_matches_closed_form():
     K, T1, D, h, eps = 1.0, 1.0, 1.0, 1.0, 0.1
     a, P = _fopdt_hyst(K, T1, D, h, eps)
-    lc = measure_limit_cycle(_experiment(FOPDT(K, T1, D), Relay(h, hysteresis=eps)).to_recording())
+    exp = _experiment(FOPDT(K, T1, D), Relay(h, hysteresis=eps))
+    lc = measure_limit_cycle(exp.to_recording())
     assert lc.period == pytest.approx(P, rel=1e-5)
-    assert lc.amplitude == pytest.approx(a, rel=2e-4)
+    assert lc.amplitude == pytest.approx(a, rel=5e-5)
     assert lc.hysteresis == pytest.approx(eps, rel=1e-3)
+    # a reverse-acting loop (u goes high while y rises) is the same cycle
+    rev = measure_limit_cycle(exp.t, exp.y, -exp.u)
+    assert rev.period == pytest.approx(P, rel=1e-5)
+    assert rev.hysteresis == pytest.approx(eps, rel=1e-3)
     # any symmetric relay: a = K h tanh(P / (4 T1))
     assert lc.amplitude == pytest.approx(K * h * math.tanh(lc.period / (4 * T1)), rel=2e-4)
 
@@ -124,6 +129,18 @@ def test_biased_relay_asymmetric_half_periods_and_gain():
     assert lc.y_min == pytest.approx(ymin, rel=5e-4)
     # k = 0 harmonic: K = mean(y) / mean(u) over whole periods (Shen, Wu & Yu 1996)
     assert lc.y_mean / lc.u_mean == pytest.approx(K, rel=1e-3)
+
+
+def test_digital_relay_and_arrays_without_setpoint():
+    # a relay that decides at samples only: the cycle is the exact one to within a sample
+    K, T1, D, h = 1.0, 2.0, 1.0, 1.0
+    a, P = _fopdt_ideal(K, T1, D, h)
+    dt = P / 400
+    exp = _experiment(FOPDT(K, T1, D), Relay(h, switching="sample"), dt=dt)
+    lc = measure_limit_cycle(exp.t, exp.y, exp.u)
+    assert lc.period == pytest.approx(P, abs=2 * dt)
+    assert lc.amplitude == pytest.approx(a, rel=5e-3)
+    assert lc.hysteresis == pytest.approx(0.0, abs=5e-3 * a)
 
 
 def test_arrays_without_u_use_y_only():
@@ -220,6 +237,8 @@ def test_y_only_under_noise():
     sw = exp.switch_times
     assert lc.period == pytest.approx((sw[-1] - sw[-41]) / 20, rel=5e-3)
     assert lc.amplitude == pytest.approx(_true_cycle_amplitude(exp, ref), rel=0.01)
+    # the known hysteresis lets the relay be emulated: its peak follows a dead time later
+    assert lc.time_to_peak == pytest.approx(1.0, rel=0.01)
 
 
 def test_transient_cycles_are_dropped():
@@ -246,6 +265,25 @@ def test_not_settled_raises():
         measure_limit_cycle(t, growing)
 
 
+def test_invariances_scale_offset_time_shift_and_mirror():
+    exp = _experiment(FOPDT(1.0, 2.0, 1.0), Relay.asymmetric(high=1.2, low=-0.8), cycles=15)
+    t, y, u = exp.t, exp.y, exp.u
+    base = measure_limit_cycle(t, y, u)
+    scaled = measure_limit_cycle(t + 100.0, 3.0 * y + 5.0, 2.0 * u - 1.0)
+    assert scaled.period == pytest.approx(base.period, rel=1e-9)
+    assert scaled.amplitude == pytest.approx(3.0 * base.amplitude, rel=1e-6)
+    assert scaled.y_mean == pytest.approx(3.0 * base.y_mean + 5.0, rel=1e-6)
+    assert scaled.relay_amplitude == pytest.approx(2.0 * base.relay_amplitude, rel=1e-9)
+    g_scaled, g_base = scaled.harmonics[0].G, base.harmonics[0].G
+    assert g_scaled == pytest.approx(1.5 * g_base, rel=1e-6)
+    # flipping the signs mirrors the cycle: high and low halves swap (the cycles now start
+    # half a period later, hence not to machine precision)
+    mirror = measure_limit_cycle(t, -y, -u)
+    assert mirror.half_period_high == pytest.approx(base.half_period_low, rel=1e-4)
+    assert mirror.half_period_low == pytest.approx(base.half_period_high, rel=1e-4)
+    assert mirror.y_max == pytest.approx(-base.y_min, rel=1e-4)
+
+
 def test_to_dict_is_json_ready():
     lc = measure_limit_cycle(_experiment(FOPDT(1.0, 1.0, 1.0), Relay(1.0)).to_recording())
     d = json.loads(json.dumps(lc.to_dict(), allow_nan=False))
@@ -269,6 +307,9 @@ def test_constant_signal_raises():
         measure_limit_cycle(t, np.ones_like(t))
     with pytest.raises(LimitCycleNotFoundError, match="`u` is constant"):
         measure_limit_cycle(t, np.sin(t), np.ones_like(t))
+    # the relay switches but the output does not move
+    with pytest.raises(LimitCycleNotFoundError, match="measurable oscillation"):
+        measure_limit_cycle(t, np.ones_like(t), np.sign(np.sin(3 * t)))
 
 
 def test_step_signal_raises():

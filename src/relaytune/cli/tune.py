@@ -38,8 +38,10 @@ def register(sub: Any) -> argparse.ArgumentParser:
     src.add_argument("--from-json", default=None, metavar="IDENT.JSON",
                      help="the JSON written by 'relaytune identify --json' (keys model, K, T1, "
                      "D, T2, limit_cycle{amplitude, period}, relay_height)")
-    p.add_argument("--model", choices=_STRUCTURES, default="fopdt",
-                   help="model structure identified from RUN.CSV; default fopdt")
+    p.add_argument("--model", choices=(*_STRUCTURES, "best"), default="fopdt",
+                   help="model structure identified from RUN.CSV; 'best' identifies FOPDT and "
+                   "SOPDT and keeps the one with the smaller residual (recommended for a PID); "
+                   "default fopdt")
     p.add_argument("--rule", choices=tuple(RULES), default="auto",
                    help="tuning rule; default auto (Ms-constrained IAE optimisation with the "
                    "reason printed). zn/tl/pessen/some-overshoot/no-overshoot use the model's "
@@ -66,7 +68,7 @@ def _number(obj: dict[str, Any], key: str, path: str) -> float | None:
 
 
 def model_from_json(data: dict[str, Any], path: str = "the JSON") -> Plant:
-    """Build the model of an identification JSON (keys model, K, T1, D, T2).
+    """Build the model of an identification JSON (keys model, K, T1, D, T2, or plant spec).
 
     Examples
     --------
@@ -82,6 +84,9 @@ def model_from_json(data: dict[str, Any], path: str = "the JSON") -> Plant:
         kind = kind.get("structure")
     if isinstance(kind, str) and ":" in kind:
         return parse_plant_spec(kind)
+    if isinstance(data.get("plant"), str) and ":" in data["plant"]:
+        # 'relaytune identify --json' also writes the exact model spec (keeps distinct poles)
+        return parse_plant_spec(data["plant"])
     if kind not in _STRUCTURES:
         raise InvalidDataError(
             f"`model` in {path} must be one of {', '.join(_STRUCTURES)}; got {kind!r}."
@@ -118,19 +123,34 @@ def _identify_run(path: str, structure: str) -> tuple[Plant, dict[str, Any]]:
             "installation lacks; identify the model first and pass `--plant SPEC` or "
             "`--from-json IDENT.JSON`."
         ) from None
-    ident = identify(read_experiment(path), model=structure)
-    return ident.model, ident.to_dict()
+    rec = read_experiment(path)
+    if structure != "best":
+        ident = identify(rec, model=structure)
+        return ident.model, ident.to_dict()
+    # the structure that reproduces the cycle better; the benchmark shows why it matters: an
+    # FOPDT of a second-order plant hides the lag derivative action uses, a double-pole SOPDT
+    # of a first-order plant invents a roll-off
+    fits = [identify(rec, model=s) for s in ("fopdt", "sopdt")]
+    ident = min(fits, key=lambda f: f.residual)
+    out = ident.to_dict()
+    out["structure_choice"] = {f.structure: f.residual for f in fits}
+    return ident.model, out
 
 
 def _relay_baseline(data: dict[str, Any], path: str) -> dict[str, Any] | None:
     """ZN PID from the classic Ku = 4h/(pi a) of the limit cycle, if the JSON has it."""
     lc = data.get("limit_cycle")
-    h = data.get("relay_height")
-    if not isinstance(lc, dict) or h is None:
+    if not isinstance(lc, dict):
         return None
+    relay = data.get("relay") if isinstance(data.get("relay"), dict) else {}
+    # the relay amplitude h: top-level relay_height, else relay.amplitude, else the cycle's own
+    hh = _number(data, "relay_height", path)
+    if hh is None:
+        hh = _number(relay, "amplitude", path)
+    if hh is None:
+        hh = _number(lc, "relay_amplitude", path)
     a = _number(lc, "amplitude", path)
     period = _number(lc, "period", path)
-    hh = _number(data, "relay_height", path)
     eps = _number(lc, "hysteresis", path) or 0.0
     if a is None or period is None or hh is None:
         return None
@@ -149,6 +169,7 @@ def run(args: argparse.Namespace) -> int:
             f"got {len(sources)}."
         )
     baseline = None
+    data: dict[str, Any] = {}
     if args.plant is not None:
         model = parse_plant_spec(args.plant)
     elif args.from_json is not None:
@@ -168,6 +189,13 @@ def run(args: argparse.Namespace) -> int:
                       closed_loop_time=args.closed_loop_time)
     out = tuning.to_dict()
     out["relay_zn"] = baseline
+    try:
+        ku, pu = model.ultimate_point()
+        out["ultimate_model"] = {"ku": ku, "pu": pu}
+    except InvalidParameterError:
+        out["ultimate_model"] = None
+    if isinstance(data.get("structure_choice"), dict):
+        out["structure_residuals"] = data["structure_choice"]
     if args.json:
         emit_json(out)
         return 0
@@ -205,6 +233,9 @@ def _print_human(d: dict[str, Any]) -> None:
               f"setpoint step: overshoot = {_fmt(100 * m['overshoot'])} %, rise = "
               f"{_fmt(m['rise_time'])} s, settling = {_fmt(m['settling_time'])} s, peak u = "
               f"{_fmt(m['peak_control'])}")
+    um = d.get("ultimate_model")
+    if um is not None:
+        print(f"ultimate   exact from the model: Ku = {_fmt(um['ku'])}, Pu = {_fmt(um['pu'])} s")
     zn = d.get("relay_zn")
     if zn is not None:
         print(f"baseline   Ziegler-Nichols from 4h/(pi a): Ku = {_fmt(zn['ku'])}, Pu = {_fmt(zn['pu'])} s, "

@@ -56,6 +56,8 @@ class Events:
     raw_times: NDArray[np.float64]
     raw_direction: NDArray[np.int8]
     n_bursts: int
+    levels: tuple[float, float] = (float("nan"), float("nan"))  # (upper, lower) seen in y
+    reverse: bool = False  # u goes low when y falls (a plant with negative gain)
 
 
 def estimate_noise_std(y: NDArray[np.float64]) -> float:
@@ -67,7 +69,7 @@ def estimate_noise_std(y: NDArray[np.float64]) -> float:
     """
     if y.size < 5:
         return 0.0
-    d2 = np.diff(y, 2)
+    d2 = np.diff(y, 2)[:: max(y.size // 100000, 1)]  # a subsample of the differences will do
     mad = float(np.median(np.abs(d2 - np.median(d2))))
     return _MAD_TO_STD * mad / np.sqrt(6.0)
 
@@ -197,16 +199,21 @@ def events_from_u(
         empty_f, empty_i = np.zeros(0), np.zeros(0, dtype=np.int8)
         return Events(empty_f, empty_i, np.zeros(0, dtype=np.intp), empty_f, empty_i, 0)
     y0, y1 = y[k], y[k + 1]
+    # direct action: u goes low while y rises through the upper level; reverse otherwise
+    to_low = direction == -1
+    reverse = bool(to_low.any() and np.median(np.sign(y1[to_low] - y0[to_low])) < 0)
     frac = np.full(k.size, 0.5)
+    seen = {1: float("nan"), -1: float("nan")}
     for d in (1, -1):
         sel = direction == d
         if not sel.any():
             continue
-        rising = d == -1  # u goes low when y rises through the upper level
+        rising = (d == -1) != reverse  # u goes low when y rises through the upper level
         hint = None
         if centre is not None:
             hint = centre + (1.0 if rising else -1.0) * (hysteresis or 0.0)
         level = _crossing_level(y0[sel], y1[sel], rising, hint)
+        seen[d] = level
         dy = y1[sel] - y0[sel]
         with np.errstate(divide="ignore", invalid="ignore"):
             f = (level - y0[sel]) / dy
@@ -233,7 +240,9 @@ def events_from_u(
     after = np.minimum(k[ends][odd] + 1, t.size - 1)
     n_bursts = int(np.count_nonzero(count[odd] > 1))
     times, dirs, after = _alternate(times, dirs, after)
-    return Events(times, dirs.astype(np.int8), after.astype(np.intp), raw_t, direction, n_bursts)
+    lv = (seen[1], seen[-1]) if reverse else (seen[-1], seen[1])
+    return Events(times, dirs.astype(np.int8), after.astype(np.intp), raw_t, direction, n_bursts,
+                  lv, reverse)
 
 
 def _fit_crossing(t: NDArray[np.float64], y: NDArray[np.float64], i0: int, i1: int,
@@ -254,6 +263,7 @@ def _fit_crossing(t: NDArray[np.float64], y: NDArray[np.float64], i0: int, i1: i
 
 def events_from_y(
     t: NDArray[np.float64], y: NDArray[np.float64], centre: float, hysteresis: float, band: float,
+    first_passage: bool = False,
 ) -> Events:
     """Switching events from `y` alone with a Schmitt trigger of half-width ``hysteresis + band``.
 
@@ -262,8 +272,25 @@ def events_from_y(
     of that level by a straight line fitted to the samples between the last
     sample on the far side of the noise band and the detecting sample, so noise
     averages out instead of triggering early.
+
+    With `first_passage` (a known hysteresis well above the noise) the trigger
+    is the relay itself: thresholds exactly at the switching levels, each
+    instant the interpolated first crossing, as an analog comparator on this
+    ``y`` would switch (noise makes it switch early; this reproduces that).
     """
     upper, lower = centre + hysteresis, centre - hysteresis
+    if first_passage:
+        state = schmitt_state(y, lower, upper, bool(y[0] >= centre))
+        k = np.flatnonzero(state[1:] != state[:-1])  # crossing between samples k and k+1
+        direction = np.where(state[k + 1], -1, 1).astype(np.int8)
+        level = np.where(direction < 0, upper, lower)
+        dy = y[k + 1] - y[k]
+        with np.errstate(divide="ignore", invalid="ignore"):
+            f = np.clip(np.where(dy != 0, (level - y[k]) / dy, 0.5), 0.0, 1.0)
+        times = t[k] + f * (t[k + 1] - t[k])
+        after = np.minimum(k + 1, y.size - 1).astype(np.intp)
+        times, direction, after = _alternate(times, direction, after)
+        return Events(times, direction, after, np.zeros(0), np.zeros(0, dtype=np.int8), 0)
     state = schmitt_state(y, lower - band, upper + band, bool(y[0] >= centre))
     k = np.flatnonzero(state[1:] != state[:-1]) + 1  # detecting samples
     n = y.size
@@ -311,7 +338,7 @@ def switching_levels(
     var = ((tc - tm) ** 2).sum(axis=1)
     slope = np.where(var > 0, ((tc - tm) * (ys - ym)).sum(axis=1) / np.where(var > 0, var, 1), 0)
     level = ym[:, 0] - slope * tm[:, 0]
-    d = events.direction[ok]
+    d = events.direction[ok] * (-1 if events.reverse else 1)
     out = []
     for sel in (d == -1, d == 1):
         out.append(float(np.mean(level[sel])) if sel.any() else float("nan"))
