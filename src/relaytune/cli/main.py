@@ -28,6 +28,9 @@ COMMANDS: dict[str, str] = {
     "dataset": "relaytune.cli.dataset",
     "train": "relaytune.cli.train",
     "spice": "relaytune.cli.spice",
+    "report": "relaytune.cli.report",
+    "demo": "relaytune.cli.demo",
+    "examples": "relaytune.cli.examples",
 }
 
 #: exit status for bad input or a failed analysis (argparse uses 2 for usage errors too)
