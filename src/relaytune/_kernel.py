@@ -41,6 +41,58 @@ MAX_SWITCH_PER_STEP = 16
 MAX_STEP_EVENTS = 64
 
 
+@njit(cache=True)
+def _propagate_stiff(A, B, x, u, tau, nsub, out):  # pragma: no cover - numba
+    """``out = e^{A tau} x + Gamma(tau) u`` by scaling and squaring of the augmented matrix.
+
+    Used when ``||A|| tau`` is large: a Taylor series of ``[A B; 0 0] tau / 2^s`` (norm
+    <= 0.5) squared ``s`` times costs O(n^3 log(nsub)) instead of O(n^2 nsub).
+    """
+    n = x.shape[0]
+    N = n + 1
+    sq = int(math.ceil(math.log2(nsub)))
+    h = tau / 2.0**sq
+    M = np.zeros((N, N))
+    for i in range(n):
+        for l in range(n):
+            M[i, l] = A[i, l] * h
+        M[i, n] = B[i] * h
+    E = np.eye(N)
+    term = np.eye(N)
+    tmp = np.empty((N, N))
+    for j in range(1, 30):
+        # term <- term M / j
+        for i in range(N):
+            for l in range(N):
+                acc = 0.0
+                for q in range(N):
+                    acc += term[i, q] * M[q, l]
+                tmp[i, l] = acc / j
+        big = 0.0
+        for i in range(N):
+            for l in range(N):
+                term[i, l] = tmp[i, l]
+                E[i, l] += tmp[i, l]
+                big = max(big, abs(tmp[i, l]))
+        if big < 1e-18:
+            break
+    for _ in range(sq):
+        for i in range(N):
+            for l in range(N):
+                acc = 0.0
+                for q in range(N):
+                    acc += E[i, q] * E[q, l]
+                tmp[i, l] = acc
+        for i in range(N):
+            for l in range(N):
+                E[i, l] = tmp[i, l]
+    for i in range(n):
+        acc = E[i, n] * u
+        for l in range(n):
+            acc += E[i, l] * x[l]
+        out[i] = acc
+
+
 @njit(cache=True, fastmath=False)
 def _propagate(A, B, norm_a, x, u, tau, out, work):  # pragma: no cover - numba
     """``out = e^{A tau} x + Gamma(tau) u`` by sub-stepped Taylor series of [A B; 0 0].
@@ -63,6 +115,10 @@ def _propagate(A, B, norm_a, x, u, tau, out, work):  # pragma: no cover - numba
     nsub = 1
     if norm_a * tau > 0.5:
         nsub = int(math.ceil(norm_a * tau / 0.5))
+    if nsub > 32:
+        # stiff (widely spread time constants): scaling and squaring instead of nsub steps
+        _propagate_stiff(A, B, x, u, tau, nsub, out)
+        return
     h = tau / nsub
     cur = work[0]
     term = work[1]
@@ -298,7 +354,10 @@ def _event_step(  # pragma: no cover - numba
             g_lo = sgn * (y_lo - thr)
             a_t = tau_lo
             b_t = dt
-            if g_lo >= 0.0:
+            # the relay switches when the signal passes the threshold strictly (y > r + eps),
+            # so a signal resting exactly on it (a plant at rest, a flat segment) has not
+            # crossed yet: the bracket [a, b] keeps g(a) <= 0 < g(b) and returns b
+            if g_lo > 0.0:
                 ts = tau_lo
             else:
                 # Illinois regula falsi on the exact state
@@ -328,7 +387,7 @@ def _event_step(  # pragma: no cover - numba
                         if side == -1:
                             fb *= 0.5
                         side = -1
-                    if b_t - a_t <= 1e-13 * dt or fts == 0.0:
+                    if b_t - a_t <= 1e-13 * dt:
                         break
                 ts = b_t
             # switch at t_k + ts

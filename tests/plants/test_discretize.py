@@ -1,4 +1,7 @@
-"""ZOH matrices with the fractional dead-time split against scipy's matrix exponential."""
+"""ZOH matrices with the fractional dead-time split against scipy's matrix exponential.
+
+Stiff plants go through scaling and squaring, which costs a few ulps per squaring: 5e-14.
+"""
 
 from __future__ import annotations
 
@@ -37,9 +40,9 @@ def test_zoh_matrices_match_scipy_expm(plant, dt):
     d = discretize(plant.state_space(), dt)
     phi, g1, g2 = _expm_reference(plant.state_space(), dt, d.f)
     scale = max(np.abs(g2).max(), 1e-300)
-    np.testing.assert_allclose(d.Phi, phi, rtol=0, atol=1e-14 * np.abs(phi).max())
-    np.testing.assert_allclose(d.G1, g1, rtol=0, atol=1e-14 * scale)
-    np.testing.assert_allclose(d.G2, g2, rtol=0, atol=1e-14 * scale)
+    np.testing.assert_allclose(d.Phi, phi, rtol=0, atol=5e-14 * np.abs(phi).max())
+    np.testing.assert_allclose(d.G1, g1, rtol=0, atol=5e-14 * scale)
+    np.testing.assert_allclose(d.G2, g2, rtol=0, atol=5e-14 * scale)
     assert (d.m + d.f) * dt == pytest.approx(plant.dead_time, abs=1e-12)
 
 

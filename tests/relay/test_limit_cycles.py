@@ -105,3 +105,23 @@ def test_sample_switching_is_a_digital_relay():
     _, period, _, _ = measured(exp)
     _, p_ref = fopdt_ideal(1.0, 2.0, 1.0, 1.0)
     assert p_ref < period < p_ref + 2 * 2 * dt
+
+
+@pytest.mark.parametrize("dt", [0.0008, 0.003, 0.01])
+def test_ipdt_switches_exactly_at_the_crossing(dt):
+    # y = K h (t - D) from rest: the relay (y > 0 strictly) switches at D, then every 2 D
+    exp = simulate_relay_experiment(IPDT(0.5, 1.0), Relay(), dt=dt, duration=12.0)
+    np.testing.assert_allclose(exp.switch_times[:5], [1.0, 3.0, 5.0, 7.0, 9.0], atol=1e-9)
+
+
+def test_stiff_transfer_function_matches_the_exact_forward_model():
+    # eight widely spread poles in companion form: the propagator must not need ||A|| dt sub-steps
+    from relaytune.identification import predict_limit_cycle
+    from relaytune.plants import parse_plant_spec
+
+    plant = parse_plant_spec("tf:num=1,den=1e-08;1.2e-06;5.8e-05;0.00147;0.0213;0.179;0.83;1.8;1")
+    exp = simulate_relay_experiment(plant, Relay(amplitude=10.0), duration=20.0)
+    _, period, _, _ = measured(exp)
+    ref = predict_limit_cycle(plant, Relay(amplitude=10.0),
+                              period_guess=2 * np.pi / plant.phase_crossover())
+    assert period == pytest.approx(ref.period, rel=1e-5)
