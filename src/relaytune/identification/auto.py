@@ -57,5 +57,5 @@ def choose_method(
         return "harmonic", ("auto chose 'harmonic' with K fitted from the 3rd harmonic: K is unknown "
                             "and the record does not start at rest (K is poorly determined for "
                             "lag-dominant plants; see the uncertainty). Method: " + _REASONS["harmonic"])
-    return "exact", ("auto chose 'exact': only the limit cycle's amplitude and period are available. "
-                     "Method: " + _REASONS["exact"])
+    return "exact", ("auto chose 'exact': no plant input u was recorded, so only the limit cycle's "
+                     "amplitude and period (and relay settings) are available. Method: " + _REASONS["exact"])
