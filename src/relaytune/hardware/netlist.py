@@ -33,7 +33,7 @@ import numpy as np
 from relaytune._validation import as_float, check_nonnegative, check_positive
 from relaytune.exceptions import InvalidParameterError
 from relaytune.io import atomic_write_text
-from relaytune.plants import Plant, ReferenceCircuit, TransferFunctionPlant
+from relaytune.plants import LagCascade, Plant, ReferenceCircuit
 
 __all__ = [
     "COMPARATOR_PRESETS",
@@ -209,16 +209,22 @@ class CircuitParameters:
         """The circuit's transfer function as a relaytune plant.
 
         With buffered process stages this is eq. 4.3, a
-        :class:`~relaytune.plants.ReferenceCircuit`; with an unbuffered ladder a
-        :class:`~relaytune.plants.TransferFunctionPlant` ``1/(A(s) prod(tau_i s+1))``
-        where ``A(s)`` is the ladder's chain-matrix entry.
+        :class:`~relaytune.plants.ReferenceCircuit`. An unbuffered ladder has
+        ``1/(A(s) prod_{6..8}(tau_i s+1))`` with ``A(s)`` the ladder's
+        chain-matrix entry; an RC ladder's poles are real and negative, so this
+        is returned as a :class:`~relaytune.plants.LagCascade` of the ladder's
+        own time constants (``-1/roots of A``) and the three delay lags.
         """
         if self.process_buffers:
             return ReferenceCircuit(resistances=self.resistances, capacitances=self.capacitances)
-        den = ladder_denominator(self.resistances[:N_PROCESS], self.capacitances[:N_PROCESS])
-        for tau in self.time_constants[N_PROCESS:]:
-            den = np.convolve(den, [tau, 1.0])
-        return TransferFunctionPlant(num=[1.0], den=(den / den[-1]).tolist())
+        roots = np.roots(ladder_denominator(self.resistances[:N_PROCESS],
+                                            self.capacitances[:N_PROCESS]))
+        if np.any(np.abs(roots.imag) > 1e-9 * np.abs(roots)) or np.any(roots.real >= 0):
+            raise InvalidParameterError(  # pragma: no cover - impossible for positive R, C
+                f"the RC ladder's poles must be real and negative; got {roots!r}."
+            )
+        taus = sorted((-1.0 / roots.real).tolist(), reverse=True)
+        return LagCascade(gain=1.0, time_constants=[*taus, *self.time_constants[N_PROCESS:]])
 
     @property
     def ideal(self) -> bool:
