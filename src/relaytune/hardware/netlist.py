@@ -400,11 +400,12 @@ def _buffer_lines(i: int, node: str, out: str, p: CircuitParameters) -> list[str
     return lines
 
 
-def write_netlist(params: CircuitParameters, path: str | os.PathLike[str], **kwargs: Any) -> Path:
+def write_netlist(params: CircuitParameters, path: str | os.PathLike[str], *,
+                  duration: float = 60.0, max_step: float = 1e-3, step: float = 1e-3,
+                  output: str = "spice.dat") -> Path:
     """Write :func:`netlist_text` to `path` atomically and return the path.
 
-    Keyword arguments go to :func:`netlist_text` (``duration``, ``max_step``,
-    ``step``, ``output``).
+    The keyword arguments are those of :func:`netlist_text`.
 
     Examples
     --------
@@ -414,7 +415,8 @@ def write_netlist(params: CircuitParameters, path: str | os.PathLike[str], **kwa
     >>> path.read_text().splitlines()[-1]
     '.end'
     """
-    return atomic_write_text(path, netlist_text(params, **kwargs))
+    text = netlist_text(params, duration=duration, max_step=max_step, step=step, output=output)
+    return atomic_write_text(path, text)
 
 
 def stage_values_from_text(name: str, text: str) -> tuple[float, ...]:
