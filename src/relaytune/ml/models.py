@@ -407,10 +407,8 @@ class RelayModelRegressor(RegressorMixin, BaseEstimator):
                     OutOfDomainWarning,
                     stacklevel=2,
                 )
-        from threadpoolctl import threadpool_limits
-
-        with threadpool_limits(limits=max(int(self.n_jobs), 1)):
-            pred = np.asarray(self.estimator_.predict(Xm), dtype=np.float64).reshape(len(Xm), -1)
+        # no threadpool_limits here: entering it costs milliseconds, more than one prediction
+        pred = np.asarray(self.estimator_.predict(Xm), dtype=np.float64).reshape(len(Xm), -1)
         if self.residual:
             return self._base_values(X, self.base_) * np.exp(pred)
         return np.exp(pred)
