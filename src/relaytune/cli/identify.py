@@ -79,7 +79,8 @@ def _identify_ml(args: argparse.Namespace, data: Any) -> Any:
             "`--method ml` needs relaytune.ml.identify_ml, which is not available in this "
             "installation; use another --method (e.g. auto)."
         ) from None
-    return identify_ml(data, model=args.model, model_dir=args.ml_model)
+    return identify_ml(data, model=args.model, model_dir=args.ml_model, gain=args.gain,
+                       relay_height=args.relay_height, hysteresis=args.hysteresis)
 
 
 def run(args: argparse.Namespace) -> int:
