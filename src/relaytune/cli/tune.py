@@ -38,10 +38,11 @@ def register(sub: Any) -> argparse.ArgumentParser:
     src.add_argument("--from-json", default=None, metavar="IDENT.JSON",
                      help="the JSON written by 'relaytune identify --json' (keys model, K, T1, "
                      "D, T2, limit_cycle{amplitude, period}, relay_height)")
-    p.add_argument("--model", choices=(*_STRUCTURES, "best"), default="fopdt",
-                   help="model structure identified from RUN.CSV; 'best' identifies FOPDT and "
-                   "SOPDT and keeps the one with the smaller residual (recommended for a PID); "
-                   "default fopdt")
+    p.add_argument("--model", choices=(*_STRUCTURES, "best"), default="best",
+                   help="model structure identified from RUN.CSV; 'best' (default) identifies "
+                   "FOPDT and SOPDT and keeps the one with the smaller residual, which is what "
+                   "keeps the recommended PID within 1.3x of the best IAE (docs/benchmarks.md, "
+                   "autotune); use ipdt/ifopdt/ufopdt for integrating or unstable processes")
     p.add_argument("--rule", choices=tuple(RULES), default="auto",
                    help="tuning rule; default auto (Ms-constrained IAE optimisation with the "
                    "reason printed). zn/tl/pessen/some-overshoot/no-overshoot use the model's "
