@@ -78,10 +78,8 @@ def test_symmetric_relay_without_gain_fits_the_whole_record():
     res = identify(experiment(plant).to_recording(), model="fopdt")
     assert res.method == "fit"
     assert res.gain_source == "fit"
-    # K rests on the transient from rest, whose first switch the samples place only within
-    # half a sample (dt = P/487): 0.5 %, not the 0.3 % of the closed forms
-    assert res.parameters["K"] == pytest.approx(1.8, rel=0.005)
-    assert res.parameters["T1"] == pytest.approx(3.0, rel=0.005)
+    assert res.parameters["K"] == pytest.approx(1.8, rel=0.003)
+    assert res.parameters["T1"] == pytest.approx(3.0, rel=0.003)
 
 
 def test_distinct_pole_sopdt_by_the_harmonic_fit():

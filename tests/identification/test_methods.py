@@ -192,8 +192,5 @@ def test_relay_switches_tolerate_a_slightly_noisy_logged_relay_output(rng):
     u = exp.u + rng.normal(0, 0.002, exp.u.size)
     times, levels, _ = relay_switches(exp.t, exp.y, u)
     n = min(times.size, exp.switch_times.size)
-    # the first switch leaves the rest state (y exactly on the threshold until the dead time
-    # ends): the samples only place it within its interval; the later ones by interpolation
-    assert abs(times[0] - exp.switch_times[0]) <= 0.5 * 0.0173
-    assert np.max(np.abs(times[1:n] - exp.switch_times[1:n])) < 0.05 * 0.0173
+    assert np.max(np.abs(times[:n] - exp.switch_times[:n])) < 0.05 * 0.0173
     assert np.allclose(np.unique(levels), [-1.0, 1.0], atol=1e-3)

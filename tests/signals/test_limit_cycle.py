@@ -271,9 +271,7 @@ def test_invariances_scale_offset_time_shift_and_mirror():
     base = measure_limit_cycle(t, y, u)
     scaled = measure_limit_cycle(t + 100.0, 3.0 * y + 5.0, 2.0 * u - 1.0)
     assert scaled.period == pytest.approx(base.period, rel=1e-9)
-    # (the offset moves the rest level off the exact threshold by rounding, which shifts the
-    # first, transient switch by a fraction of a sample; the cycles agree to 1e-5)
-    assert scaled.amplitude == pytest.approx(3.0 * base.amplitude, rel=1e-5)
+    assert scaled.amplitude == pytest.approx(3.0 * base.amplitude, rel=1e-6)
     assert scaled.y_mean == pytest.approx(3.0 * base.y_mean + 5.0, rel=1e-6)
     assert scaled.relay_amplitude == pytest.approx(2.0 * base.relay_amplitude, rel=1e-9)
     g_scaled, g_base = scaled.harmonics[0].G, base.harmonics[0].G

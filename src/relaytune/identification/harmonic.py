@@ -112,12 +112,7 @@ def relay_switches(
         # going low: y rose through r + eps; going high: y fell through r - eps
         thr = r[i] + (hysteresis if levels[n] == lo else -hysteresis)
         y0, y1 = y[i] - thr, y[i + 1] - thr
-        if y0 == 0.0 and i > 0 and y[i - 1] == y[i]:
-            # a signal resting exactly on the threshold (a simulated plant at rest) leaves it
-            # somewhere inside the interval; linear interpolation would say at its start
-            frac = 0.5
-        else:
-            frac = y0 / (y0 - y1) if y0 != y1 else 0.5
+        frac = y0 / (y0 - y1) if y0 != y1 else 0.5
         frac = min(max(frac, 0.0), 1.0) if np.isfinite(frac) else 0.5
         times[n] = t[i] + frac * (t[i + 1] - t[i])
     return times, levels, float(u[0])
