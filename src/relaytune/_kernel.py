@@ -354,10 +354,11 @@ def _event_step(  # pragma: no cover - numba
             g_lo = sgn * (y_lo - thr)
             a_t = tau_lo
             b_t = dt
-            # the relay switches when the signal passes the threshold strictly (y > r + eps),
-            # so a signal resting exactly on it (a plant at rest, a flat segment) has not
-            # crossed yet: the bracket [a, b] keeps g(a) <= 0 < g(b) and returns b
-            if g_lo > 0.0:
+            # a signal already on (or past) the threshold at the bracket start switches there;
+            # this places the first switch of a plant resting exactly on the threshold at the
+            # start of the interval in which it leaves it, as sampled data (linear
+            # interpolation of the crossing) would locate it
+            if g_lo >= 0.0:
                 ts = tau_lo
             else:
                 # Illinois regula falsi on the exact state
