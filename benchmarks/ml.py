@@ -1,11 +1,14 @@
 """Benchmark of the ML layer: dataset generation, training of the six families, prediction, accuracy.
 
     PYTHONPATH=src python benchmarks/ml.py --n 100000 [--data cached.parquet] [--stage all|dataset|train]
+                                           [--fit-rows 2000]
 
 Baselines in the same run: the dataset rate is compared with simulating the
 same experiments one by one through ``measure_limit_cycle`` (the general
-measurement, on a sample), prediction time with the closed-form ``identify``
-(method 'harmonic'), accuracy with the closed forms df / exact / harmonic.
+measurement, on a sample), prediction time with the closed form
+``identify_from_values(method='df')``, accuracy with the closed forms df / exact /
+harmonic on every held-out row and, on ``--fit-rows`` of them, also with the
+waveform ``fit`` (which needs the signals, so those rows are re-simulated).
 Prints Markdown for the ``## ml`` section of docs/benchmarks.md.
 """
 
@@ -16,6 +19,7 @@ import os
 import time
 from pathlib import Path
 
+import numpy as np
 import pandas as pd
 
 
@@ -55,7 +59,7 @@ def bench_dataset(n: int, jobs: int | None, path: Path | None) -> pd.DataFrame:
     return df
 
 
-def bench_train(df: pd.DataFrame, cv: int) -> None:
+def bench_train(df: pd.DataFrame, cv: int, fit_rows: int) -> None:
     from relaytune.ml.evaluate import compare_methods, make_leaderboard, split_by_plant
     from relaytune.ml.models import MODEL_NAMES, RelayModelRegressor
 
@@ -83,32 +87,45 @@ def bench_train(df: pd.DataFrame, cv: int) -> None:
         print(f"| {key} | {times[key]:.1f} | {b.R2['T1']:.4f} | {b.R2['D']:.4f} | {b.MSE['T1']:.4g} | "
               f"{b.MSE['D']:.4g} | {b.rms_log_error['T1']:.4f} | {b.rms_log_error['D']:.4f} |")  # fmt: skip
     # prediction time for one experiment (features -> parameters), against the closed form
-    one = test.iloc[[0]]
-    best = min(models, key=lambda k: board[board.model == k].rms_log_error.mean())
-    est = models[best]
-    est.predict(one, check_domain=False)
-    reps = 50
-    t0 = time.perf_counter()
-    for _ in range(reps):
-        est.predict(one)
-    per = (time.perf_counter() - t0) / reps
     from relaytune.identification import identify_from_values
 
-    t0 = time.perf_counter()
-    for _ in range(reps):
-        identify_from_values(
-            float(one.A_p.iloc[0]), float(one["T"].iloc[0]), float(one.h.iloc[0]), method="df"
-        )
-    per_cf = (time.perf_counter() - t0) / reps
-    print(f"\nPrediction for one experiment with the best model ({best}): {1e3 * per:.2f} ms "
-          f"(closed-form df from values: {1e3 * per_cf:.3f} ms, ratio {per / per_cf:.0f}x).\n")  # fmt: skip
-    table = compare_methods(
-        test, {k: models[k] for k in (best, "rf", "xgb-residual") if k in models}
-    )
-    print("### Median relative error (%) per reference T1/D bin, held-out plants\n")
+    one = test.iloc[[0]]
+    best = min(models, key=lambda k: board[board.model == k].rms_log_error.mean())
+    reps = 50
+
+    def per_call(fn) -> float:
+        fn()
+        runs = []
+        for _ in range(5):
+            t0 = time.perf_counter()
+            for _ in range(reps):
+                fn()
+            runs.append((time.perf_counter() - t0) / reps)
+        return float(np.median(runs))
+
+    per_cf = per_call(lambda: identify_from_values(
+        float(one.A_p.iloc[0]), float(one["T"].iloc[0]), float(one.h.iloc[0]), method="df"))
+    print("\n### Prediction time for one experiment (features -> T1, D; median of 5 x 50 calls)\n")
+    print(f"Baseline in the same run: closed-form `identify_from_values(method='df')` {1e3 * per_cf:.2f} ms.\n")
+    print("| model | ms per prediction | ratio to df | target < 10 ms |")
+    print("|---|---|---|---|")
+    for key in models:
+        per = per_call(lambda key=key: models[key].predict(one))
+        tag = " (best)" if key == best else ""
+        print(f"| {key}{tag} | {1e3 * per:.2f} | {per / per_cf:.1f}x | {'met' if per < 0.01 else 'NOT met'} |")
     from relaytune.ml.evaluate import format_markdown
 
+    shown = {k: models[k] for k in dict.fromkeys((best, "rf", "xgb-residual")) if k in models}
+    table = compare_methods(test, shown)
+    print("\n### Median relative error (%) per reference T1/D bin, held-out plants\n")
     print(format_markdown(table.T, digits=3))
+    if fit_rows:
+        t0 = time.perf_counter()
+        table = compare_methods(test, shown, fit_rows=fit_rows, rng=0, n_jobs=2)
+        took = time.perf_counter() - t0
+        print(f"\n### The same, with `fit`: {fit_rows} held-out rows drawn at random (seed 0), every method on "
+              f"those rows ({took:.0f} s, the `fit` re-simulations on 2 processes)\n")  # fmt: skip
+        print(format_markdown(table.T, digits=3))
 
 
 def main() -> int:
@@ -123,6 +140,8 @@ def main() -> int:
         help="parquet cache: written by 'dataset', read by 'train'",
     )
     p.add_argument("--stage", choices=("all", "dataset", "train"), default="all")
+    p.add_argument("--fit-rows", type=int, default=2000,
+                   help="held-out rows also identified with method='fit' (0: skip)")
     args = p.parse_args()
     print("## ml\n")
     if args.stage in ("all", "dataset"):
@@ -130,7 +149,7 @@ def main() -> int:
     else:
         df = pd.read_parquet(args.data)
     if args.stage in ("all", "train"):
-        bench_train(df, args.cv)
+        bench_train(df, args.cv, args.fit_rows)
     return 0
 
 

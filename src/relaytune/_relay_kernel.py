@@ -51,9 +51,15 @@ def _first_step_after(t_ev, dt, n_steps):  # pragma: no cover - numba
 def run_relay(  # pragma: no cover - numba
     A, B, C, Phi, G1, G2, m, f, dt, norm_a, n_steps,
     exact, high, low, eps, init_high, umin, umax, u0, y0, r0,
-    noise, quant, y_out, ytrue_out, u_out, sw_times,
+    noise, quant, y_out, ytrue_out, u_out, sw_times, ext_hi, ext_lo,
 ):
-    """Relay-only loop (no PID, no external input, no feed-through); returns (status, n_switches)."""
+    """Relay-only loop (no PID, no external input, no feed-through); returns (status, n_switches).
+
+    Empty `y_out`, `ytrue_out`, `u_out` store no signals. Non-empty `ext_hi`, `ext_lo`
+    receive, for switch ``j``, the max and min of the true output over the samples
+    from switch ``j`` up to switch ``j + 1`` (+-inf when none fall in between), so a
+    batch can summarise limit cycles without the memory traffic of whole signals.
+    """
     n = A.shape[0]
     x = np.zeros(n)
     xe = np.zeros(n)
@@ -75,6 +81,10 @@ def run_relay(  # pragma: no cover - numba
     empty = np.zeros(0)
     have_noise = noise.shape[0] > 0
     max_sw = sw_times.shape[0]
+    store = y_out.shape[0] > 0
+    n_ext = ext_hi.shape[0]
+    run_hi = -np.inf
+    run_lo = np.inf
     D = (m + f) * dt
     fdt = f * dt
     scalar = n == 1
@@ -104,17 +114,15 @@ def run_relay(  # pragma: no cover - numba
     while k < n_steps:
         # regular steps run in a call-free loop (the compiler keeps its state in registers)
         (k, done, x0, yt_next, state_high, prev_high, n_sw, nk, nk1, g_before, g_a,
-         diverged) = _segment(
+         diverged, run_hi, run_lo) = _segment(
             k, n_steps, scalar, x0, x, xe, Phi, G1, G2, C, lower, phi0, g10, g20, c0,
             ring, mask, m, yt_next, state_high, prev_high, n_sw, level, k_ev, nk1, have_noise,
             noise, quant, exact, thr_hi, thr_lo, r0, eps, u_hi, u_lo, v_hi, v_lo, y0, dt,
-            y_out, ytrue_out, u_out, sw_times, max_sw)
+            store, y_out, ytrue_out, u_out, sw_times, max_sw, ext_hi, ext_lo, n_ext,
+            run_hi, run_lo)
         if diverged:
             status = DIVERGED
-            for kk in range(k + 1, n_steps):
-                y_out[kk] = np.nan
-                ytrue_out[kk] = np.nan
-                u_out[kk] = np.nan
+            _fill_nan(y_out, ytrue_out, u_out, k + 1, store)
             break
         if done:
             break
@@ -130,6 +138,14 @@ def run_relay(  # pragma: no cover - numba
                     empty, empty, q_t, q_d, ev_off, ev_d, sw_times, ist, fst, work)
         state_high = ist[HIGH] != 0
         prev_high = state_high
+        if n_ext > 0:
+            # switches inside the step close the interval of the samples so far
+            for j in range(n_sw, ist[N_SW]):
+                if 1 <= j <= n_ext:
+                    ext_hi[j - 1] = run_hi
+                    ext_lo[j - 1] = run_lo
+                run_hi = -np.inf
+                run_lo = np.inf
         n_sw = ist[N_SW]
         level = fst[LEVEL]
         yt_next = fst[YT_NEXT]
@@ -144,13 +160,20 @@ def run_relay(  # pragma: no cover - numba
                 bad = True
         if bad:
             status = DIVERGED
-            for kk in range(k + 1, n_steps):
-                y_out[kk] = np.nan
-                ytrue_out[kk] = np.nan
-                u_out[kk] = np.nan
+            _fill_nan(y_out, ytrue_out, u_out, k + 1, store)
             break
         k += 1
     return status, n_sw
+
+
+@njit(cache=True)
+def _fill_nan(y_out, ytrue_out, u_out, k0, store):  # pragma: no cover - numba
+    """Blank the signals after a divergence."""
+    if store:
+        for kk in range(k0, y_out.shape[0]):
+            y_out[kk] = np.nan
+            ytrue_out[kk] = np.nan
+            u_out[kk] = np.nan
 
 
 @njit(cache=True)
@@ -158,7 +181,7 @@ def _segment(  # pragma: no cover - numba
     k, n_steps, scalar, x0, x, xe, Phi, G1, G2, C, lower, phi0, g10, g20, c0,
     ring, mask, m, yt_next, state_high, prev_high, n_sw, level, k_ev, nk1, have_noise,
     noise, quant, exact, thr_hi, thr_lo, r0, eps, u_hi, u_lo, v_hi, v_lo, y0, dt,
-    y_out, ytrue_out, u_out, sw_times, max_sw,
+    store, y_out, ytrue_out, u_out, sw_times, max_sw, ext_hi, ext_lo, n_ext, run_hi, run_lo,
 ):
     """Advance regular steps from `k`; stop at the end or at a step that needs the event path.
 
@@ -189,17 +212,27 @@ def _segment(  # pragma: no cover - numba
             elif (not state_high) and e_k > eps:
                 state_high = True
         ring[k & mask] = v_hi if state_high else v_lo
-        y_out[k] = ym
-        ytrue_out[k] = yt
-        u_out[k] = u_hi if state_high else u_lo
+        if store:
+            y_out[k] = ym
+            ytrue_out[k] = yt
+            u_out[k] = u_hi if state_high else u_lo
         if k > 0 and prev_high != state_high:
             if n_sw < max_sw:
                 sw_times[n_sw] = k * dt
+            if 1 <= n_sw <= n_ext:
+                ext_hi[n_sw - 1] = run_hi
+                ext_lo[n_sw - 1] = run_lo
+            # sample k is the first of the new interval
+            run_hi = yt
+            run_lo = yt
             n_sw += 1
+        else:
+            run_hi = max(run_hi, yt)
+            run_lo = min(run_lo, yt)
         prev_high = state_high
         if k == n_steps - 1:
             return (k, True, x0, yt_next, state_high, prev_high, n_sw, nk, nk1, g_before, g_a,
-                    False)
+                    False, run_hi, run_lo)
         g_a = ring[(k - m) & mask]
         nk1 = noise[k + 1] if have_noise else 0.0
         slow = k >= k_ev
@@ -224,7 +257,7 @@ def _segment(  # pragma: no cover - numba
                 slow = -(nk1 + yn - thr_lo) > 0.0
         if slow:
             return (k, False, x0, yt_next, state_high, prev_high, n_sw, nk, nk1, g_before, g_a,
-                    False)
+                    False, run_hi, run_lo)
         if scalar:
             x0 = xn
         else:
@@ -240,7 +273,7 @@ def _segment(  # pragma: no cover - numba
                         bad = True
             if bad:
                 return (k, True, x0, yt_next, state_high, prev_high, n_sw, nk, nk1, g_before,
-                        g_a, True)
+                        g_a, True, run_hi, run_lo)
         k += 1
 
 
@@ -248,7 +281,7 @@ def _segment(  # pragma: no cover - numba
 def run_relay_batch(  # pragma: no cover - numba
     A, B, C, Phi, G1, G2, m, f, dt, norm_a, n_steps,
     exact, high, low, eps, init_high, umin, umax, u0, y0, r0,
-    noise, quant, y_out, ytrue_out, u_out, sw_times, status_out, nsw_out,
+    noise, quant, y_out, ytrue_out, u_out, sw_times, ext_hi, ext_lo, status_out, nsw_out,
 ):
     """`run_relay` over a batch (leading axis = experiment) in parallel threads."""
     for j in prange(A.shape[0]):
@@ -256,6 +289,6 @@ def run_relay_batch(  # pragma: no cover - numba
         st, ns = run_relay(A[j], B[j], C[j], Phi[j], G1[j], G2[j], m[j], f[j], dt[j], norm_a[j],
                            n_steps, exact, high[j], low[j], eps[j], init_high[j], umin[j],
                            umax[j], u0[j], y0[j], r0[j], nz, quant[j], y_out[j], ytrue_out[j],
-                           u_out[j], sw_times[j])
+                           u_out[j], sw_times[j], ext_hi[j], ext_lo[j])
         status_out[j] = st
         nsw_out[j] = ns

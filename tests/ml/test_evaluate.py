@@ -14,6 +14,7 @@ from relaytune.ml.evaluate import (
     plot_scatter,
     split_by_plant,
 )
+from relaytune.exceptions import InvalidParameterError
 from relaytune.ml.models import RelayModelRegressor
 
 Y = ["fopdt_T1", "fopdt_D"]
@@ -45,3 +46,19 @@ def test_statistics_table_and_scatter_figure(small_dataset):
     assert stats.loc["mean", "T_1"] == pytest.approx(small_dataset.fopdt_T1.mean())
     fig = plot_scatter(small_dataset)
     assert len(fig.axes) == 6
+
+
+def test_fit_method_joins_the_comparison_on_the_same_rows(small_dataset):
+    # fit re-simulates each row from its spec and seed; on noise-free FOPDT plants it is exact
+    rows = small_dataset[(small_dataset.family == "fopdt") & (small_dataset.noise_std == 0.0)]
+    assert len(rows) >= 4
+    table = compare_methods(rows, {}, fit_rows=3, rng=5)
+    assert {"df", "exact", "harmonic", "fit"} == set(table.index)
+    assert table.loc["fit", ("fopdt", "any", "T1")] < 0.5
+    assert table.loc["fit", ("fopdt", "any", "D")] < 0.5
+    # every other column is a median over the same three rows
+    pick = np.sort(np.random.default_rng(5).choice(len(rows), 3, replace=False))
+    same = compare_methods(rows.iloc[pick], {})
+    assert table.loc["df", ("fopdt", "any", "T1")] == same.loc["df", ("fopdt", "any", "T1")]
+    with pytest.raises(InvalidParameterError, match="fit_rows"):
+        compare_methods(rows, {}, fit_rows=-1)

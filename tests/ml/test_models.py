@@ -80,3 +80,19 @@ def test_thesis_feature_set_and_bad_input(small_dataset):
         est.predict(df[["h", "A_p"]])
     with pytest.raises(InvalidDataError, match="finite and > 0"):
         RelayModelRegressor("dt", cv=0).fit(df, -df[Y])
+
+
+@pytest.mark.ml
+def test_small_forest_queries_equal_scikit_learn_predict(small_dataset):
+    # the sequential path for a few rows must give scikit-learn's numbers exactly
+    from relaytune.ml.models import FAST_FOREST_ROWS, _matrix, _predict
+
+    train, test = _split(small_dataset)
+    est = RelayModelRegressor("rf", residual=True, cv=0).fit(train, train[Y], groups=train.plant_id)
+    for rows in (1, 7, FAST_FOREST_ROWS):
+        X = _matrix(test.iloc[:rows], est.feature_names)
+        np.testing.assert_array_equal(_predict(est.estimator_, X), est.estimator_.predict(X))
+    one = test.iloc[[3]]
+    full = est.estimator_.predict(_matrix(one, est.feature_names))
+    expect = est._base_values(one, est.base_) * np.exp(full)
+    np.testing.assert_array_equal(est.predict(one, check_domain=False), expect)

@@ -18,7 +18,7 @@ from typing import Any
 import numpy as np
 import pandas as pd
 
-from relaytune._validation import check_choice
+from relaytune._validation import check_choice, check_int
 from relaytune.exceptions import InvalidDataError, RelayTuneError
 from relaytune.ml.models import MODEL_LABELS, RelayModelRegressor
 
@@ -130,34 +130,34 @@ def _label(name: str) -> str:
     return MODEL_LABELS.get(base, base) + (f" ({kind})" if kind else "")
 
 
-def _fit_estimates(rows: pd.DataFrame, structure: str) -> np.ndarray:
-    """Re-simulate rows and identify them with ``identify(method='fit')`` (slow: a few rows only)."""
+def _fit_row(row: dict[str, Any], structure: str) -> tuple[float, float]:
+    """Re-simulate one dataset row and identify it with ``identify(method='fit')``."""
     from relaytune.identification import identify
     from relaytune.plants import parse_plant_spec
     from relaytune.relay import Relay, simulate_relay_experiment
 
-    out = np.full((len(rows), 2), np.nan)
-    for i, (_, r) in enumerate(rows.iterrows()):
-        relay = Relay(
-            amplitude=r["relay_height"],
-            hysteresis=r["relay_hysteresis"],
-            bias=r["relay_bias"],
-            switching=r["switching"],
-        )
-        try:
-            exp = simulate_relay_experiment(
-                parse_plant_spec(r["plant"]),
-                relay,
-                dt=r["dt"],
-                duration=r["duration"],
-                noise_std=r["noise_std"],
-                rng=int(r["seed"]),
-            )
-            res = identify(exp.to_recording(), model=structure, method="fit", gain=float(r["K"]))
-            out[i] = res.parameters["T1"], res.parameters["D"]
-        except RelayTuneError:
-            continue
-    return out
+    relay = Relay(amplitude=row["relay_height"], hysteresis=row["relay_hysteresis"],
+                  bias=row["relay_bias"], switching=row["switching"])
+    try:
+        exp = simulate_relay_experiment(parse_plant_spec(row["plant"]), relay, dt=row["dt"],
+                                        duration=row["duration"], noise_std=row["noise_std"],
+                                        rng=int(row["seed"]))
+        res = identify(exp.to_recording(), model=structure, method="fit", gain=float(row["K"]))
+    except RelayTuneError:
+        return np.nan, np.nan
+    return float(res.parameters["T1"]), float(res.parameters["D"])
+
+
+def _fit_estimates(rows: pd.DataFrame, structure: str, n_jobs: int = 1) -> np.ndarray:
+    """``identify(method='fit')`` on re-simulated rows (slow: about a second per row)."""
+    from joblib import Parallel, delayed
+
+    records = rows.to_dict("records")
+    if n_jobs == 1:
+        out = [_fit_row(r, structure) for r in records]
+    else:
+        out = Parallel(n_jobs=n_jobs)(delayed(_fit_row)(r, structure) for r in records)
+    return np.array(out, dtype=np.float64).reshape(len(records), 2)
 
 
 def compare_methods(
@@ -168,6 +168,7 @@ def compare_methods(
     fit_rows: int = 0,
     bins: Sequence[float] = RATIO_BINS,
     rng: Any = 0,
+    n_jobs: int = 1,
 ) -> pd.DataFrame:
     """Median relative error (%) of ``T1`` and ``D`` per method, plant group and ``T1/D`` bin.
 
@@ -179,10 +180,17 @@ def compare_methods(
         Learned models by name.
     structure : {'fopdt', 'sopdt'}
     fit_rows : int
-        Also run ``identify(method='fit')`` on this many re-simulated rows
-        (about a second each); 0 skips the ``fit`` method.
+        Also run ``identify(method='fit')``, which needs the signals, on this
+        many rows drawn from `test` (re-simulated from their spec and seed,
+        about a second each), and then compare *every* method on those rows
+        only, so that all columns are medians over the same experiments.
+        0 (default) skips ``fit`` and uses every row.
     bins : sequence of float
         Edges of the reference ``T1/D`` bins.
+    rng : int or Generator
+        Seed of the ``fit_rows`` draw.
+    n_jobs : int
+        Processes for the ``fit`` re-simulations.
 
     Returns
     -------
@@ -192,6 +200,10 @@ def compare_methods(
         closed forms are exact) and ``other`` (every family but FOPDT/SOPDT).
     """
     structure = check_choice("structure", structure, ("fopdt", "sopdt"))
+    fit_rows = check_int("fit_rows", fit_rows, minimum=0)
+    if fit_rows:
+        pick = np.random.default_rng(rng).choice(len(test), min(fit_rows, len(test)), replace=False)
+        test = test.iloc[np.sort(pick)]
     truth = test[_targets(structure)].to_numpy(dtype=np.float64)
     preds: dict[str, np.ndarray] = {}
     for method in ("df", "exact", "harmonic"):
@@ -199,10 +211,7 @@ def compare_methods(
         if all(c in test.columns for c in cols):
             preds[method] = test[cols].to_numpy(dtype=np.float64)
     if fit_rows:
-        pick = np.random.default_rng(rng).choice(len(test), min(fit_rows, len(test)), replace=False)
-        est = np.full_like(truth, np.nan)
-        est[pick] = _fit_estimates(test.iloc[pick], structure)
-        preds["fit"] = est
+        preds["fit"] = _fit_estimates(test, structure, n_jobs=n_jobs)
     for name, model in models.items():
         preds[name] = model.predict(test, check_domain=False)
     ratio = truth[:, 0] / truth[:, 1]

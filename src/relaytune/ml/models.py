@@ -172,6 +172,33 @@ def plant_splits(groups: Any, n_splits: int) -> list[tuple[np.ndarray, np.ndarra
     return [(tr, te) for tr, te in GroupKFold(n_splits=n_splits).split(dummy, groups=g)]
 
 
+#: queries up to this many rows take the sequential forest path of `_predict`
+FAST_FOREST_ROWS = 64
+
+
+def _predict(estimator: Any, Xm: np.ndarray) -> np.ndarray:
+    """``estimator.predict(Xm)``, without a forest's per-tree job dispatch for small queries.
+
+    scikit-learn's forest runs every tree through joblib even with ``n_jobs=1``;
+    for one experiment that dispatch (~0.15 ms per tree) is most of the time. For
+    a few rows the trees are summed here in the same order, with the same
+    float32 input and the same final division as ``RandomForestRegressor.predict``,
+    so the result is identical (tested), about 10x sooner.
+    """
+    from sklearn.ensemble import RandomForestRegressor
+    from sklearn.pipeline import Pipeline
+
+    final = estimator[-1] if isinstance(estimator, Pipeline) else estimator
+    if not isinstance(final, RandomForestRegressor) or len(Xm) > FAST_FOREST_ROWS:
+        return estimator.predict(Xm)
+    X = estimator[:-1].transform(Xm) if isinstance(estimator, Pipeline) and len(estimator) > 1 else Xm
+    X = np.ascontiguousarray(X, dtype=np.float32)
+    total = final.estimators_[0].predict(X, check_input=False).astype(np.float64, copy=True)
+    for tree in final.estimators_[1:]:
+        total += tree.predict(X, check_input=False)
+    return total / len(final.estimators_)
+
+
 def _matrix(X: Any, features: Sequence[str]) -> np.ndarray:
     if isinstance(X, pd.DataFrame):
         missing = [f for f in features if f not in X.columns]
@@ -408,7 +435,7 @@ class RelayModelRegressor(RegressorMixin, BaseEstimator):
                     stacklevel=2,
                 )
         # no threadpool_limits here: entering it costs milliseconds, more than one prediction
-        pred = np.asarray(self.estimator_.predict(Xm), dtype=np.float64).reshape(len(Xm), -1)
+        pred = np.asarray(_predict(self.estimator_, Xm), dtype=np.float64).reshape(len(Xm), -1)
         if self.residual:
             return self._base_values(X, self.base_) * np.exp(pred)
         return np.exp(pred)

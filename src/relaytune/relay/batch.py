@@ -217,7 +217,7 @@ def _run_group(jobs: list[_Job], *, exact: bool) -> list[RelayExperiment]:
     _relay_kernel.run_relay_batch(
         A, B, C, Phi, G1, G2, m, f, dts, norm_a, n_steps, exact, high, low, eps, init_high,
         lims[:, 0].copy(), lims[:, 1].copy(), u0, y0, r0, noise, quant, y, y_true, u, sw,
-        status, nsw)
+        np.zeros((N, 0)), np.zeros((N, 0)), status, nsw)
     shared_t: dict[float, NDArray[np.float64]] = {}
     shared_r: dict[tuple[float, float], NDArray[np.float64]] = {}
     out = []

@@ -479,7 +479,7 @@ def _run_single(
             disc.A, disc.B, disc.C, disc.Phi, disc.G1, disc.G2, disc.m, disc.f, disc.dt,
             disc.norm_a, n_steps, relay.switching == "exact", relay.high, relay.low,
             relay.hysteresis, setpoint - y0 >= 0.0, umin, umax, u0, y0, setpoint, noise,
-            quantization, y, y_true, u, sw,
+            quantization, y, y_true, u, sw, empty, empty,
         )
         return y, y_true, u, sw[: min(n_sw, max_switches)].copy(), int(status), int(n_sw)
     r_step_k = n_steps + 1
