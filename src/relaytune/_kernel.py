@@ -86,19 +86,22 @@ def _propagate_stiff(A, B, x, u, tau, nsub, out):  # pragma: no cover - numba
         for i in range(N):
             for l in range(N):
                 E[i, l] = tmp[i, l]
+    res = np.empty(n)  # `out` may be `x` (in-place propagation)
     for i in range(n):
         acc = E[i, n] * u
         for l in range(n):
             acc += E[i, l] * x[l]
-        out[i] = acc
+        res[i] = acc
+    for i in range(n):
+        out[i] = res[i]
 
 
-@njit(cache=True, fastmath=False)
+@njit(cache=True)
 def _propagate(A, B, norm_a, x, u, tau, out, work):  # pragma: no cover - numba
     """``out = e^{A tau} x + Gamma(tau) u`` by sub-stepped Taylor series of [A B; 0 0].
 
     `work` is a (3, n) scratch array (no allocation in the event path). A first-order
-    plant takes its closed form instead.
+    plant takes its closed form instead. `out` may be `x`.
     """
     n = x.shape[0]
     if tau <= 0.0:
@@ -120,38 +123,37 @@ def _propagate(A, B, norm_a, x, u, tau, out, work):  # pragma: no cover - numba
         _propagate_stiff(A, B, x, u, tau, nsub, out)
         return
     h = tau / nsub
-    cur = work[0]
-    term = work[1]
-    nxt = work[2]
+    # rows of `work` indexed in place: a row view would cost two atomic refcount
+    # operations per call, which dominated the event path
     for i in range(n):
-        cur[i] = x[i]
+        work[0, i] = x[i]
     for _ in range(nsub):
         # term_0 = z = [cur, u]; term_{j+1} = (A term_j + B u_j) h/(j+1) with u_j = u for j = 0, else 0
         acc_norm = 0.0
         for i in range(n):
-            term[i] = cur[i]
-            out[i] = cur[i]
-            acc_norm += abs(cur[i])
+            work[1, i] = work[0, i]
+            out[i] = work[0, i]
+            acc_norm += abs(work[0, i])
         first = True
         for j in range(40):
             tn = 0.0
             for i in range(n):
                 s = 0.0
                 for l in range(n):
-                    s += A[i, l] * term[l]
+                    s += A[i, l] * work[1, l]
                 if first:
                     s += B[i] * u
-                nxt[i] = s * h / (j + 1)
-                tn += abs(nxt[i])
+                work[2, i] = s * h / (j + 1)
+                tn += abs(work[2, i])
             first = False
             for i in range(n):
-                term[i] = nxt[i]
-                out[i] += nxt[i]
+                work[1, i] = work[2, i]
+                out[i] += work[2, i]
             scale = acc_norm + abs(u) * h
             if tn <= 1e-18 * (scale + 1e-300):
                 break
         for i in range(n):
-            cur[i] = out[i]
+            work[0, i] = out[i]
 
 
 @njit(cache=True)
@@ -162,9 +164,10 @@ def _state_at(A, B, norm_a, x0, tau, fdt, g_before, g_after, level, ev_off, ev_d
     running event ``level``, plus the step's events (offsets ``ev_off`` sorted, jumps ``ev_d``).
     """
     n = x0.shape[0]
-    cur = work[3]
+    # propagate `out` in place piece by piece (a row view of `work` as the running
+    # state would cost two atomic refcount operations per call)
     for i in range(n):
-        cur[i] = x0[i]
+        out[i] = x0[i]
     t0 = 0.0
     lev = level
     e = 0
@@ -178,9 +181,7 @@ def _state_at(A, B, norm_a, x0, tau, fdt, g_before, g_after, level, ev_off, ev_d
             nb = ev_off[e]
         u = (g_after if grid_switched else g_before) + lev
         if nb > t0:
-            _propagate(A, B, norm_a, cur, u, nb - t0, out, work)
-            for i in range(n):
-                cur[i] = out[i]
+            _propagate(A, B, norm_a, out, u, nb - t0, out, work)
         t0 = nb
         if not grid_switched and fdt <= t0:
             grid_switched = True
@@ -189,8 +190,6 @@ def _state_at(A, B, norm_a, x0, tau, fdt, g_before, g_after, level, ev_off, ev_d
             e += 1
         if t0 >= tau:
             break
-    for i in range(n):
-        out[i] = cur[i]
 
 
 @njit(cache=True)

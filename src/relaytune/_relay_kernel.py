@@ -53,7 +53,10 @@ def run_relay(  # pragma: no cover - numba
     exact, high, low, eps, init_high, umin, umax, u0, y0, r0,
     noise, quant, y_out, ytrue_out, u_out, sw_times, ext_hi, ext_lo,
 ):
-    """Relay-only loop (no PID, no external input, no feed-through); returns (status, n_switches).
+    """Relay-only loop (no PID, no external input, no feed-through).
+
+    Returns ``(status, n_switches, high_at_end)``; the last is the relay state after
+    the final sample, from which the direction of every stored switch follows.
 
     Empty `y_out`, `ytrue_out`, `u_out` store no signals. Non-empty `ext_hi`, `ext_lo`
     receive, for switch ``j``, the max and min of the true output over the samples
@@ -163,7 +166,7 @@ def run_relay(  # pragma: no cover - numba
             _fill_nan(y_out, ytrue_out, u_out, k + 1, store)
             break
         k += 1
-    return status, n_sw
+    return status, n_sw, state_high
 
 
 @njit(cache=True)
@@ -241,11 +244,34 @@ def _segment(  # pragma: no cover - numba
             xn += phi0 * x0
             yn = y0 + c0 * xn
         else:
-            for i in range(n):
-                s = G1[i] * (g_before + level) + G2[i] * (g_a + level)
+            # four rows at a time in registers: each row sums its terms in the order of
+            # run_loop's row sum (identical rounding; the zeros a triangular Phi adds
+            # within a block change no sum), but four independent chains instead of one
+            wb = g_before + level
+            wa = g_a + level
+            i = 0
+            while i + 4 <= n:
+                s0 = G1[i] * wb + G2[i] * wa
+                s1 = G1[i + 1] * wb + G2[i + 1] * wa
+                s2 = G1[i + 2] * wb + G2[i + 2] * wa
+                s3 = G1[i + 3] * wb + G2[i + 3] * wa
+                for l in range(i + 4 if lower else n):
+                    xl = x[l]
+                    s0 += Phi[i, l] * xl
+                    s1 += Phi[i + 1, l] * xl
+                    s2 += Phi[i + 2, l] * xl
+                    s3 += Phi[i + 3, l] * xl
+                xe[i] = s0
+                xe[i + 1] = s1
+                xe[i + 2] = s2
+                xe[i + 3] = s3
+                i += 4
+            while i < n:
+                s = G1[i] * wb + G2[i] * wa
                 for l in range(i + 1 if lower else n):
                     s += Phi[i, l] * x[l]
                 xe[i] = s
+                i += 1
             yn = y0
             for i in range(n):
                 yn += C[i] * xe[i]
@@ -282,13 +308,15 @@ def run_relay_batch(  # pragma: no cover - numba
     A, B, C, Phi, G1, G2, m, f, dt, norm_a, n_steps,
     exact, high, low, eps, init_high, umin, umax, u0, y0, r0,
     noise, quant, y_out, ytrue_out, u_out, sw_times, ext_hi, ext_lo, status_out, nsw_out,
+    high_out,
 ):
     """`run_relay` over a batch (leading axis = experiment) in parallel threads."""
     for j in prange(A.shape[0]):
         nz = noise[j] if noise.shape[1] > 0 else noise[j, :0]
-        st, ns = run_relay(A[j], B[j], C[j], Phi[j], G1[j], G2[j], m[j], f[j], dt[j], norm_a[j],
+        st, ns, hi = run_relay(A[j], B[j], C[j], Phi[j], G1[j], G2[j], m[j], f[j], dt[j], norm_a[j],
                            n_steps, exact, high[j], low[j], eps[j], init_high[j], umin[j],
                            umax[j], u0[j], y0[j], r0[j], nz, quant[j], y_out[j], ytrue_out[j],
                            u_out[j], sw_times[j], ext_hi[j], ext_lo[j])
         status_out[j] = st
         nsw_out[j] = ns
+        high_out[j] = hi

@@ -102,19 +102,25 @@ def as_signal(name: str, x: ArrayLike, *, n: int | None = None) -> NDArray[np.fl
     return arr
 
 
+def check_rng(rng: Any) -> None:
+    """Refuse what :func:`as_rng` would refuse, without building a Generator (~30 us)."""
+    if isinstance(rng, bool) or not (
+        rng is None or isinstance(rng, (int, np.integer, np.random.SeedSequence, np.random.Generator))
+    ):
+        shown = repr(rng) if isinstance(rng, bool) else type(rng).__name__
+        raise InvalidParameterError(
+            f"`rng` must be None, an int seed, a SeedSequence or a numpy Generator; got {shown}."
+        )
+    if isinstance(rng, (int, np.integer)) and rng < 0:
+        raise InvalidParameterError(f"`rng` seed must be >= 0; got {rng}.")
+
+
 def as_rng(rng: None | int | np.random.Generator | np.random.SeedSequence) -> np.random.Generator:
     """Turn `rng` (None, a seed, a SeedSequence or a Generator) into a Generator (SPEC 7)."""
-    if isinstance(rng, bool):
-        raise InvalidParameterError(f"`rng` must be None, an int seed or a Generator; got {rng!r}.")
-    if rng is None or isinstance(rng, (int, np.integer, np.random.SeedSequence)):
-        if isinstance(rng, (int, np.integer)) and rng < 0:
-            raise InvalidParameterError(f"`rng` seed must be >= 0; got {rng}.")
-        return np.random.default_rng(rng)
+    check_rng(rng)
     if isinstance(rng, np.random.Generator):
         return rng
-    raise InvalidParameterError(
-        f"`rng` must be None, an int seed or a numpy Generator; got {type(rng).__name__}."
-    )
+    return np.random.default_rng(rng)
 
 
 def _u(unit: str) -> str:

@@ -24,7 +24,7 @@ from relaytune.relay.experiment import (
     time_setpoint,
 )
 
-__all__ = ["simulate_relay_batch"]
+__all__ = ["group_jobs", "kernel_inputs", "prepare_jobs", "simulate_relay_batch"]
 
 #: bytes of kernel output (y, y_true, u) held at once per chunk when results are reduced
 CHUNK_BYTES = 256 * 2**20
@@ -49,6 +49,41 @@ def _seeds(rng: Any, n: int) -> list[Any]:
     if isinstance(rng, np.random.SeedSequence):
         return list(rng.spawn(n))
     return list(np.random.SeedSequence(rng).spawn(n))
+
+
+def prepare_jobs(
+    plants: Sequence[Plant],
+    relays: Relay | Sequence[Relay] | None,
+    *,
+    dt: Any,
+    duration: Any,
+    noise_std: Any,
+    noise_correlation_time: float,
+    quantization: Any,
+    setpoint: float,
+    rng: Any,
+    max_switches: int | None,
+) -> list[_Job]:
+    """Validate a batch request: one job per plant, seeds spawned from `rng`."""
+    plants = list(plants)
+    n = len(plants)
+    if n == 0:
+        return []
+    relay_list = _per_experiment("relays", relays, n)
+    dts = _per_experiment("dt", dt, n)
+    durs = _per_experiment("duration", duration, n)
+    noises = _per_experiment("noise_std", noise_std, n)
+    quants = _per_experiment("quantization", quantization, n)
+    if max_switches is not None:
+        max_switches = check_int("max_switches", max_switches, minimum=0)
+    seeds = _seeds(rng, n)
+    return [
+        prepare_job(plants[i], relay_list[i] if relay_list[i] is not None else Relay(),
+                    dt=dts[i], duration=durs[i], noise_std=noises[i],
+                    noise_correlation_time=noise_correlation_time, quantization=quants[i],
+                    setpoint=setpoint, rng=seeds[i], max_switches=max_switches)
+        for i in range(n)
+    ]
 
 
 def simulate_relay_batch(
@@ -115,33 +150,12 @@ def simulate_relay_batch(
     >>> [round(p, 3) for p in periods]   # exact: 2 T1 ln(2 e^{D/T1} - 1)
     [2.406, 3.271, 3.96]
     """
-    plants = list(plants)
-    n = len(plants)
-    if n == 0:
-        return []
-    relay_list = _per_experiment("relays", relays, n)
-    dts = _per_experiment("dt", dt, n)
-    durs = _per_experiment("duration", duration, n)
-    noises = _per_experiment("noise_std", noise_std, n)
-    quants = _per_experiment("quantization", quantization, n)
-    if max_switches is not None:
-        max_switches = check_int("max_switches", max_switches, minimum=0)
-    seeds = _seeds(rng, n)
-    jobs = [
-        prepare_job(plants[i], relay_list[i] if relay_list[i] is not None else Relay(),
-                    dt=dts[i], duration=durs[i], noise_std=noises[i],
-                    noise_correlation_time=noise_correlation_time, quantization=quants[i],
-                    setpoint=setpoint, rng=seeds[i], max_switches=max_switches)
-        for i in range(n)
-    ]
+    jobs = prepare_jobs(plants, relays, dt=dt, duration=duration, noise_std=noise_std,
+                        noise_correlation_time=noise_correlation_time, quantization=quantization,
+                        setpoint=setpoint, rng=rng, max_switches=max_switches)
+    n = len(jobs)
     results: list[Any] = [None] * n
-    groups: dict[tuple[int, int, bool], list[int]] = {}
-    for i, job in enumerate(jobs):
-        ss = job.ss
-        lanes_ok = ss.Dff == 0.0 and job.relay is not None and job.relay.switching in ("exact", "sample")
-        key = (ss.A.shape[0], job.n_steps, job.relay.switching == "exact") if lanes_ok else (-1, i, False)
-        groups.setdefault(key, []).append(i)
-    for key, idx in groups.items():
+    for key, idx in group_jobs(jobs).items():
         if key[0] < 0:
             for i in idx:
                 results[i] = _finish(_single(jobs[i]), reduce)
@@ -173,8 +187,8 @@ def _single(job: _Job) -> RelayExperiment:
     return assemble_experiment(job, *out)
 
 
-def _run_group(jobs: list[_Job], *, exact: bool) -> list[RelayExperiment]:
-    """Run experiments of one state dimension and length in the parallel relay kernel."""
+def kernel_inputs(jobs: list[_Job]) -> tuple[Any, ...]:
+    """The stacked arguments of `run_relay_batch` up to `quant` (jobs of one dimension and length)."""
     N = len(jobs)
     n_steps = jobs[0].n_steps
     dts = np.array([j.dt for j in jobs])
@@ -207,6 +221,28 @@ def _run_group(jobs: list[_Job], *, exact: bool) -> list[RelayExperiment]:
                 noise[i] = z
     else:
         noise = np.zeros((N, 0))
+    exact = jobs[0].relay.switching == "exact"  # type: ignore[union-attr]
+    return (A, B, C, Phi, G1, G2, m, f, dts, norm_a, n_steps, exact, high, low, eps, init_high,
+            lims[:, 0].copy(), lims[:, 1].copy(), u0, y0, r0, noise, quant)
+
+
+def group_jobs(jobs: list[_Job]) -> dict[tuple[int, int, bool], list[int]]:
+    """Indices of jobs the parallel relay kernel can run together; key ``(-1, i, False)``: alone."""
+    groups: dict[tuple[int, int, bool], list[int]] = {}
+    for i, job in enumerate(jobs):
+        ss = job.ss
+        fits = (ss.Dff == 0.0 and job.relay is not None and job.pid is None
+                and job.load is None and job.setpoint_step is None)
+        key = ((ss.A.shape[0], job.n_steps, job.relay.switching == "exact")  # type: ignore[union-attr]
+               if fits else (-1, i, False))
+        groups.setdefault(key, []).append(i)
+    return groups
+
+
+def _run_group(jobs: list[_Job], *, exact: bool) -> list[RelayExperiment]:
+    """Run experiments of one state dimension and length in the parallel relay kernel."""
+    args = kernel_inputs(jobs)
+    N, n_steps = len(jobs), jobs[0].n_steps
     max_sw = max(j.max_switches for j in jobs)
     y = np.empty((N, n_steps))
     y_true = np.empty((N, n_steps))
@@ -214,10 +250,9 @@ def _run_group(jobs: list[_Job], *, exact: bool) -> list[RelayExperiment]:
     sw = np.empty((N, max_sw))
     status = np.zeros(N, dtype=np.int64)
     nsw = np.zeros(N, dtype=np.int64)
-    _relay_kernel.run_relay_batch(
-        A, B, C, Phi, G1, G2, m, f, dts, norm_a, n_steps, exact, high, low, eps, init_high,
-        lims[:, 0].copy(), lims[:, 1].copy(), u0, y0, r0, noise, quant, y, y_true, u, sw,
-        np.zeros((N, 0)), np.zeros((N, 0)), status, nsw)
+    none = np.zeros((N, 0))
+    _relay_kernel.run_relay_batch(*args, y, y_true, u, sw, none, none, status, nsw,
+                                  np.zeros(N, dtype=np.bool_))
     shared_t: dict[float, NDArray[np.float64]] = {}
     shared_r: dict[tuple[float, float], NDArray[np.float64]] = {}
     out = []

@@ -13,6 +13,7 @@ from relaytune import _kernel, _relay_kernel
 from relaytune._validation import (
     as_float,
     as_rng,
+    check_rng,
     check_int,
     check_nonnegative,
     check_positive,
@@ -338,12 +339,15 @@ class _Job:
     y0: float
     max_switches: int
     seed: int | None
-    gen: np.random.Generator
+    rng: None | int | np.random.Generator | np.random.SeedSequence
     ss: StateSpaceRealization
 
     def noise(self) -> NDArray[np.float64]:
         """The measurement noise of this experiment (empty when noise-free)."""
-        return _noise(self.gen, self.n_steps, self.noise_std, self.noise_tau, self.dt)
+        if self.noise_std == 0.0:
+            # no Generator is built (or consumed) for a noise-free run: ~30 us per experiment
+            return np.zeros(0)
+        return _noise(as_rng(self.rng), self.n_steps, self.noise_std, self.noise_tau, self.dt)
 
 
 def prepare_job(
@@ -403,11 +407,12 @@ def prepare_job(
     if max_switches is None:
         max_switches = min(n_steps, 1_000_000)
     max_switches = check_int("max_switches", max_switches, minimum=0)
+    check_rng(rng)
     seed = int(rng) if isinstance(rng, (int, np.integer)) and not isinstance(rng, bool) else None
     return _Job(plant=plant, relay=relay, pid=pid, dt=float(dt), n_steps=n_steps,
                 noise_std=noise_std, noise_tau=noise_tau, quantization=quantization, load=load,
                 setpoint=setpoint, setpoint_step=sp_step, u0=u0, y0=y0,
-                max_switches=max_switches, seed=seed, gen=as_rng(rng), ss=plant.state_space())
+                max_switches=max_switches, seed=seed, rng=rng, ss=plant.state_space())
 
 
 def assemble_experiment(job: _Job, y: NDArray[np.float64], y_true: NDArray[np.float64],
@@ -475,7 +480,7 @@ def _run_single(
     if (relay is not None and pid is None and sp_step is None and load is None and ext_u is None
             and disc.Dff == 0.0):
         # the relay-only kernel: same numbers as run_loop, several times faster (batches use it too)
-        status, n_sw = _relay_kernel.run_relay(
+        status, n_sw, _ = _relay_kernel.run_relay(
             disc.A, disc.B, disc.C, disc.Phi, disc.G1, disc.G2, disc.m, disc.f, disc.dt,
             disc.norm_a, n_steps, relay.switching == "exact", relay.high, relay.low,
             relay.hysteresis, setpoint - y0 >= 0.0, umin, umax, u0, y0, setpoint, noise,

@@ -1,0 +1,356 @@
+"""Limit cycles of many relay experiments without storing their signals.
+
+A sweep over thousands of plants rarely needs the signals themselves, only the
+limit cycle each one settles into. :func:`simulate_limit_cycles` runs the same
+compiled relay kernel as :func:`~relaytune.relay.simulate_relay_batch` (so the
+switching instants are bit for bit those of single runs) with the signal
+output switched off: per switch it keeps the extremes of the true plant output
+until the next switch. Memory no longer grows with the record length and the
+simulation does no per-sample memory traffic, which is what a batch of 10 000
+experiments of 50 000 steps is bound by otherwise.
+
+The summary follows the definitions of :class:`relaytune.signals.LimitCycle`
+(and of the dataset's fast summary): switches that start no real half period
+(noise chatter: a dwell under 10 % of the 90th-percentile dwell) are dropped,
+runs of one direction merged, the first ``settle_fraction`` of the record is
+skipped, and period, high half period and amplitude ``(max - min)/2`` are the
+medians over whole cycles (rising switch to rising switch). Unlike the
+measurement of a recording, the extremes are those of the noise-free plant
+output ``y_true`` at the samples: the summary describes the oscillation of the
+process, the noise acting through the switching instants.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+from numba import njit, prange
+from numpy.typing import NDArray
+
+from relaytune import _kernel, _relay_kernel
+from relaytune._validation import as_float, check_int
+from relaytune.exceptions import InvalidParameterError
+from relaytune.plants import Plant
+from relaytune.plants._discretize import discretize
+from relaytune.relay.batch import group_jobs, kernel_inputs, prepare_jobs
+from relaytune.relay.elements import Relay
+from relaytune.relay.experiment import _Job, _limits, _run_single
+
+__all__ = ["LimitCycleBatch", "simulate_limit_cycles"]
+
+#: bytes of switch buffers (times and extremes) held at once per kernel call
+CHUNK_BYTES = 128 * 2**20
+
+# columns of the per-experiment summary row
+_PERIOD, _AMPLITUDE, _YMAX, _YMIN, _THIGH, _CYCLES = range(6)
+
+
+@dataclass(frozen=True, slots=True)
+class LimitCycleBatch:
+    """Settled limit cycles of a batch of relay experiments (one entry per plant).
+
+    Entries without ``min_cycles`` settled cycles (no oscillation, a record too
+    short, a diverging loop, switch buffers too small) are NaN, with the reason
+    in `cycles`, `diverged` and `truncated`.
+
+    Attributes
+    ----------
+    plants : tuple of Plant
+    relays : tuple of Relay
+    period, half_period_high : ndarray
+        Median cycle period and median time the relay spends high (s).
+    amplitude : ndarray
+        Median over cycles of ``(max - min)/2`` of the true output.
+    y_max, y_min : ndarray
+        Median per-cycle extremes of the true output.
+    cycles : ndarray of int
+        Whole settled cycles the medians use.
+    n_switches : ndarray of int
+        Relay switches over the whole record.
+    diverged, truncated : ndarray of bool
+        The loop diverged; more switches than `max_switches` occurred.
+    dt, duration : ndarray
+        Sample interval and record length of each experiment (s).
+    """
+
+    plants: tuple[Plant, ...]
+    relays: tuple[Relay, ...]
+    period: NDArray[np.float64]
+    half_period_high: NDArray[np.float64]
+    amplitude: NDArray[np.float64]
+    y_max: NDArray[np.float64]
+    y_min: NDArray[np.float64]
+    cycles: NDArray[np.int64]
+    n_switches: NDArray[np.int64]
+    diverged: NDArray[np.bool_]
+    truncated: NDArray[np.bool_]
+    dt: NDArray[np.float64]
+    duration: NDArray[np.float64]
+
+    def __len__(self) -> int:
+        return len(self.plants)
+
+    @property
+    def found(self) -> NDArray[np.bool_]:
+        """Entries with a settled limit cycle."""
+        return np.isfinite(self.period)
+
+    def to_frame(self) -> Any:
+        """One row per experiment (pandas DataFrame; plant and relay as spec strings)."""
+        import pandas as pd
+
+        return pd.DataFrame({
+            "plant": [p.spec for p in self.plants],
+            "relay_high": [r.high for r in self.relays],
+            "relay_low": [r.low for r in self.relays],
+            "hysteresis": [r.hysteresis for r in self.relays],
+            "period": self.period, "half_period_high": self.half_period_high,
+            "amplitude": self.amplitude, "y_max": self.y_max, "y_min": self.y_min,
+            "cycles": self.cycles, "n_switches": self.n_switches, "diverged": self.diverged,
+            "truncated": self.truncated, "dt": self.dt, "duration": self.duration,
+        })
+
+    def plot(self, ax: Any = None) -> Any:
+        """Scatter of amplitude against period, one point per experiment."""
+        import matplotlib.pyplot as plt
+
+        if ax is None:
+            _, ax = plt.subplots(figsize=(5.5, 4.0))
+        ok = self.found
+        ax.scatter(self.period[ok], self.amplitude[ok], s=8, alpha=0.6)
+        ax.set_xlabel("period T (s)")
+        ax.set_ylabel("amplitude a")
+        ax.set_title(f"limit cycles of {int(ok.sum())} of {len(self)} experiments")
+        ax.grid(True, alpha=0.3)
+        return ax
+
+
+def simulate_limit_cycles(
+    plants: Sequence[Plant],
+    relays: Relay | Sequence[Relay] | None = None,
+    *,
+    dt: float | Sequence[float] | None = None,
+    duration: float | Sequence[float] | None = None,
+    noise_std: float | Sequence[float] = 0.0,
+    noise_correlation_time: float = 0.0,
+    quantization: float | Sequence[float] = 0.0,
+    setpoint: float = 0.0,
+    rng: None | int | np.random.Generator | np.random.SeedSequence = None,
+    settle_fraction: float = 0.35,
+    min_cycles: int = 3,
+    max_switches: int = 4096,
+    progress: Callable[[int], Any] | None = None,
+) -> LimitCycleBatch:
+    """Simulate offline relay experiments and keep only their settled limit cycles.
+
+    The experiments are those of :func:`simulate_relay_batch` with the same
+    arguments (same seeds, same switching instants); see the module docstring
+    for what is measured.
+
+    Parameters
+    ----------
+    plants, relays, dt, duration, noise_std, noise_correlation_time, quantization, setpoint, rng
+        As for :func:`~relaytune.relay.simulate_relay_batch`.
+    settle_fraction : float
+        Leading fraction of each record skipped as transient, in [0, 1).
+    min_cycles : int
+        Settled whole cycles needed for an entry (else it is NaN).
+    max_switches : int
+        Switches kept per experiment; an experiment with more is `truncated`
+        (NaN). Chattering noise on an ideal relay can need more: raise it, or
+        add hysteresis.
+    progress : callable, optional
+        Called with the number of experiments just finished (e.g. ``tqdm.update``).
+
+    Returns
+    -------
+    LimitCycleBatch
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from relaytune.plants import FOPDT
+    >>> from relaytune.relay import Relay, simulate_limit_cycles
+    >>> res = simulate_limit_cycles([FOPDT(1.0, t1, 1.0) for t1 in (0.5, 2.0, 8.0)], Relay(),
+    ...                             dt=0.001, duration=60.0)
+    >>> exact = [2 * t1 * np.log(2 * np.exp(1 / t1) - 1) for t1 in (0.5, 2.0, 8.0)]
+    >>> bool(np.allclose(res.period, exact, rtol=1e-4))
+    True
+    >>> [round(a, 4) for a in res.amplitude]          # exact: 1 - e^{-D/T1}
+    [0.8645, 0.3934, 0.1175]
+    """
+    settle = as_float("settle_fraction", settle_fraction)
+    if not 0.0 <= settle < 1.0:
+        raise InvalidParameterError(
+            f"`settle_fraction` must be in [0, 1); got {settle_fraction!r}."
+        )
+    min_cycles = check_int("min_cycles", min_cycles, minimum=1)
+    max_switches = check_int("max_switches", max_switches, minimum=2 * min_cycles + 2)
+    jobs = prepare_jobs(plants, relays, dt=dt, duration=duration, noise_std=noise_std,
+                        noise_correlation_time=noise_correlation_time, quantization=quantization,
+                        setpoint=setpoint, rng=rng, max_switches=max_switches)
+    n = len(jobs)
+    rows = np.full((n, 6), np.nan)
+    nsw = np.zeros(n, dtype=np.int64)
+    status = np.zeros(n, dtype=np.int64)
+    per_chunk = max(16, CHUNK_BYTES // (24 * max_switches))
+    for key, idx in group_jobs(jobs).items():
+        for c0 in range(0, len(idx), per_chunk):
+            chunk = idx[c0: c0 + per_chunk]
+            if key[0] < 0:
+                sw, hi, lo, ns, st, high = _signals_path(jobs[chunk[0]], max_switches)
+            else:
+                sw, hi, lo, ns, st, high = _kernel_path([jobs[i] for i in chunk], max_switches)
+            t_end = np.array([(jobs[i].n_steps - 1) * jobs[i].dt for i in chunk])
+            out = np.full((len(chunk), 6), np.nan)
+            _summarise_batch(sw, hi, lo, ns, high, t_end, settle, min_cycles, out)
+            rows[chunk] = out
+            nsw[chunk] = ns
+            status[chunk] = st
+            if progress is not None:
+                progress(len(chunk))
+    diverged = status == _kernel.DIVERGED
+    truncated = nsw > max_switches
+    rows[diverged | truncated] = np.nan
+    cycles = np.where(np.isfinite(rows[:, _CYCLES]), rows[:, _CYCLES], 0).astype(np.int64)
+    rows[cycles < min_cycles] = np.nan
+    arrays = {
+        "period": rows[:, _PERIOD], "half_period_high": rows[:, _THIGH],
+        "amplitude": rows[:, _AMPLITUDE], "y_max": rows[:, _YMAX], "y_min": rows[:, _YMIN],
+        "cycles": cycles, "n_switches": nsw, "diverged": diverged, "truncated": truncated,
+        "dt": np.array([j.dt for j in jobs]),
+        "duration": np.array([(j.n_steps - 1) * j.dt for j in jobs]),
+    }
+    for a in arrays.values():
+        a.setflags(write=False)
+    return LimitCycleBatch(plants=tuple(j.plant for j in jobs),
+                           relays=tuple(j.relay for j in jobs),  # type: ignore[misc]
+                           **{k: np.ascontiguousarray(v) for k, v in arrays.items()})
+
+
+def _kernel_path(jobs: list[_Job], max_sw: int) -> tuple[Any, ...]:
+    """Switches and per-switch extremes from the relay kernel, no signals stored."""
+    N = len(jobs)
+    sw = np.empty((N, max_sw))
+    hi = np.empty((N, max_sw))
+    lo = np.empty((N, max_sw))
+    status = np.zeros(N, dtype=np.int64)
+    nsw = np.zeros(N, dtype=np.int64)
+    high = np.zeros(N, dtype=np.bool_)
+    none = np.zeros((N, 0))
+    _relay_kernel.run_relay_batch(*kernel_inputs(jobs), none, none, none, sw, hi, lo,
+                                  status, nsw, high)
+    return sw, hi, lo, nsw, status, high
+
+
+def _signals_path(job: _Job, max_sw: int) -> tuple[Any, ...]:
+    """The same quantities from a full single run (plants the relay kernel does not take)."""
+    disc = discretize(job.ss, job.dt)
+    y, y_true, u, sw, status, n_sw = _run_single(
+        disc, job.n_steps, job.relay, None, job.u0, job.y0, job.setpoint, None, None,
+        job.noise(), job.quantization, max_sw)
+    hi, lo = interval_extremes(y_true, job.dt, sw)
+    relay = job.relay
+    assert relay is not None
+    umin, umax = _limits(relay, None)
+    u_hi = min(max(job.u0 + relay.high, umin), umax)
+    u_lo = min(max(job.u0 + relay.low, umin), umax)
+    high = bool(u[-1] > 0.5 * (u_hi + u_lo)) if u.size and np.isfinite(u[-1]) else False
+
+    def row(a: NDArray[np.float64]) -> NDArray[np.float64]:
+        out = np.full((1, max_sw), np.nan)
+        out[0, : a.size] = a
+        return out
+
+    return (row(sw), row(hi), row(lo), np.array([n_sw]), np.array([status]),
+            np.array([high]))
+
+
+def interval_extremes(y_true: NDArray[np.float64], dt: float,
+                      switch_times: NDArray[np.float64]) -> tuple[NDArray[np.float64], ...]:
+    """Max and min of `y_true` from each switch to the next (the kernel's definition).
+
+    Sample ``k`` (at ``k dt``) belongs to the interval of the last switch at or
+    before it; an interval holding no sample gives ``(-inf, +inf)``.
+    """
+    t = np.arange(y_true.size) * dt
+    b = np.searchsorted(t, switch_times, side="left")
+    hi = np.full(max(switch_times.size - 1, 0), -np.inf)
+    lo = np.full_like(hi, np.inf)
+    for j in range(hi.size):
+        seg = y_true[b[j]: b[j + 1]]
+        if seg.size:
+            hi[j] = seg.max()
+            lo[j] = seg.min()
+    return hi, lo
+
+
+@njit(cache=True, parallel=True)
+def _summarise_batch(sw, ext_hi, ext_lo, nsw, high_end, t_end, settle, min_cycles, out):  # pragma: no cover - numba
+    """Row ``j`` of `out`: period, amplitude, y_max, y_min, high half period, cycles."""
+    for j in prange(sw.shape[0]):
+        _summarise(sw[j], ext_hi[j], ext_lo[j], nsw[j], high_end[j], t_end[j], settle,
+                   min_cycles, out[j])
+
+
+@njit(cache=True)
+def _summarise(sw, ext_hi, ext_lo, nsw, high_end, t_end, settle, min_cycles, out):  # pragma: no cover - numba
+    k = min(nsw, sw.shape[0])
+    out[_CYCLES] = 0.0
+    if k < 2 * min_cycles + 2:
+        return
+    dwell = np.empty(k)
+    for j in range(k - 1):
+        dwell[j] = sw[j + 1] - sw[j]
+    dwell[k - 1] = t_end - sw[k - 1]
+    floor = 0.1 * np.quantile(dwell, 0.9)
+    # switches that start a real half period, then the first of each run of one direction
+    kept = np.empty(k, dtype=np.int64)
+    rising = np.empty(k, dtype=np.bool_)
+    nk = 0
+    for j in range(k):
+        if dwell[j] > floor:
+            up = high_end != (((nsw - 1 - j) & 1) == 1)  # every switch toggles the relay
+            if nk == 0 or up != rising[nk - 1]:
+                kept[nk] = j
+                rising[nk] = up
+                nk += 1
+    t_settle = settle * t_end
+    first = 0
+    while first < nk and sw[kept[first]] < t_settle:
+        first += 1
+    starts = np.empty(nk, dtype=np.int64)  # positions in `kept` of settled rising switches
+    ns = 0
+    for p in range(first, nk):
+        if rising[p]:
+            starts[ns] = p
+            ns += 1
+    ncyc = ns - 1
+    out[_CYCLES] = max(ncyc, 0)
+    if ncyc < min_cycles:
+        return
+    period = np.empty(ncyc)
+    t_high = np.empty(ncyc)
+    cmax = np.empty(ncyc)
+    cmin = np.empty(ncyc)
+    n_ext = min(k, ext_hi.shape[0], nsw - 1)
+    for c in range(ncyc):
+        p0 = starts[c]
+        p1 = starts[c + 1]
+        period[c] = sw[kept[p1]] - sw[kept[p0]]
+        t_high[c] = sw[kept[p0 + 1]] - sw[kept[p0]]
+        hi = -np.inf
+        lo = np.inf
+        for q in range(kept[p0], min(kept[p1], n_ext)):
+            hi = max(hi, ext_hi[q])
+            lo = min(lo, ext_lo[q])
+        cmax[c] = hi
+        cmin[c] = lo
+    out[_PERIOD] = np.median(period)
+    out[_THIGH] = np.median(t_high)
+    out[_AMPLITUDE] = np.median((cmax - cmin) / 2.0)
+    out[_YMAX] = np.median(cmax)
+    out[_YMIN] = np.median(cmin)
