@@ -22,7 +22,12 @@ import numpy as np
 from scipy.signal import cont2discrete
 
 from relaytune.plants import FOPDT, ReferenceCircuit
-from relaytune.relay import Relay, simulate_relay_batch, simulate_relay_experiment
+from relaytune.relay import (
+    Relay,
+    simulate_limit_cycles,
+    simulate_relay_batch,
+    simulate_relay_experiment,
+)
 
 K, T1, D, DT = 1.0, 2.0, 1.0, 1e-3
 
@@ -79,6 +84,8 @@ def main() -> None:
     # warm-up: compile (cached on disk after the first run)
     simulate_relay_batch([plant] * 4, Relay(), dt=DT, duration=(n_steps - 1) * DT, reduce=id)
     simulate_relay_batch([ReferenceCircuit()] * 4, Relay(), dt=DT, duration=(n_steps - 1) * DT, reduce=id)
+    simulate_limit_cycles([plant] * 4, Relay(), dt=DT, duration=(n_steps - 1) * DT)
+    simulate_limit_cycles([ReferenceCircuit()] * 4, Relay(), dt=DT, duration=(n_steps - 1) * DT)
 
     one = timed(lambda: simulate_relay_experiment(plant, Relay(), dt=DT, duration=(n_steps - 1) * DT),
                 repeat=5)
@@ -89,32 +96,45 @@ def main() -> None:
 
     rng = np.random.default_rng(1)
     fopdts = [FOPDT(1.0, rng.uniform(0.2, 20.0), rng.uniform(0.2, 2.0)) for _ in range(n_batch)]
+    circuits = [ReferenceCircuit(resistances=rng.uniform(5e3, 20e3, 8).tolist()) for _ in range(n_batch)]
+    duration = (n_steps - 1) * DT
+    # limit cycles only (what a sweep keeps): no per-sample output
     t0 = time.perf_counter()
-    sw = simulate_relay_batch(fopdts, Relay(), dt=DT, duration=(n_steps - 1) * DT,
+    cyc = simulate_limit_cycles(fopdts, Relay(), dt=DT, duration=duration)
+    lc_fopdt = time.perf_counter() - t0
+    assert cyc.found.all(), "every batch experiment settles into a limit cycle"
+    t0 = time.perf_counter()
+    cyc_c = simulate_limit_cycles(circuits, Relay(), dt=DT, duration=duration)
+    lc_circ = time.perf_counter() - t0
+    assert cyc_c.found.all()
+    # whole signals, reduced one experiment at a time
+    t0 = time.perf_counter()
+    sw = simulate_relay_batch(fopdts, Relay(), dt=DT, duration=duration,
                               reduce=lambda e: e.switch_times.size)
     batch_fopdt = time.perf_counter() - t0
-    assert min(sw) > 10, "every batch experiment oscillates"
-
-    circuits = [ReferenceCircuit(resistances=rng.uniform(5e3, 20e3, 8).tolist()) for _ in range(n_batch)]
+    assert list(sw) == cyc.n_switches.tolist(), "both batch paths switch at the same instants"
     t0 = time.perf_counter()
-    simulate_relay_batch(circuits, Relay(), dt=DT, duration=(n_steps - 1) * DT,
+    simulate_relay_batch(circuits, Relay(), dt=DT, duration=duration,
                          reduce=lambda e: e.switch_times.size)
     batch_circ = time.perf_counter() - t0
 
-    per = batch_fopdt / n_batch
+    per = lc_fopdt / n_batch
     print(f"\none FOPDT experiment of {n_steps} steps (dt = {DT} s):")
     print(f"  relaytune single run      {one * 1e3:9.2f} ms")
-    print(f"  relaytune in a batch      {per * 1e3:9.3f} ms per experiment")
+    print(f"  relaytune in a batch      {per * 1e3:9.3f} ms per experiment (limit cycle kept)")
+    print(f"  relaytune in a batch      {batch_fopdt / n_batch * 1e3:9.3f} ms per experiment (signals kept)")
     print(f"  scipy per-step loop       {sci * 1e3:9.1f} ms   (timed on {sci_steps} steps, scaled)")
     print(f"  python-control i/o resp.  {pc * 1e3:9.0f} ms   (timed on {pc_steps} steps, scaled)")
     print(f"  ratio python-control / relaytune batch: {pc / per:9.0f}x   (target >= 1000x)")
     print(f"  ratio python-control / relaytune single: {pc / one:8.0f}x")
     print(f"  ratio scipy loop / relaytune batch:     {sci / per:9.0f}x")
     scale = 10_000 / n_batch
-    print(f"\nbatch of {n_batch} FOPDT experiments x {n_steps} steps: {batch_fopdt:.2f} s"
-          f"  (-> {batch_fopdt * scale:.2f} s per 10 000; target < 2 s)")
-    print(f"batch of {n_batch} eight-lag circuits x {n_steps} steps: {batch_circ:.2f} s"
-          f"  (-> {batch_circ * scale:.2f} s per 10 000; target < 15 s)")
+    print(f"\nbatch of {n_batch} FOPDT experiments x {n_steps} steps (target < 2 s per 10 000):")
+    print(f"  simulate_limit_cycles      {lc_fopdt:7.2f} s  (-> {lc_fopdt * scale:.2f} s per 10 000)")
+    print(f"  simulate_relay_batch       {batch_fopdt:7.2f} s  (-> {batch_fopdt * scale:.2f} s per 10 000)")
+    print(f"batch of {n_batch} eight-lag circuits x {n_steps} steps (target < 15 s per 10 000):")
+    print(f"  simulate_limit_cycles      {lc_circ:7.2f} s  (-> {lc_circ * scale:.2f} s per 10 000)")
+    print(f"  simulate_relay_batch       {batch_circ:7.2f} s  (-> {batch_circ * scale:.2f} s per 10 000)")
 
 
 if __name__ == "__main__":

@@ -193,6 +193,43 @@ def _state_at(A, B, norm_a, x0, tau, fdt, g_before, g_after, level, ev_off, ev_d
 
 
 @njit(cache=True)
+def _state_at1(a, b, x0, tau, fdt, g_before, g_after, level, ev_off, ev_d, n_ev):  # pragma: no cover
+    """`_state_at` of a first-order plant (``A = [[a]]``, ``B = [b]``), same operations.
+
+    The event path of a scalar plant calls this in its root finding; the array
+    version costs two atomic reference-count updates per array argument per call,
+    which made each relay switch cost microseconds.
+    """
+    cur = x0
+    t0 = 0.0
+    lev = level
+    e = 0
+    grid_switched = fdt <= 0.0
+    while t0 < tau:
+        nb = tau
+        if not grid_switched and fdt < nb:
+            nb = fdt
+        if e < n_ev and ev_off[e] < nb:
+            nb = ev_off[e]
+        u = (g_after if grid_switched else g_before) + lev
+        if nb > t0:
+            at = a * (nb - t0)
+            if at != 0.0:
+                cur = cur * math.exp(at) + b * u * (math.expm1(at) / a)
+            else:
+                cur = cur + b * u * (nb - t0)
+        t0 = nb
+        if not grid_switched and fdt <= t0:
+            grid_switched = True
+        while e < n_ev and ev_off[e] <= t0:
+            lev += ev_d[e]
+            e += 1
+        if t0 >= tau:
+            break
+    return cur
+
+
+@njit(cache=True)
 def _input_at(tau, fdt, g_before, g_after, level, ev_off, ev_d, n_ev):  # pragma: no cover
     """Plant input just before ``t_k + tau`` (for the feed-through term)."""
     u = g_before if (fdt > 0.0 and tau <= fdt) else g_after
@@ -325,7 +362,10 @@ def _event_step(  # pragma: no cover - numba
                 s += Phi[i, l] * x[l]
             xe[i] = s
     else:
-        _state_at(A, B, norm_a, x, dt, fdt, g_b, g_a, level, ev_off, ev_d, n_ev, xe, work)
+        if n == 1:
+            xe[0] = _state_at1(A[0, 0], B[0], x[0], dt, fdt, g_b, g_a, level, ev_off, ev_d, n_ev)
+        else:
+            _state_at(A, B, norm_a, x, dt, fdt, g_b, g_a, level, ev_off, ev_d, n_ev, xe, work)
     state_high = ist[HIGH] != 0
     n_sw = ist[N_SW]
     # analog comparator: switch at the exact crossing inside the step
@@ -345,7 +385,10 @@ def _event_step(  # pragma: no cover - numba
             if g_hi <= 0.0:
                 break
             # value at the lower bracket
-            _state_at(A, B, norm_a, x, tau_lo, fdt, g_b, g_a, level, ev_off, ev_d, n_ev, xe, work)
+            if n == 1:
+                xe[0] = _state_at1(A[0, 0], B[0], x[0], tau_lo, fdt, g_b, g_a, level, ev_off, ev_d, n_ev)
+            else:
+                _state_at(A, B, norm_a, x, tau_lo, fdt, g_b, g_a, level, ev_off, ev_d, n_ev, xe, work)
             y_lo = y0 + Dff * _input_at(tau_lo, fdt, g_b, g_a, level, ev_off, ev_d, n_ev)
             y_lo += nk + (nk1 - nk) * tau_lo / dt
             for i in range(n):
@@ -369,7 +412,10 @@ def _event_step(  # pragma: no cover - numba
                     ts = (a_t * fb - b_t * fa) / (fb - fa)
                     if not (a_t < ts < b_t):
                         ts = 0.5 * (a_t + b_t)
-                    _state_at(A, B, norm_a, x, ts, fdt, g_b, g_a, level, ev_off, ev_d, n_ev, xe, work)
+                    if n == 1:
+                        xe[0] = _state_at1(A[0, 0], B[0], x[0], ts, fdt, g_b, g_a, level, ev_off, ev_d, n_ev)
+                    else:
+                        _state_at(A, B, norm_a, x, ts, fdt, g_b, g_a, level, ev_off, ev_d, n_ev, xe, work)
                     ym_t = y0 + Dff * _input_at(ts, fdt, g_b, g_a, level, ev_off, ev_d, n_ev)
                     ym_t += nk + (nk1 - nk) * ts / dt
                     for i in range(n):
@@ -418,7 +464,10 @@ def _event_step(  # pragma: no cover - numba
                 q_t[(q_head + q_len) % qcap] = t_on
                 q_d[(q_head + q_len) % qcap] = delta
                 q_len += 1
-            _state_at(A, B, norm_a, x, dt, fdt, g_b, g_a, level, ev_off, ev_d, n_ev, xe, work)
+            if n == 1:
+                xe[0] = _state_at1(A[0, 0], B[0], x[0], dt, fdt, g_b, g_a, level, ev_off, ev_d, n_ev)
+            else:
+                _state_at(A, B, norm_a, x, dt, fdt, g_b, g_a, level, ev_off, ev_d, n_ev, xe, work)
             tau_lo = ts
             # guard: the new threshold must be checked strictly after the switch
             if tau_lo >= dt:

@@ -195,6 +195,31 @@ def _segment(  # pragma: no cover - numba
     g_before = 0.0
     g_a = 0.0
     nk = 0.0
+    if scalar and exact and not store and not have_noise and quant == 0.0 and prev_high == state_high:
+        # lean loop of the commonest sweep (first-order plant, analog relay, no noise, no
+        # signals kept): the same operations as the general loop below for a step in which
+        # nothing happens; any other step is left to the general loop, which redoes it
+        # from the unchanged state
+        v = v_hi if state_high else v_lo
+        thr = thr_hi if state_high else thr_lo
+        sgn = 1.0 if state_high else -1.0
+        while True:
+            yt = yt_next
+            if sgn * ((yt + 0.0) - thr) > 0.0 or k == n_steps - 1 or k >= k_ev:
+                break  # a switch at this sample, the last sample, or an edge reaching the plant
+            ring[k & mask] = v
+            run_hi = max(run_hi, yt)
+            run_lo = min(run_lo, yt)
+            gb = ring[(k - m - 1) & mask]
+            ga = ring[(k - m) & mask]
+            xn = g10 * (gb + level) + g20 * (ga + level)
+            xn += phi0 * x0
+            yn = y0 + c0 * xn
+            if sgn * ((0.0 + yn) - thr) > 0.0 or not abs(yn) < 1e12:
+                break  # a crossing inside the step (or divergence)
+            x0 = xn
+            yt_next = yn
+            k += 1
     while True:
         g_before = ring[(k - m - 1) & mask]
         yt = yt_next

@@ -140,3 +140,19 @@ def test_bad_batch_lengths_and_divergence():
     # an unstable FOPDT with D/T1 > ln 2 has no limit cycle under an ideal relay
     with pytest.raises(SimulationError, match="diverged"):
         simulate_relay_experiment(UnstableFOPDT(1.0, 1.0, 1.0), Relay(), dt=0.01, duration=200.0)
+
+
+def test_scalar_event_propagation_equals_the_array_propagator(rng):
+    # the event path of first-order plants uses a scalar copy of _state_at: same numbers
+    A, B = np.array([[-0.7]]), np.array([1.3])
+    work, out = np.empty((4, 1)), np.empty(1)
+    for _ in range(50):
+        n_ev = int(rng.integers(0, 4))
+        ev_off = np.sort(rng.uniform(0.0, 0.01, 4))
+        ev_d = rng.normal(size=4)
+        x0, tau, fdt = rng.normal(), rng.uniform(0.0, 0.01), rng.choice([0.0, rng.uniform(0, 0.01)])
+        g_b, g_a, level = rng.normal(size=3)
+        _kernel._state_at(A, B, 0.7, np.array([x0]), tau, fdt, g_b, g_a, level, ev_off, ev_d, n_ev,
+                          out, work)
+        got = _kernel._state_at1(-0.7, 1.3, x0, tau, fdt, g_b, g_a, level, ev_off, ev_d, n_ev)
+        assert got == out[0]
