@@ -109,8 +109,8 @@ def bench_train(df: pd.DataFrame, cv: int, fit_rows: int) -> None:
     print(f"Baseline in the same run: closed-form `identify_from_values(method='df')` {1e3 * per_cf:.2f} ms.\n")
     print("| model | ms per prediction | ratio to df | target < 10 ms |")
     print("|---|---|---|---|")
-    for key in models:
-        per = per_call(lambda key=key: models[key].predict(one))
+    for key, model in models.items():
+        per = per_call(lambda model=model: model.predict(one))
         tag = " (best)" if key == best else ""
         print(f"| {key}{tag} | {1e3 * per:.2f} | {per / per_cf:.1f}x | {'met' if per < 0.01 else 'NOT met'} |")
     from relaytune.ml.evaluate import format_markdown

@@ -156,7 +156,7 @@ def _propagate(A, B, norm_a, x, u, tau, out, work):  # pragma: no cover - numba
             work[0, i] = out[i]
 
 
-@njit(cache=True)
+@njit(cache=True, _nrt=False)
 def _state_at(A, B, norm_a, x0, tau, fdt, g_before, g_after, level, ev_off, ev_d, n_ev, out, work):  # pragma: no cover
     """State at ``t_k + tau`` from ``x0`` at ``t_k``: chain the piecewise-constant input.
 
@@ -192,7 +192,7 @@ def _state_at(A, B, norm_a, x0, tau, fdt, g_before, g_after, level, ev_off, ev_d
             break
 
 
-@njit(cache=True)
+@njit(cache=True, _nrt=False)
 def _state_at1(a, b, x0, tau, fdt, g_before, g_after, level, ev_off, ev_d, n_ev):  # pragma: no cover
     """`_state_at` of a first-order plant (``A = [[a]]``, ``B = [b]``), same operations.
 
@@ -304,7 +304,7 @@ def lower_triangular(Phi):  # pragma: no cover - numba
     return True
 
 
-@njit(cache=True)
+@njit(cache=True, _nrt=False)
 def _event_step(  # pragma: no cover - numba
     A, B, C, Dff, Phi, G1, G2, dt, fdt, D, norm_a,
     x, xe, tk, g_b, g_a,

@@ -32,6 +32,8 @@ from relaytune._kernel import (
     lower_triangular,
     queue_capacity,
 )
+from relaytune._lean_kernels import MAX_N as LEAN_MAX_N
+from relaytune._lean_kernels import lean
 
 
 @njit(cache=True)
@@ -179,7 +181,7 @@ def _fill_nan(y_out, ytrue_out, u_out, k0, store):  # pragma: no cover - numba
             u_out[kk] = np.nan
 
 
-@njit(cache=True)
+@njit(cache=True, _nrt=False)
 def _segment(  # pragma: no cover - numba
     k, n_steps, scalar, x0, x, xe, Phi, G1, G2, C, lower, phi0, g10, g20, c0,
     ring, mask, m, yt_next, state_high, prev_high, n_sw, level, k_ev, nk1, have_noise,
@@ -195,7 +197,14 @@ def _segment(  # pragma: no cover - numba
     g_before = 0.0
     g_a = 0.0
     nk = 0.0
-    if scalar and exact and not store and not have_noise and quant == 0.0 and prev_high == state_high:
+    lean_ok = exact and not store and not have_noise and quant == 0.0 and prev_high == state_high
+    if lean_ok and not scalar and lower and n <= LEAN_MAX_N:
+        # cascades: the unrolled regular steps of _lean_kernels (same operations)
+        k, yt_next, run_hi, run_lo = lean(
+            k, n_steps, x, Phi, G1, G2, C, ring, mask, m, level,
+            v_hi if state_high else v_lo, thr_hi if state_high else thr_lo,
+            1.0 if state_high else -1.0, y0, yt_next, k_ev, run_hi, run_lo)
+    if lean_ok and scalar:
         # lean loop of the commonest sweep (first-order plant, analog relay, no noise, no
         # signals kept): the same operations as the general loop below for a step in which
         # nothing happens; any other step is left to the general loop, which redoes it

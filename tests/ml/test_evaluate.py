@@ -6,6 +6,7 @@ import numpy as np
 import pytest
 from sklearn.metrics import r2_score
 
+from relaytune.exceptions import InvalidParameterError
 from relaytune.ml.evaluate import (
     compare_methods,
     data_statistics,
@@ -14,7 +15,6 @@ from relaytune.ml.evaluate import (
     plot_scatter,
     split_by_plant,
 )
-from relaytune.exceptions import InvalidParameterError
 from relaytune.ml.models import RelayModelRegressor
 
 Y = ["fopdt_T1", "fopdt_D"]

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import itertools
+
 import numpy as np
 import pytest
 
@@ -34,7 +36,8 @@ def test_fopdt_limit_cycles_match_the_closed_forms(ratio):
     assert res.period[2] == pytest.approx(t_on + t_off, rel=1e-6)
     assert res.y_max[2] == pytest.approx(ymax, rel=2e-3)
     assert res.y_min[2] == pytest.approx(ymin, rel=2e-3)
-    assert np.all(res.cycles >= 3) and res.found.all()
+    assert np.all(res.cycles >= 3)
+    assert res.found.all()
 
 
 def _summary_from_signals(exp, settle=0.35):
@@ -50,21 +53,26 @@ def _summary_from_signals(exp, settle=0.35):
     keep = keep[st[keep] >= settle * exp.t[-1]]
     up = keep[rising[keep]]
     period = np.median(np.diff(st[up]))
-    cyc = [(max(hi[a:b]), min(lo[a:b])) for a, b in zip(up[:-1], up[1:], strict=True)]
+    cyc = [(max(hi[a:b]), min(lo[a:b])) for a, b in itertools.pairwise(up)]
     cmax, cmin = np.array(cyc).T
     return period, np.median((cmax - cmin) / 2), np.median(cmax), np.median(cmin), len(cyc)
 
 
-def test_batch_summary_equals_the_summary_of_single_runs():
+@pytest.mark.parametrize("noise", [0.0, 0.01])
+def test_batch_summary_equals_the_summary_of_single_runs(noise):
+    # noise-free analog-relay runs without signals take the lean (unrolled) loops, which must
+    # reproduce the general loop of a single run bit for bit; with noise the general loop runs
     plants = [FOPDT(1.0, 0.7, 0.3), SOPDT(2.0, 1.0, 0.4, 0.3), ReferenceCircuit(),
-              LagCascade(1.0, (0.3, 0.2, 0.1), 0.2)]
+              LagCascade(1.0, (0.3, 0.2, 0.1), 0.2), ReferenceCircuit(resistances=[5e3] * 8),
+              LagCascade(1.0, (0.2,) * 9, 0.1)]
     relays = [Relay(), Relay(amplitude=2.0, hysteresis=0.05, bias=0.4),
-              Relay(switching="sample", hysteresis=0.02), Relay(hysteresis=0.03)]
-    kw = dict(dt=0.002, duration=30.0, noise_std=0.01, rng=7)
+              Relay(switching="sample", hysteresis=0.02), Relay(hysteresis=0.03), Relay(),
+              Relay(bias=0.2)]
+    kw = {"dt": 0.002, "duration": 30.0, "noise_std": noise, "rng": 7}
     res = simulate_limit_cycles(plants, relays, **kw)
     seeds = np.random.SeedSequence(7).spawn(len(plants))
     for i, (plant, relay) in enumerate(zip(plants, relays, strict=True)):
-        exp = simulate_relay_experiment(plant, relay, dt=0.002, duration=30.0, noise_std=0.01,
+        exp = simulate_relay_experiment(plant, relay, dt=0.002, duration=30.0, noise_std=noise,
                                         rng=seeds[i])
         period, amp, ymax, ymin, ncyc = _summary_from_signals(exp)
         assert res.n_switches[i] == exp.switch_times.size
@@ -92,9 +100,12 @@ def test_no_cycle_divergence_and_full_buffers_give_nan_not_errors():
     res = simulate_limit_cycles(plants, Relay(), dt=0.001, duration=[1.0, 30.0, 30.0],
                                 max_switches=8)
     # too short for three settled cycles; diverging (D/T1 > ln 2); more switches than kept
-    assert res.cycles[0] < 3 and np.isnan(res.period[0])
-    assert res.diverged[1] and np.isnan(res.amplitude[1])
-    assert res.truncated[2] and np.isnan(res.period[2])
+    assert res.cycles[0] < 3
+    assert np.isnan(res.period[0])
+    assert res.diverged[1]
+    assert np.isnan(res.amplitude[1])
+    assert res.truncated[2]
+    assert np.isnan(res.period[2])
     assert not res.found.any()
     frame = res.to_frame()
     assert list(frame.plant) == [p.spec for p in plants]

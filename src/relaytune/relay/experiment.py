@@ -13,10 +13,10 @@ from relaytune import _kernel, _relay_kernel
 from relaytune._validation import (
     as_float,
     as_rng,
-    check_rng,
     check_int,
     check_nonnegative,
     check_positive,
+    check_rng,
 )
 from relaytune.exceptions import InvalidParameterError, SimulationError
 from relaytune.plants import Plant, StateSpaceRealization

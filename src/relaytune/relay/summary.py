@@ -249,7 +249,7 @@ def _kernel_path(jobs: list[_Job], max_sw: int) -> tuple[Any, ...]:
 def _signals_path(job: _Job, max_sw: int) -> tuple[Any, ...]:
     """The same quantities from a full single run (plants the relay kernel does not take)."""
     disc = discretize(job.ss, job.dt)
-    y, y_true, u, sw, status, n_sw = _run_single(
+    _y, y_true, u, sw, status, n_sw = _run_single(
         disc, job.n_steps, job.relay, None, job.u0, job.y0, job.setpoint, None, None,
         job.noise(), job.quantization, max_sw)
     hi, lo = interval_extremes(y_true, job.dt, sw)
