@@ -421,6 +421,11 @@ def _event_step(  # pragma: no cover - numba
                     for i in range(n):
                         ym_t += C[i] * xe[i]
                     fts = sgn * (ym_t - thr)
+                    if abs(fts) <= 1e-15 * (abs(thr) + abs(ym_t)):
+                        # on the threshold within the rounding of y: more iterations would
+                        # only chase rounding noise (they used to run to the cap)
+                        b_t = ts
+                        break
                     if fts > 0.0:
                         b_t = ts
                         fb = fts
