@@ -49,6 +49,15 @@ def lean_source(n: int) -> str:
         (f"def lean{n}(k, n_steps, x, Phi, G1, G2, C, ring, mask, m, level, v, thr, sgn, y0, yt_next,"
         " k_ev, run_hi, run_lo):  # pragma: no cover - numba"),
         f"    {', '.join(xs)} = {', '.join(f'x[{i}]' for i in range(n))}",
+        "    # the input terms G1 wb + G2 wa are fixed while the plant input is (between events)",
+        "    gb0 = ring[(k - m - 1) & mask]",
+        "    ga0 = ring[(k - m) & mask]",
+        "    wb = gb0 + level",
+        "    wa = ga0 + level",
+    ]
+    for i in range(n):
+        lines.append(f"    b{i} = G1[{i}] * wb + G2[{i}] * wa")
+    lines += [
         "    while True:",
         "        yt = yt_next",
         "        if sgn * ((yt + 0.0) - thr) > 0.0 or k == n_steps - 1 or k >= k_ev:",
@@ -56,12 +65,19 @@ def lean_source(n: int) -> str:
         "        ring[k & mask] = v",
         "        run_hi = max(run_hi, yt)",
         "        run_lo = min(run_lo, yt)",
-        "        wb = ring[(k - m - 1) & mask] + level",
-        "        wa = ring[(k - m) & mask] + level",
+        "        gb = ring[(k - m - 1) & mask]",
+        "        ga = ring[(k - m) & mask]",
+        "        if gb != gb0 or ga != ga0:  # a sample-instant edge reaches the plant",
+        "            gb0 = gb",
+        "            ga0 = ga",
+        "            wb = gb0 + level",
+        "            wa = ga0 + level",
     ]
     for i in range(n):
+        lines.append(f"            b{i} = G1[{i}] * wb + G2[{i}] * wa")
+    for i in range(n):
         terms = " + ".join(f"Phi[{i}, {j}] * x{j}" for j in range(i + 1))
-        lines.append(f"        n{i} = G1[{i}] * wb + G2[{i}] * wa + {terms}")
+        lines.append(f"        n{i} = b{i} + {terms}")
     lines.append("        yn = y0 + " + " + ".join(f"C[{i}] * n{i}" for i in range(n)))
     lines.append("        if sgn * ((0.0 + yn) - thr) > 0.0 or not abs(yn) < 1e12:")
     lines.append("            break")

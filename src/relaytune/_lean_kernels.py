@@ -20,6 +20,13 @@ MAX_N = 8
 @njit(cache=True, _nrt=False)
 def lean2(k, n_steps, x, Phi, G1, G2, C, ring, mask, m, level, v, thr, sgn, y0, yt_next, k_ev, run_hi, run_lo):  # pragma: no cover - numba
     x0, x1 = x[0], x[1]
+    # the input terms G1 wb + G2 wa are fixed while the plant input is (between events)
+    gb0 = ring[(k - m - 1) & mask]
+    ga0 = ring[(k - m) & mask]
+    wb = gb0 + level
+    wa = ga0 + level
+    b0 = G1[0] * wb + G2[0] * wa
+    b1 = G1[1] * wb + G2[1] * wa
     while True:
         yt = yt_next
         if sgn * ((yt + 0.0) - thr) > 0.0 or k == n_steps - 1 or k >= k_ev:
@@ -27,10 +34,17 @@ def lean2(k, n_steps, x, Phi, G1, G2, C, ring, mask, m, level, v, thr, sgn, y0, 
         ring[k & mask] = v
         run_hi = max(run_hi, yt)
         run_lo = min(run_lo, yt)
-        wb = ring[(k - m - 1) & mask] + level
-        wa = ring[(k - m) & mask] + level
-        n0 = G1[0] * wb + G2[0] * wa + Phi[0, 0] * x0
-        n1 = G1[1] * wb + G2[1] * wa + Phi[1, 0] * x0 + Phi[1, 1] * x1
+        gb = ring[(k - m - 1) & mask]
+        ga = ring[(k - m) & mask]
+        if gb != gb0 or ga != ga0:  # a sample-instant edge reaches the plant
+            gb0 = gb
+            ga0 = ga
+            wb = gb0 + level
+            wa = ga0 + level
+            b0 = G1[0] * wb + G2[0] * wa
+            b1 = G1[1] * wb + G2[1] * wa
+        n0 = b0 + Phi[0, 0] * x0
+        n1 = b1 + Phi[1, 0] * x0 + Phi[1, 1] * x1
         yn = y0 + C[0] * n0 + C[1] * n1
         if sgn * ((0.0 + yn) - thr) > 0.0 or not abs(yn) < 1e12:
             break
@@ -47,6 +61,14 @@ def lean2(k, n_steps, x, Phi, G1, G2, C, ring, mask, m, level, v, thr, sgn, y0, 
 @njit(cache=True, _nrt=False)
 def lean3(k, n_steps, x, Phi, G1, G2, C, ring, mask, m, level, v, thr, sgn, y0, yt_next, k_ev, run_hi, run_lo):  # pragma: no cover - numba
     x0, x1, x2 = x[0], x[1], x[2]
+    # the input terms G1 wb + G2 wa are fixed while the plant input is (between events)
+    gb0 = ring[(k - m - 1) & mask]
+    ga0 = ring[(k - m) & mask]
+    wb = gb0 + level
+    wa = ga0 + level
+    b0 = G1[0] * wb + G2[0] * wa
+    b1 = G1[1] * wb + G2[1] * wa
+    b2 = G1[2] * wb + G2[2] * wa
     while True:
         yt = yt_next
         if sgn * ((yt + 0.0) - thr) > 0.0 or k == n_steps - 1 or k >= k_ev:
@@ -54,11 +76,19 @@ def lean3(k, n_steps, x, Phi, G1, G2, C, ring, mask, m, level, v, thr, sgn, y0, 
         ring[k & mask] = v
         run_hi = max(run_hi, yt)
         run_lo = min(run_lo, yt)
-        wb = ring[(k - m - 1) & mask] + level
-        wa = ring[(k - m) & mask] + level
-        n0 = G1[0] * wb + G2[0] * wa + Phi[0, 0] * x0
-        n1 = G1[1] * wb + G2[1] * wa + Phi[1, 0] * x0 + Phi[1, 1] * x1
-        n2 = G1[2] * wb + G2[2] * wa + Phi[2, 0] * x0 + Phi[2, 1] * x1 + Phi[2, 2] * x2
+        gb = ring[(k - m - 1) & mask]
+        ga = ring[(k - m) & mask]
+        if gb != gb0 or ga != ga0:  # a sample-instant edge reaches the plant
+            gb0 = gb
+            ga0 = ga
+            wb = gb0 + level
+            wa = ga0 + level
+            b0 = G1[0] * wb + G2[0] * wa
+            b1 = G1[1] * wb + G2[1] * wa
+            b2 = G1[2] * wb + G2[2] * wa
+        n0 = b0 + Phi[0, 0] * x0
+        n1 = b1 + Phi[1, 0] * x0 + Phi[1, 1] * x1
+        n2 = b2 + Phi[2, 0] * x0 + Phi[2, 1] * x1 + Phi[2, 2] * x2
         yn = y0 + C[0] * n0 + C[1] * n1 + C[2] * n2
         if sgn * ((0.0 + yn) - thr) > 0.0 or not abs(yn) < 1e12:
             break
@@ -76,6 +106,15 @@ def lean3(k, n_steps, x, Phi, G1, G2, C, ring, mask, m, level, v, thr, sgn, y0, 
 @njit(cache=True, _nrt=False)
 def lean4(k, n_steps, x, Phi, G1, G2, C, ring, mask, m, level, v, thr, sgn, y0, yt_next, k_ev, run_hi, run_lo):  # pragma: no cover - numba
     x0, x1, x2, x3 = x[0], x[1], x[2], x[3]
+    # the input terms G1 wb + G2 wa are fixed while the plant input is (between events)
+    gb0 = ring[(k - m - 1) & mask]
+    ga0 = ring[(k - m) & mask]
+    wb = gb0 + level
+    wa = ga0 + level
+    b0 = G1[0] * wb + G2[0] * wa
+    b1 = G1[1] * wb + G2[1] * wa
+    b2 = G1[2] * wb + G2[2] * wa
+    b3 = G1[3] * wb + G2[3] * wa
     while True:
         yt = yt_next
         if sgn * ((yt + 0.0) - thr) > 0.0 or k == n_steps - 1 or k >= k_ev:
@@ -83,12 +122,21 @@ def lean4(k, n_steps, x, Phi, G1, G2, C, ring, mask, m, level, v, thr, sgn, y0, 
         ring[k & mask] = v
         run_hi = max(run_hi, yt)
         run_lo = min(run_lo, yt)
-        wb = ring[(k - m - 1) & mask] + level
-        wa = ring[(k - m) & mask] + level
-        n0 = G1[0] * wb + G2[0] * wa + Phi[0, 0] * x0
-        n1 = G1[1] * wb + G2[1] * wa + Phi[1, 0] * x0 + Phi[1, 1] * x1
-        n2 = G1[2] * wb + G2[2] * wa + Phi[2, 0] * x0 + Phi[2, 1] * x1 + Phi[2, 2] * x2
-        n3 = G1[3] * wb + G2[3] * wa + Phi[3, 0] * x0 + Phi[3, 1] * x1 + Phi[3, 2] * x2 + Phi[3, 3] * x3
+        gb = ring[(k - m - 1) & mask]
+        ga = ring[(k - m) & mask]
+        if gb != gb0 or ga != ga0:  # a sample-instant edge reaches the plant
+            gb0 = gb
+            ga0 = ga
+            wb = gb0 + level
+            wa = ga0 + level
+            b0 = G1[0] * wb + G2[0] * wa
+            b1 = G1[1] * wb + G2[1] * wa
+            b2 = G1[2] * wb + G2[2] * wa
+            b3 = G1[3] * wb + G2[3] * wa
+        n0 = b0 + Phi[0, 0] * x0
+        n1 = b1 + Phi[1, 0] * x0 + Phi[1, 1] * x1
+        n2 = b2 + Phi[2, 0] * x0 + Phi[2, 1] * x1 + Phi[2, 2] * x2
+        n3 = b3 + Phi[3, 0] * x0 + Phi[3, 1] * x1 + Phi[3, 2] * x2 + Phi[3, 3] * x3
         yn = y0 + C[0] * n0 + C[1] * n1 + C[2] * n2 + C[3] * n3
         if sgn * ((0.0 + yn) - thr) > 0.0 or not abs(yn) < 1e12:
             break
@@ -107,6 +155,16 @@ def lean4(k, n_steps, x, Phi, G1, G2, C, ring, mask, m, level, v, thr, sgn, y0, 
 @njit(cache=True, _nrt=False)
 def lean5(k, n_steps, x, Phi, G1, G2, C, ring, mask, m, level, v, thr, sgn, y0, yt_next, k_ev, run_hi, run_lo):  # pragma: no cover - numba
     x0, x1, x2, x3, x4 = x[0], x[1], x[2], x[3], x[4]
+    # the input terms G1 wb + G2 wa are fixed while the plant input is (between events)
+    gb0 = ring[(k - m - 1) & mask]
+    ga0 = ring[(k - m) & mask]
+    wb = gb0 + level
+    wa = ga0 + level
+    b0 = G1[0] * wb + G2[0] * wa
+    b1 = G1[1] * wb + G2[1] * wa
+    b2 = G1[2] * wb + G2[2] * wa
+    b3 = G1[3] * wb + G2[3] * wa
+    b4 = G1[4] * wb + G2[4] * wa
     while True:
         yt = yt_next
         if sgn * ((yt + 0.0) - thr) > 0.0 or k == n_steps - 1 or k >= k_ev:
@@ -114,13 +172,23 @@ def lean5(k, n_steps, x, Phi, G1, G2, C, ring, mask, m, level, v, thr, sgn, y0, 
         ring[k & mask] = v
         run_hi = max(run_hi, yt)
         run_lo = min(run_lo, yt)
-        wb = ring[(k - m - 1) & mask] + level
-        wa = ring[(k - m) & mask] + level
-        n0 = G1[0] * wb + G2[0] * wa + Phi[0, 0] * x0
-        n1 = G1[1] * wb + G2[1] * wa + Phi[1, 0] * x0 + Phi[1, 1] * x1
-        n2 = G1[2] * wb + G2[2] * wa + Phi[2, 0] * x0 + Phi[2, 1] * x1 + Phi[2, 2] * x2
-        n3 = G1[3] * wb + G2[3] * wa + Phi[3, 0] * x0 + Phi[3, 1] * x1 + Phi[3, 2] * x2 + Phi[3, 3] * x3
-        n4 = G1[4] * wb + G2[4] * wa + Phi[4, 0] * x0 + Phi[4, 1] * x1 + Phi[4, 2] * x2 + Phi[4, 3] * x3 + Phi[4, 4] * x4
+        gb = ring[(k - m - 1) & mask]
+        ga = ring[(k - m) & mask]
+        if gb != gb0 or ga != ga0:  # a sample-instant edge reaches the plant
+            gb0 = gb
+            ga0 = ga
+            wb = gb0 + level
+            wa = ga0 + level
+            b0 = G1[0] * wb + G2[0] * wa
+            b1 = G1[1] * wb + G2[1] * wa
+            b2 = G1[2] * wb + G2[2] * wa
+            b3 = G1[3] * wb + G2[3] * wa
+            b4 = G1[4] * wb + G2[4] * wa
+        n0 = b0 + Phi[0, 0] * x0
+        n1 = b1 + Phi[1, 0] * x0 + Phi[1, 1] * x1
+        n2 = b2 + Phi[2, 0] * x0 + Phi[2, 1] * x1 + Phi[2, 2] * x2
+        n3 = b3 + Phi[3, 0] * x0 + Phi[3, 1] * x1 + Phi[3, 2] * x2 + Phi[3, 3] * x3
+        n4 = b4 + Phi[4, 0] * x0 + Phi[4, 1] * x1 + Phi[4, 2] * x2 + Phi[4, 3] * x3 + Phi[4, 4] * x4
         yn = y0 + C[0] * n0 + C[1] * n1 + C[2] * n2 + C[3] * n3 + C[4] * n4
         if sgn * ((0.0 + yn) - thr) > 0.0 or not abs(yn) < 1e12:
             break
@@ -140,6 +208,17 @@ def lean5(k, n_steps, x, Phi, G1, G2, C, ring, mask, m, level, v, thr, sgn, y0, 
 @njit(cache=True, _nrt=False)
 def lean6(k, n_steps, x, Phi, G1, G2, C, ring, mask, m, level, v, thr, sgn, y0, yt_next, k_ev, run_hi, run_lo):  # pragma: no cover - numba
     x0, x1, x2, x3, x4, x5 = x[0], x[1], x[2], x[3], x[4], x[5]
+    # the input terms G1 wb + G2 wa are fixed while the plant input is (between events)
+    gb0 = ring[(k - m - 1) & mask]
+    ga0 = ring[(k - m) & mask]
+    wb = gb0 + level
+    wa = ga0 + level
+    b0 = G1[0] * wb + G2[0] * wa
+    b1 = G1[1] * wb + G2[1] * wa
+    b2 = G1[2] * wb + G2[2] * wa
+    b3 = G1[3] * wb + G2[3] * wa
+    b4 = G1[4] * wb + G2[4] * wa
+    b5 = G1[5] * wb + G2[5] * wa
     while True:
         yt = yt_next
         if sgn * ((yt + 0.0) - thr) > 0.0 or k == n_steps - 1 or k >= k_ev:
@@ -147,14 +226,25 @@ def lean6(k, n_steps, x, Phi, G1, G2, C, ring, mask, m, level, v, thr, sgn, y0, 
         ring[k & mask] = v
         run_hi = max(run_hi, yt)
         run_lo = min(run_lo, yt)
-        wb = ring[(k - m - 1) & mask] + level
-        wa = ring[(k - m) & mask] + level
-        n0 = G1[0] * wb + G2[0] * wa + Phi[0, 0] * x0
-        n1 = G1[1] * wb + G2[1] * wa + Phi[1, 0] * x0 + Phi[1, 1] * x1
-        n2 = G1[2] * wb + G2[2] * wa + Phi[2, 0] * x0 + Phi[2, 1] * x1 + Phi[2, 2] * x2
-        n3 = G1[3] * wb + G2[3] * wa + Phi[3, 0] * x0 + Phi[3, 1] * x1 + Phi[3, 2] * x2 + Phi[3, 3] * x3
-        n4 = G1[4] * wb + G2[4] * wa + Phi[4, 0] * x0 + Phi[4, 1] * x1 + Phi[4, 2] * x2 + Phi[4, 3] * x3 + Phi[4, 4] * x4
-        n5 = G1[5] * wb + G2[5] * wa + Phi[5, 0] * x0 + Phi[5, 1] * x1 + Phi[5, 2] * x2 + Phi[5, 3] * x3 + Phi[5, 4] * x4 + Phi[5, 5] * x5
+        gb = ring[(k - m - 1) & mask]
+        ga = ring[(k - m) & mask]
+        if gb != gb0 or ga != ga0:  # a sample-instant edge reaches the plant
+            gb0 = gb
+            ga0 = ga
+            wb = gb0 + level
+            wa = ga0 + level
+            b0 = G1[0] * wb + G2[0] * wa
+            b1 = G1[1] * wb + G2[1] * wa
+            b2 = G1[2] * wb + G2[2] * wa
+            b3 = G1[3] * wb + G2[3] * wa
+            b4 = G1[4] * wb + G2[4] * wa
+            b5 = G1[5] * wb + G2[5] * wa
+        n0 = b0 + Phi[0, 0] * x0
+        n1 = b1 + Phi[1, 0] * x0 + Phi[1, 1] * x1
+        n2 = b2 + Phi[2, 0] * x0 + Phi[2, 1] * x1 + Phi[2, 2] * x2
+        n3 = b3 + Phi[3, 0] * x0 + Phi[3, 1] * x1 + Phi[3, 2] * x2 + Phi[3, 3] * x3
+        n4 = b4 + Phi[4, 0] * x0 + Phi[4, 1] * x1 + Phi[4, 2] * x2 + Phi[4, 3] * x3 + Phi[4, 4] * x4
+        n5 = b5 + Phi[5, 0] * x0 + Phi[5, 1] * x1 + Phi[5, 2] * x2 + Phi[5, 3] * x3 + Phi[5, 4] * x4 + Phi[5, 5] * x5
         yn = y0 + C[0] * n0 + C[1] * n1 + C[2] * n2 + C[3] * n3 + C[4] * n4 + C[5] * n5
         if sgn * ((0.0 + yn) - thr) > 0.0 or not abs(yn) < 1e12:
             break
@@ -175,6 +265,18 @@ def lean6(k, n_steps, x, Phi, G1, G2, C, ring, mask, m, level, v, thr, sgn, y0, 
 @njit(cache=True, _nrt=False)
 def lean7(k, n_steps, x, Phi, G1, G2, C, ring, mask, m, level, v, thr, sgn, y0, yt_next, k_ev, run_hi, run_lo):  # pragma: no cover - numba
     x0, x1, x2, x3, x4, x5, x6 = x[0], x[1], x[2], x[3], x[4], x[5], x[6]
+    # the input terms G1 wb + G2 wa are fixed while the plant input is (between events)
+    gb0 = ring[(k - m - 1) & mask]
+    ga0 = ring[(k - m) & mask]
+    wb = gb0 + level
+    wa = ga0 + level
+    b0 = G1[0] * wb + G2[0] * wa
+    b1 = G1[1] * wb + G2[1] * wa
+    b2 = G1[2] * wb + G2[2] * wa
+    b3 = G1[3] * wb + G2[3] * wa
+    b4 = G1[4] * wb + G2[4] * wa
+    b5 = G1[5] * wb + G2[5] * wa
+    b6 = G1[6] * wb + G2[6] * wa
     while True:
         yt = yt_next
         if sgn * ((yt + 0.0) - thr) > 0.0 or k == n_steps - 1 or k >= k_ev:
@@ -182,15 +284,27 @@ def lean7(k, n_steps, x, Phi, G1, G2, C, ring, mask, m, level, v, thr, sgn, y0, 
         ring[k & mask] = v
         run_hi = max(run_hi, yt)
         run_lo = min(run_lo, yt)
-        wb = ring[(k - m - 1) & mask] + level
-        wa = ring[(k - m) & mask] + level
-        n0 = G1[0] * wb + G2[0] * wa + Phi[0, 0] * x0
-        n1 = G1[1] * wb + G2[1] * wa + Phi[1, 0] * x0 + Phi[1, 1] * x1
-        n2 = G1[2] * wb + G2[2] * wa + Phi[2, 0] * x0 + Phi[2, 1] * x1 + Phi[2, 2] * x2
-        n3 = G1[3] * wb + G2[3] * wa + Phi[3, 0] * x0 + Phi[3, 1] * x1 + Phi[3, 2] * x2 + Phi[3, 3] * x3
-        n4 = G1[4] * wb + G2[4] * wa + Phi[4, 0] * x0 + Phi[4, 1] * x1 + Phi[4, 2] * x2 + Phi[4, 3] * x3 + Phi[4, 4] * x4
-        n5 = G1[5] * wb + G2[5] * wa + Phi[5, 0] * x0 + Phi[5, 1] * x1 + Phi[5, 2] * x2 + Phi[5, 3] * x3 + Phi[5, 4] * x4 + Phi[5, 5] * x5
-        n6 = G1[6] * wb + G2[6] * wa + Phi[6, 0] * x0 + Phi[6, 1] * x1 + Phi[6, 2] * x2 + Phi[6, 3] * x3 + Phi[6, 4] * x4 + Phi[6, 5] * x5 + Phi[6, 6] * x6
+        gb = ring[(k - m - 1) & mask]
+        ga = ring[(k - m) & mask]
+        if gb != gb0 or ga != ga0:  # a sample-instant edge reaches the plant
+            gb0 = gb
+            ga0 = ga
+            wb = gb0 + level
+            wa = ga0 + level
+            b0 = G1[0] * wb + G2[0] * wa
+            b1 = G1[1] * wb + G2[1] * wa
+            b2 = G1[2] * wb + G2[2] * wa
+            b3 = G1[3] * wb + G2[3] * wa
+            b4 = G1[4] * wb + G2[4] * wa
+            b5 = G1[5] * wb + G2[5] * wa
+            b6 = G1[6] * wb + G2[6] * wa
+        n0 = b0 + Phi[0, 0] * x0
+        n1 = b1 + Phi[1, 0] * x0 + Phi[1, 1] * x1
+        n2 = b2 + Phi[2, 0] * x0 + Phi[2, 1] * x1 + Phi[2, 2] * x2
+        n3 = b3 + Phi[3, 0] * x0 + Phi[3, 1] * x1 + Phi[3, 2] * x2 + Phi[3, 3] * x3
+        n4 = b4 + Phi[4, 0] * x0 + Phi[4, 1] * x1 + Phi[4, 2] * x2 + Phi[4, 3] * x3 + Phi[4, 4] * x4
+        n5 = b5 + Phi[5, 0] * x0 + Phi[5, 1] * x1 + Phi[5, 2] * x2 + Phi[5, 3] * x3 + Phi[5, 4] * x4 + Phi[5, 5] * x5
+        n6 = b6 + Phi[6, 0] * x0 + Phi[6, 1] * x1 + Phi[6, 2] * x2 + Phi[6, 3] * x3 + Phi[6, 4] * x4 + Phi[6, 5] * x5 + Phi[6, 6] * x6
         yn = y0 + C[0] * n0 + C[1] * n1 + C[2] * n2 + C[3] * n3 + C[4] * n4 + C[5] * n5 + C[6] * n6
         if sgn * ((0.0 + yn) - thr) > 0.0 or not abs(yn) < 1e12:
             break
@@ -212,6 +326,19 @@ def lean7(k, n_steps, x, Phi, G1, G2, C, ring, mask, m, level, v, thr, sgn, y0, 
 @njit(cache=True, _nrt=False)
 def lean8(k, n_steps, x, Phi, G1, G2, C, ring, mask, m, level, v, thr, sgn, y0, yt_next, k_ev, run_hi, run_lo):  # pragma: no cover - numba
     x0, x1, x2, x3, x4, x5, x6, x7 = x[0], x[1], x[2], x[3], x[4], x[5], x[6], x[7]
+    # the input terms G1 wb + G2 wa are fixed while the plant input is (between events)
+    gb0 = ring[(k - m - 1) & mask]
+    ga0 = ring[(k - m) & mask]
+    wb = gb0 + level
+    wa = ga0 + level
+    b0 = G1[0] * wb + G2[0] * wa
+    b1 = G1[1] * wb + G2[1] * wa
+    b2 = G1[2] * wb + G2[2] * wa
+    b3 = G1[3] * wb + G2[3] * wa
+    b4 = G1[4] * wb + G2[4] * wa
+    b5 = G1[5] * wb + G2[5] * wa
+    b6 = G1[6] * wb + G2[6] * wa
+    b7 = G1[7] * wb + G2[7] * wa
     while True:
         yt = yt_next
         if sgn * ((yt + 0.0) - thr) > 0.0 or k == n_steps - 1 or k >= k_ev:
@@ -219,16 +346,29 @@ def lean8(k, n_steps, x, Phi, G1, G2, C, ring, mask, m, level, v, thr, sgn, y0, 
         ring[k & mask] = v
         run_hi = max(run_hi, yt)
         run_lo = min(run_lo, yt)
-        wb = ring[(k - m - 1) & mask] + level
-        wa = ring[(k - m) & mask] + level
-        n0 = G1[0] * wb + G2[0] * wa + Phi[0, 0] * x0
-        n1 = G1[1] * wb + G2[1] * wa + Phi[1, 0] * x0 + Phi[1, 1] * x1
-        n2 = G1[2] * wb + G2[2] * wa + Phi[2, 0] * x0 + Phi[2, 1] * x1 + Phi[2, 2] * x2
-        n3 = G1[3] * wb + G2[3] * wa + Phi[3, 0] * x0 + Phi[3, 1] * x1 + Phi[3, 2] * x2 + Phi[3, 3] * x3
-        n4 = G1[4] * wb + G2[4] * wa + Phi[4, 0] * x0 + Phi[4, 1] * x1 + Phi[4, 2] * x2 + Phi[4, 3] * x3 + Phi[4, 4] * x4
-        n5 = G1[5] * wb + G2[5] * wa + Phi[5, 0] * x0 + Phi[5, 1] * x1 + Phi[5, 2] * x2 + Phi[5, 3] * x3 + Phi[5, 4] * x4 + Phi[5, 5] * x5
-        n6 = G1[6] * wb + G2[6] * wa + Phi[6, 0] * x0 + Phi[6, 1] * x1 + Phi[6, 2] * x2 + Phi[6, 3] * x3 + Phi[6, 4] * x4 + Phi[6, 5] * x5 + Phi[6, 6] * x6
-        n7 = G1[7] * wb + G2[7] * wa + Phi[7, 0] * x0 + Phi[7, 1] * x1 + Phi[7, 2] * x2 + Phi[7, 3] * x3 + Phi[7, 4] * x4 + Phi[7, 5] * x5 + Phi[7, 6] * x6 + Phi[7, 7] * x7
+        gb = ring[(k - m - 1) & mask]
+        ga = ring[(k - m) & mask]
+        if gb != gb0 or ga != ga0:  # a sample-instant edge reaches the plant
+            gb0 = gb
+            ga0 = ga
+            wb = gb0 + level
+            wa = ga0 + level
+            b0 = G1[0] * wb + G2[0] * wa
+            b1 = G1[1] * wb + G2[1] * wa
+            b2 = G1[2] * wb + G2[2] * wa
+            b3 = G1[3] * wb + G2[3] * wa
+            b4 = G1[4] * wb + G2[4] * wa
+            b5 = G1[5] * wb + G2[5] * wa
+            b6 = G1[6] * wb + G2[6] * wa
+            b7 = G1[7] * wb + G2[7] * wa
+        n0 = b0 + Phi[0, 0] * x0
+        n1 = b1 + Phi[1, 0] * x0 + Phi[1, 1] * x1
+        n2 = b2 + Phi[2, 0] * x0 + Phi[2, 1] * x1 + Phi[2, 2] * x2
+        n3 = b3 + Phi[3, 0] * x0 + Phi[3, 1] * x1 + Phi[3, 2] * x2 + Phi[3, 3] * x3
+        n4 = b4 + Phi[4, 0] * x0 + Phi[4, 1] * x1 + Phi[4, 2] * x2 + Phi[4, 3] * x3 + Phi[4, 4] * x4
+        n5 = b5 + Phi[5, 0] * x0 + Phi[5, 1] * x1 + Phi[5, 2] * x2 + Phi[5, 3] * x3 + Phi[5, 4] * x4 + Phi[5, 5] * x5
+        n6 = b6 + Phi[6, 0] * x0 + Phi[6, 1] * x1 + Phi[6, 2] * x2 + Phi[6, 3] * x3 + Phi[6, 4] * x4 + Phi[6, 5] * x5 + Phi[6, 6] * x6
+        n7 = b7 + Phi[7, 0] * x0 + Phi[7, 1] * x1 + Phi[7, 2] * x2 + Phi[7, 3] * x3 + Phi[7, 4] * x4 + Phi[7, 5] * x5 + Phi[7, 6] * x6 + Phi[7, 7] * x7
         yn = y0 + C[0] * n0 + C[1] * n1 + C[2] * n2 + C[3] * n3 + C[4] * n4 + C[5] * n5 + C[6] * n6 + C[7] * n7
         if sgn * ((0.0 + yn) - thr) > 0.0 or not abs(yn) < 1e12:
             break
