@@ -15,6 +15,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 from numpy.typing import NDArray
@@ -22,7 +23,7 @@ from numpy.typing import NDArray
 from relaytune import _kernel
 from relaytune.plants.base import StateSpaceRealization
 
-__all__ = ["Discretization", "discretize", "discretize_batch", "split_delay"]
+__all__ = ["Discretization", "discretize", "discretize_batch", "discretize_stack", "split_delay"]
 
 
 @dataclass(frozen=True, slots=True)
@@ -72,6 +73,23 @@ def discretize_batch(realizations: list[StateSpaceRealization],
     """
     if not realizations:
         return []
+    st = discretize_stack(realizations, dts)
+    return [
+        Discretization(
+            A=st["A"][j], B=st["B"][j], C=st["C"][j], Dff=float(ss.Dff), Phi=st["Phi"][j],
+            G1=st["G1"][j], G2=st["G2"][j], m=int(st["m"][j]), f=float(st["f"][j]),
+            dt=float(st["dt"][j]), norm_a=float(st["norm_a"][j]),
+        )
+        for j, ss in enumerate(realizations)
+    ]
+
+
+def discretize_stack(realizations: list[StateSpaceRealization],
+                     dts: NDArray[np.float64]) -> dict[str, NDArray[Any]]:
+    """The matrices of :func:`discretize_batch` stacked along a leading axis (no per-plant objects).
+
+    Keys ``A, B, C, Phi, G1, G2, m, f, dt, norm_a``; what the batch kernel takes.
+    """
     n = realizations[0].A.shape[0]
     if any(ss.A.shape[0] != n for ss in realizations):
         raise ValueError("discretize_batch needs realisations of one state dimension")
@@ -79,18 +97,14 @@ def discretize_batch(realizations: list[StateSpaceRealization],
     dts = np.asarray(dts, dtype=float)
     A = np.ascontiguousarray(np.stack([ss.A for ss in realizations]).reshape(N, n, n))
     B = np.ascontiguousarray(np.stack([ss.B for ss in realizations]).reshape(N, n))
+    C = np.ascontiguousarray(np.stack([ss.C for ss in realizations]).reshape(N, n))
     splits = [split_delay(ss.dead_time, float(dt)) for ss, dt in zip(realizations, dts, strict=True)]
+    m = np.array([sp[0] for sp in splits], dtype=np.int64)
     f = np.array([sp[1] for sp in splits])
     norm_a = np.abs(A).sum(axis=2).max(axis=1) if n else np.zeros(N)
     Phi = np.empty((N, n, n))
     G1 = np.empty((N, n))
     G2 = np.empty((N, n))
     _kernel.zoh_batch(A, B, norm_a, dts, f, Phi, G1, G2)
-    return [
-        Discretization(
-            A=A[j], B=B[j], C=np.ascontiguousarray(ss.C), Dff=float(ss.Dff), Phi=Phi[j],
-            G1=G1[j], G2=G2[j], m=splits[j][0], f=splits[j][1], dt=float(dts[j]),
-            norm_a=float(norm_a[j]),
-        )
-        for j, ss in enumerate(realizations)
-    ]
+    return {"A": A, "B": B, "C": C, "Phi": Phi, "G1": G1, "G2": G2, "m": m, "f": f, "dt": dts,
+            "norm_a": norm_a}

@@ -3,16 +3,17 @@
 from __future__ import annotations
 
 from collections.abc import Callable, Sequence
+from dataclasses import replace
 from typing import Any
 
 import numpy as np
 from numpy.typing import NDArray
 
 from relaytune import _relay_kernel
-from relaytune._validation import check_int
+from relaytune._validation import check_int, check_rng
 from relaytune.exceptions import InvalidParameterError
 from relaytune.plants import Plant
-from relaytune.plants._discretize import discretize_batch
+from relaytune.plants._discretize import discretize_stack
 from relaytune.relay.elements import Relay
 from relaytune.relay.experiment import (
     RelayExperiment,
@@ -76,14 +77,32 @@ def prepare_jobs(
     quants = _per_experiment("quantization", quantization, n)
     if max_switches is not None:
         max_switches = check_int("max_switches", max_switches, minimum=0)
-    seeds = _seeds(rng, n)
-    return [
-        prepare_job(plants[i], relay_list[i] if relay_list[i] is not None else Relay(),
-                    dt=dts[i], duration=durs[i], noise_std=noises[i],
-                    noise_correlation_time=noise_correlation_time, quantization=quants[i],
-                    setpoint=setpoint, rng=seeds[i], max_switches=max_switches)
-        for i in range(n)
-    ]
+    check_rng(rng)
+    noisy = any(v is None or v != 0 for v in noises)
+    # a noise-free experiment draws nothing: its seed would change nothing, so none is spawned
+    if noisy:
+        seeds = _seeds(rng, n)
+    else:
+        seeds = [None] * n
+        if isinstance(rng, np.random.Generator):
+            rng.integers(2**63)  # advance the caller's generator as a noisy batch would
+    jobs = []
+    templates: dict[tuple[Any, ...], _Job] = {}
+    for i in range(n):
+        relay = relay_list[i] if relay_list[i] is not None else Relay()
+        key = (id(relay), dts[i], durs[i], noises[i], quants[i])
+        tmpl = templates.get(key) if dts[i] is not None and durs[i] is not None else None
+        if tmpl is not None and isinstance(plants[i], Plant):
+            # same settings as an earlier experiment, already validated: only the plant differs
+            jobs.append(replace(tmpl, plant=plants[i], ss=plants[i].state_space(), rng=seeds[i]))
+            continue
+        job = prepare_job(plants[i], relay, dt=dts[i], duration=durs[i], noise_std=noises[i],
+                          noise_correlation_time=noise_correlation_time,
+                          quantization=quants[i], setpoint=setpoint, rng=seeds[i],
+                          max_switches=max_switches)
+        templates[key] = job
+        jobs.append(job)
+    return jobs
 
 
 def simulate_relay_batch(
@@ -191,17 +210,9 @@ def kernel_inputs(jobs: list[_Job]) -> tuple[Any, ...]:
     """The stacked arguments of `run_relay_batch` up to `quant` (jobs of one dimension and length)."""
     N = len(jobs)
     n_steps = jobs[0].n_steps
-    dts = np.array([j.dt for j in jobs])
-    discs = discretize_batch([j.ss for j in jobs], dts)
-    A = np.stack([d.A for d in discs])
-    B = np.stack([d.B for d in discs])
-    C = np.stack([d.C for d in discs])
-    Phi = np.stack([d.Phi for d in discs])
-    G1 = np.stack([d.G1 for d in discs])
-    G2 = np.stack([d.G2 for d in discs])
-    m = np.array([d.m for d in discs], dtype=np.int64)
-    f = np.array([d.f for d in discs])
-    norm_a = np.array([d.norm_a for d in discs])
+    st = discretize_stack([j.ss for j in jobs], np.array([j.dt for j in jobs]))
+    A, B, C, Phi, G1, G2 = st["A"], st["B"], st["C"], st["Phi"], st["G1"], st["G2"]
+    m, f, dts, norm_a = st["m"], st["f"], st["dt"], st["norm_a"]
     relays = [j.relay for j in jobs]
     assert all(r is not None for r in relays)
     high = np.array([r.high for r in relays])  # type: ignore[union-attr]
