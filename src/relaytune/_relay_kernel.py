@@ -66,24 +66,35 @@ def run_relay(  # pragma: no cover - numba
     batch can summarise limit cycles without the memory traffic of whole signals.
     """
     n = A.shape[0]
-    x = np.zeros(n)
-    xe = np.zeros(n)
     # power-of-two ring: slot of v_j is j & mask, and for j < 0 that slot is one not yet
     # written (size > m + 1), so v_j = 0 before the start needs no branch
     size = 1
     while size < m + 2:
         size *= 2
-    mask = size - 1
-    ring = np.zeros(size)
     qcap = queue_capacity(m)
-    q_t = np.empty(qcap)
-    q_d = np.empty(qcap)
-    ev_off = np.empty(MAX_STEP_EVENTS)
-    ev_d = np.empty(MAX_STEP_EVENTS)
-    ist = np.zeros(N_IST, dtype=np.int64)
-    fst = np.zeros(N_FST)
-    work = np.empty((4, n))
-    empty = np.zeros(0)
+    return _relay_loop(
+        A, B, C, Phi, G1, G2, m, f, dt, norm_a, n_steps,
+        exact, high, low, eps, init_high, umin, umax, u0, y0, r0,
+        noise, quant, y_out, ytrue_out, u_out, sw_times, ext_hi, ext_lo,
+        np.zeros(n), np.zeros(n), np.zeros(size), size - 1, np.empty(qcap), np.empty(qcap),
+        np.empty(MAX_STEP_EVENTS), np.empty(MAX_STEP_EVENTS), np.zeros(N_IST, dtype=np.int64),
+        np.zeros(N_FST), np.empty((4, n)), np.zeros(0))
+
+
+@njit(cache=True, _nrt=False)
+def _relay_loop(  # pragma: no cover - numba
+    A, B, C, Phi, G1, G2, m, f, dt, norm_a, n_steps,
+    exact, high, low, eps, init_high, umin, umax, u0, y0, r0,
+    noise, quant, y_out, ytrue_out, u_out, sw_times, ext_hi, ext_lo,
+    x, xe, ring, mask, q_t, q_d, ev_off, ev_d, ist, fst, work, empty,
+):
+    """The body of `run_relay` on its scratch arrays, without reference counting.
+
+    Numba updates an array's reference count atomically whenever it is passed to a
+    function; this loop passes some thirty arrays per relay event, so it runs without
+    the runtime (it allocates nothing).
+    """
+    n = A.shape[0]
     have_noise = noise.shape[0] > 0
     max_sw = sw_times.shape[0]
     store = y_out.shape[0] > 0
