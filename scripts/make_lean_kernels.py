@@ -58,9 +58,10 @@ def lean_source(n: int) -> str:
     for i in range(n):
         lines.append(f"    b{i} = G1[{i}] * wb + G2[{i}] * wa")
     lines += [
+        "    k_stop = min(n_steps - 1, k_ev)",
         "    while True:",
         "        yt = yt_next",
-        "        if sgn * ((yt + 0.0) - thr) > 0.0 or k == n_steps - 1 or k >= k_ev:",
+        "        if sgn * ((yt + 0.0) - thr) > 0.0 or k >= k_stop:",
         "            break",
         "        ring[k & mask] = v",
         "        run_hi = max(run_hi, yt)",
@@ -79,9 +80,9 @@ def lean_source(n: int) -> str:
         terms = " + ".join(f"Phi[{i}, {j}] * x{j}" for j in range(i + 1))
         lines.append(f"        n{i} = b{i} + {terms}")
     lines.append("        yn = y0 + " + " + ".join(f"C[{i}] * n{i}" for i in range(n)))
-    lines.append("        if sgn * ((0.0 + yn) - thr) > 0.0 or not abs(yn) < 1e12:")
+    lines.append("        if sgn * ((0.0 + yn) - thr) > 0.0:")
     lines.append("            break")
-    big = " or ".join(f"not abs(n{i}) < 1e12" for i in range(n))
+    big = " or ".join(f"not abs({v}) < 1e12" for v in ["yn", *(f"n{i}" for i in range(n))])
     lines.append(f"        if (k & 255) == 0 and ({big}):")
     lines.append("            break")
     lines.append(f"        {', '.join(xs)} = {', '.join(f'n{i}' for i in range(n))}")

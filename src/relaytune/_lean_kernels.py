@@ -27,9 +27,10 @@ def lean2(k, n_steps, x, Phi, G1, G2, C, ring, mask, m, level, v, thr, sgn, y0, 
     wa = ga0 + level
     b0 = G1[0] * wb + G2[0] * wa
     b1 = G1[1] * wb + G2[1] * wa
+    k_stop = min(n_steps - 1, k_ev)
     while True:
         yt = yt_next
-        if sgn * ((yt + 0.0) - thr) > 0.0 or k == n_steps - 1 or k >= k_ev:
+        if sgn * ((yt + 0.0) - thr) > 0.0 or k >= k_stop:
             break
         ring[k & mask] = v
         run_hi = max(run_hi, yt)
@@ -46,9 +47,9 @@ def lean2(k, n_steps, x, Phi, G1, G2, C, ring, mask, m, level, v, thr, sgn, y0, 
         n0 = b0 + Phi[0, 0] * x0
         n1 = b1 + Phi[1, 0] * x0 + Phi[1, 1] * x1
         yn = y0 + C[0] * n0 + C[1] * n1
-        if sgn * ((0.0 + yn) - thr) > 0.0 or not abs(yn) < 1e12:
+        if sgn * ((0.0 + yn) - thr) > 0.0:
             break
-        if (k & 255) == 0 and (not abs(n0) < 1e12 or not abs(n1) < 1e12):
+        if (k & 255) == 0 and (not abs(yn) < 1e12 or not abs(n0) < 1e12 or not abs(n1) < 1e12):
             break
         x0, x1 = n0, n1
         yt_next = yn
@@ -69,9 +70,10 @@ def lean3(k, n_steps, x, Phi, G1, G2, C, ring, mask, m, level, v, thr, sgn, y0, 
     b0 = G1[0] * wb + G2[0] * wa
     b1 = G1[1] * wb + G2[1] * wa
     b2 = G1[2] * wb + G2[2] * wa
+    k_stop = min(n_steps - 1, k_ev)
     while True:
         yt = yt_next
-        if sgn * ((yt + 0.0) - thr) > 0.0 or k == n_steps - 1 or k >= k_ev:
+        if sgn * ((yt + 0.0) - thr) > 0.0 or k >= k_stop:
             break
         ring[k & mask] = v
         run_hi = max(run_hi, yt)
@@ -90,9 +92,9 @@ def lean3(k, n_steps, x, Phi, G1, G2, C, ring, mask, m, level, v, thr, sgn, y0, 
         n1 = b1 + Phi[1, 0] * x0 + Phi[1, 1] * x1
         n2 = b2 + Phi[2, 0] * x0 + Phi[2, 1] * x1 + Phi[2, 2] * x2
         yn = y0 + C[0] * n0 + C[1] * n1 + C[2] * n2
-        if sgn * ((0.0 + yn) - thr) > 0.0 or not abs(yn) < 1e12:
+        if sgn * ((0.0 + yn) - thr) > 0.0:
             break
-        if (k & 255) == 0 and (not abs(n0) < 1e12 or not abs(n1) < 1e12 or not abs(n2) < 1e12):
+        if (k & 255) == 0 and (not abs(yn) < 1e12 or not abs(n0) < 1e12 or not abs(n1) < 1e12 or not abs(n2) < 1e12):
             break
         x0, x1, x2 = n0, n1, n2
         yt_next = yn
@@ -115,9 +117,10 @@ def lean4(k, n_steps, x, Phi, G1, G2, C, ring, mask, m, level, v, thr, sgn, y0, 
     b1 = G1[1] * wb + G2[1] * wa
     b2 = G1[2] * wb + G2[2] * wa
     b3 = G1[3] * wb + G2[3] * wa
+    k_stop = min(n_steps - 1, k_ev)
     while True:
         yt = yt_next
-        if sgn * ((yt + 0.0) - thr) > 0.0 or k == n_steps - 1 or k >= k_ev:
+        if sgn * ((yt + 0.0) - thr) > 0.0 or k >= k_stop:
             break
         ring[k & mask] = v
         run_hi = max(run_hi, yt)
@@ -138,9 +141,9 @@ def lean4(k, n_steps, x, Phi, G1, G2, C, ring, mask, m, level, v, thr, sgn, y0, 
         n2 = b2 + Phi[2, 0] * x0 + Phi[2, 1] * x1 + Phi[2, 2] * x2
         n3 = b3 + Phi[3, 0] * x0 + Phi[3, 1] * x1 + Phi[3, 2] * x2 + Phi[3, 3] * x3
         yn = y0 + C[0] * n0 + C[1] * n1 + C[2] * n2 + C[3] * n3
-        if sgn * ((0.0 + yn) - thr) > 0.0 or not abs(yn) < 1e12:
+        if sgn * ((0.0 + yn) - thr) > 0.0:
             break
-        if (k & 255) == 0 and (not abs(n0) < 1e12 or not abs(n1) < 1e12 or not abs(n2) < 1e12 or not abs(n3) < 1e12):
+        if (k & 255) == 0 and (not abs(yn) < 1e12 or not abs(n0) < 1e12 or not abs(n1) < 1e12 or not abs(n2) < 1e12 or not abs(n3) < 1e12):
             break
         x0, x1, x2, x3 = n0, n1, n2, n3
         yt_next = yn
@@ -165,9 +168,10 @@ def lean5(k, n_steps, x, Phi, G1, G2, C, ring, mask, m, level, v, thr, sgn, y0, 
     b2 = G1[2] * wb + G2[2] * wa
     b3 = G1[3] * wb + G2[3] * wa
     b4 = G1[4] * wb + G2[4] * wa
+    k_stop = min(n_steps - 1, k_ev)
     while True:
         yt = yt_next
-        if sgn * ((yt + 0.0) - thr) > 0.0 or k == n_steps - 1 or k >= k_ev:
+        if sgn * ((yt + 0.0) - thr) > 0.0 or k >= k_stop:
             break
         ring[k & mask] = v
         run_hi = max(run_hi, yt)
@@ -190,9 +194,9 @@ def lean5(k, n_steps, x, Phi, G1, G2, C, ring, mask, m, level, v, thr, sgn, y0, 
         n3 = b3 + Phi[3, 0] * x0 + Phi[3, 1] * x1 + Phi[3, 2] * x2 + Phi[3, 3] * x3
         n4 = b4 + Phi[4, 0] * x0 + Phi[4, 1] * x1 + Phi[4, 2] * x2 + Phi[4, 3] * x3 + Phi[4, 4] * x4
         yn = y0 + C[0] * n0 + C[1] * n1 + C[2] * n2 + C[3] * n3 + C[4] * n4
-        if sgn * ((0.0 + yn) - thr) > 0.0 or not abs(yn) < 1e12:
+        if sgn * ((0.0 + yn) - thr) > 0.0:
             break
-        if (k & 255) == 0 and (not abs(n0) < 1e12 or not abs(n1) < 1e12 or not abs(n2) < 1e12 or not abs(n3) < 1e12 or not abs(n4) < 1e12):
+        if (k & 255) == 0 and (not abs(yn) < 1e12 or not abs(n0) < 1e12 or not abs(n1) < 1e12 or not abs(n2) < 1e12 or not abs(n3) < 1e12 or not abs(n4) < 1e12):
             break
         x0, x1, x2, x3, x4 = n0, n1, n2, n3, n4
         yt_next = yn
@@ -219,9 +223,10 @@ def lean6(k, n_steps, x, Phi, G1, G2, C, ring, mask, m, level, v, thr, sgn, y0, 
     b3 = G1[3] * wb + G2[3] * wa
     b4 = G1[4] * wb + G2[4] * wa
     b5 = G1[5] * wb + G2[5] * wa
+    k_stop = min(n_steps - 1, k_ev)
     while True:
         yt = yt_next
-        if sgn * ((yt + 0.0) - thr) > 0.0 or k == n_steps - 1 or k >= k_ev:
+        if sgn * ((yt + 0.0) - thr) > 0.0 or k >= k_stop:
             break
         ring[k & mask] = v
         run_hi = max(run_hi, yt)
@@ -246,9 +251,9 @@ def lean6(k, n_steps, x, Phi, G1, G2, C, ring, mask, m, level, v, thr, sgn, y0, 
         n4 = b4 + Phi[4, 0] * x0 + Phi[4, 1] * x1 + Phi[4, 2] * x2 + Phi[4, 3] * x3 + Phi[4, 4] * x4
         n5 = b5 + Phi[5, 0] * x0 + Phi[5, 1] * x1 + Phi[5, 2] * x2 + Phi[5, 3] * x3 + Phi[5, 4] * x4 + Phi[5, 5] * x5
         yn = y0 + C[0] * n0 + C[1] * n1 + C[2] * n2 + C[3] * n3 + C[4] * n4 + C[5] * n5
-        if sgn * ((0.0 + yn) - thr) > 0.0 or not abs(yn) < 1e12:
+        if sgn * ((0.0 + yn) - thr) > 0.0:
             break
-        if (k & 255) == 0 and (not abs(n0) < 1e12 or not abs(n1) < 1e12 or not abs(n2) < 1e12 or not abs(n3) < 1e12 or not abs(n4) < 1e12 or not abs(n5) < 1e12):
+        if (k & 255) == 0 and (not abs(yn) < 1e12 or not abs(n0) < 1e12 or not abs(n1) < 1e12 or not abs(n2) < 1e12 or not abs(n3) < 1e12 or not abs(n4) < 1e12 or not abs(n5) < 1e12):
             break
         x0, x1, x2, x3, x4, x5 = n0, n1, n2, n3, n4, n5
         yt_next = yn
@@ -277,9 +282,10 @@ def lean7(k, n_steps, x, Phi, G1, G2, C, ring, mask, m, level, v, thr, sgn, y0, 
     b4 = G1[4] * wb + G2[4] * wa
     b5 = G1[5] * wb + G2[5] * wa
     b6 = G1[6] * wb + G2[6] * wa
+    k_stop = min(n_steps - 1, k_ev)
     while True:
         yt = yt_next
-        if sgn * ((yt + 0.0) - thr) > 0.0 or k == n_steps - 1 or k >= k_ev:
+        if sgn * ((yt + 0.0) - thr) > 0.0 or k >= k_stop:
             break
         ring[k & mask] = v
         run_hi = max(run_hi, yt)
@@ -306,9 +312,9 @@ def lean7(k, n_steps, x, Phi, G1, G2, C, ring, mask, m, level, v, thr, sgn, y0, 
         n5 = b5 + Phi[5, 0] * x0 + Phi[5, 1] * x1 + Phi[5, 2] * x2 + Phi[5, 3] * x3 + Phi[5, 4] * x4 + Phi[5, 5] * x5
         n6 = b6 + Phi[6, 0] * x0 + Phi[6, 1] * x1 + Phi[6, 2] * x2 + Phi[6, 3] * x3 + Phi[6, 4] * x4 + Phi[6, 5] * x5 + Phi[6, 6] * x6
         yn = y0 + C[0] * n0 + C[1] * n1 + C[2] * n2 + C[3] * n3 + C[4] * n4 + C[5] * n5 + C[6] * n6
-        if sgn * ((0.0 + yn) - thr) > 0.0 or not abs(yn) < 1e12:
+        if sgn * ((0.0 + yn) - thr) > 0.0:
             break
-        if (k & 255) == 0 and (not abs(n0) < 1e12 or not abs(n1) < 1e12 or not abs(n2) < 1e12 or not abs(n3) < 1e12 or not abs(n4) < 1e12 or not abs(n5) < 1e12 or not abs(n6) < 1e12):
+        if (k & 255) == 0 and (not abs(yn) < 1e12 or not abs(n0) < 1e12 or not abs(n1) < 1e12 or not abs(n2) < 1e12 or not abs(n3) < 1e12 or not abs(n4) < 1e12 or not abs(n5) < 1e12 or not abs(n6) < 1e12):
             break
         x0, x1, x2, x3, x4, x5, x6 = n0, n1, n2, n3, n4, n5, n6
         yt_next = yn
@@ -339,9 +345,10 @@ def lean8(k, n_steps, x, Phi, G1, G2, C, ring, mask, m, level, v, thr, sgn, y0, 
     b5 = G1[5] * wb + G2[5] * wa
     b6 = G1[6] * wb + G2[6] * wa
     b7 = G1[7] * wb + G2[7] * wa
+    k_stop = min(n_steps - 1, k_ev)
     while True:
         yt = yt_next
-        if sgn * ((yt + 0.0) - thr) > 0.0 or k == n_steps - 1 or k >= k_ev:
+        if sgn * ((yt + 0.0) - thr) > 0.0 or k >= k_stop:
             break
         ring[k & mask] = v
         run_hi = max(run_hi, yt)
@@ -370,9 +377,9 @@ def lean8(k, n_steps, x, Phi, G1, G2, C, ring, mask, m, level, v, thr, sgn, y0, 
         n6 = b6 + Phi[6, 0] * x0 + Phi[6, 1] * x1 + Phi[6, 2] * x2 + Phi[6, 3] * x3 + Phi[6, 4] * x4 + Phi[6, 5] * x5 + Phi[6, 6] * x6
         n7 = b7 + Phi[7, 0] * x0 + Phi[7, 1] * x1 + Phi[7, 2] * x2 + Phi[7, 3] * x3 + Phi[7, 4] * x4 + Phi[7, 5] * x5 + Phi[7, 6] * x6 + Phi[7, 7] * x7
         yn = y0 + C[0] * n0 + C[1] * n1 + C[2] * n2 + C[3] * n3 + C[4] * n4 + C[5] * n5 + C[6] * n6 + C[7] * n7
-        if sgn * ((0.0 + yn) - thr) > 0.0 or not abs(yn) < 1e12:
+        if sgn * ((0.0 + yn) - thr) > 0.0:
             break
-        if (k & 255) == 0 and (not abs(n0) < 1e12 or not abs(n1) < 1e12 or not abs(n2) < 1e12 or not abs(n3) < 1e12 or not abs(n4) < 1e12 or not abs(n5) < 1e12 or not abs(n6) < 1e12 or not abs(n7) < 1e12):
+        if (k & 255) == 0 and (not abs(yn) < 1e12 or not abs(n0) < 1e12 or not abs(n1) < 1e12 or not abs(n2) < 1e12 or not abs(n3) < 1e12 or not abs(n4) < 1e12 or not abs(n5) < 1e12 or not abs(n6) < 1e12 or not abs(n7) < 1e12):
             break
         x0, x1, x2, x3, x4, x5, x6, x7 = n0, n1, n2, n3, n4, n5, n6, n7
         yt_next = yn

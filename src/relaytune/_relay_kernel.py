@@ -223,10 +223,11 @@ def _segment(  # pragma: no cover - numba
         v = v_hi if state_high else v_lo
         thr = thr_hi if state_high else thr_lo
         sgn = 1.0 if state_high else -1.0
+        k_stop = min(n_steps - 1, k_ev)  # the last sample, or an edge reaching the plant
         while True:
             yt = yt_next
-            if sgn * ((yt + 0.0) - thr) > 0.0 or k == n_steps - 1 or k >= k_ev:
-                break  # a switch at this sample, the last sample, or an edge reaching the plant
+            if sgn * ((yt + 0.0) - thr) > 0.0 or k >= k_stop:
+                break  # a switch at this sample, or a step the general loop must do
             ring[k & mask] = v
             run_hi = max(run_hi, yt)
             run_lo = min(run_lo, yt)
@@ -235,8 +236,10 @@ def _segment(  # pragma: no cover - numba
             xn = g10 * (gb + level) + g20 * (ga + level)
             xn += phi0 * x0
             yn = y0 + c0 * xn
-            if sgn * ((0.0 + yn) - thr) > 0.0 or not abs(yn) < 1e12:
-                break  # a crossing inside the step (or divergence)
+            if sgn * ((0.0 + yn) - thr) > 0.0:
+                break  # a crossing inside the step
+            if (k & 255) == 0 and not abs(yn) < 1e12:
+                break  # divergence: the general loop's check, at the same steps
             x0 = xn
             yt_next = yn
             k += 1
