@@ -10,7 +10,14 @@ import pytest
 from closed_forms import fopdt_asymmetric, fopdt_hysteresis, fopdt_ideal
 from relaytune.exceptions import InvalidParameterError
 from relaytune.ml._cycle import summarize_experiment
-from relaytune.plants import FOPDT, SOPDT, LagCascade, ReferenceCircuit, UnstableFOPDT
+from relaytune.plants import (
+    FOPDT,
+    SOPDT,
+    LagCascade,
+    ReferenceCircuit,
+    UnstableFOPDT,
+    parse_plant_spec,
+)
 from relaytune.relay import Relay, simulate_limit_cycles, simulate_relay_experiment
 from relaytune.relay.summary import interval_extremes
 
@@ -84,8 +91,11 @@ def test_batch_summary_equals_the_summary_of_single_runs(noise):
 
 def test_noise_free_summary_equals_the_dataset_cycle_summary():
     # the ML dataset's summary measures the same cycle from the full signals
+    # the biproper transfer function (feed-through) takes the path through full signals
+    biproper = parse_plant_spec("tf:num=0.5;1;0.2,den=1;3;1,D=0.5")
     for plant, relay in [(SOPDT(1.0, 2.0, 0.5), Relay(hysteresis=0.05)),
-                         (ReferenceCircuit(), Relay(switching="sample"))]:
+                         (ReferenceCircuit(), Relay(switching="sample")),
+                         (biproper, Relay(hysteresis=0.05))]:
         exp = simulate_relay_experiment(plant, relay, dt=0.001, duration=40.0)
         ref = summarize_experiment(exp)
         res = simulate_limit_cycles([plant], relay, dt=0.001, duration=40.0)
