@@ -117,6 +117,8 @@ def test_no_cycle_divergence_and_full_buffers_give_nan_not_errors():
     assert res.truncated[2]
     assert np.isnan(res.period[2])
     assert not res.found.any()
+    assert not res.period.flags.writeable
+    assert not res.cycles.flags.writeable
     frame = res.to_frame()
     assert list(frame.plant) == [p.spec for p in plants]
     assert res.plot().get_xlabel() == "period T (s)"

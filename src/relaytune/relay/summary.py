@@ -224,11 +224,12 @@ def simulate_limit_cycles(
         "dt": np.array([j.dt for j in jobs]),
         "duration": np.array([(j.n_steps - 1) * j.dt for j in jobs]),
     }
+    arrays = {k: np.ascontiguousarray(v) for k, v in arrays.items()}
     for a in arrays.values():
-        a.setflags(write=False)
+        a.setflags(write=False)  # a frozen result: its arrays too
     return LimitCycleBatch(plants=tuple(j.plant for j in jobs),
                            relays=tuple(j.relay for j in jobs),  # type: ignore[misc]
-                           **{k: np.ascontiguousarray(v) for k, v in arrays.items()})
+                           **arrays)
 
 
 def _kernel_path(jobs: list[_Job], max_sw: int) -> tuple[Any, ...]:
