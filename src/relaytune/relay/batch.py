@@ -88,8 +88,9 @@ def prepare_jobs(
             rng.integers(2**63)  # advance the caller's generator as a noisy batch would
     jobs = []
     templates: dict[tuple[Any, ...], _Job] = {}
+    default_relay = Relay()  # one object, so experiments without a relay share a template
     for i in range(n):
-        relay = relay_list[i] if relay_list[i] is not None else Relay()
+        relay = relay_list[i] if relay_list[i] is not None else default_relay
         key = (id(relay), dts[i], durs[i], noises[i], quants[i])
         tmpl = templates.get(key) if dts[i] is not None and durs[i] is not None else None
         if tmpl is not None and isinstance(plants[i], Plant):
