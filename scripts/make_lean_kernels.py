@@ -49,6 +49,7 @@ def lean_source(n: int) -> str:
         (f"def lean{n}(k, n_steps, x, Phi, G1, G2, C, ring, mask, m, level, v, thr, sgn, y0, yt_next,"
         " k_ev, run_hi, run_lo):  # pragma: no cover - numba"),
         f"    {', '.join(xs)} = {', '.join(f'x[{i}]' for i in range(n))}",
+        "    mask = mask & 0x3FFFFFFFFFFFFFFF  # visibly non-negative indices: no wrap-around code",
         "    # the input terms G1 wb + G2 wa are fixed while the plant input is (between events)",
         "    gb0 = ring[(k - m - 1) & mask]",
         "    ga0 = ring[(k - m) & mask]",

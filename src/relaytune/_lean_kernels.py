@@ -20,6 +20,7 @@ MAX_N = 8
 @njit(cache=True, _nrt=False)
 def lean2(k, n_steps, x, Phi, G1, G2, C, ring, mask, m, level, v, thr, sgn, y0, yt_next, k_ev, run_hi, run_lo):  # pragma: no cover - numba
     x0, x1 = x[0], x[1]
+    mask = mask & 0x3FFFFFFFFFFFFFFF  # visibly non-negative indices: no wrap-around code
     # the input terms G1 wb + G2 wa are fixed while the plant input is (between events)
     gb0 = ring[(k - m - 1) & mask]
     ga0 = ring[(k - m) & mask]
@@ -62,6 +63,7 @@ def lean2(k, n_steps, x, Phi, G1, G2, C, ring, mask, m, level, v, thr, sgn, y0, 
 @njit(cache=True, _nrt=False)
 def lean3(k, n_steps, x, Phi, G1, G2, C, ring, mask, m, level, v, thr, sgn, y0, yt_next, k_ev, run_hi, run_lo):  # pragma: no cover - numba
     x0, x1, x2 = x[0], x[1], x[2]
+    mask = mask & 0x3FFFFFFFFFFFFFFF  # visibly non-negative indices: no wrap-around code
     # the input terms G1 wb + G2 wa are fixed while the plant input is (between events)
     gb0 = ring[(k - m - 1) & mask]
     ga0 = ring[(k - m) & mask]
@@ -108,6 +110,7 @@ def lean3(k, n_steps, x, Phi, G1, G2, C, ring, mask, m, level, v, thr, sgn, y0, 
 @njit(cache=True, _nrt=False)
 def lean4(k, n_steps, x, Phi, G1, G2, C, ring, mask, m, level, v, thr, sgn, y0, yt_next, k_ev, run_hi, run_lo):  # pragma: no cover - numba
     x0, x1, x2, x3 = x[0], x[1], x[2], x[3]
+    mask = mask & 0x3FFFFFFFFFFFFFFF  # visibly non-negative indices: no wrap-around code
     # the input terms G1 wb + G2 wa are fixed while the plant input is (between events)
     gb0 = ring[(k - m - 1) & mask]
     ga0 = ring[(k - m) & mask]
@@ -158,6 +161,7 @@ def lean4(k, n_steps, x, Phi, G1, G2, C, ring, mask, m, level, v, thr, sgn, y0, 
 @njit(cache=True, _nrt=False)
 def lean5(k, n_steps, x, Phi, G1, G2, C, ring, mask, m, level, v, thr, sgn, y0, yt_next, k_ev, run_hi, run_lo):  # pragma: no cover - numba
     x0, x1, x2, x3, x4 = x[0], x[1], x[2], x[3], x[4]
+    mask = mask & 0x3FFFFFFFFFFFFFFF  # visibly non-negative indices: no wrap-around code
     # the input terms G1 wb + G2 wa are fixed while the plant input is (between events)
     gb0 = ring[(k - m - 1) & mask]
     ga0 = ring[(k - m) & mask]
@@ -212,6 +216,7 @@ def lean5(k, n_steps, x, Phi, G1, G2, C, ring, mask, m, level, v, thr, sgn, y0, 
 @njit(cache=True, _nrt=False)
 def lean6(k, n_steps, x, Phi, G1, G2, C, ring, mask, m, level, v, thr, sgn, y0, yt_next, k_ev, run_hi, run_lo):  # pragma: no cover - numba
     x0, x1, x2, x3, x4, x5 = x[0], x[1], x[2], x[3], x[4], x[5]
+    mask = mask & 0x3FFFFFFFFFFFFFFF  # visibly non-negative indices: no wrap-around code
     # the input terms G1 wb + G2 wa are fixed while the plant input is (between events)
     gb0 = ring[(k - m - 1) & mask]
     ga0 = ring[(k - m) & mask]
@@ -270,6 +275,7 @@ def lean6(k, n_steps, x, Phi, G1, G2, C, ring, mask, m, level, v, thr, sgn, y0, 
 @njit(cache=True, _nrt=False)
 def lean7(k, n_steps, x, Phi, G1, G2, C, ring, mask, m, level, v, thr, sgn, y0, yt_next, k_ev, run_hi, run_lo):  # pragma: no cover - numba
     x0, x1, x2, x3, x4, x5, x6 = x[0], x[1], x[2], x[3], x[4], x[5], x[6]
+    mask = mask & 0x3FFFFFFFFFFFFFFF  # visibly non-negative indices: no wrap-around code
     # the input terms G1 wb + G2 wa are fixed while the plant input is (between events)
     gb0 = ring[(k - m - 1) & mask]
     ga0 = ring[(k - m) & mask]
@@ -332,6 +338,7 @@ def lean7(k, n_steps, x, Phi, G1, G2, C, ring, mask, m, level, v, thr, sgn, y0, 
 @njit(cache=True, _nrt=False)
 def lean8(k, n_steps, x, Phi, G1, G2, C, ring, mask, m, level, v, thr, sgn, y0, yt_next, k_ev, run_hi, run_lo):  # pragma: no cover - numba
     x0, x1, x2, x3, x4, x5, x6, x7 = x[0], x[1], x[2], x[3], x[4], x[5], x[6], x[7]
+    mask = mask & 0x3FFFFFFFFFFFFFFF  # visibly non-negative indices: no wrap-around code
     # the input terms G1 wb + G2 wa are fixed while the plant input is (between events)
     gb0 = ring[(k - m - 1) & mask]
     ga0 = ring[(k - m) & mask]

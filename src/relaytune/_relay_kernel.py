@@ -205,6 +205,9 @@ def _segment(  # pragma: no cover - numba
     replay step k exactly through `_event_step` (its measurement part is already done).
     """
     n = x.shape[0]
+    # the mask with its sign bit visibly clear: the compiler then knows every ring index
+    # is non-negative and drops numba's negative-index wrap-around (1 ns a step)
+    mask = mask & 0x3FFFFFFFFFFFFFFF
     g_before = 0.0
     g_a = 0.0
     nk = 0.0

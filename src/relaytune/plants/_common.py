@@ -49,6 +49,8 @@ def series_lags(
     A = np.zeros((n, n))
     B = np.zeros(n)
     C = np.zeros(n)
+    # Python floats in the loop: numpy scalar arithmetic would cost a batch's set-up dearly
+    gain = float(gain)
     for i, (what, t) in enumerate(stages):
         drive = gain if i == 0 else 1.0
         if what == "lag":

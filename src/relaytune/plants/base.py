@@ -185,11 +185,13 @@ class Plant:
         where a companion form of the expanded polynomial would not.
         """
         A, B, C, Dff = self._realization()
+        B = np.asarray(B, dtype=np.float64).ravel()
+        d = np.asarray(Dff, dtype=np.float64).ravel()
         return StateSpaceRealization(
-            A=np.asarray(A, dtype=np.float64).reshape(len(B), len(B)),
-            B=np.asarray(B, dtype=np.float64).ravel(),
+            A=np.asarray(A, dtype=np.float64).reshape(B.shape[0], B.shape[0]),
+            B=B,
             C=np.asarray(C, dtype=np.float64).ravel(),
-            Dff=float(np.asarray(Dff).ravel()[0]) if np.size(Dff) else 0.0,
+            Dff=float(d[0]) if d.shape[0] else 0.0,
             dead_time=float(self.dead_time),
         )
 

@@ -3,7 +3,7 @@
 from __future__ import annotations
 
 from collections.abc import Callable, Sequence
-from dataclasses import replace
+from dataclasses import fields
 from typing import Any
 
 import numpy as np
@@ -87,23 +87,30 @@ def prepare_jobs(
         if isinstance(rng, np.random.Generator):
             rng.integers(2**63)  # advance the caller's generator as a noisy batch would
     jobs = []
-    templates: dict[tuple[Any, ...], _Job] = {}
+    templates: dict[tuple[Any, ...], dict[str, Any]] = {}
     default_relay = Relay()  # one object, so experiments without a relay share a template
     for i in range(n):
         relay = relay_list[i] if relay_list[i] is not None else default_relay
         key = (id(relay), dts[i], durs[i], noises[i], quants[i])
         tmpl = templates.get(key) if dts[i] is not None and durs[i] is not None else None
         if tmpl is not None and isinstance(plants[i], Plant):
-            # same settings as an earlier experiment, already validated: only the plant differs
-            jobs.append(replace(tmpl, plant=plants[i], ss=plants[i].state_space(), rng=seeds[i]))
+            # same settings as an earlier experiment, already validated: only the plant
+            # differs (the constructor from the template's fields; `dataclasses.replace`
+            # costs 15 us a call, half the set-up of a batch experiment)
+            jobs.append(_Job(**tmpl, plant=plants[i], ss=plants[i].state_space(), rng=seeds[i]))
             continue
         job = prepare_job(plants[i], relay, dt=dts[i], duration=durs[i], noise_std=noises[i],
                           noise_correlation_time=noise_correlation_time,
                           quantization=quants[i], setpoint=setpoint, rng=seeds[i],
                           max_switches=max_switches)
-        templates[key] = job
+        templates[key] = {f.name: getattr(job, f.name) for f in fields(job)
+                          if f.name not in _PER_PLANT}
         jobs.append(job)
     return jobs
+
+
+#: the fields of a job that differ between experiments sharing their settings
+_PER_PLANT = frozenset({"plant", "ss", "rng"})
 
 
 def simulate_relay_batch(
