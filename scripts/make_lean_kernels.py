@@ -1,11 +1,13 @@
-"""Write src/relaytune/_lean_kernels.py: unrolled regular steps for cascades of 2-8 states.
+"""Write src/relaytune/_lean_kernels.py: unrolled regular steps (cascades of 2-8 states; lanes).
 
 The relay kernel's regular step for an n-state plant is a lower-triangular
 matrix-vector product. Written as loops over numba arrays it runs at ~60 ns per
 step for the reference circuit (n = 8); with every state in a local variable the
 compiler keeps them in registers and the same arithmetic, in the same order,
 takes ~16 ns. numba cannot unroll a loop of run-time length, so this script
-writes one function per n. `tests/relay/test_lean_kernels.py` checks that the
+writes one function per n. It also writes `lanes<L>`, the regular step of L
+first-order experiments interleaved, whose independent dependency chains
+overlap (about 2 ns an experiment-step against 4.5 for one at a time). `tests/relay/test_lean_kernels.py` checks that the
 committed file is what this script writes.
 
 Usage: python scripts/make_lean_kernels.py [--check]
@@ -19,6 +21,7 @@ from pathlib import Path
 
 TARGET = Path(__file__).resolve().parents[1] / "src" / "relaytune" / "_lean_kernels.py"
 MAX_N = 8
+LANES = 4
 
 HEADER = '''"""Unrolled regular steps of the relay kernel for cascades (lower-triangular Phi), n = 2..8.
 
@@ -30,6 +33,9 @@ analog-relay run, with the same floating-point operations in the same order as
 the general loop of `_relay_kernel._segment`, and stops *before* committing the
 first step that needs more; `_segment` then redoes that step from the unchanged
 state. Returns ``(k, yt_next, run_hi, run_lo)`` and leaves the state in `x`.
+
+``lanes<L>`` is the same regular step of the first-order lean loop for L
+experiments at once (see `_lane_kernel`).
 """
 
 from __future__ import annotations
@@ -37,6 +43,7 @@ from __future__ import annotations
 from numba import njit
 
 MAX_N = {max_n}
+LANES = {lanes}
 '''
 
 
@@ -95,6 +102,60 @@ def lean_source(n: int) -> str:
     return "\n".join(lines) + "\n"
 
 
+def lanes_source(n_lanes: int) -> str:
+    ls = range(n_lanes)
+    names = ("b", "phi", "c", "y0", "sth", "sgn", "x", "yt", "hi", "lo")
+    lines = [
+        "",
+        "",
+        "@njit(cache=True, _nrt=False)",
+        (f"def lanes{n_lanes}(n_iter, lb, lphi, lc, ly0, lsth, lsgn, lx, lyt, lhi, llo, lstop):"
+         "  # pragma: no cover - numba"),
+        (f'    """Up to `n_iter` regular steps of {n_lanes} first-order lanes ``x <- b + phi x``, '
+         '``y = y0 + c x``.'),
+        "",
+        "    Stops before committing the first step in which any lane crosses its threshold",
+        "    (``lstop[l] = 1``: ``sgn y > sgn thr``, given as `lsth`) or reaches 1e12",
+        "    (``lstop[l] = 2``); returns the steps committed. With a fixed input and",
+        "    ``phi >= 0`` each lane's samples are monotone (rounding is monotone), so the",
+        "    running extremes take the first and the last sample only.",
+        '    """',
+    ]
+    for nm in names:
+        lines.append(f"    {', '.join(f'{nm}{l}' for l in ls)} = "
+                     f"{', '.join(f'l{nm}[{l}]' for l in ls)}")
+    lines.append(f"    {', '.join(f'first{l}' for l in ls)} = {', '.join(f'yt{l}' for l in ls)}")
+    lines.append(f"    {', '.join(f'yp{l}' for l in ls)} = {', '.join(f'yt{l}' for l in ls)}")
+    lines += ["    stopped = False", "    i = 0", "    while i < n_iter:"]
+    for l in ls:
+        lines += [
+            f"        xn{l} = b{l} + phi{l} * x{l}",
+            f"        yn{l} = y0{l} + c{l} * xn{l}",
+            f"        s{l} = sgn{l} * yn{l} > sth{l}",
+            f"        d{l} = not abs(yn{l}) < 1e12",
+        ]
+    lines.append("        if " + " | ".join(f"s{l} | d{l}" for l in ls) + ":")
+    for l in ls:
+        lines.append(f"            lstop[{l}] = 1 if s{l} else (2 if d{l} else 0)")
+    lines.append("            stopped = True")
+    lines.append("            break")
+    for l in ls:
+        lines.append(f"        x{l} = xn{l}")
+        lines.append(f"        yp{l} = yt{l}")
+        lines.append(f"        yt{l} = yn{l}")
+    lines.append("        i += 1")
+    lines.append("    if stopped or i > 0:")
+    lines.append("        # the last sample taken: the current one on a stop, else the one before")
+    for l in ls:
+        lines.append(f"        last{l} = yt{l} if stopped else yp{l}")
+        lines.append(f"        hi{l} = max(max(hi{l}, first{l}), last{l})")
+        lines.append(f"        lo{l} = min(min(lo{l}, first{l}), last{l})")
+    for nm in ("x", "yt", "hi", "lo"):
+        lines.append(f"    {', '.join(f'l{nm}[{l}]' for l in ls)} = {', '.join(f'{nm}{l}' for l in ls)}")
+    lines.append("    return i")
+    return "\n".join(lines) + "\n"
+
+
 def dispatcher_source(max_n: int) -> str:
     lines = [
         "",
@@ -115,8 +176,9 @@ def dispatcher_source(max_n: int) -> str:
 
 
 def source() -> str:
-    return (HEADER.format(max_n=MAX_N) + "".join(lean_source(n) for n in range(2, MAX_N + 1))
-            + dispatcher_source(MAX_N))
+    return (HEADER.format(max_n=MAX_N, lanes=LANES)
+            + "".join(lean_source(n) for n in range(2, MAX_N + 1))
+            + dispatcher_source(MAX_N) + lanes_source(LANES))
 
 
 def main() -> int:

@@ -241,7 +241,7 @@ def _input_at(tau, fdt, g_before, g_after, level, ev_off, ev_d, n_ev):  # pragma
 
 
 # slots of the per-experiment integer state `ist` and float state `fst`, shared by
-# run_loop and the lane kernel so that both take the same event path
+# run_loop and the relay kernels so that all take the same event path
 Q_HEAD, Q_LEN, N_SW, STATUS, HIGH, EXT_I = 0, 1, 2, 3, 4, 5
 LEVEL, YT_NEXT = 0, 1
 N_IST, N_FST = 6, 2

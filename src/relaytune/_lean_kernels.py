@@ -8,6 +8,9 @@ analog-relay run, with the same floating-point operations in the same order as
 the general loop of `_relay_kernel._segment`, and stops *before* committing the
 first step that needs more; `_segment` then redoes that step from the unchanged
 state. Returns ``(k, yt_next, run_hi, run_lo)`` and leaves the state in `x`.
+
+``lanes<L>`` is the same regular step of the first-order lean loop for L
+experiments at once (see `_lane_kernel`).
 """
 
 from __future__ import annotations
@@ -15,6 +18,7 @@ from __future__ import annotations
 from numba import njit
 
 MAX_N = 8
+LANES = 4
 
 
 @njit(cache=True, _nrt=False)
@@ -421,3 +425,85 @@ def lean(k, n_steps, x, Phi, G1, G2, C, ring, mask, m, level, v, thr, sgn, y0, y
     elif n == 8:
         return lean8(k, n_steps, x, Phi, G1, G2, C, ring, mask, m, level, v, thr, sgn, y0, yt_next, k_ev, run_hi, run_lo)
     return k, yt_next, run_hi, run_lo
+
+
+@njit(cache=True, _nrt=False)
+def lanes4(n_iter, lb, lphi, lc, ly0, lsth, lsgn, lx, lyt, lhi, llo, lstop):  # pragma: no cover - numba
+    """Up to `n_iter` regular steps of 4 first-order lanes ``x <- b + phi x``, ``y = y0 + c x``.
+
+    Stops before committing the first step in which any lane crosses its threshold
+    (``lstop[l] = 1``: ``sgn y > sgn thr``, given as `lsth`) or reaches 1e12
+    (``lstop[l] = 2``); returns the steps committed. With a fixed input and
+    ``phi >= 0`` each lane's samples are monotone (rounding is monotone), so the
+    running extremes take the first and the last sample only.
+    """
+    b0, b1, b2, b3 = lb[0], lb[1], lb[2], lb[3]
+    phi0, phi1, phi2, phi3 = lphi[0], lphi[1], lphi[2], lphi[3]
+    c0, c1, c2, c3 = lc[0], lc[1], lc[2], lc[3]
+    y00, y01, y02, y03 = ly0[0], ly0[1], ly0[2], ly0[3]
+    sth0, sth1, sth2, sth3 = lsth[0], lsth[1], lsth[2], lsth[3]
+    sgn0, sgn1, sgn2, sgn3 = lsgn[0], lsgn[1], lsgn[2], lsgn[3]
+    x0, x1, x2, x3 = lx[0], lx[1], lx[2], lx[3]
+    yt0, yt1, yt2, yt3 = lyt[0], lyt[1], lyt[2], lyt[3]
+    hi0, hi1, hi2, hi3 = lhi[0], lhi[1], lhi[2], lhi[3]
+    lo0, lo1, lo2, lo3 = llo[0], llo[1], llo[2], llo[3]
+    first0, first1, first2, first3 = yt0, yt1, yt2, yt3
+    yp0, yp1, yp2, yp3 = yt0, yt1, yt2, yt3
+    stopped = False
+    i = 0
+    while i < n_iter:
+        xn0 = b0 + phi0 * x0
+        yn0 = y00 + c0 * xn0
+        s0 = sgn0 * yn0 > sth0
+        d0 = not abs(yn0) < 1e12
+        xn1 = b1 + phi1 * x1
+        yn1 = y01 + c1 * xn1
+        s1 = sgn1 * yn1 > sth1
+        d1 = not abs(yn1) < 1e12
+        xn2 = b2 + phi2 * x2
+        yn2 = y02 + c2 * xn2
+        s2 = sgn2 * yn2 > sth2
+        d2 = not abs(yn2) < 1e12
+        xn3 = b3 + phi3 * x3
+        yn3 = y03 + c3 * xn3
+        s3 = sgn3 * yn3 > sth3
+        d3 = not abs(yn3) < 1e12
+        if s0 | d0 | s1 | d1 | s2 | d2 | s3 | d3:
+            lstop[0] = 1 if s0 else (2 if d0 else 0)
+            lstop[1] = 1 if s1 else (2 if d1 else 0)
+            lstop[2] = 1 if s2 else (2 if d2 else 0)
+            lstop[3] = 1 if s3 else (2 if d3 else 0)
+            stopped = True
+            break
+        x0 = xn0
+        yp0 = yt0
+        yt0 = yn0
+        x1 = xn1
+        yp1 = yt1
+        yt1 = yn1
+        x2 = xn2
+        yp2 = yt2
+        yt2 = yn2
+        x3 = xn3
+        yp3 = yt3
+        yt3 = yn3
+        i += 1
+    if stopped or i > 0:
+        # the last sample taken: the current one on a stop, else the one before
+        last0 = yt0 if stopped else yp0
+        hi0 = max(max(hi0, first0), last0)
+        lo0 = min(min(lo0, first0), last0)
+        last1 = yt1 if stopped else yp1
+        hi1 = max(max(hi1, first1), last1)
+        lo1 = min(min(lo1, first1), last1)
+        last2 = yt2 if stopped else yp2
+        hi2 = max(max(hi2, first2), last2)
+        lo2 = min(min(lo2, first2), last2)
+        last3 = yt3 if stopped else yp3
+        hi3 = max(max(hi3, first3), last3)
+        lo3 = min(min(lo3, first3), last3)
+    lx[0], lx[1], lx[2], lx[3] = x0, x1, x2, x3
+    lyt[0], lyt[1], lyt[2], lyt[3] = yt0, yt1, yt2, yt3
+    lhi[0], lhi[1], lhi[2], lhi[3] = hi0, hi1, hi2, hi3
+    llo[0], llo[1], llo[2], llo[3] = lo0, lo1, lo2, lo3
+    return i

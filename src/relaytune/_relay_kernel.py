@@ -4,8 +4,8 @@ Same loop and same floating-point operations as `_kernel.run_loop` (steps with
 something inside them go through the very same `_kernel._event_step`), but
 every piece of state lives in local variables and the plant update has a
 scalar path for first-order plants, which is what makes batches of thousands
-of experiments cheap. `run_relay_batch` runs it over experiments in parallel
-threads; each experiment is computed exactly as a single run would be.
+of experiments cheap. `_lane_kernel.run_relay_batch` runs it over experiments in
+parallel threads; each experiment is computed exactly as a single run would be.
 """
 
 from __future__ import annotations
@@ -13,7 +13,7 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from numba import njit, prange
+from numba import njit
 
 from relaytune._kernel import (
     DIVERGED,
@@ -94,92 +94,113 @@ def _relay_loop(  # pragma: no cover - numba
     function; this loop passes some thirty arrays per relay event, so it runs without
     the runtime (it allocates nothing).
     """
-    n = A.shape[0]
-    have_noise = noise.shape[0] > 0
-    max_sw = sw_times.shape[0]
-    store = y_out.shape[0] > 0
-    n_ext = ext_hi.shape[0]
+    lower = lower_triangular(Phi)
+    k = 0
+    x0 = 0.0
+    yt_next = y0
+    state_high = init_high
+    prev_high = init_high
+    n_sw = 0
+    level = 0.0
+    k_ev = n_steps  # first step whose interval holds the next queued edge
+    nk1 = noise[0] if noise.shape[0] > 0 else 0.0
     run_hi = -np.inf
     run_lo = np.inf
+    status = 0
+    while k < n_steps:
+        (k, finished, x0, yt_next, state_high, prev_high, n_sw, level, k_ev, nk1, run_hi, run_lo,
+         status) = _pass(
+            A, B, C, Phi, G1, G2, m, f, dt, norm_a, n_steps, exact, high, low, eps, umin, umax,
+            u0, y0, r0, noise, quant, y_out, ytrue_out, u_out, sw_times, ext_hi, ext_lo,
+            x, xe, ring, mask, q_t, q_d, ev_off, ev_d, ist, fst, work, empty, lower,
+            k, n_steps, x0, yt_next, state_high, prev_high, n_sw, level, k_ev, nk1, run_hi, run_lo,
+            status)
+        if finished:
+            break
+    return status, n_sw, state_high
+
+
+@njit(cache=True, _nrt=False)
+def _pass(  # pragma: no cover - numba
+    A, B, C, Phi, G1, G2, m, f, dt, norm_a, n_steps, exact, high, low, eps, umin, umax,
+    u0, y0, r0, noise, quant, y_out, ytrue_out, u_out, sw_times, ext_hi, ext_lo,
+    x, xe, ring, mask, q_t, q_d, ev_off, ev_d, ist, fst, work, empty, lower,
+    k, k_lean_end, x0, yt_next, state_high, prev_high, n_sw, level, k_ev, nk1, run_hi, run_lo,
+    status,
+):
+    """One pass of the relay loop: the regular steps from `k`, then the step that needs the
+    exact event path (if any), after which the loop state is returned for step ``k + 1``.
+
+    The lean loop runs no further than `k_lean_end`. Returns the loop state and
+    ``finished`` (the record ended or diverged).
+    """
+    n = A.shape[0]
+    have_noise = noise.shape[0] > 0
+    store = y_out.shape[0] > 0
+    n_ext = ext_hi.shape[0]
     D = (m + f) * dt
     fdt = f * dt
     scalar = n == 1
-    phi0 = Phi[0, 0]
-    g10 = G1[0]
-    g20 = G2[0]
-    c0 = C[0]
-    x0 = 0.0
-    state_high = init_high
-    prev_high = init_high
-    level = 0.0
-    yt_next = y0
-    next_ev = np.inf  # when the next queued relay edge reaches the plant
-    n_sw = 0
-    status = 0
     thr_hi = r0 + eps
     thr_lo = r0 - eps
-    nk1 = noise[0] if have_noise else 0.0
-    lower = lower_triangular(Phi)
     # the relay has two output values: saturate them once (same expression as run_loop)
     u_hi = min(max(u0 + high + 0.0 + 0.0, umin), umax)
     u_lo = min(max(u0 + low + 0.0 + 0.0, umin), umax)
     v_hi = u_hi - u0
     v_lo = u_lo - u0
-    k_ev = n_steps  # first step whose interval holds the next queued edge
-    k = 0
-    while k < n_steps:
-        # regular steps run in a call-free loop (the compiler keeps its state in registers)
-        (k, done, x0, yt_next, state_high, prev_high, n_sw, nk, nk1, g_before, g_a,
-         diverged, run_hi, run_lo) = _segment(
-            k, n_steps, scalar, x0, x, xe, Phi, G1, G2, C, lower, phi0, g10, g20, c0,
-            ring, mask, m, yt_next, state_high, prev_high, n_sw, level, k_ev, nk1, have_noise,
-            noise, quant, exact, thr_hi, thr_lo, r0, eps, u_hi, u_lo, v_hi, v_lo, y0, dt,
-            store, y_out, ytrue_out, u_out, sw_times, max_sw, ext_hi, ext_lo, n_ext,
-            run_hi, run_lo)
-        if diverged:
-            status = DIVERGED
-            _fill_nan(y_out, ytrue_out, u_out, k + 1, store)
-            break
-        if done:
-            break
-        # step k holds an edge reaching the plant or a comparator crossing: exact event path
-        if scalar:
-            x[0] = x0
-        ist[HIGH] = 1 if state_high else 0
-        ist[N_SW] = n_sw
-        ist[EXT_I] = 0
-        fst[LEVEL] = level
-        _event_step(A, B, C, 0.0, Phi, G1, G2, dt, fdt, D, norm_a, x, xe, k * dt, g_before, g_a,
-                    True, exact, high, low, eps, r0, 0.0, 0.0, umin, umax, u0, y0, nk, nk1,
-                    empty, empty, q_t, q_d, ev_off, ev_d, sw_times, ist, fst, work)
-        state_high = ist[HIGH] != 0
-        prev_high = state_high
-        if n_ext > 0:
-            # switches inside the step close the interval of the samples so far
-            for j in range(n_sw, ist[N_SW]):
-                if 1 <= j <= n_ext:
-                    ext_hi[j - 1] = run_hi
-                    ext_lo[j - 1] = run_lo
-                run_hi = -np.inf
-                run_lo = np.inf
-        n_sw = ist[N_SW]
-        level = fst[LEVEL]
-        yt_next = fst[YT_NEXT]
-        next_ev = q_t[ist[Q_HEAD]] if ist[Q_LEN] > 0 else np.inf
-        k_ev = _first_step_after(next_ev, dt, n_steps)
-        if ist[STATUS] != 0:
-            status = ist[STATUS]
-        x0 = x[0]
-        bad = not abs(yt_next) < 1e12
-        for i in range(n):
-            if not abs(x[i]) < 1e12:
-                bad = True
-        if bad:
-            status = DIVERGED
-            _fill_nan(y_out, ytrue_out, u_out, k + 1, store)
-            break
-        k += 1
-    return status, n_sw, state_high
+    # regular steps run in a call-free loop (the compiler keeps its state in registers)
+    (k, done, x0, yt_next, state_high, prev_high, n_sw, nk, nk1, g_before, g_a,
+     diverged, run_hi, run_lo) = _segment(
+        k, n_steps, scalar, x0, x, xe, Phi, G1, G2, C, lower, Phi[0, 0], G1[0], G2[0], C[0],
+        ring, mask, m, yt_next, state_high, prev_high, n_sw, level, min(k_ev, k_lean_end), nk1,
+        k_ev, have_noise, noise, quant, exact, thr_hi, thr_lo, r0, eps, u_hi, u_lo, v_hi, v_lo, y0,
+        dt, store, y_out, ytrue_out, u_out, sw_times, sw_times.shape[0], ext_hi, ext_lo, n_ext,
+        run_hi, run_lo)
+    if diverged:
+        _fill_nan(y_out, ytrue_out, u_out, k + 1, store)
+        return (k, True, x0, yt_next, state_high, prev_high, n_sw, level, k_ev, nk1, run_hi,
+                run_lo, DIVERGED)
+    if done:
+        return (k, True, x0, yt_next, state_high, prev_high, n_sw, level, k_ev, nk1, run_hi,
+                run_lo, status)
+    # step k holds an edge reaching the plant or a comparator crossing: exact event path
+    if scalar:
+        x[0] = x0
+    ist[HIGH] = 1 if state_high else 0
+    ist[N_SW] = n_sw
+    ist[EXT_I] = 0
+    fst[LEVEL] = level
+    _event_step(A, B, C, 0.0, Phi, G1, G2, dt, fdt, D, norm_a, x, xe, k * dt, g_before, g_a,
+                True, exact, high, low, eps, r0, 0.0, 0.0, umin, umax, u0, y0, nk, nk1,
+                empty, empty, q_t, q_d, ev_off, ev_d, sw_times, ist, fst, work)
+    state_high = ist[HIGH] != 0
+    prev_high = state_high
+    if n_ext > 0:
+        # switches inside the step close the interval of the samples so far
+        for j in range(n_sw, ist[N_SW]):
+            if 1 <= j <= n_ext:
+                ext_hi[j - 1] = run_hi
+                ext_lo[j - 1] = run_lo
+            run_hi = -np.inf
+            run_lo = np.inf
+    n_sw = ist[N_SW]
+    level = fst[LEVEL]
+    yt_next = fst[YT_NEXT]
+    next_ev = q_t[ist[Q_HEAD]] if ist[Q_LEN] > 0 else np.inf
+    k_ev = _first_step_after(next_ev, dt, n_steps)
+    if ist[STATUS] != 0:
+        status = ist[STATUS]
+    x0 = x[0]
+    bad = not abs(yt_next) < 1e12
+    for i in range(n):
+        if not abs(x[i]) < 1e12:
+            bad = True
+    if bad:
+        _fill_nan(y_out, ytrue_out, u_out, k + 1, store)
+        return (k, True, x0, yt_next, state_high, prev_high, n_sw, level, k_ev, nk1, run_hi,
+                run_lo, DIVERGED)
+    return (k + 1, False, x0, yt_next, state_high, prev_high, n_sw, level, k_ev, nk1, run_hi,
+            run_lo, status)
 
 
 @njit(cache=True)
@@ -195,11 +216,14 @@ def _fill_nan(y_out, ytrue_out, u_out, k0, store):  # pragma: no cover - numba
 @njit(cache=True, _nrt=False)
 def _segment(  # pragma: no cover - numba
     k, n_steps, scalar, x0, x, xe, Phi, G1, G2, C, lower, phi0, g10, g20, c0,
-    ring, mask, m, yt_next, state_high, prev_high, n_sw, level, k_ev, nk1, have_noise,
+    ring, mask, m, yt_next, state_high, prev_high, n_sw, level, k_lean, nk1, k_ev, have_noise,
     noise, quant, exact, thr_hi, thr_lo, r0, eps, u_hi, u_lo, v_hi, v_lo, y0, dt,
     store, y_out, ytrue_out, u_out, sw_times, max_sw, ext_hi, ext_lo, n_ext, run_hi, run_lo,
 ):
     """Advance regular steps from `k`; stop at the end or at a step that needs the event path.
+
+    The lean loops (no store, no noise) stop by step `k_lean` (at most `k_ev`, the step of
+    the next queued edge); the general loop then goes on to the next event.
 
     Returns the state and, for a stop at step k, the step's inputs, so the caller can
     replay step k exactly through `_event_step` (its measurement part is already done).
@@ -217,7 +241,7 @@ def _segment(  # pragma: no cover - numba
         k, yt_next, run_hi, run_lo = lean(
             k, n_steps, x, Phi, G1, G2, C, ring, mask, m, level,
             v_hi if state_high else v_lo, thr_hi if state_high else thr_lo,
-            1.0 if state_high else -1.0, y0, yt_next, k_ev, run_hi, run_lo)
+            1.0 if state_high else -1.0, y0, yt_next, k_lean, run_hi, run_lo)
     if lean_ok and scalar:
         # lean loop of the commonest sweep (first-order plant, analog relay, no noise, no
         # signals kept): the same operations as the general loop below for a step in which
@@ -226,7 +250,7 @@ def _segment(  # pragma: no cover - numba
         v = v_hi if state_high else v_lo
         thr = thr_hi if state_high else thr_lo
         sgn = 1.0 if state_high else -1.0
-        k_stop = min(n_steps - 1, k_ev)  # the last sample, or an edge reaching the plant
+        k_stop = min(n_steps - 1, k_lean)  # the last sample, or an edge reaching the plant
         while True:
             yt = yt_next
             if sgn * ((yt + 0.0) - thr) > 0.0 or k >= k_stop:
@@ -352,22 +376,3 @@ def _segment(  # pragma: no cover - numba
                 return (k, True, x0, yt_next, state_high, prev_high, n_sw, nk, nk1, g_before,
                         g_a, True, run_hi, run_lo)
         k += 1
-
-
-@njit(cache=True, parallel=True)
-def run_relay_batch(  # pragma: no cover - numba
-    A, B, C, Phi, G1, G2, m, f, dt, norm_a, n_steps,
-    exact, high, low, eps, init_high, umin, umax, u0, y0, r0,
-    noise, quant, y_out, ytrue_out, u_out, sw_times, ext_hi, ext_lo, status_out, nsw_out,
-    high_out,
-):
-    """`run_relay` over a batch (leading axis = experiment) in parallel threads."""
-    for j in prange(A.shape[0]):
-        nz = noise[j] if noise.shape[1] > 0 else noise[j, :0]
-        st, ns, hi = run_relay(A[j], B[j], C[j], Phi[j], G1[j], G2[j], m[j], f[j], dt[j], norm_a[j],
-                           n_steps, exact, high[j], low[j], eps[j], init_high[j], umin[j],
-                           umax[j], u0[j], y0[j], r0[j], nz, quant[j], y_out[j], ytrue_out[j],
-                           u_out[j], sw_times[j], ext_hi[j], ext_lo[j])
-        status_out[j] = st
-        nsw_out[j] = ns
-        high_out[j] = hi

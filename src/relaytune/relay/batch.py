@@ -9,7 +9,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
-from relaytune import _relay_kernel
+from relaytune import _lane_kernel
 from relaytune._validation import check_int, check_rng
 from relaytune.exceptions import InvalidParameterError
 from relaytune.plants import Plant
@@ -270,7 +270,7 @@ def _run_group(jobs: list[_Job], *, exact: bool) -> list[RelayExperiment]:
     status = np.zeros(N, dtype=np.int64)
     nsw = np.zeros(N, dtype=np.int64)
     none = np.zeros((N, 0))
-    _relay_kernel.run_relay_batch(*args, y, y_true, u, sw, none, none, status, nsw,
+    _lane_kernel.run_relay_batch(*args, y, y_true, u, sw, none, none, status, nsw,
                                   np.zeros(N, dtype=np.bool_))
     shared_t: dict[float, NDArray[np.float64]] = {}
     shared_r: dict[tuple[float, float], NDArray[np.float64]] = {}

@@ -30,7 +30,7 @@ import numpy as np
 from numba import njit, prange
 from numpy.typing import NDArray
 
-from relaytune import _kernel, _relay_kernel
+from relaytune import _kernel, _lane_kernel
 from relaytune._validation import as_float, check_int
 from relaytune.exceptions import InvalidParameterError
 from relaytune.plants import Plant
@@ -242,7 +242,7 @@ def _kernel_path(jobs: list[_Job], max_sw: int) -> tuple[Any, ...]:
     nsw = np.zeros(N, dtype=np.int64)
     high = np.zeros(N, dtype=np.bool_)
     none = np.zeros((N, 0))
-    _relay_kernel.run_relay_batch(*kernel_inputs(jobs), none, none, none, sw, hi, lo,
+    _lane_kernel.run_relay_batch(*kernel_inputs(jobs), none, none, none, sw, hi, lo,
                                   status, nsw, high)
     return sw, hi, lo, nsw, status, high
 
