@@ -64,6 +64,28 @@ def control_loop(n_steps: int) -> np.ndarray:
     return np.asarray(res.outputs)
 
 
+def stolen_cpu_seconds() -> float:
+    """CPU time the hypervisor gave to other guests so far (Linux /proc/stat; 0 elsewhere)."""
+    try:
+        with open("/proc/stat") as fh:
+            fields = fh.readline().split()
+        return int(fields[8]) / os.sysconf("SC_CLK_TCK")
+    except (OSError, IndexError, ValueError):
+        return 0.0
+
+
+class Steal:
+    """Share of the machine's CPUs stolen by the hypervisor during a `with` block."""
+
+    def __enter__(self):
+        self.s0, self.t0 = stolen_cpu_seconds(), time.perf_counter()
+        return self
+
+    def __exit__(self, *exc):
+        wall = time.perf_counter() - self.t0
+        self.share = (stolen_cpu_seconds() - self.s0) / (wall * (os.cpu_count() or 1))
+
+
 def timed(fn, *args, repeat=1):
     best = math.inf
     for _ in range(repeat):
@@ -99,13 +121,15 @@ def main() -> None:
     circuits = [ReferenceCircuit(resistances=rng.uniform(5e3, 20e3, 8).tolist()) for _ in range(n_batch)]
     duration = (n_steps - 1) * DT
     # limit cycles only (what a sweep keeps): no per-sample output
-    t0 = time.perf_counter()
-    cyc = simulate_limit_cycles(fopdts, Relay(), dt=DT, duration=duration)
-    lc_fopdt = time.perf_counter() - t0
+    with Steal() as st_fopdt:
+        t0 = time.perf_counter()
+        cyc = simulate_limit_cycles(fopdts, Relay(), dt=DT, duration=duration)
+        lc_fopdt = time.perf_counter() - t0
     assert cyc.found.all(), "every batch experiment settles into a limit cycle"
-    t0 = time.perf_counter()
-    cyc_c = simulate_limit_cycles(circuits, Relay(), dt=DT, duration=duration)
-    lc_circ = time.perf_counter() - t0
+    with Steal() as st_circ:
+        t0 = time.perf_counter()
+        cyc_c = simulate_limit_cycles(circuits, Relay(), dt=DT, duration=duration)
+        lc_circ = time.perf_counter() - t0
     assert cyc_c.found.all()
     # whole signals, reduced one experiment at a time
     t0 = time.perf_counter()
@@ -130,10 +154,12 @@ def main() -> None:
     print(f"  ratio scipy loop / relaytune batch:     {sci / per:9.0f}x")
     scale = 10_000 / n_batch
     print(f"\nbatch of {n_batch} FOPDT experiments x {n_steps} steps (target < 2 s per 10 000):")
-    print(f"  simulate_limit_cycles      {lc_fopdt:7.2f} s  (-> {lc_fopdt * scale:.2f} s per 10 000)")
+    print(f"  simulate_limit_cycles      {lc_fopdt:7.2f} s  (-> {lc_fopdt * scale:.2f} s per 10 000;"
+          f" {st_fopdt.share:.0%} of the CPUs stolen by the hypervisor meanwhile)")
     print(f"  simulate_relay_batch       {batch_fopdt:7.2f} s  (-> {batch_fopdt * scale:.2f} s per 10 000)")
     print(f"batch of {n_batch} eight-lag circuits x {n_steps} steps (target < 15 s per 10 000):")
-    print(f"  simulate_limit_cycles      {lc_circ:7.2f} s  (-> {lc_circ * scale:.2f} s per 10 000)")
+    print(f"  simulate_limit_cycles      {lc_circ:7.2f} s  (-> {lc_circ * scale:.2f} s per 10 000;"
+          f" {st_circ.share:.0%} stolen)")
     print(f"  simulate_relay_batch       {batch_circ:7.2f} s  (-> {batch_circ * scale:.2f} s per 10 000)")
 
 

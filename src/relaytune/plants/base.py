@@ -186,12 +186,16 @@ class Plant:
         """
         A, B, C, Dff = self._realization()
         B = np.asarray(B, dtype=np.float64).ravel()
-        d = np.asarray(Dff, dtype=np.float64).ravel()
+        if isinstance(Dff, float):  # the common case, cheap (a batch's set-up makes thousands)
+            Dff = float(Dff)
+        else:
+            d = np.asarray(Dff, dtype=np.float64).ravel()
+            Dff = float(d[0]) if d.shape[0] else 0.0
         return StateSpaceRealization(
             A=np.asarray(A, dtype=np.float64).reshape(B.shape[0], B.shape[0]),
             B=B,
             C=np.asarray(C, dtype=np.float64).ravel(),
-            Dff=float(d[0]) if d.shape[0] else 0.0,
+            Dff=Dff,
             dead_time=float(self.dead_time),
         )
 

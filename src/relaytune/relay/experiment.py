@@ -320,9 +320,14 @@ def simulate_relay_experiment(
     return assemble_experiment(job, y, y_true, u, sw, status, n_sw)
 
 
-@dataclass(frozen=True, slots=True)
+@dataclass(slots=True)
 class _Job:
-    """A validated experiment request (shared by single runs and batches)."""
+    """A validated experiment request (shared by single runs and batches).
+
+    Private and never handed to users, so not frozen: a frozen dataclass sets each of
+    these 17 fields through ``object.__setattr__``, 5 us per job of a 10 000-plant batch.
+    Nothing modifies a job after `prepare_job`.
+    """
 
     plant: Plant
     relay: Relay | None
