@@ -128,8 +128,9 @@ def _lanes_loop(  # pragma: no cover - numba
         si[j, _HI] = 1 if init_high[j] else 0
         si[j, _PREV] = si[j, _HI]
         si[j, _KEV] = n_steps
-        # a dead time under two samples leaves the pool no room
-        si[j, _ALONE] = 1 if m[j] < 2 else 0
+        # a dead time under two samples leaves the pool no room; the pool's extremes need
+        # monotone samples, which phi >= 0 gives (e^{a dt} always is; the test guards NaN)
+        si[j, _ALONE] = 1 if m[j] < 2 or not Phi[j, 0, 0] >= 0.0 else 0
         si[j, _CH_LAST] = -1
         si[j, _SLOT] = -1
         sf[j, _YT] = y0[j]
@@ -249,8 +250,7 @@ def _join(  # pragma: no cover - numba
     kend = min(n_steps - 1, si[j, _KEV])
     if si[j, _CH_LEN] > 0:
         kend = min(kend, chg[j, si[j, _CH_HEAD]] + mj)
-    # the pool takes the extremes of a run from its end samples: monotone only if phi >= 0
-    if si[j, _ALONE] != 0 or kend <= k or not Phi[j, 0, 0] >= 0.0:
+    if si[j, _ALONE] != 0 or kend <= k:
         return -1
     level = sf[j, _LEV]
     gb = ring[j, (k - mj - 1) & mask]
