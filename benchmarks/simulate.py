@@ -75,15 +75,17 @@ def stolen_cpu_seconds() -> float:
 
 
 class Steal:
-    """Share of the machine's CPUs stolen by the hypervisor during a `with` block."""
+    """Share of the machine's CPUs stolen by the hypervisor during a `with` block, and the
+    CPU seconds this process used meanwhile (steal does not inflate those)."""
 
     def __enter__(self):
-        self.s0, self.t0 = stolen_cpu_seconds(), time.perf_counter()
+        self.s0, self.t0, self.c0 = stolen_cpu_seconds(), time.perf_counter(), time.process_time()
         return self
 
     def __exit__(self, *exc):
         wall = time.perf_counter() - self.t0
         self.share = (stolen_cpu_seconds() - self.s0) / (wall * (os.cpu_count() or 1))
+        self.cpu = time.process_time() - self.c0  # this process's CPU seconds, all threads
 
 
 def timed(fn, *args, repeat=1):
@@ -155,11 +157,12 @@ def main() -> None:
     scale = 10_000 / n_batch
     print(f"\nbatch of {n_batch} FOPDT experiments x {n_steps} steps (target < 2 s per 10 000):")
     print(f"  simulate_limit_cycles      {lc_fopdt:7.2f} s  (-> {lc_fopdt * scale:.2f} s per 10 000;"
-          f" {st_fopdt.share:.0%} of the CPUs stolen by the hypervisor meanwhile)")
+          f" {st_fopdt.cpu * scale:.2f} CPU s; {st_fopdt.share:.0%} of the CPUs stolen by the"
+          " hypervisor meanwhile)")
     print(f"  simulate_relay_batch       {batch_fopdt:7.2f} s  (-> {batch_fopdt * scale:.2f} s per 10 000)")
     print(f"batch of {n_batch} eight-lag circuits x {n_steps} steps (target < 15 s per 10 000):")
     print(f"  simulate_limit_cycles      {lc_circ:7.2f} s  (-> {lc_circ * scale:.2f} s per 10 000;"
-          f" {st_circ.share:.0%} stolen)")
+          f" {st_circ.cpu * scale:.2f} CPU s; {st_circ.share:.0%} stolen)")
     print(f"  simulate_relay_batch       {batch_circ:7.2f} s  (-> {batch_circ * scale:.2f} s per 10 000)")
 
 
