@@ -197,13 +197,16 @@ def simulate_limit_cycles(
     nsw = np.zeros(n, dtype=np.int64)
     status = np.zeros(n, dtype=np.int64)
     per_chunk = max(16, CHUNK_BYTES // (24 * max_switches))
+    # one set of switch buffers for every chunk: fresh ones fault in new pages each time
+    buffers = np.empty((3, min(per_chunk, n), max_switches))
     for key, idx in group_jobs(jobs).items():
         for c0 in range(0, len(idx), per_chunk):
             chunk = idx[c0: c0 + per_chunk]
             if key[0] < 0:
                 sw, hi, lo, ns, st, high = _signals_path(jobs[chunk[0]], max_switches)
             else:
-                sw, hi, lo, ns, st, high = _kernel_path([jobs[i] for i in chunk], max_switches)
+                sw, hi, lo, ns, st, high = _kernel_path([jobs[i] for i in chunk],
+                                                        buffers[:, :len(chunk)])
             t_end = np.array([(jobs[i].n_steps - 1) * jobs[i].dt for i in chunk])
             out = np.full((len(chunk), 6), np.nan)
             _summarise_batch(sw, hi, lo, ns, high, t_end, settle, min_cycles, out)
@@ -232,12 +235,13 @@ def simulate_limit_cycles(
                            **arrays)
 
 
-def _kernel_path(jobs: list[_Job], max_sw: int) -> tuple[Any, ...]:
-    """Switches and per-switch extremes from the relay kernel, no signals stored."""
+def _kernel_path(jobs: list[_Job], buffers: NDArray[np.float64]) -> tuple[Any, ...]:
+    """Switches and per-switch extremes from the relay kernel, no signals stored.
+
+    `buffers` (3, len(jobs), max_switches) receives switch instants, maxima and minima.
+    """
     N = len(jobs)
-    sw = np.empty((N, max_sw))
-    hi = np.empty((N, max_sw))
-    lo = np.empty((N, max_sw))
+    sw, hi, lo = buffers[0], buffers[1], buffers[2]
     status = np.zeros(N, dtype=np.int64)
     nsw = np.zeros(N, dtype=np.int64)
     high = np.zeros(N, dtype=np.bool_)
