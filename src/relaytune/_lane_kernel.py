@@ -26,7 +26,7 @@ from numba import njit, prange
 
 from relaytune._kernel import MAX_STEP_EVENTS, N_FST, N_IST, queue_capacity
 from relaytune._lean_kernels import LANES, lanes4
-from relaytune._relay_kernel import _pass, run_relay
+from relaytune._relay_kernel import _pass, relay_outputs, run_relay
 
 #: line changes remembered per lane (more within one dead time: the lane runs alone)
 CHG = 16
@@ -237,9 +237,8 @@ def _join(  # pragma: no cover - numba
     yt = sf[j, _YT]
     if sgn * ((yt + 0.0) - thr) > 0.0:
         return -1  # a switch at this sample: the general loop's
-    # the relay's output value, as `_pass` computes it
-    u = min(max(u0[j] + (high[j] if state_high else low[j]) + 0.0 + 0.0, umin[j]), umax[j])
-    v = u - u0[j]
+    _, _, v_hi, v_lo = relay_outputs(high[j], low[j], u0[j], umin[j], umax[j])
+    v = v_hi if state_high else v_lo
     mj = m[j]
     if ring[j, (k - 1) & mask] != v:
         _record_change(j, k, si, chg)  # the first sample this lane writes changes the line

@@ -121,6 +121,18 @@ def _relay_loop(  # pragma: no cover - numba
 
 
 @njit(cache=True, _nrt=False)
+def relay_outputs(high, low, u0, umin, umax):  # pragma: no cover - numba
+    """The relay's two plant inputs ``(u_hi, u_lo)``, saturated, and their offsets from `u0`.
+
+    The same expression as run_loop's (no PID, no external input), so every path agrees
+    bit for bit.
+    """
+    u_hi = min(max(u0 + high + 0.0 + 0.0, umin), umax)
+    u_lo = min(max(u0 + low + 0.0 + 0.0, umin), umax)
+    return u_hi, u_lo, u_hi - u0, u_lo - u0
+
+
+@njit(cache=True, _nrt=False)
 def _pass(  # pragma: no cover - numba
     A, B, C, Phi, G1, G2, m, f, dt, norm_a, n_steps, exact, high, low, eps, umin, umax,
     u0, y0, r0, noise, quant, y_out, ytrue_out, u_out, sw_times, ext_hi, ext_lo,
@@ -143,11 +155,7 @@ def _pass(  # pragma: no cover - numba
     scalar = n == 1
     thr_hi = r0 + eps
     thr_lo = r0 - eps
-    # the relay has two output values: saturate them once (same expression as run_loop)
-    u_hi = min(max(u0 + high + 0.0 + 0.0, umin), umax)
-    u_lo = min(max(u0 + low + 0.0 + 0.0, umin), umax)
-    v_hi = u_hi - u0
-    v_lo = u_lo - u0
+    u_hi, u_lo, v_hi, v_lo = relay_outputs(high, low, u0, umin, umax)
     # regular steps run in a call-free loop (the compiler keeps its state in registers)
     (k, done, x0, yt_next, state_high, prev_high, n_sw, nk, nk1, g_before, g_a,
      diverged, run_hi, run_lo) = _segment(

@@ -271,7 +271,7 @@ def _run_group(jobs: list[_Job], *, exact: bool) -> list[RelayExperiment]:
     nsw = np.zeros(N, dtype=np.int64)
     none = np.zeros((N, 0))
     _lane_kernel.run_relay_batch(*args, y, y_true, u, sw, none, none, status, nsw,
-                                  np.zeros(N, dtype=np.bool_))
+                                 np.zeros(N, dtype=np.bool_))
     shared_t: dict[float, NDArray[np.float64]] = {}
     shared_r: dict[tuple[float, float], NDArray[np.float64]] = {}
     out = []

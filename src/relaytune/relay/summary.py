@@ -247,7 +247,7 @@ def _kernel_path(jobs: list[_Job], buffers: NDArray[np.float64]) -> tuple[Any, .
     high = np.zeros(N, dtype=np.bool_)
     none = np.zeros((N, 0))
     _lane_kernel.run_relay_batch(*kernel_inputs(jobs), none, none, none, sw, hi, lo,
-                                  status, nsw, high)
+                                 status, nsw, high)
     return sw, hi, lo, nsw, status, high
 
 
