@@ -18,9 +18,9 @@ import statistics
 import time
 from pathlib import Path
 
-from relaytune.hardware import CircuitParameters, compare_with_simulation, run_spice
 from relaytune.io import atomic_write_text
 from relaytune.relay import Relay, simulate_relay_experiment
+from relaytune.spice import CircuitParameters, compare_with_simulation, run_spice
 
 DOC = Path(__file__).resolve().parents[1] / "docs" / "benchmarks.md"
 

@@ -16,13 +16,13 @@ from pathlib import Path
 
 import pandas as pd
 
-from relaytune.hardware import (
+from relaytune.io import atomic_path, atomic_write_text
+from relaytune.spice import (
     compare_table_statistics,
     run_spice_batch,
     spice_table,
     sweep_circuits,
 )
-from relaytune.io import atomic_path, atomic_write_text
 
 DOC = Path(__file__).resolve().parents[1] / "docs" / "spice.md"
 BEGIN = "<!-- BEGIN spice_statistics.py -->"

@@ -18,16 +18,16 @@ from relaytune.exceptions import (
     InvalidParameterError,
     LimitCycleNotFoundError,
 )
-from relaytune.hardware import (
+from relaytune.plants import ReferenceCircuit, parse_plant_spec
+from relaytune.relay import Relay, simulate_relay_experiment
+from relaytune.signals import measure_limit_cycle
+from relaytune.spice import (
     CircuitParameters,
     parse_wrdata,
     run_spice,
     run_spice_batch,
     spice_table,
 )
-from relaytune.plants import ReferenceCircuit, parse_plant_spec
-from relaytune.relay import Relay, simulate_relay_experiment
-from relaytune.signals import measure_limit_cycle
 
 pytestmark = pytest.mark.spice
 
@@ -200,7 +200,7 @@ def test_garbage_output_is_an_external_tool_error(monkeypatch, tmp_path):
 
 def test_bad_netlist_fails_in_real_ngspice(tmp_path):
     """A netlist ngspice rejects (a node name with a typo in .ic) gives a clear error too."""
-    from relaytune.hardware.spice import _run_ngspice, find_ngspice
+    from relaytune.spice.run import _run_ngspice, find_ngspice
 
     cir = tmp_path / "bad.cir"
     cir.write_text("* bad\nR1 a 0 1k\nX1 a b nosuchmodel\n.tran 1m 10m\n.end\n")

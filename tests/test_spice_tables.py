@@ -7,7 +7,7 @@ import pandas as pd
 import pytest
 
 from relaytune.exceptions import ExternalToolError, InvalidParameterError
-from relaytune.hardware import (
+from relaytune.spice import (
     THESIS_TABLE_STATISTICS,
     CircuitParameters,
     compare_table_statistics,
@@ -17,7 +17,7 @@ from relaytune.hardware import (
     thesis_labels,
     write_netlist,
 )
-from relaytune.hardware.sweep import E12
+from relaytune.spice.sweep import E12
 
 # printed rows of the reference's Tables 5.1 (FOPDT labels) and 5.2 (SOPDT labels):
 # (H, A_p, T, T_1 (5.1), D (5.1), D (5.2), T_1 (5.2))
@@ -184,7 +184,7 @@ def test_parse_wrdata_rejects_unusable_output(tmp_path, content, match):
 
 
 def test_ladder_netlist_and_transfer_function():
-    from relaytune.hardware.netlist import ladder_denominator
+    from relaytune.spice.netlist import ladder_denominator
 
     # two equal sections R, C: A(s) = (RC s)^2 + 3 RC s + 1 (textbook RC ladder)
     np.testing.assert_allclose(ladder_denominator((2.0, 2.0), (0.5, 0.5)), [1.0, 3.0, 1.0])

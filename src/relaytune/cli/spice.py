@@ -7,11 +7,11 @@ from typing import Any
 
 from relaytune.cli._common import emit_json, nonnegative_float, positive_float
 from relaytune.exceptions import InvalidParameterError
-from relaytune.hardware import CircuitParameters, run_spice, write_netlist
-from relaytune.hardware.netlist import COMPARATOR_PRESETS, stage_values_from_text
-from relaytune.hardware.spice import default_spice_settings
 from relaytune.io import write_experiment
 from relaytune.signals import measure_limit_cycle
+from relaytune.spice import CircuitParameters, run_spice, write_netlist
+from relaytune.spice.netlist import COMPARATOR_PRESETS, stage_values_from_text
+from relaytune.spice.run import default_spice_settings
 
 __all__ = ["register", "run"]
 

@@ -381,15 +381,15 @@ def generate_spice_dataset(
 ) -> pd.DataFrame:
     """`n` runs of the reference rig in ngspice, as training rows with reference-model labels.
 
-    The rigs are drawn by :func:`relaytune.hardware.sweep_circuits` (Section
+    The rigs are drawn by :func:`relaytune.spice.sweep_circuits` (Section
     5.1.1: supply 6-12 V, R and C varied), simulated with
-    :func:`relaytune.hardware.run_spice_batch`, measured with
+    :func:`relaytune.spice.run_spice_batch`, measured with
     :func:`relaytune.signals.limit_cycle.measure_limit_cycle` and labelled with
     :func:`~relaytune.ml.reference.reference_targets` of the circuit's transfer
     function. Needs ngspice; about a second per run.
     """
-    from relaytune.hardware import run_spice_batch, sweep_circuits
     from relaytune.signals.limit_cycle import measure_limit_cycle
+    from relaytune.spice import run_spice_batch, sweep_circuits
 
     n = check_int("n", n, minimum=1)
     gen = as_rng(rng)

@@ -125,7 +125,7 @@ class CircuitParameters:
 
     Examples
     --------
-    >>> from relaytune.hardware import CircuitParameters
+    >>> from relaytune.spice import CircuitParameters
     >>> p = CircuitParameters(vsat=10.0)
     >>> p.time_constants[0], p.plant.spec
     (0.1, 'circuit:R=10k*8,C=10u*8')
@@ -309,7 +309,7 @@ def netlist_text(params: CircuitParameters, *, duration: float = 60.0, max_step:
 
     Examples
     --------
-    >>> from relaytune.hardware import CircuitParameters, netlist_text
+    >>> from relaytune.spice import CircuitParameters, netlist_text
     >>> text = netlist_text(CircuitParameters())
     >>> [line for line in text.splitlines() if line.startswith("R1 ")]
     ['R1 u n1 10000.0']
@@ -410,7 +410,7 @@ def write_netlist(params: CircuitParameters, path: str | os.PathLike[str], *,
     Examples
     --------
     >>> import tempfile, pathlib
-    >>> from relaytune.hardware import CircuitParameters, write_netlist
+    >>> from relaytune.spice import CircuitParameters, write_netlist
     >>> path = write_netlist(CircuitParameters(), pathlib.Path(tempfile.mkdtemp()) / "rig.cir")
     >>> path.read_text().splitlines()[-1]
     '.end'

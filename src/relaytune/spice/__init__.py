@@ -1,4 +1,4 @@
-"""Hardware: the reference relay rig as an ngspice circuit twin, and hardware-like datasets.
+"""The reference relay rig as an ngspice circuit twin (a simulator, not hardware), and rig-like datasets.
 
 ============================================  =============================================
 :class:`CircuitParameters`                    components and op-amp models of the rig (Ch. 4)
@@ -13,14 +13,14 @@
 ============================================  =============================================
 """
 
-from relaytune.hardware.netlist import CircuitParameters, netlist_text, write_netlist
-from relaytune.hardware.spice import (
+from relaytune.spice.netlist import CircuitParameters, netlist_text, write_netlist
+from relaytune.spice.run import (
     compare_with_simulation,
     find_ngspice,
     parse_wrdata,
     run_spice,
 )
-from relaytune.hardware.sweep import (
+from relaytune.spice.sweep import (
     THESIS_TABLE_STATISTICS,
     compare_table_statistics,
     run_spice_batch,

@@ -27,8 +27,8 @@ from relaytune.exceptions import (
     InvalidParameterError,
     LimitCycleNotFoundError,
 )
-from relaytune.hardware.netlist import CircuitParameters, netlist_text
 from relaytune.signals import Recording, measure_limit_cycle
+from relaytune.spice.netlist import CircuitParameters, netlist_text
 
 __all__ = [
     "DEFAULT_PERIODS",
@@ -224,7 +224,7 @@ def run_spice(params: CircuitParameters, *, duration: float | None = None,
 
     Examples
     --------
-    >>> from relaytune.hardware import CircuitParameters, run_spice
+    >>> from relaytune.spice import CircuitParameters, run_spice
     >>> rec = run_spice(CircuitParameters(vsat=10.0), duration=10.0)  # doctest: +SKIP
     >>> rec.metadata["source"], float(rec.u.max().round(3))  # doctest: +SKIP
     ('ngspice', 10.0)
@@ -346,7 +346,7 @@ def compare_with_simulation(params: CircuitParameters, *, duration: float | None
 
     Examples
     --------
-    >>> from relaytune.hardware import CircuitParameters, compare_with_simulation
+    >>> from relaytune.spice import CircuitParameters, compare_with_simulation
     >>> diff = compare_with_simulation(CircuitParameters.realistic())  # doctest: +SKIP
     >>> abs(diff["amplitude_error"]) < 1e-3  # doctest: +SKIP
     True

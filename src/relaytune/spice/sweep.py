@@ -23,10 +23,10 @@ import pandas as pd
 
 from relaytune._validation import as_rng, check_choice, check_int, check_positive
 from relaytune.exceptions import IdentificationError, InvalidParameterError, RelayTuneError
-from relaytune.hardware.netlist import N_PROCESS, N_STAGES, CircuitParameters
-from relaytune.hardware.spice import run_spice
 from relaytune.identification import df_fopdt, df_thesis_sopdt
 from relaytune.signals import Recording, measure_limit_cycle
+from relaytune.spice.netlist import N_PROCESS, N_STAGES, CircuitParameters
+from relaytune.spice.run import run_spice
 
 __all__ = [
     "E12",
@@ -121,7 +121,7 @@ def sweep_circuits(n: int, *, rng: Any, vsat_range: tuple[float, float] = (6.0, 
 
     Examples
     --------
-    >>> from relaytune.hardware import sweep_circuits
+    >>> from relaytune.spice import sweep_circuits
     >>> rigs = sweep_circuits(3, rng=1)
     >>> [r.resistances[5] for r in rigs], all(6 <= r.vsat <= 12 for r in rigs)
     ([10000.0, 10000.0, 10000.0], True)
@@ -207,7 +207,7 @@ def run_spice_batch(params_list: Sequence[CircuitParameters], *, n_jobs: int | N
 
     Examples
     --------
-    >>> from relaytune.hardware import run_spice_batch, sweep_circuits
+    >>> from relaytune.spice import run_spice_batch, sweep_circuits
     >>> recs = run_spice_batch(sweep_circuits(2, rng=0), n_jobs=2)  # doctest: +SKIP
     >>> len(recs)  # doctest: +SKIP
     2
@@ -253,7 +253,7 @@ def thesis_labels(h: float, a: float, period: float) -> dict[str, float]:
 
     Examples
     --------
-    >>> from relaytune.hardware import thesis_labels
+    >>> from relaytune.spice import thesis_labels
     >>> {k: round(v, 2) for k, v in thesis_labels(6.0, 0.0655, 2.5988).items()}  # Tables 5.1/5.2 row 0
     {'T_1': 48.24, 'D': 0.65, 'T_1_sopdt': 1.0, 'D_sopdt': 1.15}
     """
@@ -280,7 +280,7 @@ def spice_table(recordings: Sequence[Recording]) -> pd.DataFrame:
 
     Examples
     --------
-    >>> from relaytune.hardware import run_spice, spice_table, CircuitParameters
+    >>> from relaytune.spice import run_spice, spice_table, CircuitParameters
     >>> df = spice_table([run_spice(CircuitParameters(vsat=6.0))])  # doctest: +SKIP
     >>> round(df.loc[0, "T"], 3), round(df.loc[0, "A_p"] / 6.0, 3)  # doctest: +SKIP
     (1.511, 0.68)
@@ -328,7 +328,7 @@ def compare_table_statistics(df: pd.DataFrame, *, table: str = "5.3") -> pd.Data
     Examples
     --------
     >>> import pandas as pd
-    >>> from relaytune.hardware import compare_table_statistics
+    >>> from relaytune.spice import compare_table_statistics
     >>> df = pd.DataFrame({"H": [6.0, 12.0], "A_p": [0.1, 0.2], "T": [1.0, 2.0],
     ...                    "T_1": [1.0, 2.0], "D": [0.1, 0.2]})
     >>> float(compare_table_statistics(df).loc["max", ("H", "printed")])
