@@ -27,11 +27,40 @@ def rng():
     return np.random.default_rng(20261212)
 
 
-@pytest.fixture(autouse=True)
-def _ngspice_gate(request):
-    """Tests marked ``spice`` skip without ngspice, except in CI, where a skip would hide a gap."""
-    if request.node.get_closest_marker("spice") is None or shutil.which("ngspice"):
-        return
-    if os.environ.get("RELAYTUNE_REQUIRE_NGSPICE") == "1":
-        pytest.fail("ngspice is required (RELAYTUNE_REQUIRE_NGSPICE=1) but not on PATH")
-    pytest.skip("ngspice not installed (apt install ngspice)")
+#: marker -> (programs that must all be on PATH, how to get them). One home for every external tool
+#: the suite can use; `.ci/run` installs them all and sets RELAYTUNE_REQUIRE_TOOLS=1.
+EXTERNAL_TOOLS: dict[str, tuple[tuple[str, ...], str]] = {
+    "spice": (("ngspice",), "apt-get install ngspice"),
+    "browser": (("chromium",), "apt-get install chromium"),
+    "avr": (("avr-gcc", "avr-size"), "apt-get install gcc-avr avr-libc"),
+    "simavr": (("simavr", "avr-gcc"), "apt-get install simavr gcc-avr avr-libc"),
+}
+
+
+def missing_tools(marker: str) -> list[str]:
+    """The programs of `marker` (a key of EXTERNAL_TOOLS) that are not on PATH."""
+    return [prog for prog in EXTERNAL_TOOLS[marker][0] if shutil.which(prog) is None]
+
+
+def _tools_required() -> bool:
+    return "1" in (os.environ.get("RELAYTUNE_REQUIRE_TOOLS"), os.environ.get("RELAYTUNE_REQUIRE_NGSPICE"))
+
+
+@pytest.hookimpl(tryfirst=True)
+def pytest_runtest_setup(item):
+    """Skip a test whose external tool is absent, before any fixture (module-scoped ones too) runs.
+
+    The skip is raised here, at one place, so pytest's summary folds every skip of one tool into a
+    single line saying how to enable it. In CI (RELAYTUNE_REQUIRE_TOOLS=1) a missing tool fails.
+    """
+    for marker, (_, install) in EXTERNAL_TOOLS.items():
+        if item.get_closest_marker(marker) is None:
+            continue
+        missing = missing_tools(marker)
+        if not missing:
+            continue
+        if _tools_required():
+            pytest.fail(f"{', '.join(missing)} required (RELAYTUNE_REQUIRE_TOOLS=1) but not on PATH; "
+                        f"{install}", pytrace=False)
+        pytest.skip(f"{', '.join(missing)} not on PATH; to run these tests: {install} "
+                    "(.ci/run installs every tool)")

@@ -143,19 +143,9 @@ def test_write_report_png_dir_and_errors(small_analysis, tmp_path):
         render_report("not an analysis")
 
 
-def _chromium():
-    for name in ("chromium", "chromium-browser", "google-chrome"):
-        path = shutil.which(name)
-        if path:
-            return path
-    return None
-
-
+@pytest.mark.browser
 def test_report_renders_in_headless_chromium(demo, tmp_path):
-    browser = _chromium()
-    if browser is None:
-        pytest.skip("Chromium is not installed (chromium, chromium-browser or google-chrome): "
-                    "the page was not rendered")
+    browser = shutil.which("chromium")
     report = demo[0].report
     run = subprocess.run(
         [browser, "--headless", "--no-sandbox", "--disable-gpu", f"--user-data-dir={tmp_path}",
