@@ -75,13 +75,9 @@ def test_simulate_bad_input_exits_2_without_traceback(tmp_path, capsys, args, ne
 
 
 def test_simulate_usage_errors(tmp_path, capsys):
-    with pytest.raises(SystemExit) as exc:
-        main(["simulate", "--plant", "fopdt:K=1,T1=2,D=1", "--dt", "-1", "--out", str(tmp_path / "r.csv")])
-    assert exc.value.code == 2
+    assert main(["simulate", "--plant", "fopdt:K=1,T1=2,D=1", "--dt", "-1", "--out", str(tmp_path / "r.csv")]) == 2
     assert "--dt" in capsys.readouterr().err
-    with pytest.raises(SystemExit) as exc:
-        main(["simulate", "--help"])
-    assert exc.value.code == 0
+    assert main(["simulate", "--help"]) == 0
     help_text = capsys.readouterr().out
     for option in ("--relay-height", "--hysteresis", "--bias", "--noise", "--dt", "--duration",
                    "--scheme", "--pid", "--seed", "--out"):

@@ -114,9 +114,7 @@ def test_method_ml_dispatches_or_explains(run_csv, capsys):
 
 
 def test_usage_errors_exit_2(capsys):
-    with pytest.raises(SystemExit) as exc:
-        main(["identify", "--amplitude", "-1", "--period", "2", "--relay-height", "1"])
-    assert exc.value.code == 2
+    assert main(["identify", "--amplitude", "-1", "--period", "2", "--relay-height", "1"]) == 2
 
 
 numbers = st.one_of(st.floats(allow_nan=True, allow_infinity=True), st.integers(-10, 10).map(float))
@@ -129,10 +127,7 @@ numbers = st.one_of(st.floats(allow_nan=True, allow_infinity=True), st.integers(
 def test_values_path_never_crashes(a, p, h, k, model, method, capsys):
     argv = ["identify", f"--amplitude={a!r}", f"--period={p!r}", f"--relay-height={h!r}", f"--gain={k!r}",
             "--model", model, "--method", method, "--json"]
-    try:
-        status = main(argv)
-    except SystemExit as exc:  # argparse rejects non-positive / non-finite numbers
-        status = exc.code
+    status = main(argv)  # argparse's rejections of non-finite numbers are exit 2 too
     out = capsys.readouterr()
     assert status in (0, 2)
     assert "Traceback" not in out.err

@@ -76,10 +76,8 @@ def test_missing_file_exit_2(tmp_path, capsys):
 
 
 def test_zero_scale_is_a_usage_error(tmp_path, capsys):
-    with pytest.raises(SystemExit) as info:
-        main(["import-scope", str(DATA / "generic_daq.csv"), "--y-scale", "0",
-              "--out", str(tmp_path / "o.csv")])
-    assert info.value.code == 2
+    assert main(["import-scope", str(DATA / "generic_daq.csv"), "--y-scale", "0",
+              "--out", str(tmp_path / "o.csv")]) == 2
     assert "finite non-zero" in capsys.readouterr().err
 
 

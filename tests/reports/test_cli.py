@@ -70,9 +70,7 @@ def test_report_no_limit_cycle_exits_2(tmp_path, capsys):
 @pytest.mark.parametrize("argv", [["demo", "--seed", "-1"], ["demo", "--seed", "x"],
                                   ["report"], ["examples", "--bogus"]])
 def test_usage_errors_exit_2(argv, capsys):
-    with pytest.raises(SystemExit) as exc:
-        main(argv)
-    assert exc.value.code == 2
+    assert main(argv) == 2
     assert "Traceback" not in capsys.readouterr().err
 
 

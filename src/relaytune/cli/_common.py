@@ -8,25 +8,35 @@ import math
 import sys
 from typing import Any
 
-import numpy as np
-
 from relaytune.exceptions import InvalidParameterError
 
 __all__ = ["emit_json", "jsonable", "nonnegative_float", "parse_floats", "positive_float"]
 
 
 def jsonable(obj: Any) -> Any:
-    """Convert numpy scalars/arrays, tuples and non-finite floats to plain JSON values (NaN -> null)."""
+    """Convert numpy scalars/arrays, tuples and non-finite floats to plain JSON values (NaN -> null).
+
+    Examples
+    --------
+    >>> jsonable({"a": (1.0, float("nan")), "b": [float("inf")]})
+    {'a': [1.0, None], 'b': [None]}
+    """
     if isinstance(obj, dict):
         return {str(k): jsonable(v) for k, v in obj.items()}
     if isinstance(obj, (list, tuple)):
         return [jsonable(v) for v in obj]
+    if isinstance(obj, float):
+        return obj if math.isfinite(obj) else None
+    # a numpy value can only exist if numpy was imported: never import it here (start-up time)
+    np = sys.modules.get("numpy")
+    if np is None:
+        return obj
     if isinstance(obj, np.ndarray):
         return [jsonable(v) for v in obj.tolist()]
-    if isinstance(obj, (np.floating, float)):
+    if isinstance(obj, np.floating):
         f = float(obj)
         return f if math.isfinite(f) else None
-    if isinstance(obj, (np.integer,)):
+    if isinstance(obj, np.integer):
         return int(obj)
     if isinstance(obj, np.bool_):
         return bool(obj)

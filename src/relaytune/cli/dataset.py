@@ -6,6 +6,7 @@ import argparse
 from pathlib import Path
 from typing import Any
 
+from relaytune.cli._registry import summary
 from relaytune.exceptions import InvalidParameterError
 
 __all__ = ["register", "run"]
@@ -16,8 +17,7 @@ def register(sub: Any) -> argparse.ArgumentParser:
     from relaytune.ml.dataset import FAMILIES
 
     p = sub.add_parser(
-        "dataset",
-        help="generate a training dataset of relay experiments",
+        "dataset", help=summary("dataset"),
         description="Simulate relay experiments over plant families (relay heights 6-12, hysteresis, bias, "
         "noise, sampling) and write features, reference-model targets and the plant spec per row.",
     )

@@ -5,6 +5,8 @@ from __future__ import annotations
 import argparse
 from typing import Any
 
+from relaytune.cli._registry import summary
+
 __all__ = ["register", "run"]
 
 
@@ -21,7 +23,7 @@ def _seed(text: str) -> int:
 def register(sub: Any) -> argparse.ArgumentParser:
     """Add the ``demo`` parser to the sub-command set."""
     p = sub.add_parser(
-        "demo", help="run the whole pipeline on the reference rig and write a report",
+        "demo", help=summary("demo"),
         description="Relay experiment on the reference's hardware circuit (eight RC stages, "
         "10 kΩ/10 µF, relay 9 V) with measurement noise -> limit cycle -> identification by every "
         "method (ML included when installed) -> PID tuning by every rule -> report.html, figures "

@@ -7,6 +7,7 @@ import sys
 from typing import Any
 
 from relaytune.cli._common import emit_json
+from relaytune.cli._registry import summary
 
 __all__ = ["register", "run"]
 
@@ -14,7 +15,7 @@ __all__ = ["register", "run"]
 def register(sub: Any) -> argparse.ArgumentParser:
     """Add the ``examples`` parser to the sub-command set."""
     p = sub.add_parser(
-        "examples", help="reproduce the reference's Examples 1-4 (eqs. 6.2-6.10)",
+        "examples", help=summary("examples"),
         description="Recompute the reference's Examples 1-4 from their printed (A, T, h): its own "
         "formulas, the consistent describing-function inversion, the exact relations and the ML "
         "path when installed, beside the printed models, with the discrepancies found.",

@@ -7,6 +7,7 @@ import math
 from typing import Any
 
 from relaytune.cli._common import emit_json, nonnegative_float, parse_floats, positive_float
+from relaytune.cli._registry import summary
 from relaytune.exceptions import InvalidParameterError
 
 __all__ = ["register", "run"]
@@ -18,7 +19,7 @@ METHODS = ("auto", "df", "df-thesis", "exact", "harmonic", "fit", "ml")
 def register(sub: Any) -> argparse.ArgumentParser:
     """Add the ``identify`` parser to the sub-command set."""
     p = sub.add_parser(
-        "identify", help="identify an FOPDT/SOPDT/... model from a relay experiment",
+        "identify", help=summary("identify"),
         description="Identify a process model from a recorded relay experiment (CSV/Parquet with "
         "columns t, y and preferably u), or from the limit cycle's values alone "
         "(--amplitude, --period, --relay-height). Prints a table, or one JSON object with --json "

@@ -7,6 +7,7 @@ import math
 from typing import Any
 
 from relaytune.cli._common import emit_json
+from relaytune.cli._registry import summary
 from relaytune.io import write_experiment
 from relaytune.io.scope import STYLES, read_scope
 
@@ -26,7 +27,7 @@ def _scale(text: str) -> float:
 def register(sub: Any) -> argparse.ArgumentParser:
     """Add the ``import-scope`` parser to the sub-command set."""
     p = sub.add_parser(
-        "import-scope", help="convert an oscilloscope CSV export into a relay-experiment CSV",
+        "import-scope", help=summary("import-scope"),
         description="Read a two-channel oscilloscope export (relay output and process output) "
         "from a Rigol DS1000Z, a Tektronix (TBS/TDS or MDO/MSO), a Keysight InfiniiVision or "
         "a generic time,ch1,ch2 CSV with a preamble, validate it (finite, sorted, uniform "

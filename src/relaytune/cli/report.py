@@ -7,6 +7,7 @@ from pathlib import Path
 from typing import Any
 
 from relaytune.cli._common import emit_json, nonnegative_float, positive_float
+from relaytune.cli._registry import summary
 from relaytune.exceptions import InvalidParameterError
 
 __all__ = ["register", "run"]
@@ -17,7 +18,7 @@ MODELS = ("fopdt", "sopdt", "ipdt", "ifopdt", "ufopdt")
 def register(sub: Any) -> argparse.ArgumentParser:
     """Add the ``report`` parser to the sub-command set."""
     p = sub.add_parser(
-        "report", help="analyse a relay experiment and write a self-contained HTML report",
+        "report", help=summary("report"),
         description="Measure the limit cycle, identify a model by every method (ML included when "
         "installed), tune by every rule with predicted metrics and margins, and write one "
         "self-contained HTML page (figures embedded, no network) plus the figures as PNGs.",

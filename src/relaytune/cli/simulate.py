@@ -6,6 +6,7 @@ import argparse
 from typing import Any
 
 from relaytune.cli._common import emit_json, nonnegative_float, parse_floats, positive_float
+from relaytune.cli._registry import summary
 from relaytune.exceptions import InvalidParameterError
 from relaytune.io import write_experiment
 from relaytune.plants import parse_plant_spec
@@ -24,7 +25,7 @@ descending powers of s). Times in seconds; R in ohms and C in farads with SI pre
 def register(sub: Any) -> argparse.ArgumentParser:
     """Add the ``simulate`` parser to the sub-command set."""
     p = sub.add_parser(
-        "simulate", help="simulate a relay experiment and write t,u,y to CSV",
+        "simulate", help=summary("simulate"),
         description="Simulate a relay-feedback experiment exactly (ZOH plant, exact dead time, relay "
         "switching at the exact crossing) and write a CSV with columns t,u,y,y_true,r plus a JSON "
         "sidecar (same name, .json) holding the plant spec, relay and settings.",

@@ -6,6 +6,7 @@ import argparse
 from typing import Any
 
 from relaytune.cli._common import emit_json, nonnegative_float, positive_float
+from relaytune.cli._registry import summary
 from relaytune.exceptions import InvalidParameterError
 from relaytune.io import write_experiment
 from relaytune.signals import measure_limit_cycle
@@ -19,7 +20,7 @@ __all__ = ["register", "run"]
 def register(sub: Any) -> argparse.ArgumentParser:
     """Add the ``spice`` parser to the sub-command set."""
     p = sub.add_parser(
-        "spice", help="simulate the reference relay rig in ngspice and write t,u,y to CSV",
+        "spice", help=summary("spice"),
         description="Simulate the reference hardware (op-amp comparator relay, 5 RC process stages, "
         "3 buffered RC delay stages; reference Chapter 4) in ngspice and write a CSV with columns "
         "t,u,y (u: comparator output, y: last-stage output) plus a JSON sidecar with the circuit "

@@ -7,6 +7,7 @@ import time
 from pathlib import Path
 from typing import Any
 
+from relaytune.cli._registry import summary
 from relaytune.exceptions import InvalidDataError, InvalidParameterError
 
 __all__ = ["register", "run"]
@@ -15,8 +16,7 @@ __all__ = ["register", "run"]
 def register(sub: Any) -> argparse.ArgumentParser:
     """Add the ``train`` parser."""
     p = sub.add_parser(
-        "train",
-        help="train ML identification models on a dataset",
+        "train", help=summary("train"),
         description="Train decision tree, random forest, SVR, XGBoost, gradient boosting and KNN models "
         "(each direct and as a residual to the best closed form) with plant-grouped cross-validation, "
         "print the held-out leaderboard and save the models (skops / XGBoost JSON + manifest).",

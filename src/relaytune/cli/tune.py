@@ -9,6 +9,7 @@ from pathlib import Path
 from typing import Any
 
 from relaytune.cli._common import emit_json, positive_float
+from relaytune.cli._registry import summary
 from relaytune.exceptions import InvalidDataError, InvalidParameterError
 from relaytune.plants import FOPDT, IFOPDT, IPDT, SOPDT, Plant, UnstableFOPDT, parse_plant_spec
 from relaytune.tuning import RULES, tune_from_ultimate, tune_pid, ultimate_from_relay
@@ -21,7 +22,7 @@ _STRUCTURES = ("fopdt", "sopdt", "ipdt", "ifopdt", "ufopdt")
 def register(sub: Any) -> argparse.ArgumentParser:
     """Add the ``tune`` parser to the sub-command set."""
     p = sub.add_parser(
-        "tune", help="tune a PI/PID controller for an identified model",
+        "tune", help=summary("tune"),
         description="Tune a PI or PID controller and print its gains (parallel form "
         "C(s) = kp + ki/s + kd s, derivative filtered by tf), the form the rule is stated in, "
         "the predicted closed-loop metrics and the robustness margins on the model. The model "
