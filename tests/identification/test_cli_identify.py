@@ -64,7 +64,9 @@ def test_identify_from_values_reproduces_table_5_1_to_printed_precision(capsys):
                             "--gain", "1", "--model", "fopdt", "--method", "df", "--json"])
     assert out["T1"] == pytest.approx(48.241712, rel=1e-4)  # math.pi: 5.9e-5 off the printed 3.1415 value
     assert out["D"] == pytest.approx(0.653227, rel=1e-4)
-    assert out["limit_cycle"] == {"amplitude": 0.0655, "period": 2.5988, "cycles": None}
+    lc = out["limit_cycle"]
+    assert {k: lc[k] for k in ("amplitude", "period", "cycles")} == {"amplitude": 0.0655, "period": 2.5988,
+                                                                     "cycles": None}
 
 
 def test_identify_columns_mapping(tmp_path, capsys):

@@ -10,13 +10,9 @@ import pytest
 
 from relaytune.exceptions import IdentificationError, InvalidParameterError, LimitCycleNotFoundError
 from relaytune.identification import identify, identify_from_values, predict_limit_cycle
-from relaytune.identification.fit import fit_waveform, simulate_model
-from relaytune.identification.harmonic import (
-    cycle_harmonics,
-    fit_harmonics,
-    model_response,
-    relay_switches,
-)
+from relaytune.identification.fit import simulate_model
+from relaytune.identification.harmonic import cycle_harmonics, fit_harmonics, model_response
+from relaytune.identification.response import InputSteps, step_response_sum
 from relaytune.identification.online import online_frequency_point
 from relaytune.plants import FOPDT, IFOPDT, SOPDT, UnstableFOPDT
 from relaytune.relay import PID, Relay, simulate_relay_experiment
@@ -50,19 +46,33 @@ def test_fit_harmonics_recovers_parameters_from_exact_harmonics(plant, gain):
     assert res < 1e-8
 
 
+def _switches(lc):
+    """(times, level after each change, level before the first) of a measured two-level relay."""
+    sw = lc.switches
+    levels = np.where(sw.direction > 0, lc.u_high, lc.u_low)
+    return sw.time, levels, (lc.u_low if sw.direction[0] > 0 else lc.u_high)
+
+
 def test_relay_switches_are_located_between_samples():
     plant = FOPDT(1.0, 2.0, 1.0)
     exp = simulate_relay_experiment(plant, Relay(hysteresis=0.05), dt=0.0173, duration=40.0)
-    times, levels, _ = relay_switches(exp.t, exp.y, exp.u, hysteresis=0.05)
+    lc = measure_limit_cycle(exp.to_recording())
+    times, levels, _ = _switches(lc)
     n = min(times.size, exp.switch_times.size)
     # sub-sample accuracy: far better than the sample interval
     assert np.max(np.abs(times[:n] - exp.switch_times[:n])) < 0.05 * 0.0173
     assert set(np.unique(levels)) == {-1.0, 1.0}
 
 
-def test_relay_switches_returns_none_for_a_non_relay_input():
-    t = np.linspace(0, 10, 1001)
-    assert relay_switches(t, np.sin(t), np.sin(t) + 0.1 * t) is None
+def test_switches_at_the_samples_are_the_samples():
+    # a relay decided by firmware: each change is at the first sample showing the new level
+    exp = simulate_relay_experiment(FOPDT(1.0, 2.0, 1.0), Relay(switching="sample"), dt=0.05, duration=40.0)
+    lc = measure_limit_cycle(exp.to_recording(), switching="sample")
+    sw = lc.switches
+    assert np.array_equal(sw.time, exp.t[sw.sample])
+    assert np.all(exp.u[sw.sample] != exp.u[sw.sample - 1])
+    n = min(sw.time.size, exp.switch_times.size)
+    assert np.max(np.abs(sw.time[:n] - exp.switch_times[:n])) < 1e-9
 
 
 def test_cycle_harmonics_of_the_simulated_cycle_match_the_plant():
@@ -70,40 +80,41 @@ def test_cycle_harmonics_of_the_simulated_cycle_match_the_plant():
     lc0 = predict_limit_cycle(plant)
     exp = simulate_relay_experiment(plant, Relay(), dt=lc0.period / 613, duration=30 * lc0.period)
     lc = measure_limit_cycle(exp.to_recording())
-    sw = relay_switches(exp.t, exp.y, exp.u)
-    ch = cycle_harmonics(exp.t, exp.y, exp.u, lc.cycle_starts, (1, 3), switches=sw)
+    ch = cycle_harmonics(exp.t, exp.y, exp.u, lc.cycle_starts, (1, 3), switches=_switches(lc))
     w, Y, U = ch.pooled()
     g = plant.frequency_response(w * np.array([1, 3]))
     assert abs(Y[0] / U[0] - g[0]) < 2e-4 * abs(g[0])
     assert abs(Y[1] / U[1] - g[1]) < 1e-3 * abs(g[1])  # 3rd harmonic: 3x fewer samples per period
 
 
-def test_simulate_model_matches_the_relay_simulator():
+def test_exact_response_matches_the_relay_simulator():
+    # the simulator's exact switch instants as steps: the response equals its noise-free y
     plant = SOPDT(1.3, 1.5, 0.77, time_constant2=0.4)
     exp = simulate_relay_experiment(plant, Relay(), dt=0.01, duration=30.0)
-    sw = relay_switches(exp.t, exp.y, exp.u)
-    from relaytune.identification.fit import _interval_means
+    st = exp.switch_times
+    levels = np.where(np.arange(st.size) % 2 == 0, -1.0, 1.0)  # the relay starts high, then alternates
+    steps = InputSteps(np.concatenate([[0.0], st]), np.concatenate([[1.0], np.diff(np.concatenate([[1.0], levels]))]))
+    y = step_response_sum("sopdt", {"K": 1.3, "T1": 1.5, "T2": 0.4, "D": 0.77}, steps, exp.t)
+    assert np.max(np.abs(y - exp.y_true)) < 1e-9 * np.ptp(exp.y_true)
+    held = simulate_model("sopdt", {"K": 1.3, "T1": 1.5, "T2": 0.4, "D": 0.77}, exp.t, exp.u[:-1])
+    # the input held between samples is a different input: within a sample's timing of the true one
+    assert np.max(np.abs(held - exp.y_true)) < 0.02 * np.ptp(exp.y_true)
 
-    y = simulate_model("sopdt", {"K": 1.3, "T1": 1.5, "T2": 0.4, "D": 0.77}, exp.t, _interval_means(exp.t, exp.u, sw))
-    # the interval-mean input is exact in area, not in timing within a sample: O((dt/T)^2)
-    assert np.max(np.abs(y - exp.y_true)) < 2e-4 * np.ptp(exp.y_true)
 
-
-def test_fit_waveform_recovers_distinct_poles_and_gain():
+def test_fit_recovers_distinct_poles_and_gain():
     plant = SOPDT(1.3, 1.5, 0.77, time_constant2=0.4)
     exp = simulate_relay_experiment(plant, Relay(), dt=0.01, duration=40.0)
-    sw = relay_switches(exp.t, exp.y, exp.u)
-    p, _unc, res = fit_waveform("sopdt", exp.t, exp.y, exp.u, {"K": 1.0, "T1": 1.0, "T2": 0.6, "D": 0.6},
-                               distinct_poles=True, switches=sw)
+    res = identify(exp.to_recording(), model="sopdt", method="fit", distinct_poles=True)
+    # analog switch instants interpolated between samples (O(dt^2)): the only error left
     for name, true in (("K", 1.3), ("T1", 1.5), ("T2", 0.4), ("D", 0.77)):
-        assert p[name] == pytest.approx(true, rel=1e-3)
-    assert res < 1e-3
+        assert res.parameters[name] == pytest.approx(true, rel=2e-5)
+    assert res.residual < 1e-4
 
 
-def test_fit_waveform_rejects_irregular_sampling():
+def test_exact_response_rejects_irregular_sampling():
     t = np.sort(np.random.default_rng(1).uniform(0, 10, 200))
-    with pytest.raises(Exception, match="uniform"):
-        fit_waveform("fopdt", t, np.zeros(200), np.ones(200), {"K": 1.0, "T1": 1.0, "D": 1.0})
+    with pytest.raises(IdentificationError, match="uniformly"):
+        step_response_sum("fopdt", {"K": 1.0, "T1": 1.0, "D": 1.0}, InputSteps(np.zeros(1), np.ones(1)), t)
 
 
 def test_online_frequency_point_against_the_loop_equation():
@@ -159,7 +170,7 @@ def test_identification_plot_and_ultimate(small_recording):
 
 
 @pytest.mark.parametrize(("kwargs", "match"), [
-    ({"model": "thirdorder"}, "model"), ({"method": "magic"}, "method"), ({"gain": -1.0}, "gain"),
+    ({"model": "thirdorder"}, "model"), ({"method": "magic"}, "method"), ({"gain": 0.0}, "gain"),
     ({"model": "fopdt", "distinct_poles": True}, "distinct_poles"),
     ({"method": "df-thesis", "model": "fopdt", "gain": 1.0}, "df-thesis"),
 ])
@@ -190,7 +201,8 @@ def test_harmonic_needs_a_waveform(small_recording):
 def test_relay_switches_tolerate_a_slightly_noisy_logged_relay_output(rng):
     exp = simulate_relay_experiment(FOPDT(1.0, 2.0, 1.0), Relay(), dt=0.0173, duration=40.0)
     u = exp.u + rng.normal(0, 0.002, exp.u.size)
-    times, levels, _ = relay_switches(exp.t, exp.y, u)
+    lc = measure_limit_cycle(Recording(t=exp.t, y=exp.y, u=u, r=exp.r))
+    times, levels, _ = _switches(lc)
     n = min(times.size, exp.switch_times.size)
     assert np.max(np.abs(times[:n] - exp.switch_times[:n])) < 0.05 * 0.0173
     assert np.allclose(np.unique(levels), [-1.0, 1.0], atol=1e-3)

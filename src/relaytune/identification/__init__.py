@@ -3,6 +3,10 @@
 ====================================  ==================================================
 :func:`identify`                      one call: Recording/LimitCycle -> Identification
 :func:`identify_from_values`          from (amplitude, period, relay height) alone
+:func:`measure_experiment`            measure once, identify many times
+:func:`compare_models`                every structure and method; the one to use, and why
+:data:`STRUCTURES`                    model structures (:mod:`.structures`)
+:func:`method_names`, `get_method`    identification methods (:mod:`.methods`)
 :mod:`.describing`                    describing-function formulas (reference eqs.)
 :mod:`.exact`                         exact limit-cycle relations (closed forms)
 :mod:`.forward`                       exact forward model ``predict_limit_cycle``
@@ -13,7 +17,7 @@
 ====================================  ==================================================
 """
 
-from relaytune.identification.api import METHODS, STRUCTURES, identify, identify_from_values
+from relaytune.identification.api import METHODS, identify, identify_from_values
 from relaytune.identification.describing import (
     THESIS_PI,
     describing_function,
@@ -33,17 +37,29 @@ from relaytune.identification.exact import (
     exact_sopdt,
     exact_ufopdt,
 )
+from relaytune.identification.experiment import MeasuredExperiment, measure_experiment
 from relaytune.identification.forward import PredictedLimitCycle, predict_limit_cycle
+from relaytune.identification.methods import Method, get_method, method_names
+from relaytune.identification.problem import Estimate, Problem
 from relaytune.identification.result import Identification
+from relaytune.identification.selection import ModelComparison, compare_models
+from relaytune.identification.structures import STRUCTURES, Structure, get_structure, structure_of
 from relaytune.identification.ultimate import UltimatePoint, relay_ultimate, ultimate_point
 
 __all__ = [
     "METHODS",
     "STRUCTURES",
     "THESIS_PI",
+    "Estimate",
     "Identification",
+    "MeasuredExperiment",
+    "Method",
+    "ModelComparison",
     "PredictedLimitCycle",
+    "Problem",
+    "Structure",
     "UltimatePoint",
+    "compare_models",
     "describing_function",
     "df_fopdt",
     "df_ifopdt",
@@ -58,9 +74,14 @@ __all__ = [
     "exact_ipdt",
     "exact_sopdt",
     "exact_ufopdt",
+    "get_method",
+    "get_structure",
     "identify",
     "identify_from_values",
+    "measure_experiment",
+    "method_names",
     "predict_limit_cycle",
     "relay_ultimate",
+    "structure_of",
     "ultimate_point",
 ]

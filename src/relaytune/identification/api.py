@@ -1,191 +1,59 @@
 """One entry point for identification: data in, :class:`Identification` out.
 
-``identify`` takes a recorded experiment (or a measured limit cycle), picks
-the relay parameters, the static gain and the method, and returns the model
-with an uncertainty per parameter and the reasons for every choice.
-``identify_from_values`` does the same from the reference's hardware numbers
-``(A_p, T, h)`` alone. Method selection (``method='auto'``) lives in
-:mod:`relaytune.identification.auto`.
+``identify`` is a pipeline: measure the experiment once
+(:func:`~relaytune.identification.measure_experiment`, or take one measured
+before), resolve how the relay switched and the static gain, pick the method
+(``auto``: :mod:`.auto`) from the registry (:mod:`.methods`), run it on the
+direct-acting view of the loop, restore the process's sign, and check the
+result against a second method. ``identify_from_values`` runs the same pipeline
+on the reference's hardware numbers ``(A_p, T, h)`` alone.
 """
 
 from __future__ import annotations
 
 import math
+from dataclasses import replace
 from typing import Any
 
-import numpy as np
-
-from relaytune._validation import as_float, check_choice, check_nonnegative, check_positive
+from relaytune._validation import as_float
 from relaytune.exceptions import IdentificationError, InvalidParameterError
-from relaytune.identification import describing as df
-from relaytune.identification import exact as ex
 from relaytune.identification.auto import choose_method
-from relaytune.identification.fit import fit_waveform
-from relaytune.identification.harmonic import cycle_harmonics, fit_harmonics, relay_switches
-from relaytune.identification.invert import invert_limit_cycle
-from relaytune.identification.measured import MeasuredCycle, measure
-from relaytune.identification.online import identify_online
-from relaytune.identification.result import STRUCTURES, Identification, build_model
+from relaytune.identification.experiment import MeasuredExperiment, measure_experiment
+from relaytune.identification.gain import biased_relay_gain
+from relaytune.identification.methods import get_method, method_names
+from relaytune.identification.problem import Estimate, Problem
+from relaytune.identification.result import Identification
+from relaytune.identification.structures import STRUCTURES, Structure, get_structure
+from relaytune.identification.switching import resolve_switching
 from relaytune.identification.ultimate import ultimate_point
-from relaytune.relay import PID, Relay
-from relaytune.signals import Recording
+from relaytune.relay import PID
+from relaytune.signals import LimitCycle, Recording
 
 __all__ = ["METHODS", "STRUCTURES", "identify", "identify_from_values"]
 
-METHODS = ("df", "df-thesis", "exact", "harmonic", "fit", "auto")
-#: harmonics used by the harmonic method (odd ones carry a symmetric relay's power)
-HARMONICS = (1, 2, 3, 5)
+#: every method name, 'auto' first (the registry's, plug-ins included)
+METHODS = method_names()
+#: relative disagreement between two methods worth a warning when it exceeds their uncertainty
+_AGREE = 0.02
 
 
-def _closed_form(method: str, structure: str, h: float, a: float, period: float, k: float,
-                 eps: float) -> dict[str, float]:
-    """The df / df-thesis / exact closed forms for a symmetric relay."""
-    if method == "df-thesis":
-        if structure != "sopdt":
-            raise InvalidParameterError(
-                f"`method` 'df-thesis' is the reference's SOPDT formula (eqs. 3.12-3.13); got "
-                f"`model`={structure!r}. Use `method='df'` for other structures."
-            )
-        t1, d = df.df_thesis_sopdt(h, a, period, k)
-        return {"K": k, "T1": t1, "D": d}
-    if structure == "ipdt":
-        kk, d = (df.df_ipdt if method == "df" else ex.exact_ipdt)(h, a, period, hysteresis=eps)
-        return {"K": kk, "D": d}
-    if method == "df":
-        fn = {"fopdt": df.df_fopdt, "sopdt": df.df_sopdt, "ifopdt": df.df_ifopdt,
-              "ufopdt": df.df_ufopdt}[structure]
-        t1, d = fn(h, a, period, k, hysteresis=eps)
-        return {"K": k, "T1": t1, "D": d}
-    if structure == "fopdt":
-        t1, d = ex.exact_fopdt(h, a, period, k, hysteresis=eps)
-        return {"K": k, "T1": t1, "D": d}
-    if eps == 0.0:
-        fn = {"sopdt": ex.exact_sopdt, "ifopdt": ex.exact_ifopdt, "ufopdt": ex.exact_ufopdt}[structure]
-        t1, d = fn(h, a, period, k)
-        return {"K": k, "T1": t1, "D": d}
-    start = _closed_form("df", structure, h, a, period, k, eps)
-    return invert_limit_cycle(structure, Relay(amplitude=h, hysteresis=eps), k, period=period,
-                              amplitude=a, start=start)
-
-
-def _propagate(fn, x: dict[str, float], sx: dict[str, float]) -> dict[str, float]:
-    """First-order propagation of independent input uncertainties through `fn`."""
-    base = fn(**x)
-    var = dict.fromkeys(base, 0.0)
-    for name, s in sx.items():
-        if not (s > 0 and math.isfinite(s)):
-            continue
-        step = 1e-6 * abs(x[name])
-        try:
-            hi = fn(**{**x, name: x[name] + step})
-        except IdentificationError:
-            continue
-        for n in base:
-            var[n] += ((hi[n] - base[n]) / step * s) ** 2
-    return {n: math.sqrt(v) for n, v in var.items()}
-
-
-def identify_from_values(
-    amplitude: float,
-    period: float,
-    relay_height: float,
-    *,
-    gain: float | None = 1.0,
-    model: str = "fopdt",
-    method: str = "df",
-    hysteresis: float = 0.0,
-) -> Identification:
-    """Identify a model from the limit cycle's amplitude and period alone (the reference's way).
-
-    Parameters
-    ----------
-    amplitude : float
-        Peak amplitude ``A_p`` of the output oscillation.
-    period : float
-        Full period ``T`` in seconds.
-    relay_height : float
-        Relay height ``h``.
-    gain : float or None
-        Static gain ``K`` (the reference measures it in a steady-state test);
-        None assumes 1 and says so. Ignored for IPDT (identified).
-    model : str
-        One of :data:`STRUCTURES`.
-    method : {'df', 'df-thesis', 'exact', 'auto'}
-        ``auto`` picks ``exact``.
-    hysteresis : float
-        Relay hysteresis (output units).
-
-    Returns
-    -------
-    Identification
-
-    Examples
-    --------
-    >>> from relaytune.identification import identify_from_values
-    >>> r = identify_from_values(0.0655, 2.5988, 6.0, model="fopdt", method="df")
-    >>> round(r.parameters["T1"], 3), round(r.parameters["D"], 4)
-    (48.239, 0.6532)
-    """
-    a = check_positive("amplitude", amplitude)
-    period = check_positive("period", period, unit="seconds")
-    h = check_positive("relay_height", relay_height)
-    eps = check_nonnegative("hysteresis", hysteresis)
-    structure = check_choice("model", model, STRUCTURES)
-    method = check_choice("method", method, ("df", "df-thesis", "exact", "auto"))
-    warns: list[str] = []
+def _gain_option(gain: Any) -> float | None:
     if gain is None:
-        k, source = 1.0, "assumed"
-        warns.append("static gain not given: K = 1 assumed (give --gain from a steady-state test).")
-    else:
-        k, source = check_positive("gain", gain), "given"
-    if structure == "ipdt":
-        source = "fit"
-    if method == "auto":
-        method = "exact"
-        reason = ("auto: only (amplitude, period) are known, and the exact limit-cycle relations "
-                  "invert them without the describing-function approximation.")
-    else:
-        reason = {"df": "describing-function balance (reference eqs. 3.5-3.6 for FOPDT).",
-                  "df-thesis": "the reference's SOPDT eqs. 3.12-3.13 as printed (not a valid "
-                               "inversion: see docs/reference-discrepancies.md).",
-                  "exact": "exact limit-cycle relations of the relay loop."}[method]
-    if method == "df-thesis":
-        warns.append("df-thesis reproduces the reference's Table 5.2 but is not a valid SOPDT "
-                     "inversion; use 'exact' or 'df' for identification.")
-    params = _closed_form(method, structure, h, a, period, k, eps)
-    model_ = build_model(structure, params)
-    unc = dict.fromkeys(params, math.nan)
-    if source == "given":
-        unc["K"] = 0.0
-    return Identification(
-        model=model_, structure=structure, method=method, parameters=params, uncertainty=unc,
-        gain_source=source, residual=0.0, reason=reason, warnings=tuple(warns),
-        limit_cycle={"amplitude": a, "period": period, "cycles": None},
-        ultimate=ultimate_point(model_, h, a, period),
-        relay={"amplitude": h, "hysteresis": eps, "bias": 0.0},
-    )
+        return None
+    g = as_float("gain", gain)
+    if g == 0.0:
+        raise InvalidParameterError("`gain` must be non-zero (negative for a reverse-acting process); got 0.")
+    return g
 
 
-def _operating_point(rec: Recording | None, given) -> tuple[float, float] | None:
-    if given is not None:
-        try:
-            u0, y0 = given
-        except (TypeError, ValueError):
-            raise InvalidParameterError(f"`operating_point` must be a pair (u0, y0); got {given!r}.") from None
-        return as_float("operating_point[0]", u0), as_float("operating_point[1]", y0)
-    meta = dict(rec.metadata) if rec is not None else {}
-    op = (meta.get("settings") or {}).get("operating_point") if isinstance(meta.get("settings"), dict) else None
-    op = op if op is not None else meta.get("operating_point")
-    if op is not None:
-        try:
-            return float(op[0]), float(op[1])
-        except (TypeError, ValueError, IndexError):
-            return None
-    return None
+def _pid_option(pid: Any) -> PID | None:
+    if pid is not None and not isinstance(pid, PID):
+        raise InvalidParameterError(f"`pid` must be a relaytune PID; got {type(pid).__name__}.")
+    return pid
 
 
 def identify(
-    data: Any,
+    data: Recording | LimitCycle | MeasuredExperiment,
     *,
     model: str = "fopdt",
     method: str = "auto",
@@ -195,37 +63,44 @@ def identify(
     pid: PID | None = None,
     operating_point: tuple[float, float] | None = None,
     distinct_poles: bool = False,
+    switching: str | None = None,
     settle_tolerance: float = 0.02,
-    rng: Any = None,
+    min_cycles: int = 3,
 ) -> Identification:
     """Identify a process model from a relay experiment.
 
     Parameters
     ----------
-    data : Recording or LimitCycle
-        A recorded experiment (``t``, ``y`` and preferably ``u``), or a limit
-        cycle measured with :func:`relaytune.signals.limit_cycle.measure_limit_cycle`.
+    data : Recording, LimitCycle or MeasuredExperiment
+        A recorded experiment (``t``, ``y`` and preferably ``u``), a limit cycle
+        measured with :func:`relaytune.signals.measure_limit_cycle`, or an experiment
+        measured once with :func:`measure_experiment` (to identify several models
+        without measuring again).
     model : str
         Structure: 'fopdt', 'sopdt', 'ipdt', 'ifopdt' or 'ufopdt'.
     method : str
-        'df', 'df-thesis', 'exact', 'harmonic', 'fit' or 'auto' (default: the most
-        accurate method the data allow; the result says which and why).
+        'df', 'df-thesis', 'exact', 'harmonic', 'fit', a plug-in such as 'ml', or
+        'auto' (default: the most accurate method the data allow; the result says
+        which and why).
     gain : float, optional
-        Known static gain K. Otherwise K comes from a biased relay
-        (``(y_mean - y0)/(u_mean - u0)`` over whole periods) or from the fit.
+        Known static gain K (negative for a reverse-acting process). Otherwise K
+        comes from a biased relay (``(y_mean - y0)/(u_mean - u0)`` over whole
+        periods) or from the method.
     relay_height, hysteresis : float, optional
         Override the values measured from ``u`` / the switching levels.
     pid : PID, optional
         The PID in parallel with the relay (online scheme).
     operating_point : (float, float), optional
-        ``(u0, y0)`` at rest; default from the recording's metadata.
+        ``(u0, y0)`` at rest; default from the recording's metadata, else its rest
+        before the test.
     distinct_poles : bool
-        SOPDT with two lags (``T2``), for the harmonic and fit methods.
+        SOPDT with two lags (``T2``).
+    switching : {'analog', 'sample'}, optional
+        How the relay switched; default the metadata's, else decided from the data.
     settle_tolerance : float
-        Passed to the limit-cycle measurement (loosened up to 5x, with a warning, if
-        noisy cycles fail it).
-    rng : optional
-        Unused (all methods are deterministic); accepted for a uniform API.
+        Passed to the limit-cycle measurement (loosened up to 5x, with a warning).
+    min_cycles : int
+        Settled cycles required (default 3; 1 for a short clean record, with a warning).
 
     Returns
     -------
@@ -251,185 +126,212 @@ def identify(
     >>> res.method, round(res.parameters["T1"], 3), round(res.parameters["D"], 3)
     ('harmonic', 5.0, 1.0)
     """
-    structure = check_choice("model", model, STRUCTURES)
-    method = check_choice("method", method, METHODS)
-    if gain is not None:
-        gain = check_positive("gain", gain)
-    if relay_height is not None:
-        relay_height = check_positive("relay_height", relay_height)
-    if hysteresis is not None:
-        hysteresis = check_nonnegative("hysteresis", hysteresis)
-    if pid is not None and not isinstance(pid, PID):
-        raise InvalidParameterError(f"`pid` must be a relaytune PID; got {type(pid).__name__}.")
-    if distinct_poles and structure != "sopdt":
-        raise InvalidParameterError("`distinct_poles` applies to `model='sopdt'` only.")
-    rec = data if isinstance(data, Recording) else None
-    if rec is None and not (hasattr(data, "period") and hasattr(data, "amplitude")):
+    structure = get_structure(model)
+    if method != "auto":
+        get_method(method)  # a clear error for an unknown or unavailable method, before measuring
+    gain = _gain_option(gain)
+    pid = _pid_option(pid)
+    structure.names(distinct_poles=bool(distinct_poles))
+    if isinstance(data, MeasuredExperiment):
+        if any(v is not None for v in (relay_height, hysteresis, operating_point, switching)):
+            raise InvalidParameterError(
+                "`data` is an experiment measured before: give relay_height, hysteresis, "
+                "operating_point and switching to measure_experiment instead."
+            )
+        m = data
+    else:
+        m = measure_experiment(data, relay_height=relay_height, hysteresis=hysteresis,
+                               operating_point=operating_point, switching=switching,
+                               settle_tolerance=settle_tolerance, min_cycles=min_cycles)
+    return identify_measured(m, structure, method, gain=gain, pid=pid,
+                             distinct_poles=bool(distinct_poles))
+
+
+def identify_measured(m: MeasuredExperiment, structure: Structure, method: str, *,
+                      gain: float | None = None, pid: PID | None = None,
+                      distinct_poles: bool = False, cross_check: bool = True) -> Identification:
+    """The pipeline after the measurement (see :func:`identify`)."""
+    notes = list(m.notes)
+    sign = m.sign
+    if gain is not None and (gain > 0) != (sign > 0) and not m.from_values and m.cycle.switches is not None:
+        notes.append(
+            f"the given gain {gain:.4g} has the opposite sign to the relay's action in the data "
+            f"({'reverse' if sign < 0 else 'direct'}-acting loop): the data's sign is used. If the "
+            "process is direct-acting, a channel is inverted (check --y-scale/--u-scale or the wiring).")
+    elif gain is not None and m.from_values:
+        sign = 1 if gain > 0 else -1
+    if sign < 0 and gain is None and not m.from_values:
+        notes.append("the relay acts in reverse (u rises with y): a reverse-acting process, K < 0. If "
+                     "the process is direct-acting, a channel is inverted (check --y-scale/--u-scale).")
+    k_abs = abs(gain) if gain is not None else None
+    sw, sw_notes = resolve_switching(m, structure, pid=pid)
+    notes.extend(sw_notes)
+    p = m.problem(structure, gain=k_abs, gain_source="given" if k_abs is not None else None,
+                  pid=pid, distinct_poles=distinct_poles, switching=sw)
+    if k_abs is None:
+        kb, per, note = biased_relay_gain(p)
+        if note:
+            notes.append(note)
+        if kb is not None:
+            p = replace(p, gain=kb, gain_source="biased-relay", gain_cycles=per)
+    if method == "auto":
+        chosen, reason = choose_method(p)
+    else:
+        chosen, reason = method, get_method(method).summary
+    est = _run(chosen, p)
+    if cross_check and method == "auto":
+        est, agree_notes = _cross_check(chosen, p, est)
+        notes.extend(agree_notes)
+    return _result(m, p, chosen, reason, est, notes, sign)
+
+
+def _run(name: str, p: Problem) -> Estimate:
+    meth = get_method(name)
+    if meth.structures is not None and p.structure.name not in meth.structures:
         raise InvalidParameterError(
-            f"`data` must be a Recording or a LimitCycle; got {type(data).__name__}."
+            f"`method` {name!r} does not identify `model` {p.structure.name!r} (it covers "
+            f"{', '.join(meth.structures)}); use another --method or --model."
         )
-    op = _operating_point(rec, operating_point)
-    settle_tolerance = check_positive("settle_tolerance", settle_tolerance)
-    mc = measure(data, relay_height=relay_height, hysteresis=hysteresis, operating_point=op,
-                 settle_tolerance=settle_tolerance)
-    warns = list(mc.warnings)
-    h = relay_height if relay_height is not None else mc.relay_amplitude
-    # the relay's setting locates the switches; under noise the exact formulas need the
-    # effective (earlier-triggering) level that the measurement estimates
-    eps_relay = mc.hysteresis_nominal
-    noisy = mc.noise_std > 1e-3 * mc.amplitude
-    eps = hysteresis if hysteresis is not None else (mc.hysteresis if noisy else eps_relay)
-    have_wave = rec is not None and rec.u is not None and mc.cycle_starts is not None
-    # ---- harmonics over the used cycles (also the biased-relay gain) -------------------
-    ch = None
-    if have_wave:
-        sp = rec.r if rec.r is not None else (op[1] if op is not None else mc.center)
-        switches = relay_switches(rec.t, rec.y, rec.u, setpoint=sp, hysteresis=eps_relay) if pid is None else None
-        ch = cycle_harmonics(rec.t, rec.y, rec.u, mc.cycle_starts, HARMONICS, switches=switches)
-    bias = mc.relay_bias - (op[0] if op is not None else mc.relay_bias)
-    k_cycles = None
-    if gain is not None:
-        k, source = gain, "given"
-    elif structure in ("ipdt", "ifopdt"):
-        k, source = None, "fit"
-    elif abs(bias) > 0.02 * h and op is not None and ch is not None:
-        k_cycles = (ch.y_mean - op[1]) / (ch.u_mean - op[0])
-        k, source = float((ch.y_mean.mean() - op[1]) / (ch.u_mean.mean() - op[0])), "biased-relay"
-    elif abs(bias) > 0.02 * h and op is not None and mc.y_mean is not None:
-        k, source = float((mc.y_mean - op[1]) / (mc.u_mean - op[0])), "biased-relay"
-    else:
-        k, source = None, None
-    choice = choose_method(method, structure=structure, have_wave=have_wave, gain_known=k is not None,
-                           at_rest=mc.starts_at_rest, symmetric=abs(bias) <= 0.02 * h, pid=pid is not None)
-    chosen, reason = choice
-    if k is None and chosen in ("df", "df-thesis", "exact") and structure not in ("ipdt",):
-        k, source = 1.0, "assumed"
-        warns.append("static gain unknown (symmetric relay, none given): K = 1 assumed; give "
-                     "`gain`, use a biased relay, or method 'fit' on a record that starts at rest.")
-    unc: dict[str, float]
-    residual = 0.0
-    if chosen == "harmonic":
-        params, unc, residual = _harmonic(structure, ch, k, k_cycles, distinct_poles)
-        if source is None:
-            source = "fit"
-    elif chosen == "fit":
-        if rec is None or rec.u is None:
-            raise IdentificationError("the waveform fit needs a recording with the plant input `u`.")
-        if op is None:
-            warns.append("operating point unknown: the fit assumes the record starts at rest at "
-                         "u0 = relay centre, y0 = first sample (give `operating_point`).")
-        start = _fit_start(structure, ch, k, mc, h, eps, distinct_poles)
-        params, unc, residual = fit_waveform(
-            structure, rec.t, rec.y, rec.u, start, gain=k if source in ("given", "biased-relay") else None,
-            operating_point=op if op is not None else (mc.relay_bias, float(rec.y[0])),
-            distinct_poles=distinct_poles,
-            switches=relay_switches(rec.t, rec.y, rec.u, setpoint=rec.r if rec.r is not None else
-                                    (op[1] if op else mc.center), hysteresis=eps_relay),
+    if meth.needs_waveform and not p.has_waveform:
+        raise IdentificationError(
+            f"the {name} method needs the recorded plant input `u` and the cycles; the data have "
+            "none (identify from the record, or use method 'exact')."
         )
-        if source not in ("given", "biased-relay"):
-            source = "fit"
-    elif pid is not None and chosen in ("df", "exact"):
-        params = identify_online(structure, h, mc.amplitude, mc.period, pid, k, hysteresis=eps)
-        unc = dict.fromkeys(params, math.nan)
-        reason += " Online scheme: G(jw) = -1/(N + C(jw)) with the known PID."
-    else:
-        params, unc = _from_cycle(chosen, structure, mc, h, eps, k, bias)
-    _check_plausible(params, mc.period)
-    if source in ("given",) and "K" in unc:
-        unc["K"] = 0.0
-    if chosen == "df-thesis":
-        warns.append("df-thesis reproduces the reference's Table 5.2 but is not a valid SOPDT inversion.")
-    model_ = build_model(structure, params)
-    if residual > 0.05:
-        warns.append(f"the model reproduces the data poorly (relative residual {residual:.3g}); "
-                     "consider another structure.")
-    return Identification(
-        model=model_, structure=structure, method=chosen, parameters=params, uncertainty=unc,
-        gain_source=source or "fit", residual=float(residual), reason=reason, warnings=tuple(warns),
-        limit_cycle=mc.source, ultimate=ultimate_point(model_, h, mc.amplitude, mc.period),
-        relay={"amplitude": h, "hysteresis": eps, "bias": bias},
-    )
+    return meth.run(p)
 
 
-def _check_plausible(params: dict[str, float], period: float) -> None:
+def _cross_check(chosen: str, p: Problem, est: Estimate) -> tuple[Estimate, list[str]]:
+    """Run the other waveform method; disagreement beyond both uncertainties is said and covered."""
+    other = {"harmonic": "fit", "fit": "harmonic"}.get(chosen)
+    if other is None or not p.has_waveform:
+        return est, []
+    meth = get_method(other)
+    if meth.structures is not None and p.structure.name not in meth.structures:
+        return est, []
+    if other == "fit" and not p.at_rest and p.gain is None:
+        return est, []  # a mid-oscillation fit with K unknown adds no independent information
+    try:
+        alt = meth.run(p)
+    except IdentificationError:
+        return est, []
+    notes, unc = [], dict(est.uncertainty)
+    worst = 0.0
+    for name, v in est.parameters.items():
+        a = alt.parameters.get(name)
+        if a is None or not (math.isfinite(v) and math.isfinite(a)) or v == 0:
+            continue
+        diff = abs(a - v)
+        s1 = est.uncertainty.get(name, math.nan)
+        s2 = alt.uncertainty.get(name, math.nan)
+        sig = math.hypot(s1 if math.isfinite(s1) else 0.0, s2 if math.isfinite(s2) else 0.0)
+        if diff > max(2.0 * sig, _AGREE * abs(v)):
+            worst = max(worst, diff / abs(v))
+            unc[name] = math.hypot(s1 if math.isfinite(s1) else 0.0, diff)
+    if worst > 0:
+        notes.append(f"methods disagree: '{other}' differs from '{chosen}' by up to {100 * worst:.3g} % "
+                     f"(beyond their uncertainties); the uncertainty now covers the difference. Check "
+                     "the structure (--model), the switching (--switching) and the operating point.")
+        est = Estimate(est.parameters, unc, est.residual, est.gain_source, est.notes, est.detail,
+                       {**est.extra, "cross_check": {other: alt.parameters}})
+    return est, notes
+
+
+def _check_plausible(structure: Structure, params: dict[str, float], period: float) -> None:
     """Refuse numbers no relay experiment can support (noise or a wrong structure fitted)."""
     for name, val in params.items():
-        if not math.isfinite(val) or val <= 0 or (name != "K" and val > 1e4 * period):
+        bad = not math.isfinite(val) or (name != "K" and (val < 0 or val > 1e4 * period)) or \
+            (name == "K" and val == 0)
+        if bad:
+            hint = ""
+            if name in ("T1", "T2") and structure.name in ("fopdt", "sopdt") and val > 1e4 * period:
+                hint = (" A lag this long means the process integrates over the test: identify it as "
+                        "--model ipdt (or ifopdt).")
             raise IdentificationError(
                 f"the identified {name} = {val:.6g} is implausible for an oscillation of period "
-                f"{period:.6g} s; the data do not look like a relay limit cycle of this model structure."
+                f"{period:.6g} s; the data do not look like a relay limit cycle of a {structure.name} "
+                f"model.{hint}"
             )
 
 
-def _harmonic(structure, ch, k, k_cycles, distinct_poles):
-    if ch is None:
-        raise IdentificationError(
-            "the harmonic method needs the recorded plant input `u` and the cycles; the data have none."
+def _result(m: MeasuredExperiment, p: Problem, method: str, reason: str, est: Estimate,
+            notes: list[str], sign: int) -> Identification:
+    params = dict(est.parameters)
+    _check_plausible(p.structure, params, float(p.cycle.period))
+    unc = dict(est.uncertainty)
+    source = est.gain_source or p.gain_source or "fit"
+    if source == "given":
+        unc["K"] = 0.0
+    if sign < 0:
+        params["K"] = -params["K"]
+    notes.extend(est.notes)
+    if est.residual > 0.05:
+        notes.append(f"the model reproduces the data poorly (relative residual {est.residual:.3g}); "
+                     "consider another structure.")
+    model = p.structure.build(params)
+    lc = m.cycle
+    ultimate = ultimate_point(model, p.relay_height, float(lc.amplitude), float(lc.period))
+    return Identification(
+        model=model, structure=p.structure.name, method=method, parameters=params, uncertainty=unc,
+        gain_source=source, residual=float(est.residual), reason=reason + est.detail,
+        warnings=tuple(dict.fromkeys(notes)), limit_cycle=lc, ultimate=ultimate,
+        relay={"amplitude": p.relay_height, "hysteresis": p.hysteresis, "bias": p.bias},
+        switching=p.switching, from_values=m.from_values,
+    )
+
+
+def identify_from_values(
+    amplitude: float,
+    period: float,
+    relay_height: float,
+    *,
+    gain: float | None = 1.0,
+    model: str = "fopdt",
+    method: str = "df",
+    hysteresis: float = 0.0,
+    pid: PID | None = None,
+) -> Identification:
+    """Identify a model from the limit cycle's amplitude and period alone (the reference's way).
+
+    Parameters
+    ----------
+    amplitude : float
+        Peak amplitude ``A_p`` of the output oscillation.
+    period : float
+        Full period ``T`` in seconds.
+    relay_height : float
+        Relay height ``h``.
+    gain : float or None
+        Static gain ``K`` (the reference measures it in a steady-state test;
+        negative for a reverse-acting process); None assumes 1 and says so.
+        Ignored for IPDT (identified).
+    model : str
+        One of :data:`STRUCTURES`.
+    method : {'df', 'df-thesis', 'exact', 'auto'}
+        ``auto`` picks ``exact``.
+    hysteresis : float
+        Relay hysteresis (output units).
+    pid : PID, optional
+        The PID in parallel with the relay (online scheme).
+
+    Returns
+    -------
+    Identification
+
+    Examples
+    --------
+    >>> from relaytune.identification import identify_from_values
+    >>> r = identify_from_values(0.0655, 2.5988, 6.0, model="fopdt", method="df")
+    >>> round(r.parameters["T1"], 3), round(r.parameters["D"], 4)
+    (48.239, 0.6532)
+    """
+    structure = get_structure(model)
+    if method not in ("df", "df-thesis", "exact", "auto"):
+        raise InvalidParameterError(
+            f"`method` must be one of df, df-thesis, exact, auto from values alone (the others need "
+            f"a recorded waveform); got {method!r}."
         )
-    ks = ch.ks
-    w, Y, U = ch.pooled()
-    use = [i for i, kk in enumerate(ks) if abs(U[i]) > 1e-6 * abs(U[0])]
-    ks_u = tuple(ks[i] for i in use)
-    params, residual = fit_harmonics(structure, w, Y[use], U[use], ks_u, gain=k, distinct_poles=distinct_poles)
-    # uncertainty: the same fit on every cycle; standard error of the mean over cycles
-    per = []
-    for i in range(ch.n_cycles):
-        ki = float(k_cycles[i]) if k_cycles is not None else k
-        try:
-            p, _ = fit_harmonics(structure, float(ch.omega[i]), ch.Y[i, use], ch.U[i, use], ks_u, gain=ki,
-                                 distinct_poles=distinct_poles, start=params)
-            per.append(p)
-        except IdentificationError:
-            continue
-    n = len(per)
-    unc = {}
-    for name in params:
-        vals = np.array([p[name] for p in per])
-        with np.errstate(over="ignore", invalid="ignore"):
-            sd = float(vals.std(ddof=1) / math.sqrt(n)) if n >= 2 else math.nan
-        unc[name] = sd if math.isfinite(sd) else math.nan
-    if k_cycles is not None:
-        params["K"] = float(k)
-    return params, unc, residual
-
-
-def _fit_start(structure, ch, k, mc, h, eps, distinct_poles):
-    if ch is not None:
-        try:
-            w, Y, U = ch.pooled()
-            use = [i for i, kk in enumerate(ch.ks) if abs(U[i]) > 1e-6 * abs(U[0])]
-            p, _ = fit_harmonics(structure, w, Y[use], U[use], tuple(ch.ks[i] for i in use), gain=k,
-                                 distinct_poles=distinct_poles)
-            return p
-        except IdentificationError:
-            pass
-    return _closed_form("df", structure, h, mc.amplitude, mc.period, k or 1.0, eps)
-
-
-def _from_cycle(method, structure, mc: MeasuredCycle, h, eps, k, bias):
-    """df / df-thesis / exact from the measured cycle, with propagated per-cycle spread."""
-    a = mc.amplitude
-    n = max(mc.cycles_used or 1, 1)
-    if method == "exact" and abs(bias) > 0.02 * h:
-        if structure != "fopdt" or mc.y_max_rel is None:
-            relay = Relay(amplitude=h, hysteresis=eps, bias=bias)
-            start = _closed_form("df", structure, h, a, mc.period, k, eps)
-            params = invert_limit_cycle(structure, relay, k, period=mc.period, amplitude=a, start=start,
-                                        half_period_low=mc.half_period_low)
-            return params, dict.fromkeys(params, math.nan)
-        h1, h2 = h + bias, h - bias
-
-        def fn(y_max, t_off):
-            t1, d = ex.exact_fopdt_asymmetric(h1, h2, y_max, t_off, k, hysteresis=eps)
-            return {"K": k, "T1": t1, "D": d}
-
-        x = {"y_max": mc.y_max_rel, "t_off": mc.half_period_low}
-        sx = {"y_max": mc.amplitude_std / math.sqrt(n), "t_off": mc.period_std / math.sqrt(n)}
-        return fn(**x), _propagate(fn, x, sx)
-
-    def fn2(a, period):
-        return _closed_form(method, structure, h, a, period, k, eps)
-
-    x = {"a": a, "period": mc.period}
-    sx = {"a": mc.amplitude_std / math.sqrt(n), "period": mc.period_std / math.sqrt(n)}
-    return fn2(**x), _propagate(fn2, x, sx)
+    m = MeasuredExperiment.from_cycle_values(amplitude, period, relay_height, hysteresis=hysteresis)
+    gain = _gain_option(gain)
+    if structure.integrating and structure.name == "ipdt":
+        gain = None
+    return identify_measured(m, structure, method, gain=gain, pid=_pid_option(pid))

@@ -1,67 +1,42 @@
-"""Least-squares fit of a model's simulated response to the whole recorded waveform.
+"""The ``fit`` method: least squares of the model's exact response against the whole record.
 
-The model is driven by the recorded plant input from rest at the operating
-point and simulated exactly (zero-order hold, dead time split at fractional
-samples, :mod:`relaytune.plants._discretize`); ``scipy.optimize.least_squares``
-adjusts ``K`` (unless known), ``T1``, ``D`` and ``T2``. Using the transient as
-well as the cycles makes the static gain identifiable from a symmetric relay
-test, and distinct-pole SOPDT models need nothing but the record. The
-uncertainty is the Gauss-Newton covariance ``s^2 (J^T J)^-1`` at the optimum
-(white-residual assumption, stated in the result).
+The model is driven by the recorded plant input, reconstructed from the relay's
+switches exactly as it happened (:mod:`.inputs`), and its output at the sample
+times is exact (:mod:`.response`), so the fit holds at any sampling and for
+either kind of relay. A record that starts at rest identifies the static gain
+from the start-up transient even with a symmetric relay; the rest input, when
+unknown, is solved for with it. A record that starts mid-oscillation is fitted
+with the free response of an unknown initial state (:mod:`.waveform`).
 """
 
 from __future__ import annotations
 
-import math
-
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
-from scipy.optimize import least_squares
-from scipy.signal import lfilter, ss2tf
 
-from relaytune.exceptions import IdentificationError, InvalidDataError
-from relaytune.identification.result import build_model
-from relaytune.plants._discretize import discretize
+from relaytune.exceptions import IdentificationError
+from relaytune.identification.inputs import input_steps
+from relaytune.identification.problem import Estimate, Problem
+from relaytune.identification.response import TIME_DOMAIN_STRUCTURES, InputSteps, step_response_sum
+from relaytune.identification.waveform import MAX_EVAL_SAMPLES, fit_response
 
-__all__ = ["fit_waveform", "simulate_model"]
-
-#: at most this many samples enter the residual (the simulation always runs at full rate)
-MAX_RESIDUAL_SAMPLES = 60_000
+__all__ = ["run_fit", "simulate_model"]
 
 
-def _interval_means(t: NDArray[np.float64], u: NDArray[np.float64], switches) -> NDArray[np.float64]:
-    """Mean of the plant input over each sample interval ``[t_k, t_k+1)``.
-
-    With the relay's switching instants the square wave is integrated exactly,
-    so the zero-order-hold model sees the right input area in the interval
-    instead of a switch up to one sample late (the remaining timing error within
-    the sample is of order ``(dt/T)^2``).
-    """
-    if switches is None:
-        return 0.5 * (u[:-1] + u[1:])
-    times, levels, initial = switches
-    edges = np.concatenate([[t[0]], times, [t[-1]]])
-    levs = np.concatenate([[initial], levels])
-    # cumulative integral of the square wave at every sample time
-    cum_edges = np.concatenate([[0.0], np.cumsum(levs * np.diff(edges))])
-    j = np.clip(np.searchsorted(edges, t, side="right") - 1, 0, levs.size - 1)
-    cum = cum_edges[j] + levs[j] * (t - edges[j])
-    return np.diff(cum) / np.diff(t)
-
-
-def simulate_model(structure: str, params: dict[str, float], t: ArrayLike, v: ArrayLike) -> NDArray[np.float64]:
-    """Response from rest of a model to interval-mean inputs `v` (``len(t) - 1`` values).
+def simulate_model(structure: str, params: dict[str, float], t: ArrayLike, v: ArrayLike
+                   ) -> NDArray[np.float64]:
+    """Response from rest of a model to the input `v` held between the uniform times `t`.
 
     Parameters
     ----------
     structure : str
-        Model structure.
+        'fopdt', 'sopdt', 'ipdt' or 'ifopdt'.
     params : dict
         K, T1, D (and T2).
     t : array_like
-        Uniform sample times.
+        Uniform sample times (s).
     v : array_like
-        Input (deviation from the operating point) held over each interval.
+        Input deviation; ``v[k]`` holds on ``[t[k], t[k+1])`` (``len(t) - 1`` or ``len(t)`` values).
 
     Returns
     -------
@@ -78,128 +53,79 @@ def simulate_model(structure: str, params: dict[str, float], t: ArrayLike, v: Ar
     True
     """
     t = np.asarray(t, dtype=np.float64)
-    v = np.asarray(v, dtype=np.float64)
-    dt = float(t[1] - t[0])
-    disc = discretize(build_model(structure, params).state_space(), dt)
-    n = t.size
-    y = np.zeros(n)
-    _, a = ss2tf(disc.Phi, disc.G2.reshape(-1, 1), disc.C.reshape(1, -1), np.zeros((1, 1)))
-    for gvec, shift in ((disc.G2, disc.m), (disc.G1, disc.m + 1)):
-        if not np.any(gvec):
-            continue
-        b, _ = ss2tf(disc.Phi, gvec.reshape(-1, 1), disc.C.reshape(1, -1), np.zeros((1, 1)))
-        # x[k+1] = Phi x[k] + g v[k - shift]  ->  y[k] = C x[k]
-        src = np.zeros(n)
-        if shift < n - 1:
-            src[shift:n - 1] = v[: n - 1 - shift]
-        y += lfilter(b[0], a, src)
-    return y
+    v = np.asarray(v, dtype=np.float64)[: t.size - 1]
+    steps = np.diff(np.concatenate([[0.0], v]))
+    return step_response_sum(structure, params, InputSteps(t[: v.size], steps), t)
 
 
-def fit_waveform(
-    structure: str,
-    t: ArrayLike,
-    y: ArrayLike,
-    u: ArrayLike,
-    start: dict[str, float],
-    *,
-    gain: float | None = None,
-    operating_point: tuple[float, float] = (0.0, 0.0),
-    distinct_poles: bool = False,
-    switches=None,
-) -> tuple[dict[str, float], dict[str, float], float]:
-    """Fit `structure` to the whole record ``y(t)`` driven by ``u(t)`` from rest.
+def run_fit(p: Problem) -> Estimate:
+    """The ``fit`` method on a measured experiment.
 
-    Parameters
-    ----------
-    structure : str
-        'fopdt', 'sopdt', 'ipdt', 'ifopdt' or 'ufopdt'.
-    t, y, u : array_like
-        Uniformly sampled record that starts at rest at `operating_point`.
-    start : dict
-        Starting parameters (e.g. from the harmonic method).
-    gain : float, optional
-        Known static gain (held fixed); else fitted.
-    operating_point : (float, float)
-        ``(u0, y0)`` at rest before the experiment.
-    distinct_poles : bool
-        Fit ``T2`` as well (SOPDT).
-    switches : tuple, optional
-        Relay switching instants (:func:`relaytune.identification.harmonic.relay_switches`).
-
-    Returns
-    -------
-    (parameters, uncertainty, residual) : (dict, dict, float)
-        Parameters, their one-sigma Gauss-Newton uncertainty, and the RMS residual
-        relative to the RMS of ``y - y0``.
-
-    Examples
-    --------
-    >>> import numpy as np
-    >>> from relaytune.identification.fit import fit_waveform, simulate_model
-    >>> t = np.linspace(0.0, 40.0, 4001); u = np.sign(np.sin(t))
-    >>> true = {"K": 1.5, "T1": 3.0, "D": 0.7}
-    >>> y = simulate_model("fopdt", true, t, 0.5 * (u[:-1] + u[1:]))
-    >>> p, s, r = fit_waveform("fopdt", t, y, u, {"K": 1.0, "T1": 2.0, "D": 0.5})
-    >>> [round(p[k], 6) for k in ("K", "T1", "D")]
-    [1.5, 3.0, 0.7]
+    Raises
+    ------
+    IdentificationError
+        Without a recorded ``u``, for a structure without a time-domain response
+        (the unstable FOPDT: use the harmonic method), or if the fit fails.
     """
-    t = np.asarray(t, dtype=np.float64)
-    y = np.asarray(y, dtype=np.float64)
-    u = np.asarray(u, dtype=np.float64)
-    if t.size < 10:
-        raise InvalidDataError(f"`t` must hold at least 10 samples for a waveform fit; got {t.size}.")
-    steps = np.diff(t)
-    if np.ptp(steps) > 1e-6 * steps.mean():
-        raise InvalidDataError("the waveform fit needs uniform sampling; resample the record first.")
-    u0, y0 = operating_point
-    v = _interval_means(t, u, switches) - u0
-    dy = y - y0
-    names = ["K", "T1", "D"] if structure != "ipdt" else ["K", "D"]
-    if structure == "sopdt" and distinct_poles:
-        names.insert(2, "T2")
-    free = [n for n in names if not (n == "K" and gain is not None)]
-    p0 = {n: float(start[n]) for n in names if n in start}
-    if "T2" in names and "T2" not in p0:
-        p0["T2"] = 0.5 * p0["T1"]
-    if gain is not None:
-        p0["K"] = float(gain)
-    stride = max(1, t.size // MAX_RESIDUAL_SAMPLES)
-    scale = float(np.sqrt(np.mean(dy[::stride] ** 2))) or 1.0
-    dt = float(steps.mean())
+    rec, lc, s = p.recording, p.cycle, p.structure
+    if not p.has_waveform or rec is None:
+        raise IdentificationError("the waveform fit needs a recording with the plant input `u`.")
+    if s.name not in TIME_DOMAIN_STRUCTURES:
+        raise IdentificationError(
+            f"the waveform fit does not cover model {s.name!r} (its unstable mode cannot be "
+            "simulated over a long record); use method 'harmonic'."
+        )
+    t = rec.t
+    notes: list[str] = []
+    start = dict(lc_start(p))
+    free_steps: tuple[float, ...] = ()
+    if p.at_rest:
+        # from rest: the transient is data too (K even from a symmetric relay)
+        t_from = float(t[0])
+        if p.operating_point is not None:
+            u0, y0 = p.operating_point
+        else:
+            u0, y0 = float(lc.relay_bias), float(np.median(rec.y[: max(2, min(10, rec.n // 100))]))
+            free_steps = (float(t[0]),)  # the rest input is unknown: solve for it
+            notes.append("operating point not given: the record is taken to start at rest at its first "
+                         "samples, and the rest input is solved for (give `operating_point`, "
+                         "--operating-point U0,Y0, if it is known).")
+        free_state = False
+    else:
+        # mid-oscillation: an unknown initial state, fitted after one period
+        t_from = max(float(lc.cycle_starts[0]), float(t[0]) + float(lc.period))
+        u0 = p.operating_point[0] if p.operating_point is not None else float(lc.relay_bias)
+        y0 = p.operating_point[1] if p.operating_point is not None else None
+        free_state = True
+    i0 = int(np.searchsorted(t, t_from))
+    stride = max(1, (t.size - i0) // MAX_EVAL_SAMPLES + 1)
+    idx = np.arange(i0, t.size, stride)
+    if idx.size < 10:
+        raise IdentificationError(f"the waveform fit needs at least 10 samples; got {idx.size}.")
+    per_period = max(int(round(lc.period / (rec.dt * stride))), 1)
+    fit = fit_response(s.name, t[idx], rec.y[idx], input_steps(p, u0), start,
+                       gain=p.gain if not s.integrating else None, y0=y0, free_state=free_state,
+                       distinct_poles=p.distinct_poles, correlation_lags=per_period,
+                       free_step_times=free_steps)
+    source = None if (p.gain is not None and not s.integrating) else "fit"
+    return Estimate(fit.parameters, fit.uncertainty, residual=fit.residual, gain_source=source,
+                    notes=tuple(notes))
 
-    def unpack(z):
-        p = dict(p0)
-        for n, val in zip(free, z, strict=True):
-            p[n] = math.exp(val) if n != "D" else dt * 1e-6 + val * val
-        return p
 
-    def resid(z):
-        return (simulate_model(structure, unpack(z), t, v) - dy)[::stride] / scale
+def lc_start(p: Problem) -> dict[str, float]:
+    """Starting parameters: the harmonic fit when it works, else the describing-function forms."""
+    from relaytune.identification.harmonic import run_harmonic
 
-    z0 = np.array([math.log(p0[n]) if n != "D" else math.sqrt(max(p0[n], 0.0)) for n in free])
     try:
-        sol = least_squares(resid, z0, method="trf", x_scale="jac", xtol=1e-12, ftol=1e-12, gtol=1e-12,
-                            max_nfev=300)
-    except (ValueError, np.linalg.LinAlgError) as err:
-        raise IdentificationError(f"the waveform fit failed: {err}") from None
-    p = unpack(sol.x)
-    r = sol.fun
-    dof = max(r.size - len(free), 1)
-    s2 = float(r @ r) / dof
-    jac = sol.jac
-    try:
-        cov = np.linalg.inv(jac.T @ jac) * s2
-    except np.linalg.LinAlgError:
-        cov = np.full((len(free), len(free)), np.nan)
-    unc: dict[str, float] = {}
-    for i, n in enumerate(free):
-        sd = math.sqrt(max(cov[i, i], 0.0))
-        unc[n] = p[n] * sd if n != "D" else 2.0 * math.sqrt(max(p["D"], 0.0)) * sd
-    if gain is not None:
-        unc["K"] = 0.0
-    if "T2" in p and p["T2"] > p["T1"]:
-        p["T1"], p["T2"] = p["T2"], p["T1"]
-        unc["T1"], unc["T2"] = unc["T2"], unc["T1"]
-    residual = float(np.sqrt(np.mean(r**2)))
-    return {n: float(p[n]) for n in names}, unc, residual
+        est = run_harmonic(p)
+        return est.parameters
+    except IdentificationError:
+        pass
+    s, lc = p.structure, p.cycle
+    k = p.gain or 1.0
+    form = s.df
+    assert form is not None
+    q = form(p.relay_height, lc.amplitude, lc.period, k, min(p.hysteresis, 0.9 * lc.amplitude))
+    if p.distinct_poles:
+        q = {**q, "T2": 0.5 * q["T1"], "T1": 1.5 * q["T1"]}
+    return q

@@ -11,7 +11,16 @@ same variance for every ``k``, so the least-squares fit minimises
 :func:`cycle_harmonics`        per-cycle Fourier coefficients of y and u
 :func:`model_response`         ``G(j w)`` of a structure for a parameter vector
 :func:`fit_harmonics`          weighted least-squares fit of a structure to G(j k w)
+:func:`run_harmonic`           the ``harmonic`` method on a measured experiment
 =============================  ===================================================
+
+The trapezoid harmonics of sampled ``y`` are exact only for dense sampling; with
+a relay decided at the samples, or fewer than a few hundred samples per period,
+:func:`run_harmonic` refines the fit by comparing the harmonics of the data with
+the same harmonics of the model's exact sampled response (:mod:`.waveform`),
+which is exact at any sampling. The one-sigma uncertainty is the spread of the
+per-cycle fits, widened by the misfit of the structure (the residual at the
+harmonics against the per-cycle noise) and by the gain's own uncertainty.
 """
 
 from __future__ import annotations
@@ -24,15 +33,25 @@ from numpy.typing import ArrayLike, NDArray
 from scipy.optimize import least_squares
 
 from relaytune.exceptions import IdentificationError, InvalidDataError
+from relaytune.identification.inputs import input_steps, is_two_level, square_wave
+from relaytune.identification.problem import Estimate, Problem
+from relaytune.identification.response import TIME_DOMAIN_STRUCTURES
+from relaytune.identification.structures import get_structure
+from relaytune.identification.waveform import MAX_EVAL_SAMPLES, fit_response, harmonic_projector
 
 __all__ = [
+    "HARMONICS",
     "CycleHarmonics",
     "cycle_harmonics",
     "fit_harmonics",
     "model_response",
-    "parameter_names",
-    "relay_switches",
+    "run_harmonic",
 ]
+
+#: harmonics used by the harmonic method (odd ones carry a symmetric relay's power, 2 a bias)
+HARMONICS = (1, 2, 3, 5)
+#: below this many samples per period (or with a relay decided at the samples) the fit is exact
+EXACT_BELOW_SAMPLES_PER_PERIOD = 400
 
 
 @dataclass(frozen=True)
@@ -75,49 +94,6 @@ def _window(t, x, a: float, b: float) -> tuple[NDArray[np.float64], NDArray[np.f
     return tt, xx
 
 
-def relay_switches(
-    t: ArrayLike, y: ArrayLike, u: ArrayLike, *, setpoint: float | ArrayLike = 0.0, hysteresis: float = 0.0
-) -> tuple[NDArray[np.float64], NDArray[np.float64], float] | None:
-    """Switching instants of a two-level relay output, located between samples from `y`.
-
-    A sampled ``u`` only says that the relay switched somewhere within a
-    sample interval; the relay switched when ``y`` crossed ``setpoint +- eps``,
-    so the instant is the linear interpolation of that crossing (error
-    ``O(dt^2)`` instead of ``O(dt)``). This removes a dead-time bias of up to
-    half a sample from the harmonic estimate.
-
-    Returns
-    -------
-    (times, levels, initial) or None
-        Switch instants, the level after each switch and the level before the
-        first; None if `u` is not a two-level signal (e.g. the online scheme).
-    """
-    t = np.asarray(t, dtype=np.float64)
-    y = np.asarray(y, dtype=np.float64)
-    u = np.asarray(u, dtype=np.float64)
-    umax, umin = float(u.max()), float(u.min())
-    if not umax > umin:
-        return None
-    high = u > 0.5 * (umax + umin)
-    # a logged relay output may carry a little noise: the levels are the medians of the two
-    # clusters, and every sample must lie within 2 % of the swing of its level
-    hi, lo = float(np.median(u[high])), float(np.median(u[~high]))
-    if np.any(np.abs(u - np.where(high, hi, lo)) > 0.02 * (hi - lo)):
-        return None
-    r = np.broadcast_to(np.asarray(setpoint, dtype=np.float64), t.shape)
-    idx = np.flatnonzero(high[1:] != high[:-1])
-    times = np.empty(idx.size)
-    levels = np.where(high[idx + 1], hi, lo)
-    for n, i in enumerate(idx):
-        # going low: y rose through r + eps; going high: y fell through r - eps
-        thr = r[i] + (hysteresis if levels[n] == lo else -hysteresis)
-        y0, y1 = y[i] - thr, y[i + 1] - thr
-        frac = y0 / (y0 - y1) if y0 != y1 else 0.5
-        frac = min(max(frac, 0.0), 1.0) if np.isfinite(frac) else 0.5
-        times[n] = t[i] + frac * (t[i + 1] - t[i])
-    return times, levels, float(u[0])
-
-
 def _square_wave(times, levels, initial, a: float, b: float, k: int, w: float) -> complex:
     """Exact ``int_a^b u e^{-j k w (t-a)} dt`` of a piecewise-constant signal (k = 0: plain integral)."""
     i0, i1 = np.searchsorted(times, [a, b])
@@ -154,8 +130,9 @@ def cycle_harmonics(
     ks : tuple of int
         Harmonic numbers to compute.
     switches : tuple, optional
-        Output of :func:`relay_switches`; if given, the coefficients of ``u``
-        are integrated exactly from the switching instants.
+        ``(times, level after each change, level before the first)`` of a
+        two-level ``u`` (:func:`relaytune.identification.inputs.square_wave`); if
+        given, the coefficients of ``u`` are integrated exactly from the switches.
 
     Returns
     -------
@@ -195,6 +172,7 @@ def cycle_harmonics(
         ty, yy = _window(t, y, a, b)
         _, uu = _window(t, u, a, b)
         ym[i] = np.trapezoid(yy, ty) / lengths[i]
+        yy = yy - ym[i]  # a large operating level must not leak into the harmonics
         if switches is None:
             um[i] = np.trapezoid(uu, ty) / lengths[i]
         else:
@@ -207,15 +185,6 @@ def cycle_harmonics(
     return CycleHarmonics(ks=tuple(int(k) for k in ks), omega=omega, Y=Y, U=U, y_mean=ym, u_mean=um)
 
 
-def parameter_names(structure: str, *, distinct_poles: bool = False) -> tuple[str, ...]:
-    """Parameter names of a structure in the order used by :func:`model_response`."""
-    if structure == "ipdt":
-        return ("K", "D")
-    if structure == "sopdt" and distinct_poles:
-        return ("K", "T1", "T2", "D")
-    return ("K", "T1", "D")
-
-
 def model_response(structure: str, p: dict[str, float], w: ArrayLike) -> NDArray[np.complex128]:
     """``G(j w)`` of `structure` with parameters `p` (keys K, T1, D, optional T2).
 
@@ -225,22 +194,7 @@ def model_response(structure: str, p: dict[str, float], w: ArrayLike) -> NDArray
     >>> complex(model_response("fopdt", {"K": 1.0, "T1": 1.0, "D": 0.0}, 1.0))
     (0.5-0.5j)
     """
-    s = 1j * np.asarray(w, dtype=np.float64)
-    k, delay = p["K"], np.exp(-s * p["D"])
-    if structure == "fopdt":
-        g = k / (p["T1"] * s + 1.0)
-    elif structure == "sopdt":
-        t2 = p.get("T2", p["T1"])
-        g = k / ((p["T1"] * s + 1.0) * (t2 * s + 1.0))
-    elif structure == "ipdt":
-        g = k / s
-    elif structure == "ifopdt":
-        g = k / (s * (p["T1"] * s + 1.0))
-    elif structure == "ufopdt":
-        g = k / (p["T1"] * s - 1.0)
-    else:
-        raise KeyError(structure)
-    return g * delay
+    return get_structure(structure).build(p).frequency_response(w)
 
 
 def _initial(structure: str, w: float, g1: complex, g3: complex | None, gain: float | None) -> dict[str, float]:
@@ -341,7 +295,7 @@ def fit_harmonics(
             p0[name] = 1.0 / omega if name != "K" else 1.0  # unusable start: a neutral one
     if gain is not None and structure != "ipdt":
         p0["K"] = gain
-    names = list(parameter_names(structure, distinct_poles=distinct_poles))
+    names = list(get_structure(structure).names(distinct_poles=distinct_poles))
     if "T2" in names and "T2" not in p0:
         p0["T2"] = p0["T1"] * 0.5
         p0["T1"] = p0["T1"] * 1.5
@@ -380,3 +334,132 @@ def fit_harmonics(
     with np.errstate(over="ignore", invalid="ignore"):
         res = float(np.sqrt(np.mean(resid(sol.x) ** 2) * 2.0))
     return {n: float(p[n]) for n in names}, res
+
+
+def _eval_grid(t: NDArray[np.float64], start: float, end: float) -> NDArray[np.intp]:
+    """Uniformly strided sample indices on ``[start, end]`` (at most MAX_EVAL_SAMPLES)."""
+    i0, i1 = np.searchsorted(t, [start, end])
+    stride = max(1, (int(i1) - int(i0)) // MAX_EVAL_SAMPLES + 1)
+    return np.arange(int(i0), int(i1), stride)
+
+
+def _exact_refine(p: Problem, params: dict[str, float], ks: tuple[int, ...], noise_var: float | None
+                  ) -> tuple[dict[str, float], float, float]:
+    """The harmonics of the model's exact sampled response fitted to the data's (see the module)."""
+    rec, lc = p.recording, p.cycle
+    assert rec is not None
+    starts = lc.cycle_starts
+    s0, s1 = float(starts[0]), float(starts[-1])
+    n_periods = starts.size - 1
+    period = (s1 - s0) / n_periods
+    idx = _eval_grid(rec.t, s0, s1 + 0.5 * rec.dt)
+    t, y = rec.t[idx], rec.y[idx]
+    if t.size < 8:
+        raise IdentificationError("too few samples in the settled cycles for the harmonic method.")
+    u0 = p.operating_point[0] if p.operating_point is not None else float(lc.relay_bias)
+    proj = harmonic_projector(t, s0, period, n_periods, ks)
+    fit = fit_response(p.structure.name, t, y, input_steps(p, u0), params, gain=p.gain,
+                       y0=None, free_state=True, distinct_poles=p.distinct_poles, projector=proj,
+                       noise_var=noise_var)
+    return fit.parameters, fit.residual, fit.chi2
+
+
+def run_harmonic(p: Problem) -> Estimate:
+    """The ``harmonic`` method: fit ``G(j k w) = Y_k/U_k`` over the settled cycles.
+
+    Raises
+    ------
+    IdentificationError
+        Without a recorded ``u`` and settled cycles, or if no model of the structure fits.
+    """
+    if not p.has_waveform:
+        raise IdentificationError(
+            "the harmonic method needs the recorded plant input `u` and the cycles; the data have "
+            "none (identify from the record, or use method 'exact')."
+        )
+    rec, lc, s = p.recording, p.cycle, p.structure
+    assert rec is not None
+    assert rec.u is not None
+    sw = square_wave(p) if is_two_level(p) and p.pid is None else None
+    ch = cycle_harmonics(rec.t, rec.y, rec.u, lc.cycle_starts, HARMONICS, switches=sw)
+    w, Y, U = ch.pooled()
+    use = [i for i in range(len(HARMONICS)) if abs(U[i]) > 1e-6 * abs(U[0])]
+    ks = tuple(HARMONICS[i] for i in use)
+    fixed = p.gain if not s.integrating else None
+    params, residual = fit_harmonics(s.name, w, Y[use], U[use], ks, gain=fixed,
+                                     distinct_poles=p.distinct_poles)
+    n = ch.n_cycles
+    # noise of the pooled coefficients from the scatter of the cycles (sum of n cycles)
+    var_k = np.var(ch.Y[:, use], axis=0, ddof=1) * n if n >= 2 else np.full(len(use), np.nan)
+    chi2 = math.nan
+    notes: list[str] = []
+    detail = ""
+    exact = (s.name in TIME_DOMAIN_STRUCTURES and p.pid is None and sw is not None
+             and (p.switching == "sample" or p.samples_per_period < EXACT_BELOW_SAMPLES_PER_PERIOD))
+    if exact:
+        # noise per projected component: the pooled variance divided into (2/L)-normalised units
+        length = float(lc.cycle_starts[-1] - lc.cycle_starts[0])
+        nv = float(np.nanmean(var_k)) * (2.0 / length) ** 2 / 2.0 if n >= 2 else None
+        params, residual, chi2 = _exact_refine(p, params, ks, nv)
+        detail = (f" Exact sampled-data harmonics ({p.samples_per_period:.0f} samples per period, "
+                  f"relay switching {'at the samples' if p.switching == 'sample' else 'between them'}).")
+    else:
+        g_fit = model_response(s.name, params, w * np.array(ks)) * U[use]
+        if n >= 2 and np.all(var_k > 0):
+            dof = max(2 * len(ks) - len(params) + (1 if fixed is not None else 0), 1)
+            chi2 = float(np.sum(np.abs(Y[use] - g_fit) ** 2 / var_k) / dof)
+    unc = _per_cycle_spread(p, ch, use, ks, params, fixed)
+    inflate = math.sqrt(chi2) if math.isfinite(chi2) and chi2 > 1.0 else 1.0
+    if inflate > 3.0:
+        notes.append(f"the {s.name} model misses the measured harmonics by {inflate:.1f} times their "
+                     "noise: the uncertainty is widened accordingly; another structure may fit better.")
+    unc = {k: v * inflate for k, v in unc.items()}
+    if fixed is not None and p.gain_cycles is not None and p.gain_cycles.size >= 2:
+        _add_gain_uncertainty(p, ch, use, ks, params, unc, w, Y, U)
+    if fixed is not None:
+        unc["K"] = 0.0 if p.gain_source == "given" else unc.get("K", 0.0)
+    source = None if fixed is not None else "fit"
+    return Estimate(params, unc, residual=residual, gain_source=source, notes=tuple(notes),
+                    detail=detail, extra={"chi2": chi2})
+
+
+def _per_cycle_spread(p: Problem, ch: CycleHarmonics, use: list[int], ks: tuple[int, ...],
+                      params: dict[str, float], fixed: float | None) -> dict[str, float]:
+    """Standard error of the mean of the same fit on every cycle."""
+    per = []
+    for i in range(ch.n_cycles):
+        try:
+            q, _ = fit_harmonics(p.structure.name, float(ch.omega[i]), ch.Y[i, use], ch.U[i, use], ks,
+                                 gain=fixed, distinct_poles=p.distinct_poles, start=params)
+            per.append(q)
+        except IdentificationError:
+            continue
+    n = len(per)
+    unc = {}
+    for name in params:
+        vals = np.array([q[name] for q in per])
+        with np.errstate(over="ignore", invalid="ignore"):
+            sd = float(vals.std(ddof=1) / math.sqrt(n)) if n >= 2 else math.nan
+        unc[name] = sd if math.isfinite(sd) else math.nan
+    return unc
+
+
+def _add_gain_uncertainty(p: Problem, ch: CycleHarmonics, use: list[int], ks: tuple[int, ...],
+                          params: dict[str, float], unc: dict[str, float], w: float,
+                          Y: NDArray[np.complex128], U: NDArray[np.complex128]) -> None:
+    """Carry the biased-relay gain's standard error into the lags and dead time."""
+    assert p.gain_cycles is not None
+    assert p.gain is not None
+    sk = float(np.std(p.gain_cycles, ddof=1) / math.sqrt(p.gain_cycles.size))
+    if not (sk > 0 and math.isfinite(sk)):
+        return
+    try:
+        q, _ = fit_harmonics(p.structure.name, w, Y[use], U[use], ks, gain=p.gain + sk,
+                             distinct_poles=p.distinct_poles, start=params)
+    except IdentificationError:
+        return
+    for name, value in params.items():
+        if name == "K":
+            unc["K"] = math.hypot(unc.get("K", 0.0) if math.isfinite(unc.get("K", math.nan)) else 0.0, sk)
+        elif math.isfinite(unc.get(name, math.nan)):
+            unc[name] = math.hypot(unc[name], q[name] - value)

@@ -15,7 +15,7 @@ from scipy.optimize import least_squares
 
 from relaytune.exceptions import IdentificationError
 from relaytune.identification.forward import predict_limit_cycle
-from relaytune.identification.result import build_model
+from relaytune.identification.structures import get_structure
 from relaytune.relay import Relay
 
 __all__ = ["invert_limit_cycle"]
@@ -61,7 +61,7 @@ def invert_limit_cycle(
 
     def resid(z):
         try:
-            lc = predict_limit_cycle(build_model(structure, unpack(z)), relay, n_grid=96, period_guess=period)
+            lc = predict_limit_cycle(get_structure(structure).build(unpack(z)), relay, n_grid=96, period_guess=period)
         except IdentificationError:
             return np.full(len(targets), 10.0)
         pred = [lc.period, lc.amplitude] + ([lc.half_period_low] if len(targets) == 3 else [])

@@ -6,42 +6,17 @@ import math
 from dataclasses import dataclass, field
 from typing import Any
 
+from relaytune.exceptions import InvalidDataError
+from relaytune.identification.structures import STRUCTURES, get_structure
 from relaytune.identification.ultimate import UltimatePoint
-from relaytune.plants import FOPDT, IFOPDT, IPDT, SOPDT, Plant, UnstableFOPDT
+from relaytune.plants import Plant, parse_plant_spec
 
-__all__ = ["GAIN_SOURCES", "SCHEMA_VERSION", "STRUCTURES", "Identification", "build_model"]
+__all__ = ["GAIN_SOURCES", "SCHEMA_VERSION", "Identification"]
 
-#: model structures every method understands
-STRUCTURES = ("fopdt", "sopdt", "ipdt", "ifopdt", "ufopdt")
 #: where the static gain K came from
 GAIN_SOURCES = ("given", "biased-relay", "fit", "assumed")
 #: version of the ``to_dict`` / ``relaytune identify --json`` schema (docs/identify-json.md)
 SCHEMA_VERSION = 1
-
-
-def build_model(structure: str, params: dict[str, float]) -> Plant:
-    """Make the plant of `structure` from a parameter dict with keys K, T1, D (and T2).
-
-    Examples
-    --------
-    >>> from relaytune.identification.result import build_model
-    >>> build_model("fopdt", {"K": 1.0, "T1": 10.0, "D": 1.0}).spec
-    'fopdt:K=1,T1=10,D=1'
-    """
-    k, d = params["K"], params["D"]
-    if structure == "fopdt":
-        return FOPDT(gain=k, time_constant=params["T1"], dead_time=d)
-    if structure == "sopdt":
-        t2 = params.get("T2")
-        return SOPDT(gain=k, time_constant=params["T1"], dead_time=d,
-                     time_constant2=None if t2 is None or not math.isfinite(t2) else t2)
-    if structure == "ipdt":
-        return IPDT(gain=k, dead_time=d)
-    if structure == "ifopdt":
-        return IFOPDT(gain=k, time_constant=params["T1"], dead_time=d)
-    if structure == "ufopdt":
-        return UnstableFOPDT(gain=k, time_constant=params["T1"], dead_time=d)
-    raise KeyError(structure)
 
 
 @dataclass(frozen=True)
@@ -77,6 +52,10 @@ class Identification:
         Ultimate gain/period from the model and the classic ``4h/(pi a)``.
     relay : dict
         Relay height, bias and hysteresis used by the method.
+    switching : {'analog', 'sample'}
+        How the relay switched (given, stated in the metadata, or decided from the data).
+    from_values : bool
+        Identified from the cycle's amplitude and period alone.
     """
 
     model: Plant
@@ -91,6 +70,8 @@ class Identification:
     limit_cycle: Any
     ultimate: UltimatePoint
     relay: dict[str, float] = field(default_factory=dict)
+    switching: str = "analog"
+    from_values: bool = False
 
     def to_dict(self) -> dict[str, Any]:
         """The ``relaytune identify --json`` object (schema in ``docs/identify-json.md``).
@@ -115,28 +96,141 @@ class Identification:
             "parameters": dict(self.parameters),
             "ultimate": self.ultimate.to_dict(),
             "relay": dict(self.relay),
+            "switching": self.switching,
         }
         for key in ("K", "T1", "D", "T2"):
             if key in self.parameters:
                 out[key] = self.parameters[key]
-        if self.limit_cycle is None:
+        lc = self.limit_cycle
+        if lc is None:
             out["limit_cycle"] = None
-        elif hasattr(self.limit_cycle, "to_dict"):
-            out["limit_cycle"] = self.limit_cycle.to_dict()
+        elif self.from_values:
+            out["limit_cycle"] = {"amplitude": lc.amplitude, "period": lc.period, "cycles": None,
+                                  "relay_amplitude": lc.relay_amplitude, "hysteresis": lc.hysteresis}
+        elif hasattr(lc, "to_dict"):
+            out["limit_cycle"] = lc.to_dict()
         else:
-            out["limit_cycle"] = dict(self.limit_cycle)
+            out["limit_cycle"] = dict(lc)
         return out
+
+    @classmethod
+    def from_dict(cls, data: Any, source: str = "the JSON") -> Identification:
+        """Rebuild an identification from its :meth:`to_dict` object (``relaytune identify --json``).
+
+        The model comes from :meth:`model_from_dict`; the limit cycle keeps the
+        numbers the JSON holds (amplitude, period, relay height, hysteresis), so the
+        result can be tuned and compared with the classic relay estimate.
+
+        Examples
+        --------
+        >>> from relaytune.identification import identify_from_values
+        >>> d = identify_from_values(0.5, 4.0, 1.0, model="fopdt", method="exact").to_dict()
+        >>> back = Identification.from_dict(d)
+        >>> back.model == identify_from_values(0.5, 4.0, 1.0, model="fopdt", method="exact").model
+        True
+        """
+        from relaytune.identification.ultimate import ultimate_point
+        from relaytune.signals import LimitCycle
+
+        model = cls.model_from_dict(data, source)
+
+        def num(obj: Any, key: str) -> float | None:
+            v = obj.get(key) if isinstance(obj, dict) else None
+            ok = isinstance(v, (int, float)) and not isinstance(v, bool) and math.isfinite(v)
+            return float(v) if ok else None
+
+        lc_d = data.get("limit_cycle") if isinstance(data.get("limit_cycle"), dict) else {}
+        relay = data.get("relay") if isinstance(data.get("relay"), dict) else {}
+        a, period = num(lc_d, "amplitude"), num(lc_d, "period")
+        h = num(data, "relay_height") or num(relay, "amplitude") or num(lc_d, "relay_amplitude")
+        eps = num(relay, "hysteresis") or num(lc_d, "hysteresis") or 0.0
+        lc = None
+        if a is not None and period is not None and h is not None and a > 0 and period > 0 and h > 0:
+            lc = LimitCycle.from_values(a, period, h, hysteresis=min(max(eps, 0.0), 0.99 * a))
+        if lc is not None:
+            ultimate = ultimate_point(model, lc.relay_amplitude, lc.amplitude, lc.period)
+        else:
+            nan = math.nan
+            ultimate = UltimatePoint(ku_model=nan, pu_model=nan, ku_relay=nan, pu_relay=nan)
+        structure = data.get("model") if data.get("model") in STRUCTURES else model.kind
+        params = data.get("parameters") if isinstance(data.get("parameters"), dict) else {}
+        warns = data.get("warnings")
+        return cls(
+            model=model, structure=str(structure), method=str(data.get("method", "unknown")),
+            parameters={k: float(v) for k, v in params.items()
+                        if isinstance(v, (int, float)) and not isinstance(v, bool)},
+            uncertainty={k: (float(v) if isinstance(v, (int, float)) else math.nan)
+                         for k, v in (data.get("uncertainty") or {}).items()}
+            if isinstance(data.get("uncertainty"), dict) else {},
+            gain_source=str(data.get("gain_source", "given")),
+            residual=num(data, "residual") or 0.0, reason=str(data.get("reason", f"read from {source}")),
+            warnings=tuple(str(w) for w in warns) if isinstance(warns, list) else (),
+            limit_cycle=lc, ultimate=ultimate,
+            relay={"amplitude": h or math.nan, "hysteresis": eps, "bias": num(relay, "bias") or 0.0},
+            switching=str(data.get("switching", "analog")), from_values=True,
+        )
+
+    @staticmethod
+    def model_from_dict(data: Any, source: str = "the JSON") -> Plant:
+        """The model of an identification object (``relaytune identify --json`` or a hand-written one).
+
+        Accepts the ``plant`` spec (which keeps distinct poles), or ``model`` (a
+        structure name, a spec, or ``{"structure", "spec"}``) with the parameters
+        at the top level or under ``parameters``.
+
+        Raises
+        ------
+        InvalidDataError
+            If the object names no known structure or lacks a parameter.
+
+        Examples
+        --------
+        >>> Identification.model_from_dict({"model": "fopdt", "K": 2.0, "T1": 5.0, "D": 1.0}).spec
+        'fopdt:K=2,T1=5,D=1'
+        """
+        if not isinstance(data, dict):
+            raise InvalidDataError(f"{source} must hold a JSON object; got {type(data).__name__}.")
+        kind = data.get("model")
+        if isinstance(kind, dict):
+            if isinstance(kind.get("spec"), str):
+                return parse_plant_spec(kind["spec"])
+            kind = kind.get("structure")
+        if isinstance(kind, str) and ":" in kind:
+            return parse_plant_spec(kind)
+        if isinstance(data.get("plant"), str) and ":" in data["plant"]:
+            return parse_plant_spec(data["plant"])
+        if kind not in STRUCTURES:
+            raise InvalidDataError(
+                f"`model` in {source} must be one of {', '.join(STRUCTURES)}; got {kind!r}."
+            )
+        structure = get_structure(kind)
+        params = data.get("parameters") if isinstance(data.get("parameters"), dict) else data
+        values: dict[str, float] = {}
+        missing = []
+        for name in (*structure.parameters, *structure.optional):
+            value = params.get(name)
+            if value is None:
+                if name in structure.parameters:
+                    missing.append(name)
+                continue
+            if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value):
+                raise InvalidDataError(f"`{name}` in {source} must be a finite number; got {value!r}.")
+            values[name] = float(value)
+        if missing:
+            raise InvalidDataError(f"{source} lacks {', '.join(missing)} for a {kind} model.")
+        return structure.build(values)
 
     def plot(self, ax: Any = None) -> Any:
         """Nyquist plot of the identified model with the measured frequency points.
 
         Returns the matplotlib figure.
         """
-        import matplotlib.pyplot as plt
         import numpy as np
+        from matplotlib.figure import Figure
 
         if ax is None:
-            fig, ax = plt.subplots()
+            fig = Figure(figsize=(6.4, 4.8), dpi=150)
+            ax = fig.add_subplot()
         else:
             fig = ax.figure
         lc = self.limit_cycle

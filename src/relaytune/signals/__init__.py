@@ -1,9 +1,11 @@
 """Analysis of measured traces (noisy): recordings, limit-cycle measurement."""
 
+from relaytune.signals.info import SWITCHING, ExperimentInfo, RelaySettings, normalize_switching
 from relaytune.signals.limit_cycle import (
     FoldedWaveform,
     Harmonic,
     LimitCycle,
+    RelaySwitches,
     measure_limit_cycle,
 )
 from relaytune.signals.quality import (
@@ -16,15 +18,20 @@ from relaytune.signals.quality import (
 from relaytune.signals.recording import Recording, check_time
 
 __all__ = [
+    "SWITCHING",
     "ClippingReport",
+    "ExperimentInfo",
     "FoldedWaveform",
     "Harmonic",
     "LimitCycle",
     "Recording",
+    "RelaySettings",
+    "RelaySwitches",
     "SamplingReport",
     "check_sampling",
     "check_time",
     "detect_clipping",
     "measure_limit_cycle",
+    "normalize_switching",
     "resample_uniform",
 ]

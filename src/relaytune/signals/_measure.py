@@ -16,6 +16,7 @@ from relaytune.signals.limit_cycle import (
     FoldedWaveform,
     Harmonic,
     LimitCycle,
+    RelaySwitches,
 )
 
 __all__ = ["measure"]
@@ -102,11 +103,16 @@ def _cycle_summaries(t: NDArray, y: NDArray, starts: NDArray, periods: NDArray
     cyc = np.clip(np.searchsorted(starts, ts, side="right") - 1, 0, n_total - 1)
     ph = (ts - starts[cyc]) / periods[cyc]
     w = np.gradient(ts) if ts.size > 1 else np.ones(ts.size)
-    c1 = np.bincount(cyc, weights=w * ys * np.cos(2 * np.pi * ph), minlength=n_total) \
-        - 1j * np.bincount(cyc, weights=w * ys * np.sin(2 * np.pi * ph), minlength=n_total)
+    # the mean of each cycle first: a DC level far above the oscillation (a temperature of
+    # 25 oscillating by 0.4) would otherwise leak into the fundamental through the quadrature
+    # error of a discrete sum over one cycle
+    wsum = np.bincount(cyc, weights=w, minlength=n_total)
+    means_w = np.bincount(cyc, weights=w * ys, minlength=n_total) / np.where(wsum > 0, wsum, 1.0)
+    yd = ys - means_w[cyc]
+    c1 = np.bincount(cyc, weights=w * yd * np.cos(2 * np.pi * ph), minlength=n_total) \
+        - 1j * np.bincount(cyc, weights=w * yd * np.sin(2 * np.pi * ph), minlength=n_total)
     amp1 = 2.0 * np.abs(c1) / periods
-    means = np.bincount(cyc, weights=w * ys, minlength=n_total) / periods
-    return amp1, means
+    return amp1, means_w
 
 
 def _cycle_amplitudes(cyc: NDArray, phase: NDArray, y: NDArray, n_cycles: int, n_bins: int
@@ -122,7 +128,7 @@ def _cycle_amplitudes(cyc: NDArray, phase: NDArray, y: NDArray, n_cycles: int, n
 
 def _find_events(
     t: NDArray, y: NDArray, u: NDArray | None, r: NDArray | None, sigma: float,
-    hysteresis: float | None, notes: list[str],
+    hysteresis: float | None, notes: list[str], switching: str,
 ) -> tuple[_sw.RelayLevels | None, _sw.Events]:
     """Relay levels (from `u`) and switching events, from `u` if present, else from `y`."""
     levels = None
@@ -134,7 +140,7 @@ def _find_events(
                 "never switched. Check the relay wiring and sign, or reduce its hysteresis."
             )
         r_hint = float(np.median(r)) if r is not None and np.ptp(r) == 0 else None
-        ev = _sw.events_from_u(t, y, u, levels, sigma, r_hint, hysteresis)
+        ev = _sw.events_from_u(t, y, u, levels, sigma, r_hint, hysteresis, switching)
         if not levels.two_level:
             notes_u = ("`u` is not a two-level signal (a controller in parallel with the relay?):"
                        " the relay levels are estimated from the jumps of `u`.")
@@ -206,13 +212,13 @@ def _fourier(
 def measure(
     t: NDArray[np.float64], y: NDArray[np.float64], u: NDArray[np.float64] | None,
     r: NDArray[np.float64] | None, *, relay_height: float | None, relay_bias: float | None,
-    hysteresis: float | None, settle_tolerance: float, min_cycles: int,
+    hysteresis: float | None, settle_tolerance: float, min_cycles: int, switching: str = "analog",
 ) -> tuple[LimitCycle, list[str]]:
     """Measure the limit cycle; returns it and the texts of warnings to issue."""
     notes: list[str] = []
     dt = float(np.median(np.diff(t)))
     sigma = _sw.estimate_noise_std(y)
-    levels, ev = _find_events(t, y, u, r, sigma, hysteresis, notes)
+    levels, ev = _find_events(t, y, u, r, sigma, hysteresis, notes, switching)
     up_pos = np.flatnonzero(ev.direction > 0)
     up_pos = up_pos[up_pos + 1 < ev.times.size]  # a cycle needs the down switch after its start
     n_switch = int(ev.times.size)
@@ -338,8 +344,9 @@ def measure(
                      "avoids chatter.")
     per_period = n_valid / used
     if per_period < 50:
-        notes.append(f"only {per_period:.0f} samples per period: peaks and switching instants "
-                     "are resolved to about a sample interval; sample faster if you can.")
+        notes.append(f"only {per_period:.0f} samples per period: the amplitude and half periods read "
+                     "off the samples are coarse (the closed-form methods inherit it; the harmonic and "
+                     "fit methods are exact at any sampling).")
     if used < 5:
         notes.append(f"only {used} settled cycles were used; record longer for a more "
                      "accurate measurement.")
@@ -366,6 +373,9 @@ def measure(
         noise_std=noise_std, time_to_peak=time_to_peak, harmonics=tuple(harmonics),
         waveform=FoldedWaveform(phase=fold.phase, y=fold.y, u=fold.u, y_std=fold.y_std),
         switch_times=ev.times.copy(), cycle_starts=starts[first:].copy(), dt=dt,
+        switching=switching, reverse=bool(ev.reverse),
+        switches=None if u is None else RelaySwitches(ev.raw_times.copy(), ev.raw_index.copy(),
+                                                      ev.raw_direction.copy()),
         warnings=tuple(notes), cycle_periods=periods, cycle_amplitudes=cycle_amps,
         t=t, y=y, u=u,
     )

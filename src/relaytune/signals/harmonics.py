@@ -57,9 +57,10 @@ def fourier_samples(tt: NDArray[np.float64], xx: NDArray[np.float64], omega: flo
     w[0], w[-1] = 0.5 * h[0], 0.5 * h[-1]
     w[1:-1] = 0.5 * (h[:-1] + h[1:])
     out = np.empty(orders + 1, dtype=np.complex128)
-    wx = w * xx
-    out[0] = wx.sum() / length
-    term = wx.astype(np.complex128)
+    out[0] = np.dot(w, xx) / length
+    # harmonics of the deviation from the mean: the quadrature of a constant times e^{-jkwt}
+    # is not exactly zero, and a large operating level would leak into every harmonic
+    term = (w * (xx - out[0].real)).astype(np.complex128)
     for k in range(1, orders + 1):
         term *= base
         out[k] = 2.0 * term.sum() / length

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import math
 import warnings
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from typing import Any
 
 import numpy as np
@@ -13,6 +13,7 @@ from numpy.typing import ArrayLike, NDArray
 from relaytune._validation import (
     as_float,
     as_signal,
+    check_choice,
     check_int,
     check_nonnegative,
     check_positive,
@@ -22,9 +23,11 @@ from relaytune.exceptions import (
     LimitCycleNotFoundError,
     NoisySignalWarning,
 )
+from relaytune.signals.info import SWITCHING
 from relaytune.signals.recording import Recording, check_time
 
-__all__ = ["HARMONIC_ORDERS", "FoldedWaveform", "Harmonic", "LimitCycle", "measure_limit_cycle"]
+__all__ = ["HARMONIC_ORDERS", "FoldedWaveform", "Harmonic", "LimitCycle", "RelaySwitches",
+           "measure_limit_cycle"]
 
 #: harmonics k = 1..HARMONIC_ORDERS are estimated
 HARMONIC_ORDERS = 7
@@ -91,6 +94,27 @@ class FoldedWaveform:
 
 
 @dataclass(frozen=True, eq=False, slots=True)
+class RelaySwitches:
+    """Every level change of the relay output as recorded (chatter included).
+
+    Attributes
+    ----------
+    time : ndarray
+        Instant of each change in seconds: where ``y`` crossed the switching level
+        inside the sample interval (an analog comparator), or the first sample at the
+        new level (a relay decided at the samples).
+    sample : ndarray of int
+        Index of the first sample at the new level.
+    direction : ndarray of int8
+        +1 for a change to the high level, -1 to the low level.
+    """
+
+    time: NDArray[np.float64]
+    sample: NDArray[np.intp]
+    direction: NDArray[np.int8]
+
+
+@dataclass(frozen=True, eq=False, slots=True)
 class LimitCycle:
     """The measured limit cycle (result of :func:`measure_limit_cycle`).
 
@@ -137,6 +161,14 @@ class LimitCycle:
         Starts of the used cycles plus the end of the last (``cycles_used + 1`` values).
     dt : float
         Median sample interval (s).
+    switching : {'analog', 'sample'}
+        How the switching instants were timed: at the crossing inside a sample
+        interval (an analog comparator) or at the samples (a relay decided by firmware).
+    reverse : bool
+        The relay acts in reverse (``u`` goes high when ``y`` rises): the loop
+        oscillates only around a process of negative gain (or with an inverted channel).
+    switches : RelaySwitches or None
+        Every recorded level change of ``u`` (None without ``u``).
     warnings : tuple of str
     cycle_periods, cycle_amplitudes : ndarray
         Per-cycle period of every complete cycle (the used ones are the last
@@ -172,6 +204,9 @@ class LimitCycle:
     switch_times: NDArray[np.float64]
     cycle_starts: NDArray[np.float64]
     dt: float
+    switching: str = "analog"
+    reverse: bool = False
+    switches: RelaySwitches | None = field(default=None, repr=False)
     warnings: tuple[str, ...] = ()
     cycle_periods: NDArray[np.float64] = field(default_factory=lambda: np.zeros(0), repr=False)
     cycle_amplitudes: NDArray[np.float64] = field(default_factory=lambda: np.zeros(0), repr=False)
@@ -193,11 +228,66 @@ class LimitCycle:
         out: dict[str, Any] = {k: _num(getattr(self, k)) for k in keys}
         out.update(
             cycles=self.cycles_used, cycles_used=self.cycles_used,
-            cycles_total=self.cycles_total,
+            cycles_total=self.cycles_total, switching=self.switching, reverse=self.reverse,
             harmonics=[h.to_dict() for h in self.harmonics],
             warnings=list(self.warnings),
         )
         return out
+
+    @classmethod
+    def from_values(cls, amplitude: float, period: float, relay_amplitude: float, *,
+                    hysteresis: float = 0.0, relay_bias: float = 0.0) -> LimitCycle:
+        """A limit cycle known only by its amplitude and period (the reference's hardware numbers).
+
+        Everything the two numbers do not determine is NaN or empty; the closed-form
+        identification methods need nothing more.
+
+        Examples
+        --------
+        >>> lc = LimitCycle.from_values(0.0655, 2.5988, 6.0)
+        >>> lc.amplitude, lc.period, lc.cycles_used
+        (0.0655, 2.5988, 0)
+        """
+        nan = math.nan
+        empty = np.zeros(0)
+        half = period / 2.0
+        return cls(
+            period=float(period), period_std=nan, half_period_high=half, half_period_low=half,
+            amplitude=float(amplitude), amplitude_std=nan, amplitude_fourier=nan,
+            y_max=float(amplitude), y_min=-float(amplitude), y_mean=nan,
+            u_high=relay_bias + relay_amplitude, u_low=relay_bias - relay_amplitude, u_mean=nan,
+            relay_amplitude=float(relay_amplitude), relay_bias=float(relay_bias),
+            hysteresis=float(hysteresis), cycles_used=0, cycles_total=0, settled_at=nan,
+            noise_std=nan, time_to_peak=nan, harmonics=(),
+            waveform=FoldedWaveform(phase=empty, y=empty, u=empty, y_std=empty),
+            switch_times=empty, cycle_starts=empty, dt=nan,
+        )
+
+    def with_output_negated(self) -> LimitCycle:
+        """The same cycle with ``y`` negated: how a reverse-acting loop looks as a direct one.
+
+        A process of negative gain oscillates only under a reversed relay; with
+        ``y -> -y`` the loop is a direct-acting one of gain ``-K``, so every method
+        written for positive gains applies, and the sign is restored afterwards.
+        Timing, amplitude and hysteresis are unchanged.
+
+        Examples
+        --------
+        >>> from relaytune.plants import FOPDT
+        >>> from relaytune.relay import Relay, simulate_relay_experiment
+        >>> exp = simulate_relay_experiment(FOPDT(1.0, 1.0, 1.0), Relay(), duration=30.0)
+        >>> lc = measure_limit_cycle(exp.to_recording())
+        >>> m = lc.with_output_negated()
+        >>> (m.y_max, m.amplitude, m.reverse) == (-lc.y_min, lc.amplitude, not lc.reverse)
+        True
+        """
+        harmonics = tuple(Harmonic(k=h.k, omega=h.omega, Y=-h.Y, U=h.U, G=-h.G) for h in self.harmonics)
+        wf = self.waveform
+        return replace(
+            self, y_max=-self.y_min, y_min=-self.y_max, y_mean=-self.y_mean, harmonics=harmonics,
+            waveform=FoldedWaveform(phase=wf.phase, y=-wf.y, u=wf.u, y_std=wf.y_std),
+            reverse=not self.reverse, y=None if self.y is None else -self.y,
+        )
 
     def plot(self, ax: Any = None) -> Any:
         """Plot ``y`` and ``u`` (used cycles shaded, switches marked) and the folded waveform.
@@ -252,6 +342,7 @@ def measure_limit_cycle(
     hysteresis: float | None = None,
     settle_tolerance: float = 0.02,
     min_cycles: int = 3,
+    switching: str = "analog",
 ) -> LimitCycle:
     """Measure period, amplitude and harmonics of a relay limit cycle.
 
@@ -277,6 +368,11 @@ def measure_limit_cycle(
         amplitude) below which a cycle counts as settled; default 0.02.
     min_cycles : int
         Settled cycles required; default 3.
+    switching : {'analog', 'sample'}
+        How the relay switched: ``'analog'`` (default; a comparator switching where
+        ``y`` crosses its level, timed inside the sample interval) or ``'sample'``
+        (firmware deciding at the samples: each change is at the first sample that
+        shows the new level).
 
     Returns
     -------
@@ -360,6 +456,7 @@ def measure_limit_cycle(
         hysteresis = check_nonnegative("hysteresis", hysteresis)
     settle_tolerance = check_positive("settle_tolerance", settle_tolerance)
     min_cycles = check_int("min_cycles", min_cycles, minimum=1)
+    switching = check_choice("switching", switching, SWITCHING)
     if t.size < 16:
         raise LimitCycleNotFoundError(
             f"the record is too short: {t.size} samples (need >= 16, and several relay "
@@ -370,7 +467,8 @@ def measure_limit_cycle(
 
         result, messages = measure(t, yy, uu, r, relay_height=relay_height,
                                    relay_bias=relay_bias, hysteresis=hysteresis,
-                                   settle_tolerance=settle_tolerance, min_cycles=min_cycles)
+                                   settle_tolerance=settle_tolerance, min_cycles=min_cycles,
+                                   switching=switching)
     for text in messages:
         warnings.warn(text, NoisySignalWarning, stacklevel=2)
     return result

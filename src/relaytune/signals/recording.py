@@ -12,6 +12,7 @@ from numpy.typing import ArrayLike, NDArray
 
 from relaytune._validation import as_signal
 from relaytune.exceptions import InvalidDataError
+from relaytune.signals.info import ExperimentInfo
 
 __all__ = ["Recording", "check_time"]
 
@@ -84,6 +85,11 @@ class Recording:
                 object.__setattr__(self, name, arr)
         t.setflags(write=False)
         object.__setattr__(self, "metadata", MappingProxyType(dict(self.metadata)))
+
+    @property
+    def info(self) -> ExperimentInfo:
+        """What the metadata states about the experiment (relay, operating point, units)."""
+        return ExperimentInfo.from_metadata(self.metadata)
 
     @property
     def n(self) -> int:

@@ -7,7 +7,7 @@ run over switching events only.
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 from numpy.typing import NDArray
@@ -47,7 +47,8 @@ class Events:
     switching level) and -1 where it goes low. ``after`` is the index of the first
     sample after the event's last raw switch (noise there is independent of the
     switching decision). ``raw_times``/``raw_direction`` are all level changes of
-    ``u`` (empty for y-only events), ``n_bursts`` counts events that merged chatter.
+    ``u`` (empty for y-only events), ``raw_index`` the first sample at each new level,
+    ``n_bursts`` counts events that merged chatter.
     """
 
     times: NDArray[np.float64]
@@ -58,6 +59,7 @@ class Events:
     n_bursts: int
     levels: tuple[float, float] = (float("nan"), float("nan"))  # (upper, lower) seen in y
     reverse: bool = False  # u goes low when y falls (a plant with negative gain)
+    raw_index: NDArray[np.intp] = field(default_factory=lambda: np.zeros(0, dtype=np.intp))
 
 
 def estimate_noise_std(y: NDArray[np.float64]) -> float:
@@ -183,13 +185,17 @@ def burst_scale(t: NDArray[np.float64], y: NDArray[np.float64], sigma: float,
 def events_from_u(
     t: NDArray[np.float64], y: NDArray[np.float64], u: NDArray[np.float64],
     levels: RelayLevels, sigma: float, centre: float | None = None, hysteresis: float | None = None,
+    switching: str = "analog",
 ) -> Events:
     """Switching events from level changes of `u`, chatter bursts merged.
 
-    Each level change is timed inside its sample interval where the measured
-    `y` crosses that direction's switching level (exact for an analog relay),
-    else at the interval midpoint; `centre` (the setpoint) and `hysteresis`, when
-    known, pin the levels within what the samples allow. A burst (switches closer than
+    With ``switching='analog'`` each level change is timed inside its sample
+    interval where the measured `y` crosses that direction's switching level
+    (exact for an analog comparator), else at the interval midpoint; `centre`
+    (the setpoint) and `hysteresis`, when known, pin the levels within what the
+    samples allow. With ``switching='sample'`` (a relay decided by firmware at
+    the samples) the change happened at the first sample that shows the new
+    level, exactly. A burst (switches closer than
     ``BURST_FRACTION`` of the shorter half period) becomes one event at its
     area-equivalent instant: the clean switch that gives the plant the same
     input integral over the burst.
@@ -219,7 +225,7 @@ def events_from_u(
             f = (level - y0[sel]) / dy
         ok = np.isfinite(f) & (f >= 0.0) & (f <= 1.0) & ((dy > 0) == rising)
         frac[sel] = np.where(ok, f, 0.5)
-    raw_t = t[k] + frac * (t[k + 1] - t[k])
+    raw_t = t[k] + frac * (t[k + 1] - t[k]) if switching == "analog" else t[k + 1]
 
     scale = burst_scale(t, y, sigma, raw_t)
     gaps = np.diff(raw_t)
@@ -242,7 +248,7 @@ def events_from_u(
     times, dirs, after = _alternate(times, dirs, after)
     lv = (seen[1], seen[-1]) if reverse else (seen[-1], seen[1])
     return Events(times, dirs.astype(np.int8), after.astype(np.intp), raw_t, direction, n_bursts,
-                  lv, reverse)
+                  lv, reverse, (k + 1).astype(np.intp))
 
 
 def _fit_crossing(t: NDArray[np.float64], y: NDArray[np.float64], i0: int, i1: int,

@@ -1,0 +1,170 @@
+"""The closed-form methods: ``df``, ``df-thesis`` and ``exact``, from the cycle's numbers.
+
+They use the limit cycle's amplitude and period (and, for a biased relay, the
+peak and the off-time) with the relay's height and hysteresis; the waveform
+itself is not needed. Their uncertainty is the per-cycle spread of those
+numbers propagated to first order. With a PID in parallel (online scheme) the
+plant's frequency point is ``-1/(N + C(jw))`` (:mod:`.online`).
+
+A relay decided at the samples switches, on average, half a sample after the
+crossing the formulas assume: the dead time they return is then corrected by
+``dt/2`` and its uncertainty widened by the spread of that delay, ``dt/sqrt(12)``
+(the harmonic and fit methods are exact there instead).
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable
+
+from relaytune.exceptions import IdentificationError, InvalidParameterError
+from relaytune.identification import describing as df
+from relaytune.identification import exact as ex
+from relaytune.identification.invert import invert_limit_cycle
+from relaytune.identification.online import identify_online
+from relaytune.identification.problem import Estimate, Problem
+from relaytune.relay import Relay
+
+__all__ = ["run_df", "run_df_thesis", "run_exact"]
+
+
+def _propagate(fn: Callable[..., dict[str, float]], x: dict[str, float], sx: dict[str, float]
+               ) -> dict[str, float]:
+    """First-order propagation of independent input uncertainties through `fn`."""
+    base = fn(**x)
+    if not any(s > 0 and math.isfinite(s) for s in sx.values()):
+        return dict.fromkeys(base, math.nan)  # no spread known (from values alone)
+    var = dict.fromkeys(base, 0.0)
+    for name, s in sx.items():
+        if not (s > 0 and math.isfinite(s)):
+            continue
+        step = 1e-6 * abs(x[name])
+        try:
+            hi = fn(**{**x, name: x[name] + step})
+        except IdentificationError:
+            continue
+        for n in base:
+            var[n] += ((hi[n] - base[n]) / step * s) ** 2
+    return {n: math.sqrt(v) for n, v in var.items()}
+
+
+def _gain(p: Problem) -> tuple[float, str | None, tuple[str, ...]]:
+    """K for a closed form: known, identified by the form itself (IPDT), or assumed 1."""
+    if p.gain is not None:
+        return p.gain, None, ()
+    if p.structure.name == "ipdt":
+        return 1.0, "fit", ()
+    return 1.0, "assumed", (
+        ("static gain unknown (symmetric relay, none given): K = 1 assumed; give `gain` "
+        "(--gain), use a biased relay, or the fit method on a record that starts at rest."),)
+
+
+def _sampled(p: Problem, params: dict[str, float], unc: dict[str, float]) -> tuple[str, ...]:
+    """Correct the dead time of a relay decided at the samples (see the module docstring)."""
+    if p.switching != "sample" or p.from_values or not math.isfinite(p.cycle.dt):
+        return ()
+    dt = p.cycle.dt
+    params["D"] = max(params["D"] - 0.5 * dt, 0.0)
+    unc["D"] = math.hypot(unc.get("D", 0.0) if math.isfinite(unc.get("D", math.nan)) else 0.0,
+                          dt / math.sqrt(12.0))
+    return ((f"the relay switched at the samples: the closed forms assume an analog relay, so D was "
+            f"corrected by half a sample ({0.5 * dt:.4g} s) and its uncertainty includes the switching "
+            "delay's spread; the harmonic and fit methods are exact for this relay."),)
+
+
+def _symmetric_form(method: str, p: Problem, k: float) -> Callable[..., dict[str, float]]:
+    s, h, eps = p.structure, p.relay_height, p.hysteresis
+    if method == "df-thesis":
+        if s.name != "sopdt":
+            raise InvalidParameterError(
+                f"`method` 'df-thesis' is the reference's SOPDT formula (eqs. 3.12-3.13); got "
+                f"`model`={s.name!r}. Use `method='df'` for other structures."
+            )
+
+        def thesis(a: float, period: float) -> dict[str, float]:
+            t1, d = df.df_thesis_sopdt(h, a, period, k)
+            return {"K": k, "T1": t1, "D": d}
+
+        return thesis
+    form = s.df if method == "df" else s.exact
+    if form is None:  # pragma: no cover - every registered structure has both
+        raise IdentificationError(f"model {s.name!r} has no {method} closed form.")
+    if method == "exact" and eps > 0 and not s.exact_hysteresis:
+        # no closed form with hysteresis: invert the exact forward model numerically
+        def inverted(a: float, period: float) -> dict[str, float]:
+            start = s.df(h, a, period, k, eps) if s.df is not None else {}
+            return invert_limit_cycle(s.name, Relay(amplitude=h, hysteresis=eps), k,
+                                      period=period, amplitude=a, start=start)
+
+        return inverted
+    return lambda a, period: form(h, a, period, k, eps)
+
+
+def _run(method: str, p: Problem) -> Estimate:
+    k, source, notes = _gain(p)
+    lc, s = p.cycle, p.structure
+    a, period = float(lc.amplitude), float(lc.period)
+    if p.hysteresis >= a:
+        raise IdentificationError(
+            f"the hysteresis ({p.hysteresis:.4g}) is not smaller than the oscillation amplitude "
+            f"({a:.4g}): no relay limit cycle has that shape; check `hysteresis` (--hysteresis)."
+        )
+    if p.pid is not None:
+        if method == "df-thesis":
+            raise InvalidParameterError("`method` 'df-thesis' has no online (PID in parallel) form.")
+        params = identify_online(s.name, p.relay_height, a, period, p.pid, k, hysteresis=p.hysteresis)
+        unc = dict.fromkeys(params, math.nan)
+        return Estimate(params, unc, gain_source=source, notes=notes,
+                        detail="Online scheme: G(jw) = -1/(N + C(jw)) with the known PID.")
+    n = max(int(lc.cycles_used or 1), 1)
+    sa = float(lc.amplitude_std) / math.sqrt(n)
+    sp = float(lc.period_std) / math.sqrt(n)
+    if method == "exact" and not p.symmetric:
+        params, unc = _biased_exact(p, k, sa, sp)
+    else:
+        fn = _symmetric_form(method, p, k)
+        params = fn(a=a, period=period)
+        unc = _propagate(fn, {"a": a, "period": period}, {"a": sa, "period": sp})
+    notes = (*notes, *_sampled(p, params, unc))
+    if method == "df-thesis":
+        notes = (*notes, ("df-thesis reproduces the reference's Table 5.2 but is not a valid SOPDT "
+                         "inversion; use 'exact' or 'df' for identification."))
+    return Estimate(params, unc, gain_source=source, notes=notes)
+
+
+def _biased_exact(p: Problem, k: float, sa: float, sp: float
+                  ) -> tuple[dict[str, float], dict[str, float]]:
+    """Exact inversion for a biased relay: closed form for FOPDT, else numerical."""
+    lc, s, h, eps = p.cycle, p.structure, p.relay_height, p.hysteresis
+    y_max_rel = None
+    if p.operating_point is not None and math.isfinite(lc.y_max):
+        y_max_rel = float(lc.y_max) - p.operating_point[1]
+    if s.name != "fopdt" or y_max_rel is None:
+        relay = Relay(amplitude=h, hysteresis=eps, bias=p.bias)
+        start = s.df(h, lc.amplitude, lc.period, k, eps) if s.df is not None else {}
+        params = invert_limit_cycle(s.name, relay, k, period=lc.period, amplitude=lc.amplitude,
+                                    start=start, half_period_low=lc.half_period_low)
+        return params, dict.fromkeys(params, math.nan)
+    h1, h2 = h + p.bias, h - p.bias
+
+    def fn(y_max: float, t_off: float) -> dict[str, float]:
+        t1, d = ex.exact_fopdt_asymmetric(h1, h2, y_max, t_off, k, hysteresis=eps)
+        return {"K": k, "T1": t1, "D": d}
+
+    x = {"y_max": y_max_rel, "t_off": float(lc.half_period_low)}
+    return fn(**x), _propagate(fn, x, {"y_max": sa, "t_off": sp})
+
+
+def run_df(p: Problem) -> Estimate:
+    """The describing-function balance (reference eqs. 3.5-3.6 for FOPDT)."""
+    return _run("df", p)
+
+
+def run_df_thesis(p: Problem) -> Estimate:
+    """The reference's SOPDT eqs. 3.12-3.13 exactly as printed."""
+    return _run("df-thesis", p)
+
+
+def run_exact(p: Problem) -> Estimate:
+    """The exact limit-cycle relations of the relay loop."""
+    return _run("exact", p)

@@ -1,0 +1,203 @@
+"""The exact response of a model to a piecewise-constant input, at the sample times.
+
+A relay's output changes only at its switches, so the plant input is a
+constant plus a few steps ``dv_j`` at instants ``b_j``: at the crossing inside a
+sample interval for an analog comparator, on the sample grid for a relay
+decided by firmware. The model's output is then the superposition of its step
+responses, delayed by the dead time,
+
+    y(t_n) = sum_j dv_j S(t_n - b_j - D),
+
+and every structure's step response ``S`` is a few closed-form terms: a step, a
+ramp (integrators) and exponential modes ``e^{lambda tau}`` (``tau e^{lambda tau}``
+for a double pole). Each mode is summed over the switches by a first-order
+recursion on the uniform evaluation grid, so one response costs O(samples +
+switches), and it is exact for any sampling: no interpolation of the input, no
+quadrature, no Padé. The free response of an unknown initial state (a record
+that does not start at rest) spans the same modes plus a constant:
+:func:`free_response_basis`.
+
+The unstable FOPDT is left out on purpose: its growing mode cannot be summed
+forward in floating point over many time constants (the harmonic method,
+which works on the periodic cycle, identifies it).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
+from relaytune.exceptions import IdentificationError
+
+__all__ = ["TIME_DOMAIN_STRUCTURES", "InputSteps", "free_response_basis", "step_response_sum"]
+
+#: structures whose response this module computes (the unstable FOPDT is not among them)
+TIME_DOMAIN_STRUCTURES = ("fopdt", "sopdt", "ipdt", "ifopdt")
+#: relative separation of two lags below which they are treated as a double pole
+_DOUBLE_POLE = 1e-6
+
+
+@dataclass(frozen=True, slots=True)
+class InputSteps:
+    """A piecewise-constant input as steps: ``v(t) = sum_j steps[j] H(t - times[j])``.
+
+    Attributes
+    ----------
+    times : ndarray
+        Step instants in seconds, increasing.
+    steps : ndarray
+        Step sizes (input units; deviations from the operating point).
+    """
+
+    times: NDArray[np.float64]
+    steps: NDArray[np.float64]
+
+
+def _modes(structure: str, p: dict[str, float]) -> tuple[float, float, list[tuple[float, float, float]]]:
+    """Unit-gain step response as ``(step, ramp, [(lambda, c0, c1), ...])``.
+
+    ``S(tau) = step + ramp tau + sum (c0 + c1 tau) e^{lambda tau}`` for ``tau >= 0``.
+    """
+    if structure == "fopdt":
+        return 1.0, 0.0, [(-1.0 / p["T1"], -1.0, 0.0)]
+    if structure == "ipdt":
+        return 0.0, 1.0, []
+    if structure == "ifopdt":
+        t1 = p["T1"]
+        return -t1, 1.0, [(-1.0 / t1, t1, 0.0)]
+    if structure == "sopdt":
+        t1 = p["T1"]
+        t2 = p.get("T2", t1)
+        if abs(t1 - t2) <= _DOUBLE_POLE * (t1 + t2):
+            t = 0.5 * (t1 + t2)
+            return 1.0, 0.0, [(-1.0 / t, -1.0, -1.0 / t)]
+        return 1.0, 0.0, [(-1.0 / t1, -t1 / (t1 - t2), 0.0), (-1.0 / t2, t2 / (t1 - t2), 0.0)]
+    raise IdentificationError(
+        f"the time-domain response of model {structure!r} is not available; use the harmonic method."
+    )
+
+
+def _grid(t_eval: ArrayLike) -> tuple[NDArray[np.float64], float, float]:
+    t = np.asarray(t_eval, dtype=np.float64)
+    if t.size < 2:
+        raise IdentificationError("the evaluation grid needs at least two times.")
+    dt = float(t[1] - t[0])
+    steps = np.diff(t)
+    if not dt > 0 or float(np.max(np.abs(steps - dt))) > 1e-6 * dt:
+        raise IdentificationError(
+            "the exact response needs uniformly spaced times; the record was not resampled "
+            "(read it with relaytune.io.read_experiment, which resamples irregular data)."
+        )
+    return t, float(t[0]), dt
+
+
+def _mode_sums(lam: float, tau: NDArray[np.float64], first: NDArray[np.intp], dv: NDArray[np.float64],
+               n: int, dt: float, with_tau: bool) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+    """``A_n = sum dv e^{lam (t_n - c)}`` and ``B_n = sum dv (t_n - c) e^{lam (t_n - c)}`` over c <= t_n."""
+    from scipy.signal import lfilter
+
+    r = math.exp(lam * dt)
+    e = np.exp(lam * tau)
+    pa = np.zeros(n)
+    np.add.at(pa, first, dv * e)
+    a = lfilter([1.0], [1.0, -r], pa)
+    if not with_tau:
+        return a, np.zeros(0)
+    pb = np.zeros(n)
+    np.add.at(pb, first, dv * tau * e)
+    # B_n = r B_{n-1} + dt r A_{n-1} + pb_n
+    pb[1:] += dt * r * a[:-1]
+    return a, lfilter([1.0], [1.0, -r], pb)
+
+
+def step_response_sum(structure: str, params: dict[str, float], inputs: InputSteps,
+                      t_eval: ArrayLike) -> NDArray[np.float64]:
+    """Exact model output at the uniform times `t_eval` for an input given as steps.
+
+    Parameters
+    ----------
+    structure : str
+        'fopdt', 'sopdt' (``T2`` optional), 'ipdt' or 'ifopdt'.
+    params : dict
+        ``K``, ``D`` and the lags; the output is ``K`` times the unit response.
+    inputs : InputSteps
+        The input's steps; the plant is at rest before the first one.
+    t_eval : array_like
+        Uniformly spaced evaluation times (s).
+
+    Returns
+    -------
+    ndarray
+        Output deviation at `t_eval`.
+
+    Examples
+    --------
+    >>> import math
+    >>> import numpy as np
+    >>> from relaytune.identification.response import InputSteps, step_response_sum
+    >>> steps = InputSteps(np.array([0.0, 2.3]), np.array([1.0, -2.0]))
+    >>> y = step_response_sum("fopdt", {"K": 2.0, "T1": 1.5, "D": 0.4}, steps, [0.0, 2.0, 4.0])
+    >>> exact = 2 * (1 - math.exp(-3.6 / 1.5)) - 4 * (1 - math.exp(-1.3 / 1.5))
+    >>> bool(abs(y[2] - exact) < 1e-12), float(y[0])
+    (True, 0.0)
+    """
+    t, t0, dt = _grid(t_eval)
+    n = t.size
+    step, ramp, modes = _modes(structure, params)
+    c = np.asarray(inputs.times, dtype=np.float64) + params["D"]
+    dv = np.asarray(inputs.steps, dtype=np.float64)
+    # first grid index at or after each delayed step; steps after the grid do not matter
+    first = np.searchsorted(t, c - 1e-12 * max(dt, abs(t0)), side="left")
+    keep = first < n
+    c, dv, first = c[keep], dv[keep], first[keep]
+    tau = t[first] - c
+    y = np.zeros(n)
+    if step or ramp:
+        cum_dv = np.zeros(n)
+        np.add.at(cum_dv, first, dv)
+        cum_dv = np.cumsum(cum_dv)
+        if step:
+            y += step * cum_dv
+        if ramp:
+            cum_c = np.zeros(n)
+            np.add.at(cum_c, first, dv * c)
+            y += ramp * (t * cum_dv - np.cumsum(cum_c))
+    for lam, c0, c1 in modes:
+        a, b = _mode_sums(lam, tau, first, dv, n, dt, with_tau=c1 != 0.0)
+        y += c0 * a
+        if c1:
+            y += c1 * b
+    return params["K"] * y
+
+
+def free_response_basis(structure: str, params: dict[str, float], t_eval: ArrayLike
+                        ) -> NDArray[np.float64]:
+    """Columns spanning the free response of an unknown initial state, plus a constant.
+
+    For a record that does not start at rest, the output is the forced response
+    plus a combination of these columns (exact for ``t >= t_eval[0] + D``, when
+    inputs from before the record no longer arrive): a constant (the operating
+    level, and an integrator's initial state) and each mode ``e^{lambda (t - t0)}``
+    (``(t - t0) e^{lambda (t - t0)}`` too for a double pole), scaled to at most 1.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> free_response_basis("sopdt", {"K": 1.0, "T1": 2.0, "D": 0.1}, np.linspace(0, 4, 5)).shape
+    (5, 3)
+    """
+    t, t0, _ = _grid(t_eval)
+    tau = t - t0
+    _, _, modes = _modes(structure, params)
+    cols = [np.ones_like(t)]
+    for lam, _c0, c1 in modes:
+        e = np.exp(lam * tau)
+        cols.append(e)
+        if c1:
+            te = tau * e
+            peak = float(np.max(np.abs(te))) or 1.0
+            cols.append(te / peak)
+    return np.stack(cols, axis=1)

@@ -1,0 +1,233 @@
+"""Every structure identified independently, and the one to use, with the reason.
+
+:func:`compare_models` measures the experiment once, identifies each structure
+(a failure becomes a reason, never an exception), adds an integrating model when
+the lag found is far longer than the test can see, and scores every model by one
+yardstick: how well its exact response reproduces the recorded cycles
+(:func:`waveform_misfit`). The simplest structure that fits about as well as the
+best wins; a model that does not reproduce the data is never recommended
+silently (``reproduces_data``).
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+
+from relaytune.exceptions import InvalidParameterError, RelayTuneError
+from relaytune.identification.api import identify_measured
+from relaytune.identification.experiment import MeasuredExperiment, measure_experiment
+from relaytune.identification.inputs import input_steps
+from relaytune.identification.response import (
+    TIME_DOMAIN_STRUCTURES,
+    free_response_basis,
+    step_response_sum,
+)
+from relaytune.identification.result import Identification
+from relaytune.identification.structures import get_structure
+from relaytune.identification.waveform import MAX_EVAL_SAMPLES
+
+__all__ = ["DEFAULT_STRUCTURES", "ModelComparison", "compare_models", "waveform_misfit"]
+
+#: the structures compared by default (an integrating one is added when the data call for it)
+DEFAULT_STRUCTURES = ("fopdt", "sopdt")
+#: a model whose misfit exceeds this (relative RMS over the cycles, noise removed) does not
+#: reproduce the data
+MAX_MISFIT = 0.1
+#: a lag this many periods long cannot be told from an integrator by a relay test
+_INTEGRATING_LAG = 20.0
+_COMPLEXITY = {"ipdt": 0, "fopdt": 1, "ifopdt": 2, "sopdt": 2, "ufopdt": 3}
+
+
+def waveform_misfit(m: MeasuredExperiment, ident: Identification) -> float:
+    """Relative RMS misfit of a model's exact response to the settled cycles (NaN if undefined).
+
+    The model's parameters are fixed; only its initial state and the output level
+    are fitted (linearly), so every structure and method is judged alike.
+    """
+    s = get_structure(ident.structure)
+    rec, lc = m.recording, m.cycle
+    if rec is None or rec.u is None or s.name not in TIME_DOMAIN_STRUCTURES or lc.cycle_starts.size < 2:
+        return math.nan
+    p = m.problem(s, switching=ident.switching)
+    params = dict(ident.parameters)
+    if m.sign < 0:
+        params["K"] = -params["K"]
+    t0 = max(float(lc.cycle_starts[0]), float(rec.t[0]) + float(lc.period))
+    i0 = int(np.searchsorted(rec.t, t0))
+    stride = max(1, (rec.n - i0) // MAX_EVAL_SAMPLES + 1)
+    t, y = rec.t[i0::stride], p.recording.y[i0::stride]  # type: ignore[union-attr]
+    if t.size < 8:
+        return math.nan
+    u0 = p.operating_point[0] if p.operating_point is not None else float(lc.relay_bias)
+    forced = step_response_sum(s.name, params, input_steps(p, u0), t)
+    basis = free_response_basis(s.name, {**params, "K": 1.0}, t)
+    resid = y - forced
+    coef, *_ = np.linalg.lstsq(basis, resid, rcond=None)
+    r = resid - basis @ coef
+    scale = float(np.std(y))
+    noise = float(lc.noise_std) if math.isfinite(lc.noise_std) else 0.0
+    excess = max(float(np.mean(r * r)) - noise * noise, 0.0)
+    return math.sqrt(excess) / scale if scale > 0 else math.nan
+
+
+@dataclass(frozen=True)
+class ModelComparison:
+    """Every structure's identification and the one to use.
+
+    Attributes
+    ----------
+    experiment : MeasuredExperiment
+        The experiment, measured once.
+    results : dict
+        structure -> :class:`Identification`, or the reason it failed (str).
+    misfits : dict
+        structure -> :func:`waveform_misfit` of its model (NaN where undefined).
+    best : Identification or None
+        The model to use (None if no structure produced one).
+    reason : str
+        Why that one.
+    warnings : tuple of str
+        What the comparison found (disagreements, a poor fit, an integrating process).
+    """
+
+    experiment: MeasuredExperiment
+    results: dict[str, Identification | str]
+    misfits: dict[str, float]
+    best: Identification | None
+    reason: str
+    warnings: tuple[str, ...]
+
+    @property
+    def reproduces_data(self) -> bool:
+        """The best model's exact response reproduces the recorded cycles (misfit <= MAX_MISFIT)."""
+        if self.best is None:
+            return False
+        mis = self.misfits.get(self.best.structure, math.nan)
+        return not math.isfinite(mis) or mis <= MAX_MISFIT
+
+    def to_dict(self) -> dict[str, Any]:
+        """JSON-ready summary (the chosen model in full, the others' parameters or errors)."""
+        return {
+            "best": None if self.best is None else self.best.structure,
+            "reason": self.reason,
+            "reproduces_data": self.reproduces_data,
+            "misfits": dict(self.misfits),
+            "results": {k: (v.to_dict() if isinstance(v, Identification) else {"error": v})
+                        for k, v in self.results.items()},
+            "warnings": list(self.warnings),
+        }
+
+
+def compare_models(
+    data: Any,
+    *,
+    structures: Sequence[str] = DEFAULT_STRUCTURES,
+    method: str = "auto",
+    gain: float | None = None,
+    pid: Any = None,
+    distinct_poles: bool = False,
+    integrating: bool = True,
+    **measure_options: Any,
+) -> ModelComparison:
+    """Identify each structure independently and choose the one to use.
+
+    Parameters
+    ----------
+    data : Recording, LimitCycle or MeasuredExperiment
+        As for :func:`~relaytune.identification.identify`.
+    structures : sequence of str
+        Structures to compare (default FOPDT and SOPDT).
+    method : str
+        Identification method for every structure (default 'auto').
+    gain, pid, distinct_poles : optional
+        As for :func:`~relaytune.identification.identify` (``distinct_poles`` for SOPDT).
+    integrating : bool
+        Add IPDT when a lag is far longer than the test can resolve (default True).
+    **measure_options
+        Passed to :func:`measure_experiment` (relay_height, hysteresis,
+        operating_point, switching, settle_tolerance, min_cycles).
+
+    Returns
+    -------
+    ModelComparison
+
+    Examples
+    --------
+    >>> from relaytune.plants import SOPDT
+    >>> from relaytune.relay import Relay, simulate_relay_experiment
+    >>> exp = simulate_relay_experiment(SOPDT(1.0, 2.0, 0.5), Relay(), dt=0.01, duration=60.0)
+    >>> cmp = compare_models(exp.to_recording(), gain=1.0)
+    >>> cmp.best.structure, cmp.reproduces_data
+    ('sopdt', True)
+    """
+    if isinstance(structures, str):
+        structures = (structures,)
+    names = [get_structure(s).name for s in structures]
+    if not names:
+        raise InvalidParameterError("`structures` must name at least one model structure; got none.")
+    m = measure_experiment(data, **measure_options)
+    results: dict[str, Identification | str] = {}
+    for name in dict.fromkeys(names):
+        results[name] = _one(m, name, method, gain, pid, distinct_poles and name == "sopdt")
+    notes: list[str] = []
+    if integrating and "ipdt" not in results and _looks_integrating(m, results):
+        results["ipdt"] = _one(m, "ipdt", method, gain, pid, False)
+        notes.append("the lag identified is far longer than the test can resolve (or unidentifiable): the "
+                     "process behaves as an integrator over the test, so IPDT was identified too.")
+    misfits = {k: (waveform_misfit(m, v) if isinstance(v, Identification) else math.nan)
+               for k, v in results.items()}
+    best, reason = _choose(results, misfits)
+    if best is not None:
+        notes.extend(best.warnings)
+        mis = misfits.get(best.structure, math.nan)
+        if math.isfinite(mis) and mis > MAX_MISFIT:
+            notes.append(f"no structure reproduces the recorded cycles well (best misfit {100 * mis:.3g} % "
+                         f"with {best.structure}): a controller tuned on it may be wrong; record a longer, "
+                         "cleaner test, or give the structure (--model).")
+    return ModelComparison(experiment=m, results=results, misfits=misfits, best=best, reason=reason,
+                           warnings=tuple(dict.fromkeys(notes)))
+
+
+def _one(m: MeasuredExperiment, name: str, method: str, gain: Any, pid: Any, distinct: bool
+         ) -> Identification | str:
+    try:
+        return identify_measured(m, get_structure(name), method, gain=gain, pid=pid,
+                                 distinct_poles=distinct)
+    except RelayTuneError as exc:
+        return str(exc)
+
+
+def _looks_integrating(m: MeasuredExperiment, results: dict[str, Identification | str]) -> bool:
+    fo = results.get("fopdt")
+    if isinstance(fo, str):
+        return "integrates" in fo or "implausible" in fo
+    if isinstance(fo, Identification):
+        t1 = fo.parameters.get("T1", 0.0)
+        s1 = fo.uncertainty.get("T1", math.nan)
+        return t1 > _INTEGRATING_LAG * float(m.cycle.period) or (math.isfinite(s1) and s1 > t1)
+    return False
+
+
+def _choose(results: dict[str, Identification | str], misfits: dict[str, float]
+            ) -> tuple[Identification | None, str]:
+    ok = {k: v for k, v in results.items() if isinstance(v, Identification)}
+    if not ok:
+        detail = "; ".join(f"{k}: {v}" for k, v in results.items())
+        return None, f"no structure produced a model ({detail})"
+    scored = {k: misfits.get(k, math.nan) for k in ok}
+    finite = {k: v for k, v in scored.items() if math.isfinite(v)}
+    if not finite:
+        key = min(ok, key=lambda k: ok[k].residual if math.isfinite(ok[k].residual) else math.inf)
+        return ok[key], f"{key}: the smallest residual of its method ({ok[key].residual:.3g})"
+    low = min(finite.values())
+    # the simplest structure whose misfit is within 20 % (or 0.5 % absolute) of the best
+    good = [k for k, v in finite.items() if v <= 1.2 * low + 0.005]
+    key = min(good, key=lambda k: (_COMPLEXITY.get(k, 9), finite[k]))
+    others = ", ".join(f"{k} {100 * v:.3g} %" for k, v in sorted(finite.items(), key=lambda kv: kv[1]))
+    return ok[key], (f"{key}: its exact response reproduces the recorded cycles best for its simplicity "
+                     f"(misfit {others})")

@@ -1,0 +1,92 @@
+"""Did the relay switch at the crossing (analog) or at the samples (firmware)?
+
+The two leave the same logged samples: at a change to the low level the
+previous sample of ``y`` is below the threshold and the next one above it,
+either way. What differs is when the plant's input changed, inside the interval
+or at its end, and that shows in the response: the exact model driven by the
+right input reproduces the record better. When the record states it (sidecar,
+option) that is used; otherwise both are fitted and the better one kept if the
+difference is clear. When it is not (noise hides it), the choice moves the dead
+time by up to half a sample: the record's source decides (an oscilloscope looks
+at an analog comparator; a log without a sidecar at dense sampling is treated
+as analog, at coarse sampling as firmware) and the warning says so.
+"""
+
+from __future__ import annotations
+
+import math
+
+from relaytune.exceptions import IdentificationError
+from relaytune.identification.experiment import MeasuredExperiment
+from relaytune.identification.inputs import input_steps, is_two_level
+from relaytune.identification.response import TIME_DOMAIN_STRUCTURES
+from relaytune.identification.structures import Structure, get_structure
+from relaytune.identification.waveform import MAX_EVAL_SAMPLES, fit_response
+
+__all__ = ["resolve_switching"]
+
+#: residuals closer than this ratio do not tell the two interpretations apart
+_CLEAR = 0.9
+#: at or above this many samples per period the interpretation moves D by < 0.1 % of the period
+_DENSE = 500.0
+
+
+def _residual(m: MeasuredExperiment, structure: Structure, switching: str, start: dict) -> float:
+    p = m.problem(structure, switching=switching)
+    rec, lc = p.recording, p.cycle
+    assert rec is not None
+    t0 = max(float(lc.cycle_starts[0]), float(rec.t[0]) + float(lc.period))
+    i0 = int(rec.t.searchsorted(t0))
+    stride = max(1, (rec.n - i0) // MAX_EVAL_SAMPLES + 1)
+    t, y = rec.t[i0::stride], rec.y[i0::stride]
+    u0 = p.operating_point[0] if p.operating_point is not None else float(lc.relay_bias)
+    fit = fit_response(structure.name, t, y, input_steps(p, u0), start, gain=None, y0=None,
+                       free_state=True, distinct_poles=False)
+    return fit.residual
+
+
+def resolve_switching(m: MeasuredExperiment, structure: Structure, *, pid=None) -> tuple[str, list[str]]:
+    """The switching to use for `structure`, and what the user should know about the choice."""
+    if m.switching_source in ("given", "metadata") or m.from_values or m.recording is None:
+        return m.switching, []
+    cache = m.cache.get(("switching", structure.name))
+    if cache is not None:
+        return cache
+    probe = m.problem(structure)
+    out: tuple[str, list[str]]
+    per_period = probe.samples_per_period
+    if not is_two_level(probe) or pid is not None or not probe.has_waveform:
+        out = ("analog", [])
+    else:
+        s = structure if structure.name in TIME_DOMAIN_STRUCTURES else get_structure("fopdt")
+        out = _detect(m, s, per_period)
+    m.cache[("switching", structure.name)] = out
+    return out
+
+
+def _detect(m: MeasuredExperiment, s: Structure, per_period: float) -> tuple[str, list[str]]:
+    from relaytune.identification.harmonic import run_harmonic
+
+    fallback = "analog" if (per_period >= _DENSE or m.info.source == "oscilloscope") else "sample"
+    try:
+        start = run_harmonic(m.problem(s, switching=fallback)).parameters
+        ra = _residual(m, s, "analog", start)
+        rs = _residual(m, s, "sample", start)
+    except IdentificationError:
+        return fallback, []
+    dt = m.cycle.dt
+    if math.isfinite(ra) and math.isfinite(rs):
+        if rs < _CLEAR * ra:
+            note = (f"the relay switched at the samples (firmware-style), as the response shows "
+                    f"(residual {rs:.3g} against {ra:.3g} for an analog comparator); give --switching "
+                    "to override.")
+            return "sample", [note]
+        if ra < _CLEAR * rs:
+            return "analog", []
+    if per_period >= _DENSE:
+        return "analog", []
+    note = (f"whether the relay switched at the samples or between them cannot be told from these data "
+            f"({per_period:.0f} samples per period); taken as "
+            f"{'at the samples' if fallback == 'sample' else 'analog'}, which moves D by up to half a "
+            f"sample ({0.5 * dt:.3g} s): give --switching analog|sample if you know.")
+    return fallback, [note]
