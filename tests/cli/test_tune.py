@@ -4,8 +4,6 @@ from __future__ import annotations
 
 import json
 import math
-import sys
-import types
 
 import pytest
 
@@ -84,20 +82,12 @@ def test_bad_json_files(tmp_path, capsys):
     assert "not valid JSON" in capsys.readouterr().err
     bad.write_text(json.dumps({"model": "fopdt", "K": 1.0}))
     assert main(["tune", "--from-json", str(bad)]) == 2
-    assert "lacks D, T1" in capsys.readouterr().err
+    assert "lacks T1, D" in capsys.readouterr().err
     bad.write_text(json.dumps({"model": "sixth-order", "K": 1.0}))
     assert main(["tune", "--from-json", str(bad)]) == 2
     assert "`model`" in capsys.readouterr().err
     assert main(["tune", "--from-json", str(tmp_path / "missing.json")]) == 2
     assert "missing.json" in capsys.readouterr().err
-
-
-def test_run_csv_needs_identification(monkeypatch, capsys):
-    # an installation without relaytune.identification.identify: a clear one-line error
-    monkeypatch.setitem(sys.modules, "relaytune.identification",
-                        types.ModuleType("relaytune.identification"))
-    assert main(["tune", "run.csv"]) == 2
-    assert "needs the identification module" in capsys.readouterr().err
 
 
 def test_run_csv_identify_then_tune(tmp_path, capsys):
@@ -113,11 +103,14 @@ def test_run_csv_identify_then_tune(tmp_path, capsys):
                                     duration=120.0)
     data_path, _ = write_experiment(exp.to_recording(), tmp_path / "run.csv")
     d = _json(capsys, ["tune", str(data_path), "--model", "best", "--rule", "simc", "--json"])
-    # 'best' keeps the structure with the smaller residual: SOPDT for this plant
-    fits = {s: identify(read_experiment(data_path), model=s) for s in ("fopdt", "sopdt")}
-    assert fits["sopdt"].residual < fits["fopdt"].residual
-    assert d["structure_residuals"] == pytest.approx({s: f.residual for s, f in fits.items()})
-    model = fits["sopdt"].model
+    # 'best' keeps the structure whose exact response reproduces the cycles: SOPDT for this plant
+    ident = d["identification"]
+    assert ident["structure"] == "sopdt"
+    assert ident["misfits"]["sopdt"] < 0.5 * ident["misfits"]["fopdt"]
+    assert d["schema_version"] == 2
+    assert isinstance(d["warnings"], list)
+    model = identify(read_experiment(data_path), model="sopdt").model
+    assert model.spec == ident["plant"]
     ref = tune_pid(model, "simc")
     assert d["model"] == model.spec
     assert (d["kp"], d["ki"], d["kd"]) == pytest.approx((ref.kp, ref.ki, ref.kd), rel=1e-12)

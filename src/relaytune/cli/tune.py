@@ -1,4 +1,12 @@
-"""``relaytune tune``: PI/PID gains, their form, predicted metrics and margins for a model."""
+"""``relaytune tune``: PI/PID gains, their form, predicted metrics and margins for a model.
+
+The model comes from ``--plant SPEC``, from ``--from-json`` (the output of
+``relaytune identify --json``) or from identifying the recording RUN.CSV, with
+every option ``relaytune identify`` takes. From a recording, every structure is
+identified independently (a failure is a reason, never the command's exit) and
+the one whose exact response reproduces the cycles best is tuned; a controller is
+recommended only from a model that reproduces the data.
+"""
 
 from __future__ import annotations
 
@@ -9,29 +17,39 @@ from pathlib import Path
 from typing import Any
 
 from relaytune.cli._common import emit_json, positive_float
+from relaytune.cli._identify_options import (
+    add_identify_options,
+    add_recording_options,
+    identify_kwargs,
+    measure_kwargs,
+    read_recording,
+)
 from relaytune.cli._registry import summary
-from relaytune.exceptions import InvalidDataError, InvalidParameterError
-from relaytune.plants import FOPDT, IFOPDT, IPDT, SOPDT, Plant, UnstableFOPDT, parse_plant_spec
-from relaytune.tuning import RULES, tune_from_ultimate, tune_pid, ultimate_from_relay
+from relaytune.exceptions import IdentificationError, InvalidDataError, InvalidParameterError
 
-__all__ = ["model_from_json", "register", "run"]
+__all__ = ["SCHEMA_VERSION", "register", "run"]
 
-_STRUCTURES = ("fopdt", "sopdt", "ipdt", "ifopdt", "ufopdt")
+#: version of the ``relaytune tune --json`` object (docs/tune-json.md)
+SCHEMA_VERSION = 2
+#: a --from-json file larger than this is refused unread
+_MAX_JSON_BYTES = 10_000_000
 
 
 def register(sub: Any) -> argparse.ArgumentParser:
     """Add the ``tune`` parser to the sub-command set."""
+    from relaytune.identification import STRUCTURES
+    from relaytune.tuning import RULES
+
     p = sub.add_parser(
         "tune", help=summary("tune"),
         description="Tune a PI or PID controller and print its gains (parallel form "
         "C(s) = kp + ki/s + kd s, derivative filtered by tf), the form the rule is stated in, "
         "the predicted closed-loop metrics and the robustness margins on the model. The model "
         "comes from --plant SPEC, from --from-json (the output of 'relaytune identify --json') "
-        "or from identifying the recording RUN.CSV.",
+        "or from identifying the recording RUN.CSV (with every option of 'relaytune identify').",
     )
     p.add_argument("run", nargs="?", default=None, metavar="RUN.CSV",
-                   help="a relay-experiment recording to identify and tune (needs the "
-                   "identification module)")
+                   help="a relay-experiment recording to identify and tune")
     src = p.add_mutually_exclusive_group()
     src.add_argument("--plant", default=None, metavar="SPEC",
                      help="tune on this model, e.g. 'fopdt:K=1,T1=10,D=1' (see 'relaytune "
@@ -39,20 +57,22 @@ def register(sub: Any) -> argparse.ArgumentParser:
     src.add_argument("--from-json", default=None, metavar="IDENT.JSON",
                      help="the JSON written by 'relaytune identify --json' (keys model, K, T1, "
                      "D, T2, limit_cycle{amplitude, period}, relay_height)")
-    p.add_argument("--model", choices=(*_STRUCTURES, "best"), default="best",
-                   help="model structure identified from RUN.CSV; 'best' (default) identifies "
-                   "FOPDT and SOPDT and keeps the one with the smaller residual, which is what "
-                   "keeps the recommended PID within 1.3x of the best IAE (docs/benchmarks.md, "
-                   "autotune); use ipdt/ifopdt/ufopdt for integrating or unstable processes")
-    p.add_argument("--rule", choices=tuple(RULES), default="auto",
+    add_recording_options(p)
+    add_identify_options(
+        p, model_choices=(*STRUCTURES, "best"), model_default="best",
+        model_help="model structure identified from RUN.CSV; 'best' (default) identifies FOPDT and "
+        "SOPDT (and IPDT when the process integrates over the test) independently and tunes the one "
+        "whose exact response reproduces the recorded cycles best")
+    g = p.add_argument_group("tuning")
+    g.add_argument("--rule", choices=tuple(RULES), default="auto",
                    help="tuning rule; default auto (Ms-constrained IAE optimisation with the "
                    "reason printed). zn/tl/pessen/some-overshoot/no-overshoot use the model's "
                    "exact ultimate point")
-    p.add_argument("--controller", choices=("pid", "pi", "p"), default="pid",
+    g.add_argument("--controller", choices=("pid", "pi", "p"), default="pid",
                    help="controller structure; default pid ('p' only for zn and cohen-coon)")
-    p.add_argument("--ms-target", type=positive_float, default=1.6, metavar="MS",
+    g.add_argument("--ms-target", type=positive_float, default=1.6, metavar="MS",
                    help="robustness target (maximum sensitivity) for auto/optimal; default 1.6")
-    p.add_argument("--closed-loop-time", type=positive_float, default=None, metavar="S",
+    g.add_argument("--closed-loop-time", type=positive_float, default=None, metavar="S",
                    help="tau_c of SIMC or lambda of IMC/lambda tuning, seconds; default per rule")
     p.add_argument("--json", action="store_true",
                    help="print the tuning as one JSON object (schema in docs/tune-json.md)")
@@ -60,144 +80,137 @@ def register(sub: Any) -> argparse.ArgumentParser:
     return p
 
 
-def _number(obj: dict[str, Any], key: str, path: str) -> float | None:
-    value = obj.get(key)
-    if value is None:
-        return None
-    if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value):
-        raise InvalidDataError(f"`{key}` in {path} must be a finite number; got {value!r}.")
-    return float(value)
-
-
-def model_from_json(data: dict[str, Any], path: str = "the JSON") -> Plant:
-    """Build the model of an identification JSON (keys model, K, T1, D, T2, or plant spec).
-
-    Examples
-    --------
-    >>> model_from_json({"model": "fopdt", "K": 2.0, "T1": 5.0, "D": 1.0}).spec
-    'fopdt:K=2,T1=5,D=1'
-    """
-    if not isinstance(data, dict):
-        raise InvalidDataError(f"{path} must hold a JSON object; got {type(data).__name__}.")
-    kind = data.get("model")
-    if isinstance(kind, dict):  # tolerate {"model": {"structure": ..., "spec": ...}}
-        if isinstance(kind.get("spec"), str):
-            return parse_plant_spec(kind["spec"])
-        kind = kind.get("structure")
-    if isinstance(kind, str) and ":" in kind:
-        return parse_plant_spec(kind)
-    if isinstance(data.get("plant"), str) and ":" in data["plant"]:
-        # 'relaytune identify --json' also writes the exact model spec (keeps distinct poles)
-        return parse_plant_spec(data["plant"])
-    if kind not in _STRUCTURES:
-        raise InvalidDataError(
-            f"`model` in {path} must be one of {', '.join(_STRUCTURES)}; got {kind!r}."
-        )
-    params = data.get("parameters") if isinstance(data.get("parameters"), dict) else data
-    K = _number(params, "K", path)
-    T1 = _number(params, "T1", path)
-    D = _number(params, "D", path)
-    T2 = _number(params, "T2", path)
-    missing = [k for k, v in (("K", K), ("D", D)) if v is None]
-    if kind not in ("ipdt",) and T1 is None:
-        missing.append("T1")
-    if missing:
-        raise InvalidDataError(f"{path} lacks {', '.join(missing)} for a {kind} model.")
-    if kind == "fopdt":
-        return FOPDT(gain=K, time_constant=T1, dead_time=D)
-    if kind == "sopdt":
-        return SOPDT(gain=K, time_constant=T1, dead_time=D, time_constant2=T2)
-    if kind == "ipdt":
-        return IPDT(gain=K, dead_time=D)
-    if kind == "ifopdt":
-        return IFOPDT(gain=K, time_constant=T1, dead_time=D)
-    return UnstableFOPDT(gain=K, time_constant=T1, dead_time=D)
-
-
-def _identify_run(path: str, structure: str) -> tuple[Plant, dict[str, Any]]:
+def _read_json(path: str) -> dict[str, Any]:
+    """The object of an identification JSON file; one clear line for anything else."""
+    p = Path(path)
+    if not p.is_file():
+        raise InvalidParameterError(f"`--from-json` {path}: no such file.")
+    if p.stat().st_size > _MAX_JSON_BYTES:
+        raise InvalidDataError(f"`--from-json` {path} is larger than 10 MB: not an identification JSON.")
     try:
-        from relaytune.identification import identify  # type: ignore[attr-defined]
-        from relaytune.io import read_experiment  # type: ignore[attr-defined]
-    except ImportError:
-        raise InvalidParameterError(
-            f"tuning from the recording {path!r} needs the identification module "
-            "(relaytune.identification.identify and relaytune.io.read_experiment), which this "
-            "installation lacks; identify the model first and pass `--plant SPEC` or "
-            "`--from-json IDENT.JSON`."
+        text = p.read_text(encoding="utf-8")
+    except UnicodeDecodeError:
+        raise InvalidDataError(
+            f"`--from-json` {path} is not UTF-8 text: give the file 'relaytune identify --json' wrote."
         ) from None
-    rec = read_experiment(path)
-    if structure != "best":
-        ident = identify(rec, model=structure)
-        return ident.model, ident.to_dict()
-    # the structure that reproduces the cycle better; the benchmark shows why it matters: an
-    # FOPDT of a second-order plant hides the lag derivative action uses, a double-pole SOPDT
-    # of a first-order plant invents a roll-off
-    fits = [identify(rec, model=s) for s in ("fopdt", "sopdt")]
-    ident = min(fits, key=lambda f: f.residual)
-    out = ident.to_dict()
-    out["structure_choice"] = {f.structure: f.residual for f in fits}
-    return ident.model, out
+    try:
+        data = json.loads(text)
+    except json.JSONDecodeError as err:
+        raise InvalidDataError(
+            f"`--from-json` {path} is not valid JSON ({err.msg} at line {err.lineno})."
+        ) from None
+    except RecursionError:
+        raise InvalidDataError(f"`--from-json` {path} is nested too deeply to be an identification JSON.") from None
+    if not isinstance(data, dict):
+        raise InvalidDataError(f"`--from-json` {path} must hold a JSON object; got {type(data).__name__}.")
+    return data
 
 
-def _relay_baseline(data: dict[str, Any], path: str) -> dict[str, Any] | None:
-    """ZN PID from the classic Ku = 4h/(pi a) of the limit cycle, if the JSON has it."""
-    lc = data.get("limit_cycle")
-    if not isinstance(lc, dict):
+def _identify_run(args: argparse.Namespace) -> tuple[Any, dict[str, Any], list[str], Any]:
+    """Identify RUN.CSV; return the identification, its JSON part, its warnings and the recording."""
+    from relaytune.identification import DEFAULT_STRUCTURES, compare_models
+
+    rec = read_recording(args, args.run)
+    ident_kw = identify_kwargs(args)
+    method = ident_kw.pop("method")
+    structures = DEFAULT_STRUCTURES if args.model == "best" else (args.model,)
+    cmp = compare_models(rec, structures=structures, method=method,
+                         integrating=args.model == "best", **ident_kw, **measure_kwargs(args))
+    if cmp.best is None:
+        raise IdentificationError(f"no model could be identified from {args.run}: {cmp.reason}")
+    if not cmp.reproduces_data:
+        mis = cmp.misfits.get(cmp.best.structure, math.nan)
+        raise IdentificationError(
+            f"no model reproduces the recorded cycles (best: {cmp.best.structure}, misfit "
+            f"{100 * mis:.3g} %), so a controller tuned on it would be a guess: record a longer test "
+            "with the relay's hysteresis above the noise, check --operating-point and --switching, "
+            "or tune a model you trust with --plant/--from-json."
+        )
+    best = cmp.best
+    part = {
+        "structure": best.structure, "method": best.method, "plant": best.model.spec,
+        "parameters": dict(best.parameters), "uncertainty": dict(best.uncertainty),
+        "gain_source": best.gain_source, "residual": best.residual, "switching": best.switching,
+        "reason": best.reason, "selection": cmp.reason, "misfits": dict(cmp.misfits),
+        "alternatives": {k: (v.model.spec if not isinstance(v, str) else {"error": v})
+                         for k, v in cmp.results.items() if k != best.structure},
+    }
+    return best, part, list(cmp.warnings), rec
+
+
+def _relay_baseline(ident: Any) -> dict[str, Any] | None:
+    """ZN PID from the classic Ku = 4h/(pi a) of the identification's limit cycle, if it has one."""
+    from relaytune.tuning import tune_from_ultimate, ultimate_from_relay
+
+    lc = getattr(ident, "limit_cycle", None)
+    if lc is None:
         return None
-    relay = data.get("relay") if isinstance(data.get("relay"), dict) else {}
-    # the relay amplitude h: top-level relay_height, else relay.amplitude, else the cycle's own
-    hh = _number(data, "relay_height", path)
-    if hh is None:
-        hh = _number(relay, "amplitude", path)
-    if hh is None:
-        hh = _number(lc, "relay_amplitude", path)
-    a = _number(lc, "amplitude", path)
-    period = _number(lc, "period", path)
-    eps = _number(lc, "hysteresis", path) or 0.0
-    if a is None or period is None or hh is None:
+    h, a, period = float(lc.relay_amplitude), float(lc.amplitude), float(lc.period)
+    eps = float(lc.hysteresis) if math.isfinite(lc.hysteresis) else 0.0
+    if not all(math.isfinite(v) and v > 0 for v in (h, a, period)):
         return None
-    ku, pu = ultimate_from_relay(a, period, hh, hysteresis=eps)
-    zn = tune_from_ultimate(ku, pu, "zn", "pid")
-    return {"ku": ku, "pu": pu, "kp": zn.kp, "ki": zn.ki, "kd": zn.kd, "tf": zn.tf,
+    ku, pu = ultimate_from_relay(a, period, h, hysteresis=min(eps, 0.99 * a))
+    sign = -1.0 if float(ident.parameters.get("K", 1.0)) < 0 else 1.0
+    zn = tune_from_ultimate(sign * ku, pu, "zn", "pid")
+    return {"ku": sign * ku, "pu": pu, "kp": zn.kp, "ki": zn.ki, "kd": zn.kd, "tf": zn.tf,
             "rule": "zn", "source": "Ku = 4h/(pi sqrt(a^2 - eps^2)) from the limit cycle"}
+
+
+def _recorded_plant_check(rec: Any, tuning: Any) -> dict[str, Any] | None:
+    """The controller on the plant the recording's sidecar names (a simulation), if any."""
+    spec = rec.info.plant if rec is not None else None
+    if spec is None:
+        return None
+    from relaytune.plants import parse_plant_spec
+    from relaytune.tuning import evaluate_closed_loop, robustness
+
+    plant = parse_plant_spec(spec)
+    margins = robustness(plant, tuning.pid)
+    metrics = evaluate_closed_loop(plant, tuning.pid)
+    return {"plant": spec, "ms": margins.ms if margins.stable else math.inf,
+            "stable": margins.stable, "iae_load": metrics.iae_load, "overshoot": metrics.overshoot}
 
 
 def run(args: argparse.Namespace) -> int:
     """Execute ``relaytune tune``."""
+    import warnings
+
+    from relaytune.identification import Identification
+    from relaytune.plants import parse_plant_spec
+    from relaytune.tuning import tune_pid
+
     sources = [s for s in (args.run, args.plant, args.from_json) if s is not None]
     if len(sources) != 1:
         raise InvalidParameterError(
             "give exactly one model source: RUN.CSV, `--plant SPEC` or `--from-json IDENT.JSON`; "
             f"got {len(sources)}."
         )
-    baseline = None
-    data: dict[str, Any] = {}
+    ident, ident_part, notes, rec = None, None, [], None
     if args.plant is not None:
         model = parse_plant_spec(args.plant)
     elif args.from_json is not None:
-        text = Path(args.from_json).read_text(encoding="utf-8")
-        try:
-            data = json.loads(text)
-        except json.JSONDecodeError as err:
-            raise InvalidDataError(
-                f"`--from-json` {args.from_json} is not valid JSON ({err.msg} at line {err.lineno})."
-            ) from None
-        model = model_from_json(data, args.from_json)
-        baseline = _relay_baseline(data, args.from_json)
+        ident = Identification.from_dict(_read_json(args.from_json), args.from_json)
+        model = ident.model
+        notes.extend(ident.warnings)
     else:
-        model, data = _identify_run(args.run, args.model)
-        baseline = _relay_baseline(data, args.run)
-    tuning = tune_pid(model, args.rule, controller=args.controller, ms_target=args.ms_target,
-                      closed_loop_time=args.closed_loop_time)
+        ident, ident_part, notes, rec = _identify_run(args)
+        model = ident.model
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        tuning = tune_pid(model, args.rule, controller=args.controller, ms_target=args.ms_target,
+                          closed_loop_time=args.closed_loop_time)
+    notes.extend(f"tuning: {w.message}" for w in caught)
     out = tuning.to_dict()
-    out["relay_zn"] = baseline
+    out["schema_version"] = SCHEMA_VERSION
+    out["identification"] = ident_part
+    out["relay_zn"] = None if ident is None else _relay_baseline(ident)
     try:
         ku, pu = model.ultimate_point()
         out["ultimate_model"] = {"ku": ku, "pu": pu}
     except InvalidParameterError:
         out["ultimate_model"] = None
-    if isinstance(data.get("structure_choice"), dict):
-        out["structure_residuals"] = data["structure_choice"]
+    out["recorded_plant"] = _recorded_plant_check(rec, tuning)
+    out["warnings"] = list(dict.fromkeys(notes))
     if args.json:
         emit_json(out)
         return 0
@@ -210,6 +223,10 @@ def _fmt(x: Any) -> str:
 
 
 def _print_human(d: dict[str, Any]) -> None:
+    ident = d.get("identification")
+    if ident is not None:
+        print(f"identified {ident['structure']} by '{ident['method']}' (residual {_fmt(ident['residual'])}, "
+              f"K from {ident['gain_source']}): {ident['selection']}")
     print(f"model      {d['model']}")
     print(f"rule       {d['rule']} ({d['controller'].upper()}): {d['source']}")
     print(f"reason     {d['reason']}")
@@ -242,3 +259,10 @@ def _print_human(d: dict[str, Any]) -> None:
     if zn is not None:
         print(f"baseline   Ziegler-Nichols from 4h/(pi a): Ku = {_fmt(zn['ku'])}, Pu = {_fmt(zn['pu'])} s, "
               f"kp = {_fmt(zn['kp'])}, ki = {_fmt(zn['ki'])}, kd = {_fmt(zn['kd'])}")
+    chk = d.get("recorded_plant")
+    if chk is not None:
+        print(f"check      on the recorded plant {chk['plant']} (from the sidecar): Ms = {_fmt(chk['ms'])}, "
+              f"load IAE = {_fmt(chk['iae_load'])}, overshoot = {_fmt(100 * chk['overshoot'])} %"
+              + ("" if chk["stable"] else "   UNSTABLE"))
+    for w in d.get("warnings", []):
+        print(f"warning    {w}")

@@ -42,11 +42,17 @@ from relaytune.identification.forward import PredictedLimitCycle, predict_limit_
 from relaytune.identification.methods import Method, get_method, method_names
 from relaytune.identification.problem import Estimate, Problem
 from relaytune.identification.result import Identification
-from relaytune.identification.selection import ModelComparison, compare_models
+from relaytune.identification.selection import (
+    DEFAULT_STRUCTURES,
+    ModelComparison,
+    compare_models,
+    waveform_misfit,
+)
 from relaytune.identification.structures import STRUCTURES, Structure, get_structure, structure_of
 from relaytune.identification.ultimate import UltimatePoint, relay_ultimate, ultimate_point
 
 __all__ = [
+    "DEFAULT_STRUCTURES",
     "METHODS",
     "STRUCTURES",
     "THESIS_PI",
@@ -84,4 +90,5 @@ __all__ = [
     "relay_ultimate",
     "structure_of",
     "ultimate_point",
+    "waveform_misfit",
 ]

@@ -66,6 +66,7 @@ def identify(
     switching: str | None = None,
     settle_tolerance: float = 0.02,
     min_cycles: int = 3,
+    method_options: dict[str, Any] | None = None,
 ) -> Identification:
     """Identify a process model from a relay experiment.
 
@@ -101,6 +102,8 @@ def identify(
         Passed to the limit-cycle measurement (loosened up to 5x, with a warning).
     min_cycles : int
         Settled cycles required (default 3; 1 for a short clean record, with a warning).
+    method_options : dict, optional
+        Options of the chosen method (``{"model_dir": path}`` for 'ml').
 
     Returns
     -------
@@ -144,12 +147,13 @@ def identify(
                                operating_point=operating_point, switching=switching,
                                settle_tolerance=settle_tolerance, min_cycles=min_cycles)
     return identify_measured(m, structure, method, gain=gain, pid=pid,
-                             distinct_poles=bool(distinct_poles))
+                             distinct_poles=bool(distinct_poles), method_options=method_options)
 
 
 def identify_measured(m: MeasuredExperiment, structure: Structure, method: str, *,
                       gain: float | None = None, pid: PID | None = None,
-                      distinct_poles: bool = False, cross_check: bool = True) -> Identification:
+                      distinct_poles: bool = False, cross_check: bool = True,
+                      method_options: dict[str, Any] | None = None) -> Identification:
     """The pipeline after the measurement (see :func:`identify`)."""
     notes = list(m.notes)
     sign = m.sign
@@ -168,6 +172,7 @@ def identify_measured(m: MeasuredExperiment, structure: Structure, method: str, 
     notes.extend(sw_notes)
     p = m.problem(structure, gain=k_abs, gain_source="given" if k_abs is not None else None,
                   pid=pid, distinct_poles=distinct_poles, switching=sw)
+    p = replace(p, method_options=dict(method_options or {}))
     if k_abs is None:
         kb, per, note = biased_relay_gain(p)
         if note:

@@ -344,7 +344,7 @@ def _eval_grid(t: NDArray[np.float64], start: float, end: float) -> NDArray[np.i
 
 
 def _exact_refine(p: Problem, params: dict[str, float], ks: tuple[int, ...], noise_var: float | None
-                  ) -> tuple[dict[str, float], float, float]:
+                  ) -> tuple[dict[str, float], float, float, dict[str, float]]:
     """The harmonics of the model's exact sampled response fitted to the data's (see the module)."""
     rec, lc = p.recording, p.cycle
     assert rec is not None
@@ -361,7 +361,7 @@ def _exact_refine(p: Problem, params: dict[str, float], ks: tuple[int, ...], noi
     fit = fit_response(p.structure.name, t, y, input_steps(p, u0), params, gain=p.gain,
                        y0=None, free_state=True, distinct_poles=p.distinct_poles, projector=proj,
                        noise_var=noise_var)
-    return fit.parameters, fit.residual, fit.chi2
+    return fit.parameters, fit.residual, fit.chi2, fit.uncertainty
 
 
 def run_harmonic(p: Problem) -> Estimate:
@@ -400,7 +400,7 @@ def run_harmonic(p: Problem) -> Estimate:
         # noise per projected component: the pooled variance divided into (2/L)-normalised units
         length = float(lc.cycle_starts[-1] - lc.cycle_starts[0])
         nv = float(np.nanmean(var_k)) * (2.0 / length) ** 2 / 2.0 if n >= 2 else None
-        params, residual, chi2 = _exact_refine(p, params, ks, nv)
+        params, residual, chi2, misfit = _exact_refine(p, params, ks, nv)
         detail = (f" Exact sampled-data harmonics ({p.samples_per_period:.0f} samples per period, "
                   f"relay switching {'at the samples' if p.switching == 'sample' else 'between them'}).")
     else:
@@ -409,11 +409,17 @@ def run_harmonic(p: Problem) -> Estimate:
             dof = max(2 * len(ks) - len(params) + (1 if fixed is not None else 0), 1)
             chi2 = float(np.sum(np.abs(Y[use] - g_fit) ** 2 / var_k) / dof)
     unc = _per_cycle_spread(p, ch, use, ks, params, fixed)
-    inflate = math.sqrt(chi2) if math.isfinite(chi2) and chi2 > 1.0 else 1.0
-    if inflate > 3.0:
-        notes.append(f"the {s.name} model misses the measured harmonics by {inflate:.1f} times their "
-                     "noise: the uncertainty is widened accordingly; another structure may fit better.")
-    unc = {k: v * inflate for k, v in unc.items()}
+    if not exact:
+        # the structure's misfit: the Gauss-Newton covariance scaled by the residual at the harmonics
+        misfit = _misfit_sigma(s.name, w, Y[use], U[use], ks, params, fixed, p.distinct_poles)
+    for name, sm in misfit.items():
+        if math.isfinite(sm):
+            base = unc.get(name, math.nan)
+            unc[name] = math.hypot(base if math.isfinite(base) else 0.0, sm)
+    if residual > 0.01 and (not math.isfinite(chi2) or chi2 > 9.0):
+        notes.append(f"the {s.name} model misses the measured harmonics by {100 * residual:.2g} % "
+                     "(more than the noise explains): the uncertainty includes that misfit; another "
+                     "structure may fit better.")
     if fixed is not None and p.gain_cycles is not None and p.gain_cycles.size >= 2:
         _add_gain_uncertainty(p, ch, use, ks, params, unc, w, Y, U)
     if fixed is not None:
@@ -421,6 +427,33 @@ def run_harmonic(p: Problem) -> Estimate:
     source = None if fixed is not None else "fit"
     return Estimate(params, unc, residual=residual, gain_source=source, notes=tuple(notes),
                     detail=detail, extra={"chi2": chi2})
+
+
+def _misfit_sigma(structure: str, omega: float, Y: NDArray[np.complex128], U: NDArray[np.complex128],
+                  ks: tuple[int, ...], params: dict[str, float], fixed: float | None,
+                  distinct: bool) -> dict[str, float]:
+    """One-sigma of each fitted parameter from the residual left at the harmonics (misfit)."""
+    names = [n for n in get_structure(structure).names(distinct_poles=distinct)
+             if not (n == "K" and fixed is not None)]
+    wk = omega * np.asarray(ks, dtype=np.float64)
+
+    def resid(q: dict[str, float]) -> NDArray[np.float64]:
+        r = Y - model_response(structure, q, wk) * U
+        return np.concatenate([r.real, r.imag])
+
+    r0 = resid(params)
+    dof = r0.size - len(names)
+    if dof <= 0:
+        return dict.fromkeys(names, math.nan)
+    cols = []
+    for n in names:
+        step = 1e-7 * max(abs(params[n]), 1e-9)
+        cols.append((resid({**params, n: params[n] + step}) - r0) / step)
+    j = np.stack(cols, axis=1)
+    s2 = float(np.dot(r0, r0)) / dof
+    with np.errstate(all="ignore"):
+        cov = np.linalg.pinv(j.T @ j) * s2
+    return {n: (math.sqrt(cov[i, i]) if cov[i, i] >= 0 else math.nan) for i, n in enumerate(names)}
 
 
 def _per_cycle_spread(p: Problem, ch: CycleHarmonics, use: list[int], ks: tuple[int, ...],

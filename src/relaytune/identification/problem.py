@@ -10,6 +10,7 @@ restored after, by the pipeline.
 from __future__ import annotations
 
 import math
+from collections.abc import Mapping
 from dataclasses import dataclass, field
 from typing import TYPE_CHECKING, Any
 
@@ -63,6 +64,8 @@ class Problem:
         SOPDT with two different lags.
     from_values : bool
         Only the cycle's amplitude and period are known (no waveform).
+    method_options : mapping
+        Options of the method being run (e.g. ``{"model_dir": ...}`` for 'ml').
     """
 
     structure: Structure
@@ -81,6 +84,7 @@ class Problem:
     pid: PID | None = None
     distinct_poles: bool = False
     from_values: bool = False
+    method_options: Mapping[str, Any] = field(default_factory=dict)
 
     @property
     def has_waveform(self) -> bool:

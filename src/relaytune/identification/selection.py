@@ -132,6 +132,7 @@ def compare_models(
     pid: Any = None,
     distinct_poles: bool = False,
     integrating: bool = True,
+    method_options: dict[str, Any] | None = None,
     **measure_options: Any,
 ) -> ModelComparison:
     """Identify each structure independently and choose the one to use.
@@ -148,6 +149,8 @@ def compare_models(
         As for :func:`~relaytune.identification.identify` (``distinct_poles`` for SOPDT).
     integrating : bool
         Add IPDT when a lag is far longer than the test can resolve (default True).
+    method_options : dict, optional
+        Options of the method (``{"model_dir": ...}`` for 'ml').
     **measure_options
         Passed to :func:`measure_experiment` (relay_height, hysteresis,
         operating_point, switching, settle_tolerance, min_cycles).
@@ -173,10 +176,10 @@ def compare_models(
     m = measure_experiment(data, **measure_options)
     results: dict[str, Identification | str] = {}
     for name in dict.fromkeys(names):
-        results[name] = _one(m, name, method, gain, pid, distinct_poles and name == "sopdt")
+        results[name] = _one(m, name, method, gain, pid, distinct_poles and name == "sopdt", method_options)
     notes: list[str] = []
     if integrating and "ipdt" not in results and _looks_integrating(m, results):
-        results["ipdt"] = _one(m, "ipdt", method, gain, pid, False)
+        results["ipdt"] = _one(m, "ipdt", method, gain, pid, False, method_options)
         notes.append("the lag identified is far longer than the test can resolve (or unidentifiable): the "
                      "process behaves as an integrator over the test, so IPDT was identified too.")
     misfits = {k: (waveform_misfit(m, v) if isinstance(v, Identification) else math.nan)
@@ -193,11 +196,11 @@ def compare_models(
                            warnings=tuple(dict.fromkeys(notes)))
 
 
-def _one(m: MeasuredExperiment, name: str, method: str, gain: Any, pid: Any, distinct: bool
-         ) -> Identification | str:
+def _one(m: MeasuredExperiment, name: str, method: str, gain: Any, pid: Any, distinct: bool,
+         options: dict[str, Any] | None) -> Identification | str:
     try:
         return identify_measured(m, get_structure(name), method, gain=gain, pid=pid,
-                                 distinct_poles=distinct)
+                                 distinct_poles=distinct, method_options=options)
     except RelayTuneError as exc:
         return str(exc)
 

@@ -1,9 +1,15 @@
-"""``identify_ml``: the learned identification as one call (``relaytune identify --method ml``)."""
+"""The learned identification method ``ml``: a plug-in of the identification registry.
+
+Registered through the entry point ``relaytune.methods: ml`` (``pyproject.toml``), so
+``identify(..., method="ml")`` and ``relaytune identify --method ml`` load it on first use
+and nothing else in the identification layer knows about machine learning.
+"""
 
 from __future__ import annotations
 
 import math
 import warnings
+from dataclasses import replace
 from importlib import resources
 from pathlib import Path
 from typing import Any
@@ -12,13 +18,11 @@ import pandas as pd
 
 from relaytune._validation import check_choice
 from relaytune.exceptions import IdentificationError, ModelFileError, OutOfDomainWarning
-from relaytune.identification import Identification, identify
-from relaytune.identification.result import build_model
-from relaytune.identification.ultimate import ultimate_point
+from relaytune.identification import Estimate, Identification, Method, Problem, identify
 from relaytune.ml.features import extract_features
 from relaytune.ml.persistence import load_models, read_manifest
 
-__all__ = ["default_model_dir", "identify_ml", "predict_from_features"]
+__all__ = ["ML_METHOD", "default_model_dir", "identify_ml", "predict_from_features", "run_ml"]
 
 #: structures a learned model can identify
 ML_STRUCTURES = ("fopdt", "sopdt")
@@ -63,26 +67,72 @@ def predict_from_features(
     return float(t1), float(d)
 
 
-def identify_ml(
-    data: Any,
-    *,
-    model: str = "fopdt",
-    model_dir: str | Path | None = None,
-    gain: float | None = None,
-    relay_height: float | None = None,
-    hysteresis: float | None = None,
-) -> Identification:
+def run_ml(p: Problem) -> Estimate:
+    """The ``ml`` method on a measured experiment (the plug-in's ``run``).
+
+    The static gain is the problem's (given, or from a biased relay); otherwise
+    it comes from the method ``auto`` would pick (fit or harmonic), and the
+    result says that the learned model inherits its error. The limit cycle's
+    features, with the relay as used, go through the learned model, which
+    corrects the closed-form estimate for the plant's real shape.
+    """
+    structure = check_choice("model", p.structure.name, ML_STRUCTURES)
+    model_dir = p.method_options.get("model_dir")
+    directory = default_model_dir() if model_dir is None else Path(model_dir)
+    key, est = _pick(directory, structure)
+    notes: list[str] = []
+    k = p.gain
+    k_sigma = 0.0
+    source = None
+    if k is None:
+        from relaytune.identification.auto import choose_method
+        from relaytune.identification.methods import get_method
+
+        name, _ = choose_method(p)
+        base = get_method(name).run(p)
+        k, k_sigma, source = float(base.parameters["K"]), base.uncertainty.get("K", math.nan), \
+            base.gain_source or "fit"
+        notes.append(
+            f"static gain K={k:.4g} comes from method {name!r} ({source}); the learned model was "
+            "trained with K known, so T1 and D inherit any error in K: pass gain= (--gain) or use a "
+            "biased relay.")
+    cycle = replace(p.cycle, relay_amplitude=p.relay_height, hysteresis=p.hysteresis)
+    feats = extract_features(cycle, None, gain=k)
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always", OutOfDomainWarning)
+        t1, d = est.predict(pd.DataFrame([feats]))[0]
+    for w in caught:
+        notes.append(str(w.message))
+    if not (math.isfinite(t1) and math.isfinite(d) and t1 > 0 and d > 0):
+        raise IdentificationError(f"the learned model returned T1={t1}, D={d}; use a closed-form method.")
+    nan = math.nan
+    kind = f"residual to {est.base_}" if est.residual else "direct"
+    return Estimate(
+        {"K": float(k), "T1": float(t1), "D": float(d)}, {"K": k_sigma, "T1": nan, "D": nan},
+        residual=nan, gain_source=source, notes=tuple(notes),
+        detail=f" Learned model {key!r} ({est.model}, {kind}) from {directory}.",
+    )
+
+
+#: the plug-in the identification registry loads for ``method='ml'`` (entry point
+#: ``relaytune.methods: ml``)
+ML_METHOD = Method(
+    name="ml", summary="learned model (six families, trained on simulated plants) correcting the "
+    "closed-form estimate for the plant's real shape.", needs_waveform=False, run=run_ml,
+    structures=ML_STRUCTURES,
+)
+
+
+def identify_ml(data: Any, *, model: str = "fopdt", model_dir: str | Path | None = None,
+                gain: float | None = None, relay_height: float | None = None,
+                hysteresis: float | None = None) -> Identification:
     """Identify an FOPDT or double-pole SOPDT with a learned model.
 
-    The limit cycle is measured and the static gain found exactly as
-    :func:`relaytune.identification.identify` does (``gain`` given, a biased
-    relay, or the waveform fit); the features of that limit cycle then go
-    through the learned model, which corrects the closed-form estimate for the
-    plant's real shape.
+    The same as ``identify(data, method="ml", method_options={"model_dir": model_dir})``.
 
     Parameters
     ----------
-    data : Recording or LimitCycle
+    data : Recording, LimitCycle or MeasuredExperiment
         A recorded relay experiment, or its measured limit cycle.
     model : {'fopdt', 'sopdt'}
         Structure to identify (the SOPDT is ``K e^{-Ds}/(T1 s+1)^2``).
@@ -95,8 +145,8 @@ def identify_ml(
     Returns
     -------
     Identification
-        ``method='ml'``; ``reason`` names the learned model, ``warnings``
-        include an out-of-domain note when the query is outside the training data.
+        ``method='ml'``; ``warnings`` include an out-of-domain note when the query
+        is outside the training data.
 
     Raises
     ------
@@ -115,74 +165,5 @@ def identify_ml(
     >>> res.method, res.structure
     ('ml', 'fopdt')
     """
-    structure = check_choice("model", model, ML_STRUCTURES)
-    directory = default_model_dir() if model_dir is None else Path(model_dir)
-    key, est = _pick(directory, structure)
-    # harmonic (fast, exact for any LTI plant's G(jw)) when K is known; else auto finds K
-    method = "harmonic" if gain is not None else "auto"
-    base = identify(
-        data,
-        model=structure,
-        method=method,
-        gain=gain,
-        relay_height=relay_height,
-        hysteresis=hysteresis,
-    )
-    k = float(base.parameters["K"])
-    cycle = base.limit_cycle if base.limit_cycle is not None else data
-    feats = extract_features(cycle, None, gain=k)
-    if relay_height is not None:
-        feats = extract_features(_Override(cycle, relay_height, hysteresis), None, gain=k)
-    notes = list(base.warnings)
-    if base.gain_source not in ("given", "biased-relay"):
-        notes.append(
-            f"static gain K={k:.4g} comes from method {base.method!r} ({base.gain_source}); the learned model "
-            "was trained with K known, so T1 and D inherit any error in K: pass gain= or use a biased relay."
-        )
-    with warnings.catch_warnings(record=True) as caught:
-        warnings.simplefilter("always", OutOfDomainWarning)
-        t1, d = est.predict(pd.DataFrame([feats]))[0]
-    for w in caught:
-        if issubclass(w.category, OutOfDomainWarning):
-            notes.append(str(w.message))
-            warnings.warn(str(w.message), OutOfDomainWarning, stacklevel=2)
-        else:  # pragma: no cover - pass other warnings on unchanged
-            warnings.warn(w.message, w.category, stacklevel=2)
-    if not (math.isfinite(t1) and math.isfinite(d) and t1 > 0 and d > 0):
-        raise IdentificationError(
-            f"the learned model returned T1={t1}, D={d}; use a closed-form method."
-        )
-    params = {"K": k, "T1": float(t1), "D": float(d)}
-    plant = build_model(structure, params)
-    h, a, period = feats["h"], feats["A_p"], feats["T"]
-    nan = float("nan")
-    return Identification(
-        model=plant,
-        structure=structure,
-        method="ml",
-        parameters=params,
-        uncertainty={"K": base.uncertainty.get("K", nan), "T1": nan, "D": nan},
-        gain_source=base.gain_source,
-        residual=nan,
-        reason=(
-            f"learned model {key!r} ({est.model}, {'residual to ' + str(est.base_) if est.residual else 'direct'}) "
-            f"from {directory}; limit cycle and gain as method {base.method!r}"
-        ),
-        warnings=tuple(notes),
-        limit_cycle=base.limit_cycle,
-        ultimate=ultimate_point(plant, h, a, period),
-        relay=dict(base.relay),
-    )
-
-
-class _Override:
-    """A limit cycle seen with a user-given relay height / hysteresis."""
-
-    def __init__(self, cycle: Any, h: float, eps: float | None) -> None:
-        self._cycle, self.relay_amplitude = cycle, float(h)
-        self.hysteresis = (
-            float(eps) if eps is not None else float(getattr(cycle, "hysteresis", 0.0) or 0.0)
-        )
-
-    def __getattr__(self, name: str) -> Any:
-        return getattr(self._cycle, name)
+    return identify(data, model=model, method="ml", gain=gain, relay_height=relay_height,
+                    hysteresis=hysteresis, method_options={"model_dir": model_dir})

@@ -28,12 +28,17 @@ from relaytune._validation import check_choice, check_nonnegative, check_positiv
 from relaytune.exceptions import (
     IdentificationError,
     InvalidParameterError,
-    LimitCycleNotFoundError,
     RelayTuneError,
 )
-from relaytune.identification import METHODS, STRUCTURES, Identification, identify
+from relaytune.identification import (
+    STRUCTURES,
+    Identification,
+    identify,
+    measure_experiment,
+    method_names,
+)
 from relaytune.plants import Plant
-from relaytune.signals import LimitCycle, Recording, measure_limit_cycle
+from relaytune.signals import LimitCycle, Recording
 from relaytune.tuning import (
     CONTROLLERS,
     RULES,
@@ -57,8 +62,9 @@ __all__ = [
     "operating_output",
 ]
 
-#: identification methods of a full analysis ('ml' needs the [ml] extra and a trained model)
-ANALYSIS_METHODS: tuple[str, ...] = ("df", "exact", "harmonic", "fit", "auto", "ml")
+#: identification methods of a full analysis: every registered one but the reference's
+#: invalid SOPDT formula ('ml' needs the [ml] extra and a trained model)
+ANALYSIS_METHODS: tuple[str, ...] = tuple(m for m in (*method_names()[1:], "auto") if m != "df-thesis")
 #: name of the Ziegler–Nichols baseline from the classic relay estimate
 BASELINE = "zn-relay"
 #: when 'auto' fails, the first method in this order that worked is recommended
@@ -229,37 +235,14 @@ class _Collector:
             self.messages.append(text)
 
 
-#: what a failing method may raise: our errors, and the numerical ones of a lower layer's bug
-#: (recorded with their type so that one method cannot cost the user the whole analysis)
-_METHOD_ERRORS = (RelayTuneError, ImportError, ValueError, IndexError, ArithmeticError,
-                  np.linalg.LinAlgError)
-
-
 def _error(exc: BaseException) -> str:
     return f"{type(exc).__name__}: {exc}"
 
 
-def _identify_ml(recording: Recording, structure: str, gain: float | None,
-                 relay: dict[str, float | None]) -> Identification:
-    try:
-        from relaytune.ml import identify_ml  # type: ignore[attr-defined]
-    except ImportError as exc:
-        raise _Unavailable(
-            f"not available: relaytune.ml.identify_ml cannot be imported ({type(exc).__name__}); "
-            "install the [ml] extra and a trained model"
-        ) from None
-    return identify_ml(recording, model=structure, model_dir=None, gain=gain, **relay)
-
-
-class _Unavailable(Exception):
-    """An optional method that is not installed."""
-
-
 def _as_recording(recording: Any) -> tuple[Recording, str]:
     if isinstance(recording, Recording):
-        meta = dict(recording.metadata)
-        src = meta.get("path") or meta.get("source") or "in-memory recording"
-        return recording, str(src)
+        info = recording.info
+        return recording, info.file or info.source or "in-memory recording"
     if isinstance(recording, (str, os.PathLike)):
         from relaytune.io import read_experiment
 
@@ -273,8 +256,7 @@ def _as_recording(recording: Any) -> tuple[Recording, str]:
 def _methods(methods: Sequence[str]) -> tuple[str, ...]:
     if isinstance(methods, str):
         methods = (methods,)
-    allowed = (*METHODS, "ml")
-    out = tuple(check_choice("methods", m, allowed) for m in methods)
+    out = tuple(check_choice("methods", m, method_names()) for m in methods)
     if not out:
         raise InvalidParameterError("`methods` must name at least one identification method; got none.")
     return tuple(dict.fromkeys(out))
@@ -311,21 +293,6 @@ def _baseline(lc: LimitCycle, model: Plant, controller: str) -> Tuning:
     return tune_from_ultimate(ku, pu, "zn", ctrl, model=model)
 
 
-def _measure(rec: Recording, col: _Collector, relay: dict[str, float | None]) -> LimitCycle:
-    # noisy cycles scatter: loosen the settling test like identify() does, and say so
-    for tol in (0.02, 0.05, 0.1):
-        try:
-            lc = measure_limit_cycle(rec, settle_tolerance=tol, **relay)
-        except LimitCycleNotFoundError:
-            if tol == 0.1:
-                raise
-            continue
-        if tol != 0.02:
-            col.add("limit cycle", f"cycles settled only within {tol:g} (not 0.02); noisy or drifting data")
-        return lc
-    raise AssertionError("unreachable")  # pragma: no cover
-
-
 def _evaluate_true(plant: Plant, tuning: Tuning) -> TrueEvaluation:
     pid = tuning.pid
     margins = robustness(plant, pid)
@@ -342,7 +309,7 @@ def _tune_all(model: Plant, rules: tuple[str, ...], controller: str, ms_target: 
         try:
             out[rule] = col.run(f"tuning {rule}", lambda r=rule: tune_pid(
                 model, r, controller=controller, ms_target=ms_target))
-        except _METHOD_ERRORS as exc:
+        except RelayTuneError as exc:
             out[rule] = _error(exc)
     return out
 
@@ -448,8 +415,9 @@ def analyze_experiment(
 
     col = _Collector()
     step("limit cycle")
-    lc = col.run("limit cycle", lambda: _measure(rec, col, relay))
-    for w in lc.warnings:
+    measured = col.run("limit cycle", lambda: measure_experiment(rec, **relay))
+    lc = measured.cycle
+    for w in measured.notes:
         col.add("limit cycle", w)
 
     idents: dict[str, Identification | str] = {}
@@ -457,22 +425,15 @@ def analyze_experiment(
         step(f"identify {method}")
         stage = f"identification {method}"
         try:
-            if method == "ml":
-                res = col.run(stage, lambda: _identify_ml(rec, structure, gain, relay))
-            else:
-                res = col.run(stage, lambda m=method: identify(rec, model=structure, method=m, gain=gain,
-                                                           **relay))
-        except _Unavailable as exc:
-            idents[method] = str(exc)
-            col.add(stage, str(exc))
-            continue
-        except _METHOD_ERRORS as exc:
+            res = col.run(stage, lambda m=method: identify(measured, model=structure, method=m, gain=gain))
+        except RelayTuneError as exc:
             idents[method] = _error(exc)
             col.add(stage, f"failed: {_error(exc)}")
             continue
         idents[method] = res
         for w in res.warnings:
-            col.add(stage, w)
+            if w not in measured.notes:
+                col.add(stage, w)
     rec_method, ident_reason = _recommend_identification(idents)
     chosen = idents[rec_method]
     assert isinstance(chosen, Identification)
@@ -481,7 +442,7 @@ def analyze_experiment(
     step(f"tuning {BASELINE}")
     try:
         tunings[BASELINE] = col.run(f"tuning {BASELINE}", lambda: _baseline(lc, chosen.model, controller))
-    except _METHOD_ERRORS as exc:
+    except RelayTuneError as exc:
         tunings[BASELINE] = _error(exc)
     rec_rule = "auto" if isinstance(tunings.get("auto"), Tuning) else next(
         (k for k, v in tunings.items() if isinstance(v, Tuning)), "auto")
@@ -502,7 +463,7 @@ def analyze_experiment(
             step(f"true plant {rule}")
             try:
                 true[rule] = col.run(f"true plant {rule}", lambda t=tu: _evaluate_true(true_plant, t))
-            except _METHOD_ERRORS as exc:
+            except RelayTuneError as exc:
                 true[rule] = _error(exc)
     step("done")
     return Analysis(
@@ -521,13 +482,9 @@ def operating_output(analysis_or_recording: Any) -> float:
     """
     rec = getattr(analysis_or_recording, "recording", analysis_or_recording)
     lc = getattr(analysis_or_recording, "limit_cycle", None)
-    meta = dict(rec.metadata)
-    settings = meta.get("settings") if isinstance(meta.get("settings"), dict) else {}
-    op = settings.get("operating_point", meta.get("operating_point"))
-    try:
-        return float(op[1])
-    except (TypeError, ValueError, IndexError):
-        pass
+    op = rec.info.operating_point
+    if op is not None:
+        return op[1]
     if lc is not None and math.isfinite(lc.y_mean):
         return float(lc.y_mean)
     return float(np.mean(rec.y))

@@ -106,6 +106,8 @@ class ExperimentInfo:
         The recorder's (or controller's) sample period in seconds.
     units : mapping
         Units of the signals (keys ``t``, ``u``, ``y`` where stated).
+    file : str or None
+        The file the record was read from.
     """
 
     source: str | None = None
@@ -116,6 +118,7 @@ class ExperimentInfo:
     pid: Mapping[str, float] | None = None
     sample_period: float | None = None
     units: Mapping[str, str] = field(default_factory=dict)
+    file: str | None = None
 
     @classmethod
     def from_metadata(cls, metadata: Mapping[str, Any]) -> ExperimentInfo:
@@ -132,6 +135,7 @@ class ExperimentInfo:
             units["t"] = time_unit
         source = meta.get("source")
         plant = meta.get("plant")
+        file = _dict(meta.get("read")).get("file", meta.get("path"))
         return cls(
             source=source if isinstance(source, str) else None,
             plant=plant if isinstance(plant, str) and ":" in plant else None,
@@ -145,4 +149,5 @@ class ExperimentInfo:
             pid=pid if {"kp", "ki", "kd"} <= set(pid) else None,
             sample_period=_num(settings.get("sample_period", settings.get("dt", meta.get("sample_period")))),
             units=units,
+            file=file if isinstance(file, str) else None,
         )
