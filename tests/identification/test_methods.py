@@ -12,8 +12,8 @@ from relaytune.exceptions import IdentificationError, InvalidParameterError, Lim
 from relaytune.identification import identify, identify_from_values, predict_limit_cycle
 from relaytune.identification.fit import simulate_model
 from relaytune.identification.harmonic import cycle_harmonics, fit_harmonics, model_response
-from relaytune.identification.response import InputSteps, step_response_sum
 from relaytune.identification.online import online_frequency_point
+from relaytune.identification.response import InputSteps, step_response_sum
 from relaytune.plants import FOPDT, IFOPDT, SOPDT, UnstableFOPDT
 from relaytune.relay import PID, Relay, simulate_relay_experiment
 from relaytune.signals import Recording, measure_limit_cycle

@@ -139,12 +139,12 @@ def test_every_rule_is_tuned_or_explained(demo):
 
 
 def test_record_without_u_needs_the_relay_height(small_experiment):
-    from relaytune.exceptions import IdentificationError
+    from relaytune.exceptions import InvalidParameterError
     from relaytune.signals import Recording
 
     rec = small_experiment.to_recording()
     yonly = Recording(t=rec.t, y=rec.y)
-    with pytest.raises(IdentificationError, match="relay_height"):
+    with pytest.raises(InvalidParameterError, match="relay_height"):
         analyze_experiment(yonly, gain=1.0, methods=("exact",), rules=("simc",))
     a = analyze_experiment(yonly, gain=1.0, relay_height=H, methods=("exact", "harmonic"),
                            rules=("simc",))

@@ -60,7 +60,7 @@ def register(sub: Any) -> argparse.ArgumentParser:
 
 def run(args: argparse.Namespace) -> int:
     """Execute ``relaytune report``."""
-    from relaytune.cli.identify import _columns
+    from relaytune.cli._identify_options import columns as _columns
     from relaytune.io import read_experiment
     from relaytune.plants import parse_plant_spec
     from relaytune.reports import ANALYSIS_METHODS, analyze_experiment, write_report

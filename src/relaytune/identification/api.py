@@ -195,7 +195,7 @@ def _run(name: str, p: Problem) -> Estimate:
     if meth.structures is not None and p.structure.name not in meth.structures:
         raise InvalidParameterError(
             f"`method` {name!r} does not identify `model` {p.structure.name!r} (it covers "
-            f"{', '.join(meth.structures)}); use another --method or --model."
+            f"{', '.join(x.upper() for x in meth.structures)}); use another --method or --model."
         )
     if meth.needs_waveform and not p.has_waveform:
         raise IdentificationError(

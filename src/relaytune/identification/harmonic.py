@@ -349,6 +349,14 @@ def _exact_refine(p: Problem, params: dict[str, float], ks: tuple[int, ...], noi
     rec, lc = p.recording, p.cycle
     assert rec is not None
     starts = lc.cycle_starts
+    at_rest = p.at_rest and p.operating_point is not None
+    if not at_rest:
+        # whole cycles that start a period after the record: before that, inputs from before
+        # the record (unknown) still arrive through the dead time
+        starts = starts[starts >= float(rec.t[0]) + float(lc.period)]
+        if starts.size < 2:
+            raise IdentificationError("too few cycles a period after the record's start for the "
+                                      "exact harmonics.")
     s0, s1 = float(starts[0]), float(starts[-1])
     n_periods = starts.size - 1
     period = (s1 - s0) / n_periods
@@ -359,8 +367,8 @@ def _exact_refine(p: Problem, params: dict[str, float], ks: tuple[int, ...], noi
     u0 = p.operating_point[0] if p.operating_point is not None else float(lc.relay_bias)
     proj = harmonic_projector(t, s0, period, n_periods, ks)
     fit = fit_response(p.structure.name, t, y, input_steps(p, u0), params, gain=p.gain,
-                       y0=None, free_state=True, distinct_poles=p.distinct_poles, projector=proj,
-                       noise_var=noise_var)
+                       y0=p.operating_point[1] if at_rest else None, free_state=not at_rest,
+                       distinct_poles=p.distinct_poles, projector=proj, noise_var=noise_var)
     return fit.parameters, fit.residual, fit.chi2, fit.uncertainty
 
 
@@ -400,9 +408,14 @@ def run_harmonic(p: Problem) -> Estimate:
         # noise per projected component: the pooled variance divided into (2/L)-normalised units
         length = float(lc.cycle_starts[-1] - lc.cycle_starts[0])
         nv = float(np.nanmean(var_k)) * (2.0 / length) ** 2 / 2.0 if n >= 2 else None
-        params, residual, chi2, misfit = _exact_refine(p, params, ks, nv)
-        detail = (f" Exact sampled-data harmonics ({p.samples_per_period:.0f} samples per period, "
-                  f"relay switching {'at the samples' if p.switching == 'sample' else 'between them'}).")
+        try:
+            params, residual, chi2, misfit = _exact_refine(p, params, ks, nv)
+            detail = (f" Exact sampled-data harmonics ({p.samples_per_period:.0f} samples per period, "
+                      f"relay switching {'at the samples' if p.switching == 'sample' else 'between them'}).")
+        except IdentificationError as exc:
+            exact = False
+            notes.append(f"the exact sampled-data harmonics were not used ({exc}); the trapezoid "
+                         "harmonics carry a quadrature error of order (samples per period)^-2.")
     else:
         g_fit = model_response(s.name, params, w * np.array(ks)) * U[use]
         if n >= 2 and np.all(var_k > 0):

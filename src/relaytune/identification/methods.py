@@ -33,7 +33,7 @@ from relaytune.identification.fit import run_fit
 from relaytune.identification.harmonic import run_harmonic
 from relaytune.identification.problem import Estimate, Problem
 
-__all__ = ["ENTRY_POINT_GROUP", "METHODS", "Method", "get_method", "method_names"]
+__all__ = ["ENTRY_POINT_GROUP", "METHODS", "Method", "get_method", "method_names", "plugin_names"]
 
 #: entry-point group through which other packages add methods
 ENTRY_POINT_GROUP = "relaytune.methods"
@@ -87,9 +87,14 @@ def _plugins() -> dict[str, metadata.EntryPoint]:
     return {ep.name: ep for ep in eps if ep.name not in METHODS and ep.name != "auto"}
 
 
+def plugin_names() -> tuple[str, ...]:
+    """The names of the registered plug-in methods (none imported)."""
+    return tuple(sorted(_plugins()))
+
+
 def method_names() -> tuple[str, ...]:
     """``'auto'``, the built-in methods and every registered plug-in's name (none imported)."""
-    return ("auto", *METHODS, *sorted(_plugins()))
+    return ("auto", *METHODS, *plugin_names())
 
 
 def _as_method(obj: Any, name: str) -> Method:

@@ -37,6 +37,8 @@ from relaytune.identification import (
     measure_experiment,
     method_names,
 )
+from relaytune.identification.methods import METHODS as BUILTIN_METHODS
+from relaytune.identification.methods import plugin_names
 from relaytune.plants import Plant
 from relaytune.signals import LimitCycle, Recording
 from relaytune.tuning import (
@@ -64,7 +66,8 @@ __all__ = [
 
 #: identification methods of a full analysis: every registered one but the reference's
 #: invalid SOPDT formula ('ml' needs the [ml] extra and a trained model)
-ANALYSIS_METHODS: tuple[str, ...] = tuple(m for m in (*method_names()[1:], "auto") if m != "df-thesis")
+ANALYSIS_METHODS: tuple[str, ...] = (*(m for m in BUILTIN_METHODS if m != "df-thesis"), "auto",
+                                     *plugin_names())
 #: name of the Ziegler–Nichols baseline from the classic relay estimate
 BASELINE = "zn-relay"
 #: when 'auto' fails, the first method in this order that worked is recommended
