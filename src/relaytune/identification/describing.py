@@ -27,6 +27,7 @@ import math
 
 from relaytune._validation import check_nonnegative, check_positive
 from relaytune.exceptions import IdentificationError
+from relaytune.identification._edges import closed_form
 
 __all__ = [
     "THESIS_PI",
@@ -93,6 +94,7 @@ def _magnitude_and_phase(h: float, a: float, eps: float, pi: float) -> tuple[flo
     return pi * a / (4.0 * h), -pi + math.asin(eps / a)
 
 
+@closed_form("DF FOPDT")
 def df_fopdt(
     h: float,
     a: float,
@@ -151,6 +153,7 @@ def df_fopdt(
     return t1, d
 
 
+@closed_form("DF SOPDT")
 def df_sopdt(
     h: float, a: float, period: float, gain: float = 1.0, *, hysteresis: float = 0.0
 ) -> tuple[float, float]:
@@ -184,6 +187,7 @@ def df_sopdt(
     return t1, d
 
 
+@closed_form("reference's SOPDT (eqs. 3.12-3.13)")
 def df_thesis_sopdt(
     h: float, a: float, period: float, gain: float = 1.0, *, pi: float = math.pi
 ) -> tuple[float, float]:
@@ -217,6 +221,7 @@ def df_thesis_sopdt(
     return t1, d
 
 
+@closed_form("DF IPDT")
 def df_ipdt(h: float, a: float, period: float, *, hysteresis: float = 0.0) -> tuple[float, float]:
     """IPDT ``K e^{-Ds}/s`` from the DF balance: ``K = w pi a/(4h)``, ``D = (pi/2 - asin(eps/a))/w``.
 
@@ -236,6 +241,7 @@ def df_ipdt(h: float, a: float, period: float, *, hysteresis: float = 0.0) -> tu
     return mag * w, (-phase - math.pi / 2.0) / w
 
 
+@closed_form("DF IFOPDT")
 def df_ifopdt(
     h: float, a: float, period: float, gain: float = 1.0, *, hysteresis: float = 0.0
 ) -> tuple[float, float]:
@@ -265,6 +271,7 @@ def df_ifopdt(
     return t1, d
 
 
+@closed_form("DF unstable-FOPDT")
 def df_ufopdt(
     h: float, a: float, period: float, gain: float = 1.0, *, hysteresis: float = 0.0
 ) -> tuple[float, float]:

@@ -28,6 +28,7 @@ from scipy.optimize import brentq
 
 from relaytune._validation import check_nonnegative, check_positive
 from relaytune.exceptions import IdentificationError
+from relaytune.identification._edges import closed_form
 
 __all__ = [
     "exact_fopdt",
@@ -69,6 +70,7 @@ def _root(f, lo: float, hi: float, what: str, xtol: float = 1e-15) -> float:
         return float(brentq(f, lo, hi, xtol=xtol, rtol=1e-15, maxiter=500))
 
 
+@closed_form("exact FOPDT")
 def exact_fopdt(
     h: float, a: float, period: float, gain: float = 1.0, *, hysteresis: float = 0.0
 ) -> tuple[float, float]:
@@ -115,6 +117,7 @@ def exact_fopdt(
     return t1, d
 
 
+@closed_form("exact FOPDT (unknown gain)")
 def exact_fopdt_unknown_gain(h: float, a: float, period: float, time_to_peak: float) -> tuple[float, float, float]:
     """FOPDT with unknown K from an ideal relay: ``D`` = switch-to-peak time.
 
@@ -149,6 +152,7 @@ def exact_fopdt_unknown_gain(h: float, a: float, period: float, time_to_peak: fl
     return k, t1, d
 
 
+@closed_form("exact biased-relay FOPDT")
 def exact_fopdt_asymmetric(
     h_high: float,
     h_low: float,
@@ -204,6 +208,7 @@ def exact_fopdt_asymmetric(
     return t1, theta * t1
 
 
+@closed_form("exact SOPDT")
 def exact_sopdt(h: float, a: float, period: float, gain: float = 1.0) -> tuple[float, float]:
     """SOPDT ``K e^{-Ds}/(T1 s+1)^2`` from the exact ideal-relay limit cycle (K known).
 
@@ -248,6 +253,7 @@ def exact_sopdt(h: float, a: float, period: float, gain: float = 1.0) -> tuple[f
     return t1, (p - x) * t1
 
 
+@closed_form("exact IPDT")
 def exact_ipdt(h: float, a: float, period: float, *, hysteresis: float = 0.0) -> tuple[float, float]:
     """IPDT ``K e^{-Ds}/s``: ``D = P (a - eps)/(4 a)``, ``K = (a - eps)/(h D)``.
 
@@ -270,6 +276,7 @@ def exact_ipdt(h: float, a: float, period: float, *, hysteresis: float = 0.0) ->
     return (a - eps) / (h * d), d
 
 
+@closed_form("exact IFOPDT")
 def exact_ifopdt(h: float, a: float, period: float, gain: float = 1.0) -> tuple[float, float]:
     """IFOPDT ``K e^{-Ds}/(s(T1 s+1))`` from the exact ideal-relay limit cycle (K known).
 
@@ -311,6 +318,7 @@ def exact_ifopdt(h: float, a: float, period: float, gain: float = 1.0) -> tuple[
     return t1, (p - x) * t1
 
 
+@closed_form("exact unstable-FOPDT")
 def exact_ufopdt(h: float, a: float, period: float, gain: float = 1.0) -> tuple[float, float]:
     """Unstable FOPDT ``K e^{-Ds}/(T1 s-1)`` from the exact ideal-relay limit cycle (K known).
 

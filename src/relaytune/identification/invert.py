@@ -67,9 +67,18 @@ def invert_limit_cycle(
         pred = [lc.period, lc.amplitude] + ([lc.half_period_low] if len(targets) == 3 else [])
         return np.array([p / t - 1.0 for p, t in zip(pred, targets, strict=True)])
 
-    z0 = np.log([p0[n] for n in free])
-    sol = least_squares(resid, z0, method="trf", xtol=1e-12, ftol=1e-12, gtol=1e-12, max_nfev=200,
-                        diff_step=1e-7)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        z0 = np.log([p0[n] for n in free])
+    try:
+        if not np.all(np.isfinite(z0)):
+            raise ValueError("start outside the floating-point range")
+        sol = least_squares(resid, z0, method="trf", xtol=1e-12, ftol=1e-12, gtol=1e-12,
+                            max_nfev=200, diff_step=1e-7)
+    except ValueError:  # an infinite start or Jacobian: the values exceed double precision
+        raise IdentificationError(
+            f"no {structure} model can be fitted to period={period!r}, amplitude={amplitude!r}: the "
+            "values exceed the range of double precision; check their units."
+        ) from None
     if np.max(np.abs(sol.fun)) > 1e-6:
         raise IdentificationError(
             f"no {structure} model reproduces the measured limit cycle (misfit {np.max(np.abs(sol.fun)):.2g}); "
