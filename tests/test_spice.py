@@ -18,6 +18,7 @@ from relaytune.exceptions import (
     InvalidParameterError,
     LimitCycleNotFoundError,
 )
+from relaytune.io import sidecar_path
 from relaytune.plants import ReferenceCircuit, parse_plant_spec
 from relaytune.relay import Relay, simulate_relay_experiment
 from relaytune.signals import measure_limit_cycle
@@ -232,7 +233,7 @@ def test_cli_end_to_end(tmp_path, capsys):
     summary = json.loads(capsys.readouterr().out)
     frame = pd.read_csv(out)
     assert list(frame.columns) == ["t", "u", "y", "y_true"]
-    side = json.loads(out.with_suffix(".json").read_text())
+    side = json.loads(sidecar_path(out).read_text())
     assert side["source"] == "ngspice"
     assert side["circuit"]["vsat"] == 6.0
     assert side["circuit"]["resistances"][5:] == [4700.0] * 3

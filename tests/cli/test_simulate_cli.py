@@ -10,6 +10,7 @@ import pandas as pd
 import pytest
 
 from relaytune.cli.main import main
+from relaytune.io import sidecar_path
 
 
 def test_simulate_writes_csv_and_sidecar(tmp_path, capsys):
@@ -51,7 +52,7 @@ def test_simulate_online_scheme_and_parquet(tmp_path):
     assert rc == 0
     frame = pd.read_parquet(out)
     assert len(frame) > 1000
-    assert json.loads(out.with_suffix(".json").read_text())["pid"]["kp"] == 0.5
+    assert json.loads(sidecar_path(out).read_text())["pid"]["kp"] == 0.5
 
 
 @pytest.mark.parametrize(

@@ -9,7 +9,7 @@ import numpy as np
 import pytest
 
 from relaytune.cli.main import main
-from relaytune.io import read_experiment, read_scope
+from relaytune.io import read_experiment, read_scope, sidecar_path
 
 DATA = Path(__file__).parent.parent / "data" / "scope"
 
@@ -28,7 +28,7 @@ def test_import_then_read_back(tmp_path, capsys):
     assert np.array_equal(rec.t, ref.t)
     assert np.array_equal(rec.u, ref.u)
     assert np.array_equal(rec.y, 2.0 * ref.y)
-    side = json.loads(out.with_suffix(".json").read_text())
+    side = json.loads(sidecar_path(out).read_text())
     assert side["scope_style"] == "rigol"
     assert side["scale"] == {"u": 1.0, "y": 2.0}
     assert side["channels"] == {"u": "CH1", "y": "CH2"}
@@ -65,7 +65,9 @@ def test_bad_files_exit_2_without_output(tmp_path, capsys, content):
     out = tmp_path / "out" / "run.csv"
     assert main(["import-scope", str(src), "--out", str(out)]) == 2
     err = capsys.readouterr().err
-    assert err.startswith("relaytune import-scope: error: ")
+    lines = err.strip().splitlines()
+    assert lines[-1].startswith("relaytune import-scope: error: ")
+    assert all(line.startswith("relaytune: warning: ") for line in lines[:-1])
     assert "Traceback" not in err
     assert not out.parent.exists() or list(out.parent.iterdir()) == []
 
@@ -92,3 +94,22 @@ def test_bench_to_model(tmp_path, capsys):
     res = json.loads(capsys.readouterr().out)
     assert res["T1"] == pytest.approx(1.0, rel=0.02)
     assert res["D"] == pytest.approx(0.3, rel=0.02)
+
+
+def test_out_onto_the_input_is_refused_and_the_export_kept(tmp_path, capsys):
+    src = tmp_path / "x.csv"
+    src.write_bytes((DATA / "rigol_ds1054z.csv").read_bytes())
+    before = src.read_bytes()
+    assert main(["import-scope", str(src), "--out", str(src)]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert err == [(f"relaytune import-scope: error: `--out` {str(src)!r} is the input file {str(src)!r}; "
+                   "writing it would destroy the data it is made from: give `--out` another file name.")]
+    assert src.read_bytes() == before
+    assert [p.name for p in tmp_path.iterdir()] == ["x.csv"]
+
+
+def test_out_with_a_nul_byte_is_one_line(tmp_path, capsys):
+    assert main(["import-scope", str(DATA / "rigol_ds1054z.csv"), "--out", "a\x00b.csv"]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert err == [("relaytune import-scope: error: `--out` must be a file path without NUL bytes; "
+                   "got 'a\\x00b.csv'.")]

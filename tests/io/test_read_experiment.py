@@ -48,8 +48,12 @@ def test_round_trip_bit_for_bit(tmp_path, experiment, suffix):
         if a is not None:
             assert a.dtype == b.dtype
             assert np.array_equal(a.view(np.uint64), b.view(np.uint64)), name  # same bits
-    for key, value in json.loads(side.read_text()).items():
+    stored = json.loads(side.read_text())
+    assert stored.pop("data_file")["bytes"] == data.stat().st_size  # the fingerprint, not metadata
+    for key, value in stored.items():
         assert back.metadata[key] == value
+    assert "data_file" not in back.metadata
+    assert back.metadata["read"]["sidecar"] == f"run.{suffix}.json"
     assert back.metadata["read"]["format"] == suffix
     assert back.metadata["read"]["resampled"] is False
 
@@ -73,9 +77,14 @@ def test_time_unit_conversion_and_header_check(tmp_path):
     p = _write(tmp_path, _csv(t * 1000, y, u, header="t [ms],u,y"))
     rec = read_experiment(p, time_unit="ms")
     np.testing.assert_allclose(rec.t, t, rtol=1e-15, atol=1e-18)
-    with pytest.raises(InvalidDataError, match=r"time column 't \[ms\]' is in 'ms' but `time_unit` is 's'"):
-        read_experiment(p)
-    with pytest.raises(InvalidParameterError, match="`time_unit` must be one of"):
+    rec = read_experiment(p)  # the header's unit by default
+    np.testing.assert_allclose(rec.t, t, rtol=1e-15, atol=1e-18)
+    assert rec.metadata["read"]["time_unit"] == "ms"
+    assert rec.metadata["read"]["time_unit_from"] == "header"
+    with pytest.raises(InvalidDataError, match=r"time column 't \[ms\]' is in 'ms' but --time-unit s "
+                       r"\(time_unit='s'\) was given; leave the option out .* or pass --time-unit ms\."):
+        read_experiment(p, time_unit="s")
+    with pytest.raises(InvalidParameterError, match=r"`time_unit` \(--time-unit\) must be one of"):
         read_experiment(p, time_unit="fortnights")
 
 
@@ -124,7 +133,8 @@ def test_missing_file_and_directory(tmp_path):
     ("t,u,y\n", r"no data rows"),
     ("0.0,1.0,2.0\n0.1,1.0,2.0\n", r"line 1 is numbers, not a header"),
     ("t,u,t\n0,1,2\n", r"repeats the column 't'"),
-    ("time,relay\n0,1\n", r"no column for `y`.*columns 'time', 'relay'.*columns=\{'y'"),
+    ("time,relay\n0,1\n", (r"no column for `y`.*columns 'time', 'relay'\. Pass --columns y=NAME "
+     r"\(columns=\{'y': NAME\}\)")),
     ("t,u,y\n" + "".join(f"{i / 10},1,{i}\n" for i in range(30)) + "3.0,1,abc\n",
      r"column `y` has the non-numeric cell 'abc' at row 31 \(line 32\)"),
     ("t,u,y\n" + "".join(f"{i / 10},1,{i}\n" for i in range(30)) + "3.0,,5\n",
@@ -160,10 +170,13 @@ def test_binary_garbage_and_wrong_encoding(tmp_path, rng):
     t, y, u = _lines()
     latin = _csv(t, y, u, header="t,u,Temperatur (\u00b0C)")
     p = _write(tmp_path, latin, encoding="cp1252")
-    with pytest.raises(InvalidDataError, match=r"not valid utf-8 text: byte 0xb0 .*line 1.*encoding='cp1252'"):
-        read_experiment(p)
+    with pytest.warns(DataWarning, match=r"run.csv: not UTF-8 \(byte 0xb0 on line 1\); read as cp1252"):
+        rec = read_experiment(p, columns={"y": "Temperatur (\u00b0C)"})
+    assert np.array_equal(rec.y, y)
     rec = read_experiment(p, encoding="cp1252", columns={"y": "Temperatur (\u00b0C)"})
     assert np.array_equal(rec.y, y)
+    with pytest.raises(InvalidDataError, match=r"not valid utf-16 text: byte 0x.. at offset"):
+        read_experiment(_write(tmp_path, b"t,y\n" + b"\xff" * 41, name="odd.csv"), encoding="utf-16")
 
 
 def test_clipped_output_is_refused_with_advice(tmp_path, experiment):
@@ -188,7 +201,7 @@ def test_mild_clipping_warns(tmp_path):
 def test_bad_sidecar(tmp_path, experiment):
     data, side = write_experiment(experiment, tmp_path / "run.csv")
     side.write_text("{not json", encoding="utf-8")
-    with pytest.raises(InvalidDataError, match=r"sidecar 'run.json' is not valid JSON .*line 1"):
+    with pytest.raises(InvalidDataError, match=r"sidecar 'run.csv.json' is not valid JSON .*line 1"):
         read_experiment(data)
     side.write_text("[1, 2]", encoding="utf-8")
     with pytest.raises(InvalidDataError, match="must hold a JSON object"):
@@ -210,7 +223,8 @@ def test_bad_columns_option(tmp_path):
     p = _write(tmp_path, _csv(t, y, u))
     with pytest.raises(InvalidParameterError, match="`columns` key 'z' is not a signal"):
         read_experiment(p, columns={"z": "y"})
-    with pytest.raises(InvalidDataError, match=r"names the column 'CH9'.*'t', 'u', 'y'"):
+    with pytest.raises(InvalidDataError, match=r"--columns y=CH9 \(columns=\{'y': 'CH9'\}\) names a column "
+                       r"the file does not have; its columns are 't', 'u', 'y'\."):
         read_experiment(p, columns={"y": "CH9"})
     with pytest.raises(InvalidParameterError, match="more than one signal to the column 'u'"):
         read_experiment(p, columns={"y": "u", "u": "u"})

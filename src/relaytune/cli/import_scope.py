@@ -8,8 +8,6 @@ from typing import Any
 
 from relaytune.cli._common import emit_json
 from relaytune.cli._registry import summary
-from relaytune.io import write_experiment
-from relaytune.io.scope import STYLES, read_scope
 
 __all__ = ["register", "run"]
 
@@ -26,6 +24,8 @@ def _scale(text: str) -> float:
 
 def register(sub: Any) -> argparse.ArgumentParser:
     """Add the ``import-scope`` parser to the sub-command set."""
+    from relaytune.io.scope import STYLES
+
     p = sub.add_parser(
         "import-scope", help=summary("import-scope"),
         description="Read a two-channel oscilloscope export (relay output and process output) "
@@ -55,7 +55,7 @@ def register(sub: Any) -> argparse.ArgumentParser:
     p.add_argument("--encoding", default=None, metavar="ENC",
                    help="text encoding of the export; default UTF-8 (e.g. cp1252)")
     p.add_argument("--out", required=True, metavar="FILE",
-                   help="output file, .csv or .parquet; the sidecar is FILE with suffix .json")
+                   help="output file, .csv or .parquet; the sidecar is FILE.json (e.g. run.csv.json)")
     p.add_argument("--json", action="store_true", help="print a JSON summary on stdout")
     p.set_defaults(func=run)
     return p
@@ -63,6 +63,11 @@ def register(sub: Any) -> argparse.ArgumentParser:
 
 def run(args: argparse.Namespace) -> int:
     """Execute ``relaytune import-scope``."""
+    from relaytune.io import check_output, sidecar_path, write_experiment
+    from relaytune.io.scope import read_scope
+
+    # the raw export is the one copy of the measurement: never write over it
+    check_output(args.out, name="--out", inputs=args.scope, companions=[sidecar_path(args.out)])
     u = None if args.u.strip().lower() in ("none", "") else args.u
     rec = read_scope(
         args.scope if len(args.scope) > 1 else args.scope[0], style=args.style,

@@ -28,7 +28,7 @@ def register(sub: Any) -> argparse.ArgumentParser:
         "simulate", help=summary("simulate"),
         description="Simulate a relay-feedback experiment exactly (ZOH plant, exact dead time, relay "
         "switching at the exact crossing) and write a CSV with columns t,u,y,y_true,r plus a JSON "
-        "sidecar (same name, .json) holding the plant spec, relay and settings.",
+        "sidecar (FILE.json, e.g. run.csv.json) holding the plant spec, relay and settings.",
         formatter_class=argparse.RawDescriptionHelpFormatter,
     )
     p.add_argument("--plant", required=True, metavar="SPEC", help=PLANT_HELP)
@@ -65,7 +65,7 @@ def register(sub: Any) -> argparse.ArgumentParser:
     p.add_argument("--seed", type=int, default=None, metavar="N",
                    help="seed of the noise generator (the same seed gives the same file)")
     p.add_argument("--out", required=True, metavar="FILE",
-                   help="output file, .csv or .parquet; the sidecar is FILE with suffix .json")
+                   help="output file, .csv or .parquet; the sidecar is FILE.json (e.g. run.csv.json)")
     p.add_argument("--json", action="store_true",
                    help="print a JSON summary (files, samples, switches) on stdout")
     p.set_defaults(func=run)

@@ -50,7 +50,7 @@ def register(sub: Any) -> argparse.ArgumentParser:
                    help="output interval and largest time step in seconds; default period/2000")
     p.add_argument("--seed", type=int, default=None, metavar="N", help="seed of the noise")
     out = p.add_mutually_exclusive_group(required=True)
-    out.add_argument("--out", metavar="FILE", help="experiment file (.csv or .parquet) + .json sidecar")
+    out.add_argument("--out", metavar="FILE", help="experiment file (.csv or .parquet) + FILE.json sidecar")
     out.add_argument("--netlist-only", metavar="CIR",
                      help="only write the ngspice netlist (.cir) and exit (no ngspice needed)")
     p.add_argument("--json", action="store_true", help="print a JSON summary on stdout")

@@ -10,6 +10,7 @@ import codecs
 import io as _io
 import os
 import re
+import warnings
 from collections.abc import Sequence
 from pathlib import Path
 
@@ -17,12 +18,13 @@ import numpy as np
 import pandas as pd
 from numpy.typing import NDArray
 
-from relaytune.exceptions import InvalidDataError, InvalidParameterError
+from relaytune.exceptions import DataWarning, InvalidDataError, InvalidParameterError
 
 __all__ = [
     "PARQUET_MAGIC",
     "RowLabels",
     "check_finite",
+    "decode_text",
     "existing_file",
     "parse_columns",
     "read_text",
@@ -69,6 +71,8 @@ def existing_file(path: str | os.PathLike[str], *, name: str = "path") -> Path:
         raise InvalidParameterError(
             f"`{name}` must be a file path; got {path!r} ({type(path).__name__})."
         )
+    if "\x00" in os.fspath(path):
+        raise InvalidParameterError(f"`{name}` must be a file path without NUL bytes; got {path!r}.")
     p = Path(path)
     if not p.exists():
         raise InvalidParameterError(f"`{name}` {str(p)!r} does not exist; check the file name.")
@@ -79,20 +83,35 @@ def existing_file(path: str | os.PathLike[str], *, name: str = "path") -> Path:
 
 def read_text(path: Path, *, encoding: str | None = None) -> str:
     """Read a text file, detecting BOM-marked encodings; refuse empty, binary or mis-encoded files."""
-    data = path.read_bytes()
+    return decode_text(path.read_bytes(), path.name, encoding=encoding)
+
+
+def decode_text(data: bytes, name: str, *, encoding: str | None = None) -> str:
+    """Decode the bytes of a text file (see :func:`read_text`); `name` is for messages.
+
+    Without `encoding`: a byte-order mark decides (UTF-8/16/32), else UTF-8; a file that
+    is not UTF-8 but has no NUL bytes is a Windows export: it is read as cp1252 (Latin-1
+    for the five bytes cp1252 leaves undefined), with a DataWarning, since only its header
+    and comments can hold such characters.
+
+    Examples
+    --------
+    >>> decode_text(b"t,y\\n0,1\\n", "run.csv")
+    't,y\\n0,1\\n'
+    """
     if not data.strip():
         raise InvalidDataError(
-            f"`path` {path.name!r} is empty ({len(data)} bytes); export the data again."
+            f"`path` {name!r} is empty ({len(data)} bytes); export the data again."
         )
     if data.startswith(PARQUET_MAGIC):
         raise InvalidDataError(
-            f"`path` {path.name!r} is a Parquet file, not text; give it the suffix .parquet."
+            f"`path` {name!r} is a Parquet file, not text; give it the suffix .parquet."
         )
     if encoding is None:
         enc = "utf-8"
-        for bom, name in _BOMS:
+        for bom, bom_name in _BOMS:
             if data.startswith(bom):
-                enc = name
+                enc = bom_name
                 break
     else:
         enc = encoding
@@ -103,15 +122,26 @@ def read_text(path: Path, *, encoding: str | None = None) -> str:
     except UnicodeDecodeError as err:
         if b"\x00" in data[:4096]:
             raise InvalidDataError(
-                f"`path` {path.name!r} is binary (NUL bytes), not a CSV text file; export it as "
+                f"`path` {name!r} is binary (NUL bytes), not a CSV text file; export it as "
                 "CSV or, for Parquet, use the suffix .parquet."
             ) from None
         line = data[: err.start].count(b"\n") + 1
-        raise InvalidDataError(
-            f"`path` {path.name!r} is not valid {enc} text: byte 0x{data[err.start]:02x} at "
-            f"offset {err.start} (line {line}). Re-save the file as UTF-8, or pass the encoding "
-            "it was written in (e.g. encoding='cp1252' for a Windows export)."
-        ) from None
+        if encoding is not None or enc != "utf-8":
+            raise InvalidDataError(
+                f"`path` {name!r} is not valid {enc} text: byte 0x{data[err.start]:02x} at "
+                f"offset {err.start} (line {line}). Re-save the file as UTF-8."
+            ) from None
+        try:
+            text, enc = data.decode("cp1252"), "cp1252"
+        except UnicodeDecodeError:
+            text, enc = data.decode("latin-1"), "latin-1"
+        if _BINARY.search(text) is None:
+            warnings.warn(
+                f"{name}: not UTF-8 (byte 0x{data[err.start]:02x} on line {line}); read as {enc}, "
+                "the usual encoding of Windows exports. If the header reads wrong, re-save the "
+                "file as UTF-8.",
+                DataWarning, stacklevel=3,
+            )
     ascii_compatible = enc.replace("-", "").lower() in ("utf8", "utf8sig", "cp1252", "latin1",
                                                          "iso88591", "ascii")
     if ascii_compatible and len(data.translate(None, _BINARY_BYTES)) == len(data):
@@ -120,7 +150,7 @@ def read_text(path: Path, *, encoding: str | None = None) -> str:
     if m is not None:
         line = text.count("\n", 0, m.start()) + 1
         raise InvalidDataError(
-            f"`path` {path.name!r} holds binary data (control character "
+            f"`path` {name!r} holds binary data (control character "
             f"0x{ord(m.group()):02x} on line {line}), not CSV text; export the data as CSV."
         )
     return text.replace("\x1a", "")

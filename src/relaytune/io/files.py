@@ -1,7 +1,10 @@
 """Experiment files: CSV or Parquet with columns ``t, u, y[, y_true, r]`` plus a JSON sidecar.
 
-:func:`write_experiment` writes them (atomically); :func:`read_experiment` reads them back,
-and any other CSV/Parquet with a header row, validating everything a measurement relies on.
+:func:`write_experiment` writes them (atomically, as a set); :func:`read_experiment` reads
+them back, and any other CSV/Parquet with a header row, validating everything a
+measurement relies on. The sidecar of ``run.csv`` is ``run.csv.json``
+(:mod:`relaytune.io.sidecar`); times are converted to seconds from the unit the header
+states, the caller's `time_unit`, or date-times (:mod:`relaytune.io._time`).
 """
 
 from __future__ import annotations
@@ -9,7 +12,6 @@ from __future__ import annotations
 import io as _io
 import json
 import os
-import re
 import warnings
 from collections.abc import Callable, Mapping, Sequence
 from pathlib import Path
@@ -24,13 +26,22 @@ from relaytune.io._text import (
     PARQUET_MAGIC,
     RowLabels,
     check_finite,
+    decode_text,
     existing_file,
     parse_columns,
-    read_text,
     sniff_delimiter,
     split_fields,
 )
-from relaytune.io.atomic import atomic_path, atomic_write_text
+from relaytune.io._time import (
+    TIME_UNITS,
+    check_time_unit,
+    datetime_seconds,
+    looks_like_datetime,
+    split_unit,
+    time_factor,
+)
+from relaytune.io.atomic import atomic_paths, check_output
+from relaytune.io.sidecar import fingerprint, read_sidecar, sidecar_path
 from relaytune.signals import Recording
 from relaytune.signals.quality import check_sampling, detect_clipping, resample_uniform
 
@@ -39,11 +50,6 @@ __all__ = ["TIME_UNITS", "read_experiment", "sidecar_path", "write_experiment"]
 #: column order of written experiment files (the first three are the interface)
 COLUMNS = ("t", "u", "y", "y_true", "r")
 FORMATS = ("csv", "parquet")
-
-
-def sidecar_path(path: str | os.PathLike[str]) -> Path:
-    """The JSON sidecar of a data file: ``run.csv`` -> ``run.json``."""
-    return Path(path).with_suffix(".json")
 
 
 def _format_of(path: Path) -> str:
@@ -61,13 +67,18 @@ def write_experiment(recording: Recording, path: str | os.PathLike[str],
                      *, metadata: dict[str, Any] | None = None) -> tuple[Path, Path]:
     """Write `recording` to CSV or Parquet (by suffix) and its metadata to a JSON sidecar.
 
-    Both files are written atomically (temporary file, then rename).
+    The two files are one set: both are written to temporaries first and renamed into
+    place only when both are complete, the sidecar first and the data file last, so a
+    data file is never seen beside a sidecar of another run (an interruption between
+    the two renames, microseconds apart, leaves the new sidecar beside the old data; its
+    fingerprint of the data, ``data_file``, makes readers ignore it). A failure leaves
+    both old files as they were and no temporary behind.
 
     Parameters
     ----------
     recording : Recording
     path : path-like
-        ``.csv`` or ``.parquet``.
+        ``.csv`` or ``.parquet``; the sidecar is ``<path>.json`` (:func:`sidecar_path`).
     metadata : dict, optional
         Extra metadata merged over ``recording.metadata`` in the sidecar.
 
@@ -75,16 +86,21 @@ def write_experiment(recording: Recording, path: str | os.PathLike[str],
     -------
     (data_path, sidecar_path)
 
+    Raises
+    ------
+    InvalidParameterError
+        If `path` is not a writable file path (named ``out`` in the message).
+
     Examples
     --------
     >>> import tempfile, pathlib
     >>> from relaytune.signals import Recording
     >>> d = pathlib.Path(tempfile.mkdtemp())
-    >>> paths = write_experiment(Recording(t=[0, 1], y=[0, 1], u=[1, -1]), d / "run.csv")
-    >>> (d / "run.csv").read_text().splitlines()[0]
-    't,u,y'
+    >>> data, side = write_experiment(Recording(t=[0, 1], y=[0, 1], u=[1, -1]), d / "run.csv")
+    >>> data.read_text().splitlines()[0], side.name
+    ('t,u,y', 'run.csv.json')
     """
-    target = Path(path)
+    target = check_output(path, name="out")
     fmt = _format_of(target)
     cols: dict[str, np.ndarray] = {"t": np.asarray(recording.t)}
     for name in COLUMNS[1:]:
@@ -94,18 +110,22 @@ def write_experiment(recording: Recording, path: str | os.PathLike[str],
     frame = pd.DataFrame(cols)
     meta = dict(recording.metadata)
     meta.update(metadata or {})
-    meta.setdefault("columns", list(cols))
-    meta.setdefault("time_unit", "s")
-    if fmt == "csv":
-        buf = _io.StringIO()
-        # repr-exact floats so a written experiment reads back bit for bit
-        frame.to_csv(buf, index=False, float_format="%.17g", lineterminator="\n")
-        atomic_write_text(target, buf.getvalue())
-    else:
-        with atomic_path(target) as tmp:
-            frame.to_parquet(tmp, index=False)
+    meta["columns"] = list(cols)
+    meta["time_unit"] = "s"
     side = sidecar_path(target)
-    atomic_write_text(side, json.dumps(meta, indent=2, sort_keys=True, default=_json_default) + "\n")
+    with atomic_paths(side, target) as (side_tmp, data_tmp):
+        if fmt == "csv":
+            buf = _io.StringIO()
+            # repr-exact floats so a written experiment reads back bit for bit
+            frame.to_csv(buf, index=False, float_format="%.17g", lineterminator="\n")
+            data = buf.getvalue().encode("utf-8")
+            data_tmp.write_bytes(data)
+            meta["data_file"] = fingerprint(target.name, data)
+        else:
+            frame.to_parquet(data_tmp, index=False)
+            meta["data_file"] = fingerprint(target.name, path=data_tmp)
+        text = json.dumps(meta, indent=2, sort_keys=True, default=_json_default)
+        side_tmp.write_text(text + "\n", encoding="utf-8")
     return target, side
 
 
@@ -119,32 +139,22 @@ def _json_default(obj: Any) -> Any:
     raise TypeError(f"cannot store {type(obj).__name__} in the JSON sidecar")
 
 
-#: time units accepted by `time_unit`, in seconds
-TIME_UNITS: dict[str, float] = {
-    "s": 1.0, "ms": 1e-3, "us": 1e-6, "µs": 1e-6, "ns": 1e-9, "min": 60.0, "h": 3600.0,
-}
 #: header names recognised per column when `columns` does not say (case-insensitive,
-#: a trailing unit such as ``(s)`` or ``[V]`` ignored)
+#: a trailing unit such as ``(s)``, ``[V]``, ``/ms`` or ``_ms`` ignored)
 ALIASES: dict[str, tuple[str, ...]] = {
-    "t": ("t", "time", "times", "time_s", "seconds"),
+    "t": ("t", "time", "times", "time_s", "seconds", "millis", "micros"),
     "y": ("y", "pv", "output", "process_output", "process_value"),
     "u": ("u", "mv", "relay", "relay_output", "input", "control"),
     "y_true": ("y_true",),
     "r": ("r", "setpoint", "sp"),
 }
-_UNIT = re.compile(r"^(?P<name>.*?)\s*(?:[(\[](?P<unit>[^)\]]*)[)\]]|/\s*(?P<unit2>\w+))\s*$")
-#: (column names, getter of the float columns by role, row labels, unit per column)
-_Table = tuple[
-    list[str], Callable[[dict[str, str]], dict[str, NDArray[np.float64]]], Sequence[str],
-    dict[str, str | None],
-]
-_UNIT_SPELLINGS = {"sec": "s", "second": "s", "seconds": "s", "msec": "ms", "usec": "us",
-                   "μs": "µs", "nsec": "ns"}
+#: (column names, getter of the columns by role, row labels)
+_Table = tuple[list[str], Callable[[dict[str, str]], dict[str, Any]], Sequence[str]]
 
 
 def read_experiment(path: str | os.PathLike[str], *, columns: Mapping[str, str] | None = None,
-                    time_unit: str = "s", resample: bool = True, check_clipping: bool = True,
-                    encoding: str | None = None) -> Recording:
+                    time_unit: str | None = None, resample: bool = True,
+                    check_clipping: bool = True, encoding: str | None = None) -> Recording:
     """Read a recorded experiment (CSV or Parquet, plus its JSON sidecar) and validate it.
 
     Parameters
@@ -152,15 +162,22 @@ def read_experiment(path: str | os.PathLike[str], *, columns: Mapping[str, str] 
     path : path-like
         A CSV file with one header row (comment lines starting with ``#`` may precede it;
         delimiter ``,``, ``;``, tab or whitespace; with ``;`` or tab a decimal comma is
-        accepted) or a Parquet file (recognised by its content, whatever the suffix). A sidecar ``<name>.json`` next to it is merged into
-        the metadata.
+        accepted) or a Parquet file (recognised by its content, whatever the suffix). Its
+        sidecar ``<name>.json`` (e.g. ``run.csv.json``; the older ``run.json`` when fitting,
+        see :mod:`relaytune.io.sidecar`) is merged into the metadata.
     columns : mapping, optional
-        Which file column holds which signal, e.g. ``{'t': 'time', 'y': 'T_oven', 'u': 'P'}``;
-        keys among ``t, y, u, y_true, r``. Unmapped signals are found by name (``t``/``time``,
+        Which file column holds which signal, e.g. ``{'t': 'time', 'y': 'T_oven', 'u': 'P'}``
+        (CLI: ``--columns t=time,y=T_oven,u=P``); keys among ``t, y, u, y_true, r``.
+        Unmapped signals are found by name (``t``/``time``/``millis``/``micros``,
         ``y``/``pv``/``output``, ``u``/``mv``/``relay``, ``y_true``, ``r``/``setpoint``;
-        case-insensitive, a unit suffix like ``(s)`` ignored). ``t`` and ``y`` are required.
-    time_unit : {'s', 'ms', 'us', 'µs', 'ns', 'min', 'h'}, default 's'
-        Unit of the time column; times are converted to seconds.
+        case-insensitive, a unit like ``(s)``, ``[ms]``, ``/us`` or ``_ms`` ignored).
+        ``t`` and ``y`` are required.
+    time_unit : {'s', 'ms', 'us', 'µs', 'ns', 'min', 'h'}, optional
+        Unit of a numeric time column (CLI: ``--time-unit``). Default None: the unit the
+        header states (``t (ms)``, ``time[s]``, ``Time/us``, ``t_ms``, ``millis``), else
+        seconds. A unit that contradicts the header is an error. Date-time columns (ISO
+        8601 text in a CSV, a timestamp type in Parquet) become seconds since the first
+        sample; timedelta columns become seconds.
     resample : bool, default True
         Resample irregularly sampled data onto a uniform grid (with a :class:`DataWarning`);
         with False, irregular sampling is an error.
@@ -169,13 +186,14 @@ def read_experiment(path: str | os.PathLike[str], *, columns: Mapping[str, str] 
         :func:`relaytune.signals.quality.detect_clipping`). Turn off for a process that really
         settles flat between switches (strongly dead-time dominant) recorded coarsely.
     encoding : str, optional
-        Text encoding of a CSV; default UTF-8 (UTF-16/32 recognised by their byte-order mark).
+        Text encoding of a CSV; default UTF-8 (UTF-16/32 recognised by their byte-order
+        mark; a file that is not UTF-8 is read as cp1252 with a DataWarning).
 
     Returns
     -------
     Recording
         With ``metadata`` = the sidecar's content plus ``'read'``: file, format, column
-        mapping, resampling.
+        mapping, time unit and where it came from, sidecar used, resampling.
 
     Raises
     ------
@@ -183,15 +201,17 @@ def read_experiment(path: str | os.PathLike[str], *, columns: Mapping[str, str] 
         If the file does not exist or an option is invalid.
     InvalidDataError
         On an empty, binary or wrongly encoded file; a missing column (the message lists
-        the columns present); a non-numeric, empty, NaN or infinite cell (named by column
-        and row); unsorted or duplicated time; a gap over 10 sample intervals; fewer than
-        20 samples; irregular sampling with ``resample=False``; a clipped `y`; an invalid
+        the columns present and names ``--columns``); a non-numeric, empty, NaN or
+        infinite cell (named by column and row); a `time_unit` contradicting the header;
+        unsorted or duplicated time; a gap over 10 sample intervals; fewer than 20
+        samples; irregular sampling with ``resample=False``; a clipped `y`; an invalid
         sidecar.
 
     Warns
     -----
     DataWarning
-        When the data were resampled, or `y` is mildly clipped.
+        When the data were resampled, `y` is mildly clipped, the file is not UTF-8, or a
+        sidecar was ignored or found under its old name.
 
     Examples
     --------
@@ -204,33 +224,58 @@ def read_experiment(path: str | os.PathLike[str], *, columns: Mapping[str, str] 
     >>> back = read_experiment(d / "run.csv")
     >>> bool(np.array_equal(back.y, rec.y)), back.metadata["rig"]
     (True, 'A')
+    >>> _ = (d / "log.csv").write_text("t (ms),y\\n" + "".join(f"{10 * i},{i % 7}\\n" for i in range(30)))
+    >>> round(float(read_experiment(d / "log.csv", check_clipping=False).dt), 12)
+    0.01
     """
     p = existing_file(path)
-    if not isinstance(time_unit, str) or time_unit not in TIME_UNITS:
-        listed = ", ".join(repr(u) for u in TIME_UNITS)
-        raise InvalidParameterError(f"`time_unit` must be one of {listed}; got {time_unit!r}.")
+    unit = check_time_unit(time_unit)
     mapping = _check_mapping(columns)
     source = f"`path` {p.name!r}"
     with open(p, "rb") as fh:
         magic = fh.read(4)
+    raw: bytes | None = None
     if magic == PARQUET_MAGIC:
         fmt = "parquet"
-        names, getter, labels, header_units = _read_parquet_table(p, source)
+        names, getter, labels = _read_parquet_table(p, source)
     else:
         fmt = "csv"
-        names, getter, labels, header_units = _read_csv_table(p, source, encoding)
+        raw = p.read_bytes()
+        names, getter, labels = _read_csv_table(raw, p.name, source, encoding)
     roles = _resolve_columns(names, mapping, source)
     arrays = getter(roles)
-    check_finite({r: arrays[r] for r in roles}, labels, source)
-    _check_time_unit(roles["t"], header_units.get(roles["t"]), time_unit, source)
-    t = arrays["t"] if time_unit == "s" else arrays["t"] * TIME_UNITS[time_unit]
-    signals = {r: arrays[r] for r in roles if r != "t"}
+    t, time_info = _seconds(arrays.pop("t"), roles["t"], unit, labels, source)
+    check_finite({"t": t, **arrays}, labels, source)
+    metadata, side_info = read_sidecar(p, names, data=raw)
     read_info: dict[str, Any] = {
-        "file": str(p), "format": fmt, "columns": dict(roles), "time_unit": time_unit,
+        "file": str(p), "format": fmt, "columns": dict(roles), **time_info, **side_info,
     }
-    return validated_recording(t, signals, labels, source=source, name=p.name,
+    return validated_recording(t, arrays, labels, source=source, name=p.name,
                                resample=resample, check_clipping=check_clipping,
-                               metadata=_read_sidecar(p), read_info=read_info)
+                               metadata=metadata, read_info=read_info)
+
+
+def _seconds(values: Any, column: str, unit: str | None, labels: Sequence[str], source: str,
+             ) -> tuple[NDArray[np.float64], dict[str, Any]]:
+    """The time column in seconds and how it was read (unit, where the unit came from)."""
+    kind = getattr(values, "dtype", np.dtype(object)).kind
+    if kind in "mMO":
+        if unit is not None:
+            raise InvalidDataError(
+                f"{source}: the time column {column!r} holds "
+                f"{'durations' if kind == 'm' else 'date-times'}, which carry their own unit; "
+                f"leave out --time-unit (time_unit={unit!r})."
+            )
+        if kind == "m":
+            td = np.asarray(values, dtype="timedelta64[ns]")
+            t = td.astype(np.int64).astype(np.float64) * 1e-9
+            t[np.isnat(td)] = np.nan
+            return t, {"time_unit": "timedelta", "time_unit_from": "data"}
+        t, t0 = datetime_seconds(values, column, labels, source)
+        return t, {"time_unit": "datetime", "time_unit_from": "data", "t0": t0}
+    factor, used, where = time_factor(column, unit, source)
+    t = np.asarray(values, dtype=np.float64)
+    return (t if factor == 1.0 else t * factor), {"time_unit": used, "time_unit_from": where}
 
 
 def validated_recording(t: NDArray[np.float64], signals: dict[str, NDArray[np.float64]],
@@ -245,7 +290,8 @@ def validated_recording(t: NDArray[np.float64], signals: dict[str, NDArray[np.fl
             raise InvalidDataError(
                 f"{source}: the sampling is irregular (interval {rep.dt_min:.6g} to "
                 f"{rep.dt_max:.6g} s, jitter {100 * rep.jitter:.3g} % of the median "
-                f"{rep.dt:.6g} s); pass resample=True to interpolate onto a uniform grid."
+                f"{rep.dt:.6g} s); resample it onto a uniform grid (resample=True; for "
+                "import-scope, leave out --no-resample)."
             )
         order = list(signals)
         with warnings.catch_warnings(record=True) as caught:
@@ -264,7 +310,7 @@ def validated_recording(t: NDArray[np.float64], signals: dict[str, NDArray[np.fl
             except InvalidDataError as err:
                 raise InvalidDataError(
                     f"{source}: {err} If the process truly settles flat between switches, "
-                    "turn the clipping check off (check_clipping=False, --no-clip-check)."
+                    "turn the clipping check off (--no-clip-check, check_clipping=False)."
                 ) from None
         for w in caught:
             warnings.warn(f"{name}: {w.message}", DataWarning, stacklevel=3)
@@ -302,62 +348,43 @@ def _check_mapping(columns: Mapping[str, str] | None) -> dict[str, str]:
     return out
 
 
-def _split_unit(header: str) -> tuple[str, str | None]:
-    m = _UNIT.match(header)
-    if not m:
-        return header.strip(), None
-    unit = (m.group("unit") or m.group("unit2") or "").strip()
-    return m.group("name").strip(), unit or None
-
-
 def _resolve_columns(names: list[str], mapping: dict[str, str], source: str) -> dict[str, str]:
     """Map each signal role to one file column name."""
     present = ", ".join(repr(n) for n in names)
     roles: dict[str, str] = {}
     for role, wanted in mapping.items():
+        key = wanted.strip().lower()
         hit = [n for n in names if n == wanted] or [
-            n for n in names if n.strip().lower() == wanted.strip().lower()
-            or _split_unit(n)[0].lower() == wanted.strip().lower()
+            n for n in names if n.strip().lower() == key or split_unit(n)[0].lower() == key
         ]
         if not hit:
             raise InvalidDataError(
-                f"{source}: `columns[{role!r}]` names the column {wanted!r}, which the file "
-                f"does not have; its columns are {present}."
+                f"{source}: --columns {role}={wanted} (columns={{{role!r}: {wanted!r}}}) names a "
+                f"column the file does not have; its columns are {present}."
             )
         roles[role] = hit[0]
     for role, aliases in ALIASES.items():
         if role in roles:
             continue
-        for n in names:
-            if n in roles.values():
-                continue
-            base = _split_unit(n)[0].lower()
-            if n.lower() in aliases or base in aliases:
-                roles[role] = n
-                break
+        free = [n for n in names if n not in roles.values()]
+        # an exact name beats a name with a unit ('y' before 'y (V)' wherever they stand)
+        hit = next((n for n in free if n.strip().lower() in aliases), None) or next(
+            (n for n in free if split_unit(n)[0].lower() in aliases), None)
+        if hit is not None:
+            roles[role] = hit
     for role in ("t", "y"):
         if role not in roles:
+            what = "time" if role == "t" else "the process output"
             raise InvalidDataError(
-                f"{source}: no column for `{role}` ({'time in s' if role == 't' else 'the process output'}"
-                f"); the file has the columns {present}. Name it {ALIASES[role][0]!r} in the header "
-                f"or pass columns={{{role!r}: '<column name>'}}."
+                f"{source}: no column for `{role}` ({what}); the file has the columns {present}. "
+                f"Pass --columns {role}=NAME (columns={{{role!r}: NAME}}) or name it "
+                f"{ALIASES[role][0]!r} in the header."
             )
     return roles
 
 
-def _check_time_unit(column: str, unit: str | None, time_unit: str, source: str) -> None:
-    if unit is None:
-        return
-    u = _UNIT_SPELLINGS.get(unit.strip().lower(), unit.strip())
-    if u in TIME_UNITS and TIME_UNITS[u] != TIME_UNITS[time_unit]:
-        raise InvalidDataError(
-            f"{source}: the time column {column!r} is in {unit!r} but `time_unit` is "
-            f"{time_unit!r}; pass time_unit={u!r}."
-        )
-
-
-def _read_csv_table(p: Path, source: str, encoding: str | None) -> _Table:
-    text = read_text(p, encoding=encoding)
+def _read_csv_table(raw: bytes, name: str, source: str, encoding: str | None) -> _Table:
+    text = decode_text(raw, name, encoding=encoding)
     lines = text.splitlines()
     k = 0
     while k < len(lines) and (not lines[k].strip() or lines[k].lstrip().startswith("#")):
@@ -371,18 +398,28 @@ def _read_csv_table(p: Path, source: str, encoding: str | None) -> _Table:
     while lines and not lines[-1].strip():
         lines.pop()
     body = lines[k + 1:]
+    if len(body) == 0:
+        raise InvalidDataError(f"{source}: the header (line {header_line}) has no data rows after it.")
     numbers = range(header_line + 1, header_line + 1 + len(body))
-    header_units = {n: _split_unit(n)[1] for n in names}
     labels = RowLabels(numbers)
 
-    def getter(roles: dict[str, str]) -> dict[str, NDArray[np.float64]]:
+    def getter(roles: dict[str, str]) -> dict[str, Any]:
         wanted = {r: names.index(c) for r, c in roles.items()}
+        j = wanted["t"]
+        first = split_fields(body[0], delim)
+        if j < len(first) and looks_like_datetime(first[j]):
+            del wanted["t"]
+            cols, _ = parse_columns(body, numbers, delim, len(names), wanted, source)
+            cells = []
+            for line in body:
+                fields = split_fields(line, delim)
+                cells.append(fields[j] if j < len(fields) else "")
+            cols["t"] = np.array(cells, dtype=object)
+            return cols
         cols, _ = parse_columns(body, numbers, delim, len(names), wanted, source)
         return cols
 
-    if len(body) == 0:
-        raise InvalidDataError(f"{source}: the header (line {header_line}) has no data rows after it.")
-    return names, getter, labels, header_units
+    return names, getter, labels
 
 
 def _check_header(names: list[str], line: int, source: str) -> None:
@@ -408,22 +445,32 @@ def _read_parquet_table(p: Path, source: str) -> _Table:
     try:
         frame = pd.read_parquet(p)
     except Exception as err:  # noqa: BLE001 - pyarrow raises many types for a corrupt file
+        first = str(err).strip().splitlines()[0][:200] if str(err).strip() else ""
         raise InvalidDataError(
-            f"{source} is not a readable Parquet file ({type(err).__name__}: {err}); "
+            f"{source} is not a readable Parquet file ({type(err).__name__}: {first}); "
             "write it again."
         ) from None
     names = [str(c) for c in frame.columns]
+    if len(set(names)) != len(names):
+        dup = next(n for n in names if names.count(n) > 1)
+        raise InvalidDataError(f"{source} has the column {dup!r} more than once.")
     labels = RowLabels(None, len(frame))
 
-    def getter(roles: dict[str, str]) -> dict[str, NDArray[np.float64]]:
-        out = {}
+    def getter(roles: dict[str, str]) -> dict[str, Any]:
+        out: dict[str, Any] = {}
         for role, name in roles.items():
             col = frame[frame.columns[names.index(name)]]
             if col.dtype.kind in "fiub":
                 out[role] = col.to_numpy(dtype=np.float64)
                 continue
+            if role == "t" and col.dtype.kind in "mM":
+                out[role] = col  # date-times and durations: converted by _seconds
+                continue
             values = pd.to_numeric(col, errors="coerce")
             bad = np.flatnonzero(values.isna().to_numpy() & col.notna().to_numpy())
+            if role == "t" and bad.size and looks_like_datetime(str(col.iloc[bad[0]])):
+                out[role] = col.to_numpy(dtype=object)
+                continue
             if bad.size:
                 raise InvalidDataError(
                     f"{source}: column {name!r} (`{role}`) has the non-numeric value "
@@ -434,24 +481,4 @@ def _read_parquet_table(p: Path, source: str) -> _Table:
 
     if len(frame) == 0:
         raise InvalidDataError(f"{source} has no rows.")
-    return names, getter, labels, {n: _split_unit(n)[1] for n in names}
-
-
-def _read_sidecar(p: Path) -> dict[str, Any]:
-    side = sidecar_path(p)
-    if side == p or not side.is_file():
-        return {}
-    try:
-        meta = json.loads(side.read_text(encoding="utf-8"))
-    except UnicodeDecodeError:
-        raise InvalidDataError(f"the sidecar {side.name!r} is not UTF-8 text; fix or delete it.") from None
-    except json.JSONDecodeError as err:
-        raise InvalidDataError(
-            f"the sidecar {side.name!r} is not valid JSON ({err.msg} at line {err.lineno}, "
-            f"column {err.colno}); fix or delete it."
-        ) from None
-    if not isinstance(meta, dict):
-        raise InvalidDataError(
-            f"the sidecar {side.name!r} must hold a JSON object; got {type(meta).__name__}."
-        )
-    return meta
+    return names, getter, labels
