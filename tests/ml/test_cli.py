@@ -83,3 +83,59 @@ def test_spice_source_labels_each_rig_with_its_reference_model(tmp_path, capsys)
         assert row["fopdt_T1"] == pytest.approx(ref.time_constant, rel=1e-9)
         # the harmonic FOPDT of the ngspice cycle sits near the label (same plant, op-amp relay)
         assert row["fopdt_harmonic_D"] == pytest.approx(ref.dead_time, rel=0.3)
+
+
+@pytest.mark.parametrize(("name", "content", "match"), [
+    ("data.csv", b"\x00\x01\x02\xff" * 64, r"`path` 'data.csv' is binary \(NUL bytes\)"),
+    ("data.parquet", b"\x89PNG\r\n\x1a\n" + b"\xff" * 64, (r"`DATA` 'data.parquet' is named .parquet but "
+     r"is not a Parquet file; create it with `relaytune dataset`\.")),
+    ("data.parquet", b"PAR1 truncated", r"`DATA` 'data.parquet' is not a readable Parquet file"),
+    ("data.csv", b"a,b\n1,2\n", r"`DATA` lacks the columns \['fopdt_T1', 'fopdt_D', 'plant_id'\]"),
+])
+def test_train_on_a_file_that_is_not_a_dataset_is_one_line(tmp_path, capsys, name, content, match):
+    import re
+
+    data = tmp_path / name
+    data.write_bytes(content)
+    assert main(["train", str(data), "--out", str(tmp_path / "m"), "--models", "dt"]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1
+    assert re.search(match, err[0]), err[0]
+    assert not (tmp_path / "m").exists()
+
+
+def test_failed_train_keeps_the_working_model(tmp_path, capsys, monkeypatch):
+    from relaytune.io.tables import load_thesis_table
+
+    path = tmp_path / "t51.csv"
+    load_thesis_table("5.1").to_csv(path, index=False)
+    out = tmp_path / "m"
+    assert main(["train", str(path), "--out", str(out), "--models", "knn", "--cv", "0"]) == 0
+    before = {p.name: p.read_bytes() for p in out.iterdir()}
+    assert sorted(before) == ["fopdt-knn.skops", "leaderboard.csv", "manifest.json"]
+    import skops.io as sio
+
+    def disk_full(obj, file):
+        file.write_bytes(b"half")
+        raise OSError(28, "No space left on device")
+
+    monkeypatch.setattr(sio, "dump", disk_full)
+    assert main(["train", str(path), "--out", str(out), "--models", "dt", "--cv", "0"]) == 2
+    assert capsys.readouterr().err.strip().splitlines()[-1] == (
+        "relaytune train: error: No space left on device")
+    assert {p.name: p.read_bytes() for p in out.iterdir()} == before
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["m", "t51.csv"]
+    assert set(load_models(out)) == {"fopdt-knn"}
+
+
+def test_train_refuses_a_folder_it_would_destroy(tmp_path, capsys):
+    from relaytune.io.tables import load_thesis_table
+
+    data = tmp_path / "work" / "t51.csv"
+    data.parent.mkdir()
+    load_thesis_table("5.1").to_csv(data, index=False)
+    assert main(["train", str(data), "--out", str(data.parent), "--models", "dt", "--cv", "0"]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert err == [(f"relaytune train: error: `--out` {str(data.parent)!r} holds the input {str(data)!r}; "
+                   "saving replaces the whole folder: give `--out` a folder of its own.")]
+    assert data.is_file()

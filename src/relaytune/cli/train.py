@@ -27,7 +27,9 @@ def register(sub: Any) -> argparse.ArgumentParser:
         help="dataset from `relaytune dataset` (.parquet/.csv), or a table "
         "in the reference format (columns H, A_p, T, T_1, D)",
     )
-    p.add_argument("--out", required=True, metavar="DIR", help="model directory to write")
+    p.add_argument("--out", required=True, metavar="DIR",
+                   help="model directory to write: new, empty, or an earlier model folder (replaced "
+                   "as a whole once training succeeded)")
     p.add_argument(
         "--models",
         default="all",
@@ -54,31 +56,56 @@ def register(sub: Any) -> argparse.ArgumentParser:
 
 
 def _read(path: Path, args_target: str) -> Any:
+    """The dataset: Parquet (recognised by content), a CSV from `dataset`, or a reference table."""
     import pandas as pd
 
-    if not path.is_file():
+    from relaytune.io._text import PARQUET_MAGIC, decode_text
+
+    if "\x00" in str(path) or not path.is_file():
         raise InvalidParameterError(
             f"`DATA` {str(path)!r} does not exist; create it with `relaytune dataset`."
         )
-    if path.suffix.lower() == ".parquet":
+    with open(path, "rb") as fh:
+        magic = fh.read(4)
+    if magic == PARQUET_MAGIC:
         try:
             return pd.read_parquet(path), False
-        except Exception as err:
-            raise InvalidDataError(f"{path} is not a readable Parquet file ({err}).") from err
-    head = pd.read_csv(path, nrows=1)
-    if {"H", "A_p", "T"} <= set(head.columns):
-        from relaytune.ml.dataset import read_measured_table
+        except Exception as err:  # noqa: BLE001 - pyarrow raises many types for a corrupt file
+            first = (str(err).strip().splitlines() or [""])[0][:200]
+            raise InvalidDataError(
+                f"`DATA` {path.name!r} is not a readable Parquet file ({type(err).__name__}: {first}); "
+                "write it again with `relaytune dataset`."
+            ) from None
+    if path.suffix.lower() in (".parquet", ".pq"):
+        raise InvalidDataError(
+            f"`DATA` {path.name!r} is named .parquet but is not a Parquet file; create it with "
+            "`relaytune dataset`."
+        )
+    text = decode_text(path.read_bytes(), path.name)  # refuses binary, empty and mis-encoded files
+    import io
 
-        return read_measured_table(path, structure=args_target), True
-    return pd.read_csv(path), False
+    try:
+        head = pd.read_csv(io.StringIO(text), nrows=1)
+        if {"H", "A_p", "T"} <= set(head.columns):
+            from relaytune.ml.dataset import read_measured_table
+
+            return read_measured_table(path, structure=args_target), True
+        return pd.read_csv(io.StringIO(text)), False
+    except (ValueError, pd.errors.ParserError, pd.errors.EmptyDataError) as err:
+        if isinstance(err, InvalidDataError):
+            raise
+        first = (str(err).strip().splitlines() or [""])[0][:200]
+        raise InvalidDataError(
+            f"`DATA` {path.name!r} is not a table relaytune can train on ({first}); use a dataset "
+            "from `relaytune dataset` (.parquet or .csv) or a table with the columns H, A_p, T, T_1, D."
+        ) from None
 
 
 def run(args: argparse.Namespace) -> int:
-    """Train, evaluate, print the leaderboard, save."""
-    from relaytune.io import atomic_write_text
+    """Train, evaluate, print the leaderboard, save (the model folder is replaced only at the end)."""
     from relaytune.ml.evaluate import compare_methods, make_leaderboard, split_by_plant
     from relaytune.ml.models import MODEL_NAMES, RelayModelRegressor
-    from relaytune.ml.persistence import save_models
+    from relaytune.ml.persistence import check_model_dir, save_models
 
     names = (
         MODEL_NAMES
@@ -90,6 +117,12 @@ def run(args: argparse.Namespace) -> int:
         raise InvalidParameterError(
             f"`--models` must be 'all' or names from {MODEL_NAMES}; got {args.models!r}."
         )
+    if args.cv < 0:
+        raise InvalidParameterError(f"`--cv` must be >= 0 (0: no search); got {args.cv}.")
+    if args.jobs < 1:
+        raise InvalidParameterError(f"`--jobs` must be >= 1; got {args.jobs}.")
+    # before hours of training: the folder must be one we may replace, and not hold the data
+    out = check_model_dir(args.out, name="--out", inputs=[args.data])
     df, measured = _read(Path(args.data), args.target)
     targets = [f"{args.target}_T1", f"{args.target}_D"]
     missing = [c for c in [*targets, "plant_id"] if c not in df.columns]
@@ -130,11 +163,9 @@ def run(args: argparse.Namespace) -> int:
         "leaderboard": board.to_dict(orient="records"),
         "seed": args.seed,
     }
-    out = Path(args.out)
-    save_models(models, out, metadata=meta)
-    atomic_write_text(out / "leaderboard.csv", board.to_csv(index=False))
+    files = {"leaderboard.csv": board.to_csv(index=False)}
     if not measured:
-        table = compare_methods(test, models, structure=args.target)
-        atomic_write_text(out / "comparison.csv", table.to_csv())
+        files["comparison.csv"] = compare_methods(test, models, structure=args.target).to_csv()
+    save_models(models, out, metadata=meta, files=files)
     print(f"best held-out model: {best}; saved {len(models)} models to {out}")
     return 0

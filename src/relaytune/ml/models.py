@@ -206,9 +206,19 @@ def _matrix(X: Any, features: Sequence[str]) -> np.ndarray:
             raise InvalidDataError(
                 f"`X` lacks the feature columns {missing}; build rows with relaytune.ml.extract_features."
             )
-        arr = X.loc[:, list(features)].to_numpy(dtype=np.float64)
+        try:
+            arr = X.loc[:, list(features)].to_numpy(dtype=np.float64)
+        except (TypeError, ValueError):
+            bad = [f for f in features if X[f].dtype.kind not in "fiub"]
+            raise InvalidDataError(
+                f"`X` feature columns {bad} hold values that are not numbers; rebuild the rows with "
+                "relaytune.ml.extract_features (or `relaytune dataset`)."
+            ) from None
     else:
-        arr = np.asarray(X, dtype=np.float64)
+        try:
+            arr = np.asarray(X, dtype=np.float64)
+        except (TypeError, ValueError):
+            raise InvalidDataError("`X` must be a 2-D array of numbers.") from None
         if arr.ndim != 2 or arr.shape[1] != len(features):
             raise InvalidDataError(
                 f"`X` must have {len(features)} columns ({', '.join(features)}); got shape {arr.shape}."
