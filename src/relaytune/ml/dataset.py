@@ -35,7 +35,10 @@ from relaytune.relay import Relay, simulate_relay_experiment
 
 __all__ = [
     "FAMILIES",
+    "MAX_EXPERIMENTS",
     "TARGET_NAMES",
+    "estimate_seconds",
+    "format_duration",
     "generate_dataset",
     "generate_spice_dataset",
     "read_measured_table",
@@ -53,6 +56,13 @@ PERIODS = 16
 SAMPLES_PER_PERIOD = (200, 400)
 #: rows handed to one worker task
 CHUNK_PLANTS = 100
+#: most experiments one call generates: about 3.5 h on one core (SECONDS_PER_EXPERIMENT) and
+#: ~1 GB of rows; larger sets are built from several runs with different seeds
+MAX_EXPERIMENTS = 1_000_000
+#: most ngspice runs one call makes (about a second each)
+MAX_SPICE_RUNS = 20_000
+#: measured cost of one simulated experiment on one core (2-core development machine, 2026)
+SECONDS_PER_EXPERIMENT = 0.013
 
 
 @dataclass(frozen=True, slots=True)
@@ -148,13 +158,14 @@ def _settings(draws: np.ndarray, ku: float, pu: float) -> tuple[Relay, float, fl
     return relay, float(dt), float(PERIODS * pu * stretch), float(noise), int(draws[9])
 
 
-def _run_tasks(tasks: Sequence[_Task]) -> list[dict[str, Any]]:
-    """Simulate, summarise and label a chunk of plants (runs in a worker)."""
+def _run_tasks(tasks: Sequence[_Task]) -> pd.DataFrame:
+    """Simulate, summarise and label a chunk of plants (runs in a worker): one frame of rows."""
     from threadpoolctl import threadpool_limits
 
     # many tiny matrix exponentials: threaded BLAS only adds contention between workers
     with threadpool_limits(1):
-        return _run_tasks_serial(tasks)
+        # a frame, not row dicts: a million dicts would take ~5 GB in the parent
+        return pd.DataFrame(_run_tasks_serial(tasks))
 
 
 def _run_tasks_serial(tasks: Sequence[_Task]) -> list[dict[str, Any]]:
@@ -197,6 +208,48 @@ def _run_tasks_serial(tasks: Sequence[_Task]) -> list[dict[str, Any]]:
 
 def _chunks(tasks: list[_Task], size: int) -> list[list[_Task]]:
     return [tasks[i : i + size] for i in range(0, len(tasks), size)]
+
+
+def format_duration(seconds: float) -> str:
+    """A duration for people: seconds, minutes, hours, days or years.
+
+    Examples
+    --------
+    >>> format_duration(45), format_duration(12600), format_duration(6.5e11)
+    ('45 s', '3.5 h', '2.06e+04 years')
+    """
+    if seconds < 90:
+        return f"{seconds:.0f} s"
+    if seconds < 5400:
+        return f"{seconds / 60:.0f} min"
+    if seconds < 3 * 86400:
+        return f"{seconds / 3600:.1f} h"
+    if seconds < 2 * 365 * 86400:
+        return f"{seconds / 86400:.0f} days"
+    return f"{seconds / (365 * 86400):.3g} years"
+
+
+def estimate_seconds(n: int, n_jobs: int = 1) -> float:
+    """Rough wall time of :func:`generate_dataset` for `n` experiments on `n_jobs` local workers.
+
+    Examples
+    --------
+    >>> round(estimate_seconds(10_000, 2))
+    65
+    """
+    return n * SECONDS_PER_EXPERIMENT / max(1, n_jobs)
+
+
+def _check_size(n: Any, limit: int, what: str, per_item: float, jobs: int) -> int:
+    n = check_int("n", n, minimum=1)
+    if n > limit:
+        raise InvalidParameterError(
+            f"`n` (--n) must be at most {limit} {what} (about {format_duration(limit * per_item / jobs)} "
+            f"on {jobs} worker{'s' if jobs > 1 else ''}); got {n} (about "
+            f"{format_duration(n * per_item / jobs)}). Generate a larger set in several runs with "
+            "different seeds (--seed) and concatenate them."
+        )
+    return n
 
 
 def generate_dataset(
@@ -244,7 +297,9 @@ def generate_dataset(
     >>> len(df), bool((abs(df.fopdt_exact_T1 / df.fopdt_T1 - 1) < 0.05).all())
     (8, True)
     """
-    n = check_int("n", n, minimum=1)
+    jobs = n_jobs if n_jobs is not None else (os.cpu_count() or 1)
+    jobs = check_int("n_jobs", jobs, minimum=1)
+    n = _check_size(n, MAX_EXPERIMENTS, "experiments", SECONDS_PER_EXPERIMENT, jobs)
     per = check_int("experiments_per_plant", experiments_per_plant, minimum=1)
     families = tuple(families)
     if not families or any(f not in FAMILIES for f in families):
@@ -263,13 +318,11 @@ def generate_dataset(
         tasks, CHUNK_PLANTS if n_plants > 4 * CHUNK_PLANTS else max(1, n_plants // 8 or 1)
     )
     if scheduler is not None:
-        results = _run_dask(chunks, scheduler, progress)
+        results = _run_dask(chunks, scheduler, progress, n)
     else:
-        jobs = n_jobs if n_jobs is not None else (os.cpu_count() or 1)
-        jobs = check_int("n_jobs", jobs, minimum=1)
-        results = _run_local(chunks, jobs, progress)
-    rows = [r for chunk in results for r in chunk]
-    df = pd.DataFrame(rows)
+        results = _run_local(chunks, jobs, progress, n)
+    frames = [r for r in results if len(r)]
+    df = pd.concat(frames, ignore_index=True) if frames else pd.DataFrame(columns=["plant_id"])
     dropped = n - len(df)
     df.attrs["dropped"] = dropped
     if dropped:
@@ -284,33 +337,95 @@ def generate_dataset(
 def _bar(total: int, progress: bool):
     from tqdm.auto import tqdm
 
-    return tqdm(total=total, disable=not progress, desc="experiments", unit="chunk")
+    return tqdm(total=total, disable=not progress, desc="experiments", unit="exp")
 
 
-def _run_local(chunks: list[list[_Task]], jobs: int, progress: bool) -> list[list[dict[str, Any]]]:
-    bar = _bar(len(chunks), progress)
+def _worker_init(parent: int) -> None:
+    """In each worker: die by SIGTERM, ignore Ctrl-C (the parent handles it), end with the parent."""
+    import signal
+    import threading
+    import time
+
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+    if hasattr(signal, "SIGTERM"):
+        signal.signal(signal.SIGTERM, signal.SIG_DFL)
+
+    def watch() -> None:  # the parent killed outright (SIGKILL) cannot end us: notice it
+        while os.getppid() == parent:
+            time.sleep(0.5)
+        os._exit(1)
+
+    if hasattr(os, "getppid"):
+        threading.Thread(target=watch, daemon=True, name="relaytune-parent-watch").start()
+
+
+def _end_workers(pool: Any) -> None:
+    """Stop a process pool now: cancel what is queued and terminate the running workers."""
+    stop = getattr(pool, "terminate_workers", None)  # Python >= 3.14
+    # before 3.14 ProcessPoolExecutor offers no public way to stop a running task; shutdown()
+    # drops the table of processes, so take it first
+    procs = list((getattr(pool, "_processes", None) or {}).values())
+    pool.shutdown(wait=False, cancel_futures=True)
+    if stop is not None:
+        stop()
+    for proc in procs:
+        if proc.is_alive():
+            proc.terminate()
+    for proc in procs:
+        proc.join(timeout=5)
+        if proc.is_alive():  # pragma: no cover - SIGTERM is not ignored in the workers
+            proc.kill()
+
+
+def _result(future: Any) -> Any:
+    """``future.result()``, waking every 0.2 s so that the main thread runs signal handlers.
+
+    A signal may be delivered to any thread; a main thread blocked in a lock wait would
+    run Python's handler (KeyboardInterrupt, the CLI's SIGTERM exception) only when the
+    chunk finishes, seconds later.
+    """
+    from concurrent.futures import TimeoutError as FutureTimeout
+
+    while True:
+        try:
+            return future.result(timeout=0.2)
+        except FutureTimeout:
+            continue
+
+
+def _run_local(chunks: list[list[_Task]], jobs: int, progress: bool, n: int,
+               ) -> list[pd.DataFrame]:
+    bar = _bar(n, progress)
     try:
         if jobs == 1 or len(chunks) == 1:
             out = []
             for c in chunks:
                 out.append(_run_tasks(c))
-                bar.update()
+                bar.update(sum(len(t.draws) for t in c))
             return out
         from concurrent.futures import ProcessPoolExecutor
 
-        with ProcessPoolExecutor(max_workers=jobs) as pool:
+        pool = ProcessPoolExecutor(max_workers=min(jobs, len(chunks)), initializer=_worker_init,
+                                   initargs=(os.getpid(),))
+        try:
+            futures = [pool.submit(_run_tasks, c) for c in chunks]
             out = []
-            for res in pool.map(_run_tasks, chunks):
-                out.append(res)
-                bar.update()
-            return out
+            for c, fut in zip(chunks, futures, strict=True):  # in order: rows do not depend on timing
+                out.append(_result(fut))
+                bar.update(sum(len(t.draws) for t in c))
+        except BaseException:
+            # Ctrl-C, the CLI's SIGTERM or a failure: no worker may outlive this call
+            _end_workers(pool)
+            raise
+        pool.shutdown(wait=True)
+        return out
     finally:
         bar.close()
 
 
 def _run_dask(
-    chunks: list[list[_Task]], scheduler: str, progress: bool
-) -> list[list[dict[str, Any]]]:
+    chunks: list[list[_Task]], scheduler: str, progress: bool, n: int
+) -> list[pd.DataFrame]:
     try:
         from distributed import Client
     except ImportError as err:  # pragma: no cover - dask is a declared dependency of [ml]
@@ -325,16 +440,18 @@ def _run_dask(
         raise ExternalToolError(
             f"`scheduler` {scheduler!r} cannot be reached ({err}); start a dask scheduler there or omit it."
         ) from err
-    bar = _bar(len(chunks), progress)
+    bar = _bar(n, progress)
+    futures = []
     try:
         futures = client.map(_run_tasks, chunks, pure=False)
         out = []
-        for fut in futures:  # in submission order: rows do not depend on completion order
+        for c, fut in zip(chunks, futures, strict=True):  # in submission order, as locally
             out.append(fut.result())
-            bar.update()
+            bar.update(sum(len(t.draws) for t in c))
         return out
     finally:
         bar.close()
+        client.cancel(futures)  # an interrupted run leaves no work queued on the cluster
         client.close()
 
 
@@ -389,9 +506,11 @@ def generate_spice_dataset(
     function. Needs ngspice; about a second per run.
     """
     from relaytune.signals.limit_cycle import measure_limit_cycle
-    from relaytune.spice import run_spice_batch, sweep_circuits
+    from relaytune.spice import find_ngspice, run_spice_batch, sweep_circuits
 
-    n = check_int("n", n, minimum=1)
+    jobs = check_int("n_jobs", n_jobs if n_jobs is not None else (os.cpu_count() or 1), minimum=1)
+    n = _check_size(n, MAX_SPICE_RUNS, "ngspice runs", 1.0, jobs)
+    find_ngspice()  # before drawing anything: a missing ngspice is one clear error
     gen = as_rng(rng)
     params = sweep_circuits(n, rng=gen)
     recs = run_spice_batch(params, n_jobs=n_jobs, progress=progress, rng=gen, on_error="skip")
@@ -410,6 +529,13 @@ def generate_spice_dataset(
         row.update(feats)
         row.update(targets)
         rows.append(row)
+    if not rows:
+        from relaytune.exceptions import ExternalToolError
+
+        raise ExternalToolError(
+            f"none of the {n} ngspice runs gave a usable limit cycle; run one with "
+            "`relaytune spice --out run.csv` to see why."
+        )
     df = pd.DataFrame(rows)
     df.attrs["dropped"] = n - len(df)
     return df
