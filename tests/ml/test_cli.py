@@ -139,3 +139,30 @@ def test_train_refuses_a_folder_it_would_destroy(tmp_path, capsys):
     assert err == [(f"relaytune train: error: `--out` {str(data.parent)!r} holds the input {str(data)!r}; "
                    "saving replaces the whole folder: give `--out` a folder of its own.")]
     assert data.is_file()
+
+
+def test_dataset_n_beyond_the_limit_is_refused_before_any_work(tmp_path, capsys):
+    t0 = __import__("time").perf_counter()
+    assert main(["dataset", "--n", "100000000000", "--jobs", "2", "--out", str(tmp_path / "d.parquet")]) == 2
+    assert __import__("time").perf_counter() - t0 < 5
+    err = capsys.readouterr().err.strip().splitlines()
+    assert err == [("relaytune dataset: error: `n` (--n) must be at most 1000000 experiments (about 1.8 h "
+                   "on 2 workers); got 100000000000 (about 20.6 years). Generate a larger set in "
+                   "several runs with different seeds (--seed) and concatenate them.")]
+    assert list(tmp_path.iterdir()) == []
+
+
+def test_dataset_spice_without_ngspice_names_the_install_command(tmp_path, capsys, monkeypatch):
+    monkeypatch.setenv("PATH", str(tmp_path))  # a machine without ngspice
+    assert main(["dataset", "--n", "3", "--source", "spice", "--jobs", "1", "--no-progress",
+                 "--out", str(tmp_path / "s.csv")]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert err == [("relaytune dataset: error: ngspice was not found (looked for 'ngspice' on PATH); install "
+                   "it with `sudo apt-get install ngspice` (Debian/Ubuntu) or from ngspice.sourceforge.io.")]
+    assert not (tmp_path / "s.csv").exists()
+
+
+def test_dataset_bad_out_is_refused_before_simulating(tmp_path, capsys):
+    assert main(["dataset", "--n", "5000", "--out", str(tmp_path / "x.txt"), "--no-progress"]) == 2
+    assert capsys.readouterr().err.strip().splitlines() == [
+        f"relaytune dataset: error: `--out` must end in .parquet or .csv; got {str(tmp_path / 'x.txt')!r}."]
