@@ -10,6 +10,15 @@ import pytest
 
 mpl.use("Agg")
 
+# Hypothesis: reproducible by default (same examples on every run, nothing remembered between
+# runs); RELAYTUNE_FUZZ=long turns on random examples and the failure database (tests/fuzz_strategies).
+from hypothesis import settings as _hypothesis_settings
+
+_hypothesis_settings.register_profile("relaytune", derandomize=True, database=None)
+_hypothesis_settings.register_profile("relaytune-long", derandomize=False)
+_hypothesis_settings.load_profile(
+    "relaytune-long" if os.environ.get("RELAYTUNE_FUZZ", "").strip().lower() == "long" else "relaytune")
+
 
 @pytest.fixture(autouse=True)
 def _close_figures():

@@ -67,7 +67,8 @@ def run(args: argparse.Namespace) -> int:
     from relaytune.io.scope import read_scope
 
     # the raw export is the one copy of the measurement: never write over it
-    check_output(args.out, name="--out", inputs=args.scope, companions=[sidecar_path(args.out)])
+    out = check_output(args.out, name="--out")
+    check_output(out, name="--out", inputs=args.scope, companions=[sidecar_path(out)])
     u = None if args.u.strip().lower() in ("none", "") else args.u
     rec = read_scope(
         args.scope if len(args.scope) > 1 else args.scope[0], style=args.style,
@@ -75,7 +76,7 @@ def run(args: argparse.Namespace) -> int:
         resample=not args.no_resample, check_clipping=not args.no_clip_check,
         encoding=args.encoding,
     )
-    data_path, side = write_experiment(rec, args.out)
+    data_path, side = write_experiment(rec, out)
     summary = {
         "out": str(data_path), "sidecar": str(side), "style": rec.metadata["scope_style"],
         "samples": rec.n, "dt": rec.dt, "duration": rec.duration, "t0": float(rec.t[0]),

@@ -4,11 +4,11 @@ The describing-function and exact formulas are correct for every positive input,
 but floating point is not: a relay height of ``1e308`` makes ``pi a/(4h)`` underflow
 to zero, a tiny period makes ``2 pi/P`` overflow, and a ratio close to one loses
 every digit. :func:`closed_form` wraps a formula so that a division by zero, an
-overflow, a math-domain error, a non-finite result or a leading result
-(time constant or gain) that underflows to zero
-becomes one :class:`~relaytune.exceptions.IdentificationError` listing the inputs,
-instead of a ``ZeroDivisionError`` or an infinite time constant passed on to the
-next step.
+overflow, a math-domain error, a non-finite result, a result above ``1e100`` or a
+leading result (time constant or gain) below ``1e-100`` in magnitude (no physical
+process, and no headroom left for the frequency grids that follow) becomes one
+:class:`~relaytune.exceptions.IdentificationError` listing the inputs, instead of a
+``ZeroDivisionError`` or an infinite time constant passed on to the next step.
 """
 
 from __future__ import annotations
@@ -24,6 +24,10 @@ from relaytune.exceptions import IdentificationError, RelayTuneError
 __all__ = ["closed_form"]
 
 F = TypeVar("F", bound=Callable[..., tuple[float, ...]])
+#: largest magnitude (and inverse of the smallest leading one) a result may have: beyond it
+#: no process is physical and the later steps (frequency grids spanning 1e-4/T..1e4/T, the
+#: response over many periods) would overflow
+RESULT_RANGE = 1e100
 #: the formulas' short argument names as the callers know them
 _PUBLIC_NAMES = {"h": "relay_height", "a": "amplitude"}
 
@@ -78,8 +82,10 @@ def closed_form(what: str) -> Callable[[F], F]:
             else:
                 if not all(math.isfinite(v) for v in out):
                     reason = "a non-finite result"
-                elif out[0] == 0.0:  # a time constant or gain that underflowed
-                    reason = "a result that underflows to 0"
+                elif not all(abs(v) <= RESULT_RANGE for v in out):
+                    reason = f"a result beyond {RESULT_RANGE:g}"
+                elif not abs(out[0]) >= 1.0 / RESULT_RANGE:  # a time constant or gain that underflowed
+                    reason = f"a result of {out[0]!r}"
                 else:
                     return out
             raise IdentificationError(

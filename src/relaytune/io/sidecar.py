@@ -29,7 +29,7 @@ from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
 
-from relaytune.exceptions import DataWarning, InvalidDataError
+from relaytune.exceptions import DataWarning, InvalidDataError, InvalidParameterError
 
 __all__ = ["DATA_SUFFIXES", "fingerprint", "legacy_sidecar_path", "read_sidecar", "sidecar_path"]
 
@@ -48,6 +48,8 @@ def sidecar_path(path: str | os.PathLike[str]) -> Path:
     ('run.csv.json', 'exp.parquet.json')
     """
     p = Path(path)
+    if not p.name:
+        raise InvalidParameterError(f"`out` must name a file; got {str(path)!r}.")
     return p.with_name(p.name + ".json")
 
 

@@ -67,6 +67,8 @@ _REQUIRED = {
     "tf": ("num", "den"),
 }
 SPEC_KINDS: tuple[str, ...] = tuple(_KEYS)
+#: longest list a spec may spell out; the plants' own limits (40 lags, 8 stages) come after
+_MAX_LIST = 1000
 
 
 def parse_plant_spec(text: str) -> Plant:
@@ -167,6 +169,11 @@ def _parse_value(key: str, value: str, family: str, text: str) -> object:
                 head, count = m.group(1), int(m.group(2))
                 if count < 1:
                     raise InvalidParameterError(f"repeat count in `{key}={value}` must be >= 1.")
+            if len(out) + count > _MAX_LIST:  # before building it: `0.1x99999999999` is 800 GB
+                raise InvalidParameterError(
+                    f"`{key}` repeats values {len(out) + count} times in {text!r}; a plant takes at "
+                    f"most {_MAX_LIST} (lags are limited to far fewer)."
+                )
             out.extend([_number(key, head, unit, text)] * count)
         return out
     return _number(key, value, family, text)

@@ -1,0 +1,114 @@
+"""Inputs that crashed relaytune before (issue 14), pinned: each is now one line and exit 2."""
+
+from __future__ import annotations
+
+import json
+import shutil
+
+import pytest
+
+from fuzz_strategies import assert_clean_exit, rehash, run_cli
+
+VALUES = ["identify", "--amplitude", "1", "--period", "4", "--relay-height", "1e308"]
+
+
+@pytest.mark.parametrize("model", ["sopdt", "ifopdt", "ufopdt"])
+def test_df_with_a_relay_height_of_1e308(model):
+    status, _, err = run_cli([*VALUES, "--model", model, "--method", "df"])
+    assert status == 2
+    assert err.strip().splitlines()[-1].startswith(
+        f"relaytune identify: error: the DF {'unstable-FOPDT' if model == 'ufopdt' else model.upper()} "
+        "relation cannot be evaluated in floating point for relay_height=1e+308, amplitude=1.0, "
+        "period=4.0")
+
+
+@pytest.mark.parametrize(("a", "period", "h"), [("1", "1e-300", "1e-300"), ("5e-324", "5e-324", "5e-324")])
+def test_exact_ipdt_with_tiny_period_and_height(a, period, h):
+    argv = ["identify", "--amplitude", a, "--period", period, "--relay-height", h, "--model", "ipdt",
+            "--method", "exact"]
+    status, _, err = run_cli(argv)
+    assert_clean_exit(status, err, "identify", argv)
+    assert status == 2
+    assert "the exact IPDT relation cannot be evaluated in floating point for relay_height=" in err
+
+
+@pytest.mark.parametrize(("a", "period", "h", "gain", "eps"), [
+    ("1.0923661585297345e+68", "6.920286947525228e+16", "220095.20458063006", "1.0923661585297345e+68",
+     "5203984405159843.0"),
+    ("4.210224779241943e+16", "2.444566387319475e+97", "830229.2980713095", "2.5", "1.192092896e-07"),
+])
+def test_ifopdt_with_huge_values(a, period, h, gain, eps):
+    argv = ["identify", "--amplitude", a, "--period", period, "--relay-height", h, "--gain", gain,
+            "--hysteresis", eps, "--model", "ifopdt"]
+    status, _, err = run_cli(argv)
+    assert_clean_exit(status, err, "identify", argv)
+    assert status == 2
+
+
+@pytest.fixture(scope="module")
+def run_csv(tmp_path_factory):
+    from relaytune.io import write_experiment
+    from relaytune.plants import parse_plant_spec
+    from relaytune.relay import Relay, simulate_relay_experiment
+
+    exp = simulate_relay_experiment(parse_plant_spec("lags:K=1,T=1x4,D=0.5"), Relay(8.0), dt=0.05,
+                                    duration=200.0)
+    path = tmp_path_factory.mktemp("run") / "run.csv"
+    write_experiment(exp.to_recording(), path)
+    return path
+
+
+def _folder(tmp_path, change):
+    from relaytune.ml.api import default_model_dir
+
+    d = tmp_path / "m"
+    shutil.copytree(default_model_dir(), d)
+    manifest = json.loads((d / "manifest.json").read_text())
+    change(manifest, d)
+    (d / "manifest.json").write_text(json.dumps(rehash(manifest)))
+    return d
+
+
+def _garbage_xgb(manifest, d):
+    import hashlib
+
+    (d / "fopdt.xgb.json").write_text("garbage")
+    manifest["models"]["fopdt"]["sha256"] = hashlib.sha256(b"garbage").hexdigest()
+
+
+def _fewer_features(manifest, d):
+    e = manifest["models"]["fopdt"]
+    e["params"]["features"] = e["feature_names"] = e["feature_names"][:5]
+    e["domain"] = {f: e["domain"][f] for f in e["feature_names"]}
+
+
+def _deep(manifest, d):
+    (d / "manifest.json").write_text("[" * 100000 + "]" * 100000)
+    raise _Written
+
+
+class _Written(Exception):
+    pass
+
+
+@pytest.mark.ml
+@pytest.mark.parametrize(("change", "expected"), [
+    (lambda m, d: m["models"]["fopdt"].update(domain={}),
+     "`models.fopdt.domain` must give a [min, max] range for every feature name; got {}."),
+    (lambda m, d: m["models"].update(fopdt="a string"), "`models.fopdt` must be an object; got str."),
+    (_fewer_features, "fopdt.xgb.json expects 26 features but `models.fopdt.feature_names` lists 5"),
+    (lambda m, d: m["models"]["fopdt"].update(model="knn", format="skops"),
+     "`models.fopdt.file` must be a plain file name ending in .skops"),
+    (_garbage_xgb, "fopdt.xgb.json is not a readable XGBoost JSON model (Check failed: str[0] == '{'"),
+    (_deep, "manifest.json is nested too deeply to be a manifest; it is corrupt."),
+])
+def test_identify_with_a_broken_ml_model_folder(tmp_path, run_csv, change, expected):
+    try:
+        d = _folder(tmp_path, change)
+    except _Written:
+        d = tmp_path / "m"
+    argv = ["identify", str(run_csv), "--method", "ml", "--ml-model", str(d), "--gain", "1"]
+    status, _, err = run_cli(argv)
+    assert_clean_exit(status, err, "identify", argv)
+    assert status == 2
+    assert expected in err.strip().splitlines()[-1]
