@@ -112,3 +112,22 @@ def test_identify_with_a_broken_ml_model_folder(tmp_path, run_csv, change, expec
     assert_clean_exit(status, err, "identify", argv)
     assert status == 2
     assert expected in err.strip().splitlines()[-1]
+
+
+def test_import_scope_of_a_file_starting_with_an_empty_comment(tmp_path):
+    src = tmp_path / "scope.csv"
+    src.write_text("# \nt,u,y\n" + "".join(f"{i / 100},1,{i % 7}\n" for i in range(40)))
+    argv = ["import-scope", str(src), "--out", str(tmp_path / "out.csv")]
+    status, _, err = run_cli(argv)
+    assert_clean_exit(status, err, "import-scope", argv)
+
+
+def test_time_that_overflows_in_seconds_names_the_row(tmp_path):
+    from relaytune.exceptions import InvalidDataError
+    from relaytune.io import read_experiment
+
+    p = tmp_path / "run.csv"
+    p.write_text("t,y\n1.7e+308,0\n" + "".join(f"{i},{i % 5}\n" for i in range(1, 40)))
+    with pytest.raises(InvalidDataError, match=r"the time column 't' holds 1.7e\+308 min at row 1 \(line 2\), "
+                       r"beyond the range of double precision in seconds"):
+        read_experiment(p, time_unit="min")

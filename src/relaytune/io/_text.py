@@ -168,8 +168,8 @@ def sniff_delimiter(line: str) -> str | None:
 
 
 def split_fields(line: str, delimiter: str | None) -> list[str]:
-    """Split one line into stripped, unquoted fields."""
-    parts = line.split(delimiter) if delimiter else line.split()
+    """Split one line into stripped, unquoted fields (at least one, maybe empty)."""
+    parts = (line.split(delimiter) if delimiter else line.split()) or [""]
     return [p.strip().strip('"').strip("'").strip() for p in parts]
 
 

@@ -275,7 +275,18 @@ def _seconds(values: Any, column: str, unit: str | None, labels: Sequence[str], 
         return t, {"time_unit": "datetime", "time_unit_from": "data", "t0": t0}
     factor, used, where = time_factor(column, unit, source)
     t = np.asarray(values, dtype=np.float64)
-    return (t if factor == 1.0 else t * factor), {"time_unit": used, "time_unit_from": where}
+    if factor != 1.0:
+        with np.errstate(over="ignore"):
+            seconds = t * factor
+        over = np.flatnonzero(np.isfinite(t) & ~np.isfinite(seconds))
+        if over.size:
+            raise InvalidDataError(
+                f"{source}: the time column {column!r} holds {float(t[over[0]])!r} {used} at "
+                f"{labels[over[0]]}, beyond the range of double precision in seconds; check the "
+                "time column and its unit (--time-unit)."
+            )
+        t = seconds
+    return t, {"time_unit": used, "time_unit_from": where}
 
 
 def validated_recording(t: NDArray[np.float64], signals: dict[str, NDArray[np.float64]],
