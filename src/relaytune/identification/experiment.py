@@ -332,7 +332,10 @@ def measure_experiment(
 def _contradicts(setting: float, measured: float, lc: LimitCycle) -> bool:
     """The stated hysteresis is not what the switches show (beyond what noise explains)."""
     noise = lc.noise_std if math.isfinite(lc.noise_std) else 0.0
-    return abs(setting - measured) > 0.25 * max(setting, measured) + 3.0 * noise + 1e-9 * lc.amplitude
+    # the switching level is located between samples only to about what y moves in a sample
+    resolution = 2.0 * math.pi * lc.amplitude * lc.dt / lc.period if math.isfinite(lc.dt) else 0.0
+    tol = 0.25 * max(setting, measured) + 3.0 * noise + resolution + 1e-9 * lc.amplitude
+    return abs(setting - measured) > tol
 
 
 def with_notes(m: MeasuredExperiment, *notes: str) -> MeasuredExperiment:

@@ -47,6 +47,10 @@ class PredictedLimitCycle:
         Time from the switch at t = 0 to the output maximum (s).
     t, y, u : ndarray
         One period of the output and relay output on a uniform grid.
+    other_periods : tuple of float
+        Periods of the other periodic solutions found (unstable, or not reached from rest).
+    note : str
+        Why the choice among several solutions is uncertain ('' when it is not).
     """
 
     period: float
@@ -59,13 +63,16 @@ class PredictedLimitCycle:
     t: NDArray[np.float64]
     y: NDArray[np.float64]
     u: NDArray[np.float64]
+    other_periods: tuple[float, ...] = ()
+    note: str = ""
 
     def plot(self, ax: Any = None) -> Any:
         """Plot one period of ``y`` and ``u``; returns the matplotlib figure."""
-        import matplotlib.pyplot as plt
+        from matplotlib.figure import Figure
 
         if ax is None:
-            fig, ax = plt.subplots()
+            fig = Figure(figsize=(6.4, 4.8), dpi=150)
+            ax = fig.add_subplot()
         else:
             fig = ax.figure
         ax.plot(self.t, self.y, label="y (predicted)")
@@ -215,7 +222,9 @@ def _guess_half_period(plant: Plant) -> float:
         ) from None
 
 
-def _solve_symmetric(model: _Model, h: float, eps: float, guess: float, narrow: bool = False) -> float:
+def _symmetric_candidates(model: _Model, h: float, eps: float, guess: float, narrow: bool = False
+                          ) -> list[float]:
+    """Half periods of every symmetric periodic solution consistent with the relay's switching."""
     def g(ph: float) -> float:
         with np.errstate(over="ignore", invalid="ignore"):
             x0, segs = _symmetric_state(model, ph, h)
@@ -228,15 +237,52 @@ def _solve_symmetric(model: _Model, h: float, eps: float, guess: float, narrow: 
     lo = max(span[0] * guess, model.D * (1.0 + 1e-9))
     grid = np.geomspace(lo, max(span[1] * guess, 2.0 * lo), n)
     vals = [g(p) for p in grid]
+    out: list[float] = []
     for i in range(len(grid) - 1):
+        ph = math.nan
         if vals[i] == 0.0:
-            return float(grid[i])
-        if vals[i] * vals[i + 1] < 0.0:  # False for NaN (overflowing unstable modes)
+            ph = float(grid[i])
+        elif vals[i] * vals[i + 1] < 0.0:  # False for NaN (overflowing unstable modes)
             ph = brentq(g, grid[i], grid[i + 1], xtol=1e-14 * guess, rtol=1e-15, maxiter=200)
-            x0, segs = _symmetric_state(model, ph, h)
-            ys = model.trajectory(x0, segs, np.linspace(0.0, ph, 48)[1:-1])
-            if np.min(ys) > -eps - 1e-9 * max(1.0, abs(h)):
-                return float(ph)
+        if not math.isfinite(ph):
+            continue
+        # a periodic solution is a relay cycle only if y stays on its side between the switches
+        x0, segs = _symmetric_state(model, ph, h)
+        ys = model.trajectory(x0, segs, np.linspace(0.0, ph, 48)[1:-1])
+        if np.min(ys) > -eps - 1e-9 * max(1.0, abs(h)):
+            out.append(float(ph))
+            if narrow:
+                return out
+    return out
+
+
+def _reached_from_rest(plant: Plant, relay: Relay, halves: list[float]) -> tuple[float, str]:
+    """The half period the loop settles to when started from rest (a short exact simulation)."""
+    from relaytune.relay import simulate_relay_experiment
+
+    longest, shortest = 2.0 * max(halves), 2.0 * min(halves)
+    dt = shortest / 200.0
+    duration = 40.0 * longest
+    steps = duration / dt
+    if steps > 2e6:  # keep it short: a coarser grid still tells cycles a factor apart
+        dt = duration / 2e6
+    exp = simulate_relay_experiment(plant, relay, dt=dt, duration=duration)
+    st = np.asarray(exp.switch_times)
+    st = st[st > 0.5 * duration]
+    if st.size < 5:
+        return halves[0], "the simulation from rest did not settle into a cycle"
+    half = float(np.median(np.diff(st)))
+    best = min(halves, key=lambda hp: abs(math.log(hp / half)))
+    if abs(best / half - 1.0) > 0.05:
+        return best, (f"the loop started from rest oscillates with a half period of {half:.6g} s, "
+                      "which matches no exact symmetric cycle closely")
+    return best, ""
+
+
+def _solve_symmetric(model: _Model, h: float, eps: float, guess: float, narrow: bool = False) -> float:
+    found = _symmetric_candidates(model, h, eps, guess, narrow)
+    if found:
+        return found[0]
     if narrow:
         return _solve_symmetric(model, h, eps, guess, narrow=False)
     raise IdentificationError("no symmetric relay limit cycle was found for this plant and relay.")
@@ -288,8 +334,22 @@ def predict_limit_cycle(
     eps = relay.hysteresis
     high, low = relay.high, relay.low
     guess = period_guess / 2.0 if period_guess else _guess_half_period(plant)
-    if relay.bias == 0.0:
-        ph = _solve_symmetric(model, relay.amplitude, eps, guess, narrow=period_guess is not None)
+    others: tuple[float, ...] = ()
+    note = ""
+    if relay.bias == 0.0 and period_guess is None:
+        found = _symmetric_candidates(model, relay.amplitude, eps, guess)
+        if not found:
+            raise IdentificationError("no symmetric relay limit cycle was found for this plant and relay.")
+        ph = found[0]
+        if len(found) > 1:
+            # several periodic solutions: the one the loop reaches from rest is the cycle (the
+            # others are unstable, or reached only from special initial states)
+            ph, note = _reached_from_rest(plant, relay, found)
+            others = tuple(2.0 * hp for hp in found if hp != ph)
+        t_low = t_high = ph
+        x0, segs = _symmetric_state(model, ph, relay.amplitude)
+    elif relay.bias == 0.0:
+        ph = _solve_symmetric(model, relay.amplitude, eps, guess, narrow=True)
         t_low = t_high = ph
         x0, segs = _symmetric_state(model, ph, relay.amplitude)
     else:
@@ -346,5 +406,6 @@ def predict_limit_cycle(
         arr.setflags(write=False)
     return PredictedLimitCycle(
         period=period, half_period_high=t_high, half_period_low=t_low, y_max=y_max, y_min=y_min,
-        amplitude=(y_max - y_min) / 2.0, time_to_peak=tp, t=t, y=y, u=u,
+        amplitude=(y_max - y_min) / 2.0, time_to_peak=tp, t=t, y=y, u=u, other_periods=others,
+        note=note,
     )

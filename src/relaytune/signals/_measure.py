@@ -115,6 +115,15 @@ def _cycle_summaries(t: NDArray, y: NDArray, starts: NDArray, periods: NDArray
     return amp1, means_w
 
 
+def eps_ratio_note(eps: float, amplitude: float) -> str:
+    """A warning when the hysteresis band is nearly as wide as the oscillation ('' otherwise)."""
+    if amplitude > 0 and eps > 0.8 * amplitude:
+        return (f"the hysteresis ({eps:.4g}) is {100 * eps / amplitude:.0f} % of the amplitude "
+                f"({amplitude:.4g}): the relay barely switches, so the lags and dead time are poorly "
+                "determined; use a smaller hysteresis (2-3 noise std is enough).")
+    return ""
+
+
 def _cycle_amplitudes(cyc: NDArray, phase: NDArray, y: NDArray, n_cycles: int, n_bins: int
                       ) -> NDArray:
     """Half the peak-to-peak of each cycle's bin means (bins tame the noise of a raw max)."""
@@ -254,6 +263,17 @@ def measure(
             f"does not move with it (range {float(np.ptp(y)):.3g}). Check that `y` is the "
             "process output of this relay test."
         )
+    # the fundamental of white noise over one cycle of n samples has an amplitude of about
+    # sigma sqrt(4/n): a cycle must stand well above that to be an oscillation at all
+    per_cycle = max(int(np.searchsorted(t, starts[-1]) - np.searchsorted(t, starts[0])), 1) / n_total
+    noise_fund = sigma * math.sqrt(4.0 / per_cycle)
+    if float(np.median(amp1)) < 5.0 * noise_fund:
+        raise LimitCycleNotFoundError(
+            f"`y` does not oscillate with the relay beyond its noise: the fundamental over a cycle is "
+            f"{float(np.median(amp1)):.3g} against {noise_fund:.3g} from noise alone (noise std "
+            f"{sigma:.3g}). Check that `y` is this relay test's process output, raise the relay "
+            "height, or record with a finer sensor range."
+        )
     first = _settled_from(periods, amp1, means, settle_tolerance)
     used = n_total - first if first >= 0 else 0
     if used < min_cycles:
@@ -348,8 +368,11 @@ def measure(
                      "off the samples are coarse (the closed-form methods inherit it; the harmonic and "
                      "fit methods are exact at any sampling).")
     if used < 5:
-        notes.append(f"only {used} settled cycles were used; record longer for a more "
-                     "accurate measurement.")
+        gain_pct = 100.0 * (1.0 - math.sqrt(used / (used + 1.0)))
+        notes.append(f"only {used} settled cycle{'s' if used > 1 else ''} used: one more would cut "
+                     f"the noise part of every uncertainty by {gain_pct:.0f} %; record longer if you can.")
+    if eps_ratio_note(eps, amplitude):
+        notes.append(eps_ratio_note(eps, amplitude))
     loud = []
     if noise_std > NOISY_FRACTION * amplitude:
         text = (f"the noise std ({noise_std:.3g}) is {100 * noise_std / amplitude:.0f} % of the "

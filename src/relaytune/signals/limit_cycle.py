@@ -320,7 +320,11 @@ def _parse(data: Any, y: Any, u: Any
                 "pass either a Recording or arrays `t, y` (and `u`); got a Recording and "
                 "`y`/`u` as well. Drop the extra arrays or build a new Recording."
             )
-        return data.t, data.y, data.u, data.r
+        r = data.r
+        if r is None and data.info.setpoint is not None:
+            # the setpoint the metadata states: the relay's switching centre
+            r = np.full(data.t.size, data.info.setpoint)
+        return data.t, data.y, data.u, r
     if y is None:
         raise InvalidParameterError(
             "`y` is required when `data` is a time array; got None. Call "

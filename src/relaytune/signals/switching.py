@@ -18,6 +18,7 @@ __all__ = [
     "burst_scale",
     "cluster_levels",
     "estimate_noise_std",
+    "estimate_quantization",
     "events_from_u",
     "events_from_y",
     "schmitt_state",
@@ -62,18 +63,38 @@ class Events:
     raw_index: NDArray[np.intp] = field(default_factory=lambda: np.zeros(0, dtype=np.intp))
 
 
+def estimate_quantization(y: NDArray[np.float64]) -> float:
+    """The step of a quantised `y` (an ADC's LSB), or 0 when `y` is not visibly quantised.
+
+    A quantised record takes few distinct values: the step is the smallest spacing
+    between them that recurs (a single close pair from rounding does not count).
+    """
+    sub = y[:: max(y.size // 200000, 1)]
+    values = np.unique(sub)
+    if values.size < 3 or values.size > 0.5 * sub.size:
+        return 0.0
+    gaps = np.diff(values)
+    smallest = float(gaps.min())
+    if not smallest > 0:
+        return 0.0
+    # the LSB: spacings are whole multiples of it; take the median of the near-smallest ones
+    near = gaps[gaps < 1.5 * smallest]
+    return float(np.median(near)) if near.size >= 2 else 0.0
+
+
 def estimate_noise_std(y: NDArray[np.float64]) -> float:
-    """Robust white-noise std of `y`: MAD of second differences / sqrt(6).
+    """Robust white-noise std of `y`: MAD of second differences / sqrt(6), at least an LSB's.
 
     Second differences cancel the (locally linear) signal, so the estimate is
     insensitive to the oscillation itself; the MAD ignores the few large values
-    at the relay-induced kinks.
+    at the relay-induced kinks. A quantised record whose noise is below its step
+    (the MAD is then 0) still carries the quantisation error, ``LSB/sqrt(12)``.
     """
     if y.size < 5:
         return 0.0
     d2 = np.diff(y, 2)[:: max(y.size // 100000, 1)]  # a subsample of the differences will do
     mad = float(np.median(np.abs(d2 - np.median(d2))))
-    return _MAD_TO_STD * mad / np.sqrt(6.0)
+    return max(_MAD_TO_STD * mad / np.sqrt(6.0), estimate_quantization(y) / np.sqrt(12.0))
 
 
 def cluster_levels(u: NDArray[np.float64]) -> RelayLevels | None:
@@ -136,6 +157,18 @@ def _crossing_level(y0: NDArray[np.float64], y1: NDArray[np.float64], rising: bo
             return hint
         return 0.5 * (lo_b + hi_b)
     return float(np.median(0.5 * (y0 + y1)))
+
+
+def _common_level(y0: NDArray[np.float64], y1: NDArray[np.float64], direction: NDArray[np.int8],
+                  reverse: bool) -> float | None:
+    """The midpoint of the levels inside every switch interval of both directions, if any."""
+    rising = (direction == -1) != reverse
+    lo = np.where(rising, y0, y1)
+    hi = np.where(rising, y1, y0)
+    lo_b, hi_b = float(lo.max()), float(hi.min())
+    if not lo_b <= hi_b or not (rising.any() and (~rising).any()):
+        return None
+    return 0.5 * (lo_b + hi_b)
 
 
 def _raw_switches_from_u(
@@ -210,6 +243,13 @@ def events_from_u(
     reverse = bool(to_low.any() and np.median(np.sign(y1[to_low] - y0[to_low])) < 0)
     frac = np.full(k.size, 0.5)
     seen = {1: float("nan"), -1: float("nan")}
+    if centre is None and hysteresis in (None, 0.0):
+        # no setpoint known: if one level is consistent with every switch of both directions
+        # (an ideal relay), that level is the switching level, exactly (also for a record whose
+        # first switch leaves y at rest on the threshold, where an interval midpoint is off)
+        centre = _common_level(y0, y1, direction, reverse)
+        if centre is not None:
+            hysteresis = 0.0
     for d in (1, -1):
         sel = direction == d
         if not sel.any():

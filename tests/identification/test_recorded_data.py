@@ -1,0 +1,102 @@
+"""Data as real users record it: firmware relays, coarse sampling, reverse action, offsets.
+
+Every record is simulated exactly (relaytune's simulator, a second algorithm from the
+identification's step-response engine) and then treated as a firmware log would be: no sidecar,
+quantised y, noise, an ambient offset. The references are the true plant parameters.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+from relaytune.exceptions import LimitCycleNotFoundError
+from relaytune.identification import compare_models, identify
+from relaytune.plants import FOPDT, IPDT, SOPDT, parse_plant_spec
+from relaytune.relay import Relay, simulate_relay_experiment
+from relaytune.signals import Recording
+
+HEATER = FOPDT(2.5, 60.0, 15.0)  # degC per % of heater power
+
+
+def firmware_log(plant, samples_per_period, *, bits=10, noise=0.01, seed=1, setpoint=125.0):
+    """A 0/100 % heater relay decided at the samples, logged without a sidecar."""
+    period = 2 * math.pi / plant.phase_crossover()
+    exp = simulate_relay_experiment(
+        plant, Relay.asymmetric(high=100.0, low=0.0, switching="sample"),
+        dt=period / samples_per_period, duration=40 * period, noise_std=noise * 5.0,
+        quantization=300.0 / 2**bits, setpoint=setpoint, operating_point=(0.0, 25.0), rng=seed)
+    return Recording(t=exp.t, y=exp.y, u=exp.u)
+
+
+@pytest.mark.parametrize(("spp", "bits", "noise"), [(20, 8, 0.03), (50, 10, 0.01), (100, 12, 0.005)])
+def test_firmware_heater_within_one_percent(spp, bits, noise):
+    res = identify(firmware_log(HEATER, spp, bits=bits, noise=noise), operating_point=(0.0, 25.0))
+    assert res.switching == "sample"  # told from the response: no sidecar says so
+    for name, true in (("K", 2.5), ("T1", 60.0), ("D", 15.0)):
+        assert res.parameters[name] == pytest.approx(true, rel=0.01)
+        # and the one-sigma covers the error
+        assert abs(res.parameters[name] - true) < 3 * res.uncertainty[name] + 1e-9 * true
+
+
+@pytest.mark.parametrize("plant", [FOPDT(1.0, 1.0, 0.5), IPDT(0.7, 0.5), SOPDT(2.0, 1.5, 0.4)])
+def test_reverse_acting_sign_and_dead_time_exact(plant):
+    # a reverse-acting process under a reversed relay is exactly -G under a direct one, y negated
+    exp = simulate_relay_experiment(plant, Relay(), dt=0.01, duration=60.0)
+    cooling = Recording(t=exp.t, y=-exp.y, u=exp.u, metadata=exp.metadata())
+    res = identify(cooling, model=plant.kind)
+    assert res.parameters["K"] == pytest.approx(-plant.gain, rel=5e-3)
+    assert res.parameters["D"] == pytest.approx(plant.dead_time, rel=5e-3)
+    assert any("reverse" in w for w in res.warnings)
+    # a negative gain given agrees with the data and is taken as known
+    given = identify(cooling, model=plant.kind, gain=-plant.gain)
+    assert given.parameters["D"] == pytest.approx(plant.dead_time, rel=5e-3)
+
+
+def test_integrating_process_is_recognised():
+    exp = simulate_relay_experiment(parse_plant_spec("ipdt:K=0.05,D=10"), Relay(), dt=0.1, duration=1500.0)
+    cmp = compare_models(exp.to_recording())
+    assert cmp.best.structure == "ipdt"
+    assert cmp.best.parameters["K"] == pytest.approx(0.05, rel=1e-6)
+    assert cmp.best.parameters["D"] == pytest.approx(10.0, rel=1e-6)
+    assert "fopdt" in cmp.results  # tried, refused or kept, but not chosen
+
+
+def test_noise_without_oscillation_is_refused(rng):
+    # a relay that switches on a y that is only noise (a scope probe on the wrong node)
+    t = np.arange(20000) * 1e-4
+    u = np.where(np.sin(2 * np.pi * 5 * t) > 0, 6.0, -6.0)
+    y = 1e-6 * rng.standard_normal(t.size)
+    with pytest.raises(LimitCycleNotFoundError, match="beyond its noise"):
+        identify(Recording(t=t, y=y, u=u), gain=1.0)
+
+
+def test_hysteresis_nearly_the_amplitude_is_said():
+    exp = simulate_relay_experiment(FOPDT(1.0, 10.0, 0.1), Relay(hysteresis=0.07), dt=0.005, duration=60.0)
+    res = identify(exp.to_recording(), gain=1.0)
+    assert any("barely switches" in w for w in res.warnings)
+
+
+def test_one_clean_cycle_is_enough_with_a_warning():
+    exp = simulate_relay_experiment(FOPDT(1.0, 2.0, 1.0), Relay(), dt=0.01, duration=9.0)
+    res = identify(exp.to_recording(), gain=1.0, min_cycles=1)
+    assert res.parameters["T1"] == pytest.approx(2.0, rel=1e-3)
+    assert any("one more would cut" in w for w in res.warnings)
+
+
+def test_contradicting_sidecar_hysteresis_is_reported_with_the_value_used():
+    exp = simulate_relay_experiment(FOPDT(1.0, 2.0, 1.0), Relay(hysteresis=0.02), dt=0.01, duration=60.0)
+    meta = exp.metadata()
+    meta["relay"] = {**meta["relay"], "hysteresis": 0.15}
+    res = identify(Recording(t=exp.t, y=exp.y, u=exp.u, r=exp.r, metadata=meta), gain=1.0)
+    assert any("0.15" in w and "using the measured" in w for w in res.warnings)
+    assert res.parameters["D"] == pytest.approx(1.0, rel=2e-3)
+
+
+def test_gain_of_the_wrong_sign_is_reported_and_the_data_followed():
+    exp = simulate_relay_experiment(FOPDT(2.0, 2.0, 1.0), Relay(), dt=0.01, duration=60.0)
+    res = identify(exp.to_recording(), gain=-2.0)
+    assert res.parameters["K"] == pytest.approx(2.0, rel=1e-9)
+    assert any("opposite sign" in w for w in res.warnings)
