@@ -107,3 +107,18 @@ def test_ultimate_point_from_model_beats_the_classic_estimate():
     assert res.ultimate.ku_model == pytest.approx(ku, rel=1e-4)
     assert res.ultimate.pu_model == pytest.approx(pu, rel=1e-4)
     assert abs(res.ultimate.ku_relay / ku - 1) > 0.1  # 4h/(pi a) is a DF approximation
+
+
+@pytest.mark.parametrize("plant", [FOPDT(1.7, 0.08, 0.8), FOPDT(1.7, 8.0, 0.8), FOPDT(1.0, 40.0, 0.8),
+                                   SOPDT(1.0, 2.0, 0.5), SOPDT(2.0, 3.0, 0.4, time_constant2=1.0)])
+def test_default_sampling_is_enough_for_exact_identification(plant):
+    # the default record (a few hundred samples per period): harmonic and fit stay exact, as the
+    # closed-form limit cycle of the same plant shows; only the switch timing between samples
+    # (interpolated, O(dt^2)) is left
+    exp = simulate_relay_experiment(plant, Relay())
+    distinct = getattr(plant, "time_constant2", None) is not None
+    for method in ("harmonic", "fit"):
+        res = identify(exp.to_recording(), model=plant.kind, method=method, gain=plant.gain,
+                       distinct_poles=distinct)
+        assert res.parameters["T1"] == pytest.approx(plant.time_constant, rel=2e-4)
+        assert res.parameters["D"] == pytest.approx(plant.dead_time, rel=2e-4)

@@ -41,7 +41,10 @@ def _fopdt_hyst(K, T1, D, h, eps):
 
 
 def _experiment(plant, relay, cycles=25, **kw):
+    # 5000 samples per period unless a test says otherwise: these tests check the measurement's
+    # precision, which for peaks read off samples needs fine sampling
     period = 2 * math.pi / plant.phase_crossover()
+    kw.setdefault("dt", period / 5000)
     return simulate_relay_experiment(plant, relay, duration=(cycles + 5) * period, **kw)
 
 

@@ -52,7 +52,7 @@ def register(sub: Any) -> argparse.ArgumentParser:
     p.add_argument("--setpoint", type=float, default=0.0, metavar="R",
                    help="setpoint / operating point of the output (plant-output units); default 0")
     p.add_argument("--dt", type=positive_float, default=None, metavar="DT",
-                   help="sample interval in seconds; default: estimated period / 5000")
+                   help="sample interval in seconds; default: estimated period / 250")
     p.add_argument("--duration", type=positive_float, default=None, metavar="S",
                    help="record length in seconds; default: 30 estimated periods plus settling")
     p.add_argument("--scheme", choices=("offline", "online"), default="offline",

@@ -471,22 +471,38 @@ def _misfit_sigma(structure: str, omega: float, Y: NDArray[np.complex128], U: ND
 
 def _per_cycle_spread(p: Problem, ch: CycleHarmonics, use: list[int], ks: tuple[int, ...],
                       params: dict[str, float], fixed: float | None) -> dict[str, float]:
-    """Standard error of the mean of the same fit on every cycle."""
-    per = []
+    """Standard error of the mean of the same fit on every cycle.
+
+    Each cycle's fit is one Gauss-Newton step from the pooled optimum (the cycles
+    differ from the pool by noise only, so the step is the fit to first order):
+    ``d theta_i = -(J_i^T J_i)^+ J_i^T r_i`` with the cycle's own frequency and input.
+    """
+    names = [n for n in get_structure(p.structure.name).names(distinct_poles=p.distinct_poles)
+             if not (n == "K" and fixed is not None)]
+    ks_arr = np.asarray(ks, dtype=np.float64)
+    steps = {n: 1e-7 * max(abs(params[n]), 1e-9) for n in names}
+    shifted = {n: {**params, n: params[n] + steps[n]} for n in names}
+    deltas = []
     for i in range(ch.n_cycles):
-        try:
-            q, _ = fit_harmonics(p.structure.name, float(ch.omega[i]), ch.Y[i, use], ch.U[i, use], ks,
-                                 gain=fixed, distinct_poles=p.distinct_poles, start=params)
-            per.append(q)
-        except IdentificationError:
-            continue
-    n = len(per)
-    unc = {}
-    for name in params:
-        vals = np.array([q[name] for q in per])
-        with np.errstate(over="ignore", invalid="ignore"):
-            sd = float(vals.std(ddof=1) / math.sqrt(n)) if n >= 2 else math.nan
-        unc[name] = sd if math.isfinite(sd) else math.nan
+        wk = float(ch.omega[i]) * ks_arr
+        yi, ui = ch.Y[i, use], ch.U[i, use]
+        g0 = model_response(p.structure.name, params, wk)
+        r0 = yi - g0 * ui
+        cols = [((model_response(p.structure.name, shifted[n], wk) - g0) / steps[n]) * ui for n in names]
+        j = np.stack([np.concatenate([c.real, c.imag]) for c in cols], axis=1)
+        rr = np.concatenate([r0.real, r0.imag])
+        with np.errstate(all="ignore"):
+            d, *_ = np.linalg.lstsq(j, rr, rcond=None)
+        if np.all(np.isfinite(d)):
+            deltas.append(d)
+    n = len(deltas)
+    unc = dict.fromkeys(params, math.nan)
+    if fixed is not None:
+        unc["K"] = math.nan
+    if n >= 2:
+        sd = np.std(np.stack(deltas), axis=0, ddof=1) / math.sqrt(n)
+        for name, v in zip(names, sd, strict=True):
+            unc[name] = float(v) if math.isfinite(v) else math.nan
     return unc
 
 

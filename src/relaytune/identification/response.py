@@ -96,19 +96,55 @@ def _grid(t_eval: ArrayLike) -> tuple[NDArray[np.float64], float, float]:
 
 def _mode_sums(lam: float, tau: NDArray[np.float64], first: NDArray[np.intp], dv: NDArray[np.float64],
                n: int, dt: float, with_tau: bool) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
-    """``A_n = sum dv e^{lam (t_n - c)}`` and ``B_n = sum dv (t_n - c) e^{lam (t_n - c)}`` over c <= t_n."""
+    """``A_n = sum dv e^{lam (t_n - c)}`` and ``B_n = sum dv (t_n - c) e^{lam (t_n - c)}`` over c <= t_n.
+
+    Between two grid indices where steps arrive, ``A`` and ``B`` only decay:
+    ``A(s + k) = r^k A(s)`` and ``B(s + k) = r^k (B(s) + k dt A(s))`` with
+    ``r = e^{lam dt}``, so the sums are computed at the (few) arrival indices and
+    filled in between, never raising ``r`` to a negative power. A record whose
+    input changes at every sample (a PID in parallel) uses a first-order filter.
+    """
+    e = np.exp(lam * tau)
+    pa = np.bincount(first, weights=dv * e, minlength=n)
+    pb = np.bincount(first, weights=dv * tau * e, minlength=n) if with_tau else None
+    arrivals = np.flatnonzero(pa != 0.0) if pb is None else np.flatnonzero((pa != 0.0) | (pb != 0.0))
+    if arrivals.size > n // 8:
+        return _filtered(lam, dt, pa, pb)
+    a = np.zeros(n)
+    b = np.zeros(n) if with_tau else np.zeros(0)
+    if arrivals.size == 0:
+        return a, b
+    # values right after each arrival: carry the previous one forward, add the new steps
+    va = np.empty(arrivals.size)
+    vb = np.empty(arrivals.size)
+    prev_a = prev_b = 0.0
+    prev_i = int(arrivals[0])
+    for j, i in enumerate(arrivals.tolist()):
+        k = i - prev_i
+        decay = math.exp(lam * dt * k)
+        cur_a = prev_a * decay + pa[i]
+        cur_b = (prev_b + k * dt * prev_a) * decay + (pb[i] if pb is not None else 0.0)
+        va[j], vb[j] = cur_a, cur_b
+        prev_a, prev_b, prev_i = cur_a, cur_b, i
+    seg = np.repeat(np.arange(arrivals.size), np.diff(np.append(arrivals, n)))
+    k = np.arange(int(arrivals[0]), n) - arrivals[seg]
+    decay = np.exp(lam * dt * k)
+    a[arrivals[0]:] = va[seg] * decay
+    if with_tau:
+        b[arrivals[0]:] = (vb[seg] + k * dt * va[seg]) * decay
+    return a, b
+
+
+def _filtered(lam: float, dt: float, pa: NDArray[np.float64], pb: NDArray[np.float64] | None
+              ) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+    """The recursions ``A_n = r A_{n-1} + pa_n``, ``B_n = r B_{n-1} + dt r A_{n-1} + pb_n``."""
     from scipy.signal import lfilter
 
     r = math.exp(lam * dt)
-    e = np.exp(lam * tau)
-    pa = np.zeros(n)
-    np.add.at(pa, first, dv * e)
     a = lfilter([1.0], [1.0, -r], pa)
-    if not with_tau:
+    if pb is None:
         return a, np.zeros(0)
-    pb = np.zeros(n)
-    np.add.at(pb, first, dv * tau * e)
-    # B_n = r B_{n-1} + dt r A_{n-1} + pb_n
+    pb = pb.copy()
     pb[1:] += dt * r * a[:-1]
     return a, lfilter([1.0], [1.0, -r], pb)
 
@@ -156,15 +192,11 @@ def step_response_sum(structure: str, params: dict[str, float], inputs: InputSte
     tau = t[first] - c
     y = np.zeros(n)
     if step or ramp:
-        cum_dv = np.zeros(n)
-        np.add.at(cum_dv, first, dv)
-        cum_dv = np.cumsum(cum_dv)
+        cum_dv = np.cumsum(np.bincount(first, weights=dv, minlength=n))
         if step:
             y += step * cum_dv
         if ramp:
-            cum_c = np.zeros(n)
-            np.add.at(cum_c, first, dv * c)
-            y += ramp * (t * cum_dv - np.cumsum(cum_c))
+            y += ramp * (t * cum_dv - np.cumsum(np.bincount(first, weights=dv * c, minlength=n)))
     for lam, c0, c1 in modes:
         a, b = _mode_sums(lam, tau, first, dv, n, dt, with_tau=c1 != 0.0)
         y += c0 * a

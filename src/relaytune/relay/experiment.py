@@ -34,7 +34,7 @@ __all__ = [
 ]
 
 #: samples per (estimated) oscillation period used by the default step
-SAMPLES_PER_PERIOD = 5000
+SAMPLES_PER_PERIOD = 250
 #: largest number of samples a default experiment may have
 MAX_DEFAULT_STEPS = 2_000_000
 
@@ -163,17 +163,20 @@ class RelayExperiment:
 
 
 def default_step(plant: Plant, relay: Relay | None = None) -> float:
-    """Default sample interval: the estimated oscillation period / 5000.
+    """Default sample interval: the estimated oscillation period / 250.
 
-    The period is estimated from the describing function (``2 pi / w180``),
-    so that peaks and switches are resolved to better than 0.05 % of a cycle.
+    The period is estimated from the describing function (``2 pi / w180``). A
+    few hundred samples per period is what a logger records and what the
+    identification needs: the harmonic and fit methods are exact at any sampling
+    (the switches are located between samples), and a record stays small
+    (``--dt`` asks for finer sampling).
 
     Examples
     --------
     >>> from relaytune.plants import FOPDT
     >>> from relaytune.relay import default_step
     >>> round(default_step(FOPDT(gain=1.0, time_constant=10.0, dead_time=1.0)), 6)
-    0.000743
+    0.014883
     """
     period = 2.0 * np.pi / plant.phase_crossover()
     return float(period / SAMPLES_PER_PERIOD)
