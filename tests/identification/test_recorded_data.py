@@ -100,3 +100,18 @@ def test_gain_of_the_wrong_sign_is_reported_and_the_data_followed():
     res = identify(exp.to_recording(), gain=-2.0)
     assert res.parameters["K"] == pytest.approx(2.0, rel=1e-9)
     assert any("opposite sign" in w for w in res.warnings)
+
+
+def test_identify_a_dataframe_as_a_recording():
+    import pandas as pd
+
+    exp = simulate_relay_experiment(FOPDT(1.0, 2.0, 1.0), Relay(), dt=0.01, duration=60.0)
+    ref = identify(Recording(t=exp.t, y=exp.y, u=exp.u), gain=1.0)
+    frame = pd.DataFrame({"time": exp.t, "y": exp.y, "u": exp.u})
+    assert identify(frame, gain=1.0).parameters == ref.parameters
+    # timestamps (a logger's wall clock) become seconds since the first sample
+    stamped = pd.DataFrame({"y": exp.y, "u": exp.u},
+                           index=pd.Timestamp("2026-01-01 12:00") + pd.to_timedelta(exp.t, unit="s"))
+    res = identify(stamped, gain=1.0)
+    assert res.parameters["T1"] == pytest.approx(2.0, rel=1e-4)
+    assert res.parameters["D"] == pytest.approx(1.0, rel=1e-4)

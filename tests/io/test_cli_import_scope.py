@@ -11,7 +11,7 @@ import pytest
 from relaytune.cli.main import main
 from relaytune.io import read_experiment, read_scope
 
-DATA = Path(__file__).parent.parent / "data" / "scope"
+DATA = Path(__file__).resolve().parents[2] / "examples" / "scope"
 
 
 def test_import_then_read_back(tmp_path, capsys):
@@ -83,7 +83,7 @@ def test_zero_scale_is_a_usage_error(tmp_path, capsys):
 
 def test_bench_to_model(tmp_path, capsys):
     # The samples record a relay test on K e^{-0.3 s}/(1 s + 1) with a +-6 V relay (see
-    # tests/data/scope/README.md): importing then identifying must recover that plant through
+    # examples/scope/README.md): importing then identifying must recover that plant through
     # 8-bit quantisation and probe noise.
     out = tmp_path / "run.csv"
     assert main(["import-scope", str(DATA / "keysight_dsox1204g.csv"), "--out", str(out)]) == 0

@@ -219,7 +219,7 @@ def test_bad_columns_option(tmp_path):
 def test_scope_export_read_as_experiment_points_to_read_scope():
     from pathlib import Path
 
-    rigol = Path(__file__).parent.parent / "data" / "scope" / "rigol_ds1054z.csv"
+    rigol = Path(__file__).resolve().parents[2] / "examples" / "scope" / "rigol_ds1054z.csv"
     with pytest.raises(InvalidDataError, match=r"no column for `t`"):
         read_experiment(rigol)
     with pytest.raises(InvalidDataError, match=r"'Sequence' at row 1 \(line 2\).*read_scope"):

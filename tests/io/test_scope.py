@@ -10,7 +10,7 @@ import pytest
 from relaytune.exceptions import DataWarning, InvalidDataError, InvalidParameterError
 from relaytune.io import detect_scope_style, read_scope
 
-DATA = Path(__file__).parent.parent / "data" / "scope"
+DATA = Path(__file__).resolve().parents[2] / "examples" / "scope"
 SAMPLES = {
     "rigol": [DATA / "rigol_ds1054z.csv"],
     "tektronix-mdo": [DATA / "tektronix_mdo3024.csv"],

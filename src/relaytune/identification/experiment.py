@@ -213,9 +213,10 @@ def measure_experiment(
 
     Parameters
     ----------
-    data : Recording, LimitCycle or MeasuredExperiment
-        A recorded experiment (``t``, ``y`` and preferably ``u``), its measured
-        limit cycle, or an experiment measured before (returned unchanged).
+    data : Recording, DataFrame, LimitCycle or MeasuredExperiment
+        A recorded experiment (``t``, ``y`` and preferably ``u``; a pandas DataFrame
+        is read with :meth:`Recording.from_frame`), its measured limit cycle, or an
+        experiment measured before (returned unchanged).
     relay_height : float, optional
         Relay height ``h`` (input units); default measured from ``u``.
     hysteresis : float, optional
@@ -266,6 +267,8 @@ def measure_experiment(
         switching = check_choice("switching", switching, SWITCHING)
     op = None if operating_point is None else _pair("operating_point", operating_point)
     notes: list[str] = []
+    if not isinstance(data, (Recording, LimitCycle)) and hasattr(data, "columns") and hasattr(data, "index"):
+        data = Recording.from_frame(data)  # a pandas DataFrame with columns t (or time), y, u
     if isinstance(data, Recording):
         rec, info = data, data.info
         lc = _measure(rec, relay_height, hysteresis, settle_tolerance, min_cycles, notes)

@@ -6,7 +6,7 @@ own CSV layout; :func:`read_scope` recognises them and returns the same
 :class:`~relaytune.signals.Recording` as every other source, validated like
 :func:`~relaytune.io.read_experiment` (finite, sorted, long enough, not clipped).
 
-Layouts (see ``tests/data/scope/README.md`` for the sources):
+Layouts (see ``examples/scope/README.md`` for the sources):
 
 ``rigol`` (DS1000Z/MSO1000Z)
     ``X,CH1,CH2,Start,Increment,`` then ``Sequence,Volt,Volt,<start>,<increment>``, then

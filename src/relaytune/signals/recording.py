@@ -17,6 +17,14 @@ from relaytune.signals.info import ExperimentInfo
 __all__ = ["Recording", "check_time"]
 
 
+def _seconds(t: NDArray[Any]) -> NDArray[np.float64]:
+    """Times as float seconds; datetimes become seconds since the first sample."""
+    if np.issubdtype(t.dtype, np.datetime64):
+        ns = t.astype("datetime64[ns]").astype(np.int64)
+        return (ns - ns[0]).astype(np.float64) * 1e-9
+    return np.asarray(t, dtype=np.float64)
+
+
 def check_time(t: ArrayLike, *, name: str = "t") -> NDArray[np.float64]:
     """Return `t` as a strictly increasing finite float array.
 
@@ -85,6 +93,63 @@ class Recording:
                 object.__setattr__(self, name, arr)
         t.setflags(write=False)
         object.__setattr__(self, "metadata", MappingProxyType(dict(self.metadata)))
+
+    @classmethod
+    def from_frame(cls, frame: Any, *, columns: Mapping[str, str] | None = None,
+                   metadata: Mapping[str, Any] | None = None) -> Recording:
+        """A recording from a pandas DataFrame (or any mapping of column name to array).
+
+        Parameters
+        ----------
+        frame : DataFrame or mapping
+            Columns of equal length. A datetime time column (or a ``DatetimeIndex``
+            when no time column is named) becomes seconds since the first sample.
+        columns : mapping, optional
+            Signal -> column name, keys among ``t, y, u, r, y_true``; by default the
+            columns named ``t`` (or ``time``), ``y``, ``u``, ``r`` and ``y_true``
+            (case-insensitive).
+        metadata : mapping, optional
+            Stored as the recording's metadata (e.g. ``{"relay": {"hysteresis": 0.1}}``).
+
+        Examples
+        --------
+        >>> import pandas as pd
+        >>> rec = Recording.from_frame(pd.DataFrame({"time": [0.0, 0.1, 0.2], "y": [0, 1, 0]}))
+        >>> rec.n, rec.u is None
+        (3, True)
+        """
+        names = list(frame.keys()) if hasattr(frame, "keys") else []
+        lower = {str(n).strip().lower(): n for n in names}
+        defaults = {"t": ("t", "time"), "y": ("y",), "u": ("u",), "r": ("r",), "y_true": ("y_true",)}
+        roles: dict[str, Any] = {}
+        for role, candidates in defaults.items():
+            if columns is not None and role in columns:
+                if columns[role] not in names:
+                    raise InvalidDataError(
+                        f"`columns[{role!r}]` names the column {columns[role]!r}, which the frame does "
+                        f"not have; its columns are {', '.join(map(repr, names))}."
+                    )
+                roles[role] = columns[role]
+                continue
+            hit = next((lower[c] for c in candidates if c in lower), None)
+            if hit is not None:
+                roles[role] = hit
+        if "y" not in roles:
+            raise InvalidDataError(
+                f"no column for `y` (the process output) among {', '.join(map(repr, names))}; pass "
+                "columns={'y': '<column name>'}."
+            )
+        if "t" in roles:
+            t = _seconds(np.asarray(frame[roles["t"]]))
+        elif hasattr(frame, "index") and np.issubdtype(np.asarray(frame.index).dtype, np.datetime64):
+            t = _seconds(np.asarray(frame.index))
+        else:
+            raise InvalidDataError(
+                f"no time column (`t` or `time`) among {', '.join(map(repr, names))} and no datetime "
+                "index; pass columns={'t': '<column name>'}."
+            )
+        arrays = {role: np.asarray(frame[col], dtype=np.float64) for role, col in roles.items() if role != "t"}
+        return cls(t=t, **arrays, metadata=dict(metadata or {}))
 
     @property
     def info(self) -> ExperimentInfo:

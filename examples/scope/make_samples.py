@@ -3,7 +3,7 @@
 One acquisition (a relay test on K e^{-0.3 s}/(1 s + 1), relay +-6 V, 2500 samples at
 4 ms, trigger at the centre of the screen, 8-bit vertical resolution, a little probe
 noise) is written in the layout of each vendor, so the tests can check that every reader
-gives the same waveform. ``PYTHONPATH=src python tests/data/scope/make_samples.py``
+gives the same waveform. ``PYTHONPATH=src python examples/scope/make_samples.py``
 """
 
 from __future__ import annotations
