@@ -114,11 +114,10 @@ def run_fit(p: Problem) -> Estimate:
 
 def lc_start(p: Problem) -> dict[str, float]:
     """Starting parameters: the harmonic fit when it works, else the describing-function forms."""
-    from relaytune.identification.harmonic import run_harmonic
+    from relaytune.identification.harmonic import harmonic_start
 
     try:
-        est = run_harmonic(p)
-        return est.parameters
+        return harmonic_start(p)
     except IdentificationError:
         pass
     s, lc = p.structure, p.cycle

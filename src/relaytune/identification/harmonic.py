@@ -37,13 +37,14 @@ from relaytune.identification.inputs import input_steps, is_two_level, square_wa
 from relaytune.identification.problem import Estimate, Problem
 from relaytune.identification.response import TIME_DOMAIN_STRUCTURES
 from relaytune.identification.structures import get_structure
-from relaytune.identification.waveform import MAX_EVAL_SAMPLES, fit_response, harmonic_projector
+from relaytune.identification.waveform import fit_response, harmonic_projector
 
 __all__ = [
     "HARMONICS",
     "CycleHarmonics",
     "cycle_harmonics",
     "fit_harmonics",
+    "harmonic_start",
     "model_response",
     "run_harmonic",
 ]
@@ -52,6 +53,9 @@ __all__ = [
 HARMONICS = (1, 2, 3, 5)
 #: below this many samples per period (or with a relay decided at the samples) the fit is exact
 EXACT_BELOW_SAMPLES_PER_PERIOD = 400
+#: samples the exact refinement evaluates the model at (both data and model use the same ones,
+#: so a subset is still exact; it only averages less noise than all of them)
+_REFINE_SAMPLES = 20_000
 
 
 @dataclass(frozen=True)
@@ -336,10 +340,10 @@ def fit_harmonics(
     return {n: float(p[n]) for n in names}, res
 
 
-def _eval_grid(t: NDArray[np.float64], start: float, end: float) -> NDArray[np.intp]:
-    """Uniformly strided sample indices on ``[start, end]`` (at most MAX_EVAL_SAMPLES)."""
+def _eval_grid(t: NDArray[np.float64], start: float, end: float, most: int) -> NDArray[np.intp]:
+    """Uniformly strided sample indices on ``[start, end]`` (at most `most`)."""
     i0, i1 = np.searchsorted(t, [start, end])
-    stride = max(1, (int(i1) - int(i0)) // MAX_EVAL_SAMPLES + 1)
+    stride = max(1, (int(i1) - int(i0)) // most + 1)
     return np.arange(int(i0), int(i1), stride)
 
 
@@ -360,7 +364,7 @@ def _exact_refine(p: Problem, params: dict[str, float], ks: tuple[int, ...], noi
     s0, s1 = float(starts[0]), float(starts[-1])
     n_periods = starts.size - 1
     period = (s1 - s0) / n_periods
-    idx = _eval_grid(rec.t, s0, s1 + 0.5 * rec.dt)
+    idx = _eval_grid(rec.t, s0, s1 + 0.5 * rec.dt, _REFINE_SAMPLES)
     t, y = rec.t[idx], rec.y[idx]
     if t.size < 8:
         raise IdentificationError("too few samples in the settled cycles for the harmonic method.")
@@ -368,8 +372,24 @@ def _exact_refine(p: Problem, params: dict[str, float], ks: tuple[int, ...], noi
     proj = harmonic_projector(t, s0, period, n_periods, ks)
     fit = fit_response(p.structure.name, t, y, input_steps(p, u0), params, gain=p.gain,
                        y0=p.operating_point[1] if at_rest else None, free_state=not at_rest,
-                       distinct_poles=p.distinct_poles, projector=proj, noise_var=noise_var)
+                       distinct_poles=p.distinct_poles, projector=proj, noise_var=noise_var,
+                       max_evaluations=150)
     return fit.parameters, fit.residual, fit.chi2, fit.uncertainty
+
+
+def harmonic_start(p: Problem) -> dict[str, float]:
+    """The classic harmonic fit alone: a good start for the exact fits (no uncertainty, no refinement)."""
+    rec, lc, s = p.recording, p.cycle, p.structure
+    if not p.has_waveform or rec is None or rec.u is None:
+        raise IdentificationError("the harmonic start needs the recorded plant input `u`.")
+    sw = square_wave(p) if is_two_level(p) and p.pid is None else None
+    ch = cycle_harmonics(rec.t, rec.y, rec.u, lc.cycle_starts, HARMONICS, switches=sw)
+    w, Y, U = ch.pooled()
+    use = [i for i in range(len(HARMONICS)) if abs(U[i]) > 1e-6 * abs(U[0])]
+    fixed = p.gain if not s.integrating else None
+    params, _ = fit_harmonics(s.name, w, Y[use], U[use], tuple(HARMONICS[i] for i in use), gain=fixed,
+                              distinct_poles=p.distinct_poles)
+    return params
 
 
 def run_harmonic(p: Problem) -> Estimate:

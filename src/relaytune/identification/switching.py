@@ -19,9 +19,8 @@ import math
 from relaytune.exceptions import IdentificationError
 from relaytune.identification.experiment import MeasuredExperiment
 from relaytune.identification.inputs import input_steps, is_two_level
-from relaytune.identification.response import TIME_DOMAIN_STRUCTURES
 from relaytune.identification.structures import Structure, get_structure
-from relaytune.identification.waveform import MAX_EVAL_SAMPLES, fit_response
+from relaytune.identification.waveform import fit_response
 
 __all__ = ["resolve_switching"]
 
@@ -29,19 +28,24 @@ __all__ = ["resolve_switching"]
 _CLEAR = 0.9
 #: at or above this many samples per period the interpretation moves D by < 0.1 % of the period
 _DENSE = 500.0
+#: the better interpretation must reproduce the record this well (relative RMS) to count
+_GOOD_FIT = 0.05
+#: samples enough to compare the two interpretations (the steps stay exact on any grid)
+_EVAL_SAMPLES = 6000
 
 
-def _residual(m: MeasuredExperiment, structure: Structure, switching: str, start: dict) -> float:
-    p = m.problem(structure, switching=switching)
+def _residual(m: MeasuredExperiment, structure: Structure, switching: str, start: dict,
+              distinct: bool) -> float:
+    p = m.problem(structure, switching=switching, distinct_poles=distinct)
     rec, lc = p.recording, p.cycle
     assert rec is not None
     t0 = max(float(lc.cycle_starts[0]), float(rec.t[0]) + float(lc.period))
     i0 = int(rec.t.searchsorted(t0))
-    stride = max(1, (rec.n - i0) // MAX_EVAL_SAMPLES + 1)
+    stride = max(1, (rec.n - i0) // _EVAL_SAMPLES + 1)
     t, y = rec.t[i0::stride], rec.y[i0::stride]
     u0 = p.operating_point[0] if p.operating_point is not None else float(lc.relay_bias)
     fit = fit_response(structure.name, t, y, input_steps(p, u0), start, gain=None, y0=None,
-                       free_state=True, distinct_poles=False)
+                       free_state=True, distinct_poles=distinct, max_evaluations=80)
     return fit.residual
 
 
@@ -58,24 +62,33 @@ def resolve_switching(m: MeasuredExperiment, structure: Structure, *, pid=None) 
     if not is_two_level(probe) or pid is not None or not probe.has_waveform:
         out = ("analog", [])
     else:
-        s = structure if structure.name in TIME_DOMAIN_STRUCTURES else get_structure("fopdt")
-        out = _detect(m, s, per_period)
+        out = m.cache.get("switching")
+        if out is None:
+            out = _detect(m, per_period)
+            m.cache["switching"] = out
     m.cache[("switching", structure.name)] = out
     return out
 
 
-def _detect(m: MeasuredExperiment, s: Structure, per_period: float) -> tuple[str, list[str]]:
-    from relaytune.identification.harmonic import run_harmonic
+def _detect(m: MeasuredExperiment, per_period: float) -> tuple[str, list[str]]:
+    """Fit both interpretations with a flexible model (two lags and a dead time) and compare.
+
+    A model too rigid for the plant would misfit both ways and the comparison would say
+    nothing, so the SOPDT with distinct lags is used whatever structure is identified
+    later; the answer counts only if the better interpretation fits well and clearly better.
+    """
+    from relaytune.identification.harmonic import harmonic_start
 
     fallback = "analog" if (per_period >= _DENSE or m.info.source == "oscilloscope") else "sample"
+    s = get_structure("sopdt")
     try:
-        start = run_harmonic(m.problem(s, switching=fallback)).parameters
-        ra = _residual(m, s, "analog", start)
-        rs = _residual(m, s, "sample", start)
+        start = harmonic_start(m.problem(s, switching=fallback, distinct_poles=True))
+        ra = _residual(m, s, "analog", start, True)
+        rs = _residual(m, s, "sample", start, True)
     except IdentificationError:
         return fallback, []
     dt = m.cycle.dt
-    if math.isfinite(ra) and math.isfinite(rs):
+    if math.isfinite(ra) and math.isfinite(rs) and min(ra, rs) < _GOOD_FIT:
         if rs < _CLEAR * ra:
             note = (f"the relay switched at the samples (firmware-style), as the response shows "
                     f"(residual {rs:.3g} against {ra:.3g} for an analog comparator); give --switching "

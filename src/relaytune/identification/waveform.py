@@ -133,6 +133,7 @@ def fit_response(
     noise_var: float | None = None,
     correlation_lags: int = 0,
     free_step_times: tuple[float, ...] = (),
+    max_evaluations: int = 400,
 ) -> WaveformFit:
     """Fit `structure` to samples ``y(t)`` driven by the input `steps`.
 
@@ -167,6 +168,8 @@ def fit_response(
     free_step_times : tuple of float
         Instants of input steps of unknown size (e.g. the relay's start from an
         unknown rest input): each adds the unit step response there as a column.
+    max_evaluations : int
+        Residual evaluations the optimiser may use (a quick comparison needs fewer).
 
     Returns
     -------
@@ -243,7 +246,8 @@ def fit_response(
 
     z0 = _pack(nonlin, p0, d_floor)
     try:
-        sol = least_squares(resid, z0, method="lm", xtol=1e-14, ftol=1e-14, gtol=1e-14, max_nfev=400)
+        sol = least_squares(resid, z0, method="lm", xtol=1e-14, ftol=1e-14, gtol=1e-14,
+                            max_nfev=max_evaluations)
     except (ValueError, np.linalg.LinAlgError) as err:
         raise IdentificationError(f"the waveform fit of a {structure} model failed ({err}).") from None
     r, coef = solve(sol.x)

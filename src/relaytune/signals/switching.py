@@ -140,35 +140,132 @@ def _alternate(times: NDArray[np.float64], direction: NDArray[np.int8],
     return (times[keep], direction[keep], *(r[keep] for r in rest))
 
 
+def _steadiest_level(t0: NDArray[np.float64], t1: NDArray[np.float64], y0: NDArray[np.float64],
+                     y1: NDArray[np.float64], lo: float, hi: float) -> float:
+    """The level in ``[lo, hi]`` whose interpolated crossings make the settled cycles steadiest.
+
+    Every level in the range is consistent with every sample, but only the true one
+    makes the (noise-free, stationary) cycle repeat: a wrong level moves each
+    interpolated instant by an amount that depends on where the samples fall, which
+    shows as jitter of the intervals between consecutive crossings (the second half
+    of the record, past the transient). A level on the range's edge (a record that
+    starts at rest on the threshold) is found as well as one inside.
+    """
+    if not hi > lo or t0.size < 6:
+        return 0.5 * (lo + hi)
+    late = slice(t0.size // 2, None)
+    a0, a1, b0, b1 = t0[late], t1[late], y0[late], y1[late]
+    dy = np.where(b1 != b0, b1 - b0, 1.0)
+
+    def spread(c: float) -> float:
+        f = np.clip((c - b0) / dy, 0.0, 1.0)
+        return float(np.var(np.diff(a0 + f * (a1 - a0))))
+
+    grid = np.linspace(lo, hi, 41)
+    vals = np.array([spread(c) for c in grid])
+    best = vals.min()
+    # the midpoint unless a level makes the cycles clearly steadier (where the samples fall
+    # can make every level in the range about as good)
+    if not best < 0.25 * vals[grid.size // 2]:
+        return 0.5 * (lo + hi)
+    flat = np.flatnonzero(vals <= best + 1e-9 * max(float(vals.max()), 1e-300))
+    i = int(flat[flat.size // 2])
+    if flat.size == 1 and 0 < i < grid.size - 1:  # a parabola through the best three
+        v0, v1, v2 = vals[i - 1], vals[i], vals[i + 1]
+        curv = v0 - 2 * v1 + v2
+        if curv > 0:
+            shift = 0.5 * (v0 - v2) / curv
+            return float(grid[i] + np.clip(shift, -1.0, 1.0) * (grid[1] - grid[0]))
+    return float(grid[i])
+
+
 def _crossing_level(y0: NDArray[np.float64], y1: NDArray[np.float64], rising: bool,
-                    hint: float | None) -> float:
+                    hint: float | None, t0: NDArray[np.float64] | None = None,
+                    t1: NDArray[np.float64] | None = None) -> float:
     """The threshold consistent with every switch interval of one direction.
 
     An analog comparator on the (interpolated) measured ``y`` switched inside
     each interval, so the threshold lies in every ``[y_k, y_k+1]``; their
     intersection pins it down, to the `hint` (the known setpoint +- hysteresis)
-    if it lies inside, else to the midpoint. If the intervals do not intersect
-    (digital relay, noisy record) the median interval midpoint is used.
+    if it lies inside, else to the level that makes the cycles steadiest
+    (:func:`_steadiest_level`). If the intervals do not intersect (digital relay,
+    noisy record) the median interval midpoint is used.
     """
     lo_end, hi_end = (y0, y1) if rising else (y1, y0)
     lo_b, hi_b = float(lo_end.max()), float(hi_end.min())
     if lo_b <= hi_b:
         if hint is not None and lo_b <= hint <= hi_b:
             return hint
+        if t0 is not None and t1 is not None:
+            return _steadiest_level(t0, t1, y0, y1, lo_b, hi_b)
         return 0.5 * (lo_b + hi_b)
     return float(np.median(0.5 * (y0 + y1)))
 
 
-def _common_level(y0: NDArray[np.float64], y1: NDArray[np.float64], direction: NDArray[np.int8],
-                  reverse: bool) -> float | None:
-    """The midpoint of the levels inside every switch interval of both directions, if any."""
+def _cubic_crossings(t: NDArray[np.float64], y: NDArray[np.float64], k: NDArray[np.intp],
+                     frac: NDArray[np.float64], level: NDArray[np.float64], sigma: float
+                     ) -> NDArray[np.float64]:
+    """Crossing fractions from a cubic through the four samples around each switch.
+
+    The straight line between two samples places a crossing with an error of order
+    ``dt^2 y''/y'``; the cubic through samples ``k-1 .. k+2`` cuts it to ``dt^4``, which
+    keeps the identification exact at coarse sampling. Used only where the noise is
+    far below the change over the interval (noise would be amplified, not averaged)
+    and the cubic agrees with the line to within a quarter sample (no kink inside).
+    """
+    n = y.size
+    ok = (k >= 1) & (k + 2 < n) & np.isfinite(level) & (frac > 0.0) & (frac < 1.0)
+    if not ok.any():
+        return frac
+    i = k[ok]
+    ys = np.stack([y[i - 1], y[i], y[i + 1], y[i + 2]], axis=1)
+    span = t[i + 1] - t[i]
+    xs = np.stack([(t[i - 1] - t[i]) / span, np.zeros(i.size), np.ones(i.size),
+                   (t[i + 2] - t[i]) / span], axis=1)
+    quiet = np.abs(ys[:, 2] - ys[:, 1]) > 1e4 * sigma
+    f = frac[ok].copy()
+    lv = level[ok]
+
+    def poly(x: NDArray[np.float64]) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+        val = np.zeros_like(x)
+        der = np.zeros_like(x)
+        for a in range(4):
+            num = np.ones_like(x)
+            dnum = np.zeros_like(x)
+            den = np.ones_like(x)
+            for b in range(4):
+                if b == a:
+                    continue
+                dnum = dnum * (x - xs[:, b]) + num
+                num = num * (x - xs[:, b])
+                den = den * (xs[:, a] - xs[:, b])
+            val += ys[:, a] * num / den
+            der += ys[:, a] * dnum / den
+        return val, der
+
+    g = f.copy()
+    for _ in range(4):
+        val, der = poly(g)
+        with np.errstate(divide="ignore", invalid="ignore"):
+            g = g - np.where(der != 0, (val - lv) / der, 0.0)
+    good = quiet & np.isfinite(g) & (g >= 0.0) & (g <= 1.0) & (np.abs(g - f) < 0.25)
+    out = frac.copy()
+    sub = out[ok]
+    sub[good] = g[good]
+    out[ok] = sub
+    return out
+
+
+def _common_level(t: NDArray[np.float64], k: NDArray[np.intp], y0: NDArray[np.float64],
+                  y1: NDArray[np.float64], direction: NDArray[np.int8], reverse: bool) -> float | None:
+    """The one level inside every switch interval of both directions (an ideal relay), if any."""
     rising = (direction == -1) != reverse
     lo = np.where(rising, y0, y1)
     hi = np.where(rising, y1, y0)
     lo_b, hi_b = float(lo.max()), float(hi.min())
     if not lo_b <= hi_b or not (rising.any() and (~rising).any()):
         return None
-    return 0.5 * (lo_b + hi_b)
+    return _steadiest_level(t[k], t[k + 1], y0, y1, lo_b, hi_b)
 
 
 def _raw_switches_from_u(
@@ -242,12 +339,13 @@ def events_from_u(
     to_low = direction == -1
     reverse = bool(to_low.any() and np.median(np.sign(y1[to_low] - y0[to_low])) < 0)
     frac = np.full(k.size, 0.5)
+    crossing_level = np.full(k.size, np.nan)
     seen = {1: float("nan"), -1: float("nan")}
     if centre is None and hysteresis in (None, 0.0):
         # no setpoint known: if one level is consistent with every switch of both directions
         # (an ideal relay), that level is the switching level, exactly (also for a record whose
         # first switch leaves y at rest on the threshold, where an interval midpoint is off)
-        centre = _common_level(y0, y1, direction, reverse)
+        centre = _common_level(t, k, y0, y1, direction, reverse)
         if centre is not None:
             hysteresis = 0.0
     for d in (1, -1):
@@ -258,13 +356,16 @@ def events_from_u(
         hint = None
         if centre is not None:
             hint = centre + (1.0 if rising else -1.0) * (hysteresis or 0.0)
-        level = _crossing_level(y0[sel], y1[sel], rising, hint)
+        level = _crossing_level(y0[sel], y1[sel], rising, hint, t[k[sel]], t[k[sel] + 1])
         seen[d] = level
         dy = y1[sel] - y0[sel]
         with np.errstate(divide="ignore", invalid="ignore"):
             f = (level - y0[sel]) / dy
         ok = np.isfinite(f) & (f >= 0.0) & (f <= 1.0) & ((dy > 0) == rising)
         frac[sel] = np.where(ok, f, 0.5)
+        crossing_level[sel] = level
+    if switching == "analog":
+        frac = _cubic_crossings(t, y, k, frac, crossing_level, sigma)
     raw_t = t[k] + frac * (t[k + 1] - t[k]) if switching == "analog" else t[k + 1]
 
     scale = burst_scale(t, y, sigma, raw_t)
