@@ -31,7 +31,6 @@ __all__ = [
     "NoisySignalWarning",
     "NotFittedError",
     "OutOfDomainWarning",
-    "PoorFitWarning",
     "RelayTuneError",
     "RelayTuneWarning",
     "SimulationError",
@@ -84,10 +83,6 @@ class RelayTuneWarning(UserWarning):
 
 class NoisySignalWarning(RelayTuneWarning):
     """The trace is noisy enough to degrade the measurement, but still usable."""
-
-
-class PoorFitWarning(RelayTuneWarning):
-    """The identified model reproduces the data poorly."""
 
 
 class DataWarning(RelayTuneWarning):

@@ -1,6 +1,6 @@
 """measure_limit_cycle against closed forms of the relay limit cycle (exact simulations).
 
-References: /work/shared/notes/identification-methods.md, sections 1.2-1.4
+References: docs/identification.md, sections 1.2-1.4
 (FOPDT ideal/hysteresis/asymmetric relay, SOPDT double pole).
 """
 

@@ -170,10 +170,5 @@ def _run(args: argparse.Namespace, name: str) -> tuple[int, str]:
             "traceback)")
 
 
-def entry_point() -> None:
-    """Console-script entry point."""
-    sys.exit(main())
-
-
 if __name__ == "__main__":  # pragma: no cover
-    entry_point()
+    sys.exit(main())

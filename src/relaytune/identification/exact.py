@@ -2,7 +2,7 @@
 
 Unlike the describing function these use the true periodic response of the
 plant to the relay's square wave, so noise-free data give the parameters to
-machine precision (``../shared/notes/identification-methods.md``, sections 1.2-1.5).
+machine precision (``docs/identification.md``, sections 1.2-1.5).
 Signals are deviations from the operating point; the relay switches at ``+-eps``.
 
 ==================================  ==================================================

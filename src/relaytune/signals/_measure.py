@@ -38,7 +38,8 @@ def _n_bins(n_samples: int, n_cycles: int, amplitude: float, sigma: float, floor
     return int(min(max(m, min(floor, n_samples)), _MAX_BINS))
 
 
-def _settled_from(periods: NDArray, amps: NDArray, means: NDArray, tol: float) -> int:
+def _settled_from(periods: NDArray, amps: NDArray, means: NDArray, tol: float,
+                  resolution: float = 0.0) -> int:
     """Index of the first settled cycle, or -1 if the final cycles still drift.
 
     See measure_limit_cycle, Notes 2. The reference is the median of the last
@@ -52,8 +53,10 @@ def _settled_from(periods: NDArray, amps: NDArray, means: NDArray, tol: float) -
     ref_a = float(np.median(amps[-h:]))
     # the mean (relative to the amplitude) is held 4x tighter: the static gain from a
     # biased relay, mean(y)/mean(u), needs the slow drift of the mean to have died out
-    for x, scale, tol_x in ((periods, float(np.median(periods[-h:])), tol), (amps, ref_a, tol),
-                            (means, ref_a, tol / 4.0)):
+    tol_q = max(tol, 2.5 * resolution)
+    tol_a = max(tol, 2.0 * math.pi * resolution)
+    for x, scale, tol_x in ((periods, float(np.median(periods[-h:])), tol_q), (amps, ref_a, tol_a),
+                            (means, ref_a, max(tol / 4.0, math.pi * resolution))):
         if not scale > 0:
             return -1
         tail = x[-h:]
@@ -274,7 +277,7 @@ def measure(
             f"{sigma:.3g}). Check that `y` is this relay test's process output, raise the relay "
             "height, or record with a finer sensor range."
         )
-    first = _settled_from(periods, amp1, means, settle_tolerance)
+    first = _settled_from(periods, amp1, means, settle_tolerance, dt / float(np.median(periods)))
     used = n_total - first if first >= 0 else 0
     if used < min_cycles:
         raise LimitCycleNotFoundError(

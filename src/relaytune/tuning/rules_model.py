@@ -6,7 +6,7 @@ stated for a simpler structure is applied to a richer one after Skogestad's half
 (half of the neglected lag goes to the dead time, half to the kept lag), and the returned
 notes say so.
 
-Sources (formulas copied into ``shared/notes/identification-methods.md`` §1.9):
+Sources (formulas in ``docs/identification.md`` §1.9):
 
 * SIMC: S. Skogestad, J. Process Control 13 (2003) 291-309, eqs. (20)-(27), ``tau_c = L``.
 * improved SIMC: C. Grimholt & S. Skogestad, "Optimal PI and PID control of first-order

@@ -1,7 +1,7 @@
 """Tuning rules from the ultimate point (Ku, Pu): Ziegler–Nichols and its successors.
 
 All rules give the ideal (ISA) form ``kc (1 + 1/(ti s) + td s)`` as multiples of the
-ultimate gain ``Ku`` and period ``Pu`` (table in ``shared/notes/identification-methods.md``
+ultimate gain ``Ku`` and period ``Pu`` (table in ``docs/identification.md``
 §1.9):
 
 ==================  ===========  ============  ===========  ===========================
