@@ -24,7 +24,6 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from scipy.optimize import brentq
 
 from relaytune._validation import check_nonnegative, check_positive
 from relaytune.exceptions import IdentificationError
@@ -52,6 +51,8 @@ def _need(cond: bool, what: str) -> None:
 
 def _root(f, lo: float, hi: float, what: str, xtol: float = 1e-15) -> float:
     """``brentq`` on ``[lo, hi]``, or an IdentificationError naming `what` if there is no sign change."""
+    from scipy.optimize import brentq
+
     with np.errstate(over="ignore", invalid="ignore"):
         try:
             flo, fhi = f(lo), f(hi)

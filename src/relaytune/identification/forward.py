@@ -21,7 +21,6 @@ from typing import Any
 
 import numpy as np
 from numpy.typing import NDArray
-from scipy.optimize import brentq, minimize_scalar, root
 
 from relaytune.exceptions import IdentificationError, InvalidParameterError
 from relaytune.plants import Plant
@@ -225,6 +224,8 @@ def _guess_half_period(plant: Plant) -> float:
 def _symmetric_candidates(model: _Model, h: float, eps: float, guess: float, narrow: bool = False
                           ) -> list[float]:
     """Half periods of every symmetric periodic solution consistent with the relay's switching."""
+    from scipy.optimize import brentq
+
     def g(ph: float) -> float:
         with np.errstate(over="ignore", invalid="ignore"):
             x0, segs = _symmetric_state(model, ph, h)
@@ -325,6 +326,8 @@ def predict_limit_cycle(
     >>> abs(lc.period - 2 * math.log(2 * math.e - 1)) < 1e-9   # 2 T1 ln(2 e^{D/T1} - 1)
     True
     """
+    from scipy.optimize import minimize_scalar, root
+
     if not isinstance(plant, Plant):
         raise InvalidParameterError(f"`plant` must be a relaytune Plant; got {type(plant).__name__}.")
     relay = Relay() if relay is None else relay

@@ -30,7 +30,6 @@ from dataclasses import dataclass
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
-from scipy.optimize import least_squares
 
 from relaytune.exceptions import IdentificationError, InvalidDataError
 from relaytune.identification.inputs import input_steps, is_two_level, square_wave
@@ -286,6 +285,8 @@ def fit_harmonics(
     >>> round(p["T1"], 9), round(p["D"], 9)
     (5.0, 1.0)
     """
+    from scipy.optimize import least_squares
+
     Y = np.asarray(Y, dtype=np.complex128)
     U = np.asarray(U, dtype=np.complex128)
     wk = omega * np.asarray(ks, dtype=np.float64)

@@ -11,7 +11,6 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from scipy.optimize import least_squares
 
 from relaytune.exceptions import IdentificationError
 from relaytune.identification.forward import predict_limit_cycle
@@ -46,6 +45,8 @@ def invert_limit_cycle(
     >>> round(p["T1"], 5), round(p["D"], 5)
     (2.0, 1.0)
     """
+    from scipy.optimize import least_squares
+
     names = ["K", "D"] if structure == "ipdt" else ["K", "T1", "D"]
     free = [n for n in names if not (n == "K" and gain is not None and structure != "ipdt")]
     p0 = {n: float(start[n]) for n in names}
