@@ -24,7 +24,7 @@ README = ROOT / "README.md"
 #: seconds one block may take (the longest is the small ML dataset and training)
 BLOCK_TIMEOUT = 600
 
-_FENCE = re.compile(r"(<!--\s*readme-test:\s*skip[^>]*-->\s*\n)?```(bash|python)\n(.*?)```", re.S)
+_FENCE = re.compile(r"(<!--\s*readme-test:\s*skip[^>]*-->\s*\n)?```(bash|python)\n(.*?)```", re.DOTALL)
 
 
 def readme_blocks() -> list[tuple[int, str, str, bool]]:

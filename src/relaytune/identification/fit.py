@@ -103,12 +103,28 @@ def run_fit(p: Problem) -> Estimate:
     if idx.size < 10:
         raise IdentificationError(f"the waveform fit needs at least 10 samples; got {idx.size}.")
     per_period = max(int(round(lc.period / (rec.dt * stride))), 1)
-    fit = fit_response(s.name, t[idx], rec.y[idx], input_steps(p, u0), start,
-                       gain=p.gain if not s.integrating else None, y0=y0, free_state=free_state,
-                       distinct_poles=p.distinct_poles, correlation_lags=per_period,
-                       free_step_times=free_steps)
-    source = None if (p.gain is not None and not s.integrating) else "fit"
-    return Estimate(fit.parameters, fit.uncertainty, residual=fit.residual, gain_source=source,
+    fixed = p.gain if not s.integrating else None
+    steps = input_steps(p, u0)
+
+    def run(gain: float | None, begin: dict[str, float]):
+        return fit_response(s.name, t[idx], rec.y[idx], steps, begin, gain=gain, y0=y0,
+                            free_state=free_state, distinct_poles=p.distinct_poles,
+                            correlation_lags=per_period, free_step_times=free_steps)
+
+    fit = run(fixed, start)
+    unc = dict(fit.uncertainty)
+    if fixed is not None and p.gain_source == "biased-relay" and p.gain_cycles is not None \
+            and p.gain_cycles.size >= 2:
+        # the biased-relay gain's standard error, carried into the other parameters
+        sk = float(np.std(p.gain_cycles, ddof=1) / np.sqrt(p.gain_cycles.size))
+        if sk > 0 and np.isfinite(sk):
+            moved = run(fixed + sk, fit.parameters).parameters
+            for name, value in fit.parameters.items():
+                if name != "K":
+                    unc[name] = float(np.hypot(unc[name], moved[name] - value))
+            unc["K"] = sk
+    source = None if fixed is not None else "fit"
+    return Estimate(fit.parameters, unc, residual=fit.residual, gain_source=source,
                     notes=tuple(notes))
 
 
