@@ -121,7 +121,7 @@ def test_no_cycle_divergence_and_full_buffers_give_nan_not_errors():
     assert not res.cycles.flags.writeable
     frame = res.to_frame()
     assert list(frame.plant) == [p.spec for p in plants]
-    assert res.plot().get_xlabel() == "period T (s)"
+    assert res.plot().axes[0].get_xlabel() == "period T [s]"
 
 
 def test_bad_arguments_are_refused_with_the_parameter_named():

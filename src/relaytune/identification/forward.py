@@ -61,17 +61,30 @@ class PredictedLimitCycle:
     u: NDArray[np.float64]
 
     def plot(self, ax: Any = None) -> Any:
-        """Plot one period of ``y`` and ``u``; returns the matplotlib figure."""
-        import matplotlib.pyplot as plt
+        """Plot one period of ``y`` and ``u``; returns the :class:`matplotlib.figure.Figure`."""
+        from relaytune._style import (
+            MEASURED_COLOR,
+            axis_label,
+            figure_of,
+            legend_below,
+            new_figure,
+        )
 
-        if ax is None:
-            fig, ax = plt.subplots()
+        made = ax is None
+        if made:
+            fig = new_figure("wide")
+            ax = fig.subplots()
         else:
-            fig = ax.figure
-        ax.plot(self.t, self.y, label="y (predicted)")
-        ax.step(self.t, self.u, where="post", label="u (relay)")
-        ax.set_xlabel("time since relay switch [s]")
-        ax.legend()
+            fig = figure_of(ax)
+        ax.plot(self.t, self.y, color="#192f76", lw=1.6, label="y predicted")
+        ax_u = ax.twinx()
+        ax_u.plot(self.t, self.u, drawstyle="steps-post", color=MEASURED_COLOR, lw=1.0,
+                  ls=(0, (5, 2)), label="u (relay)")
+        ax.set_xlabel(axis_label("time since the relay switched", "s"))
+        ax.set_ylabel(axis_label("output y", None))
+        ax_u.set_ylabel(axis_label("input u", None))
+        if made:
+            legend_below(fig, [ax, ax_u])
         return fig
 
 

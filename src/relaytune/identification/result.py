@@ -130,29 +130,43 @@ class Identification:
     def plot(self, ax: Any = None) -> Any:
         """Nyquist plot of the identified model with the measured frequency points.
 
-        Returns the matplotlib figure.
+        Returns the :class:`matplotlib.figure.Figure` (not registered with pyplot).
         """
-        import matplotlib.pyplot as plt
         import numpy as np
 
-        if ax is None:
-            fig, ax = plt.subplots()
+        from relaytune._style import (
+            DIMENSIONLESS,
+            MEASURED_COLOR,
+            axis_label,
+            figure_of,
+            legend_below,
+            new_figure,
+            style_for,
+        )
+
+        made = ax is None
+        if made:
+            fig = new_figure((6.0, 5.4))
+            ax = fig.subplots()
         else:
-            fig = ax.figure
+            fig = figure_of(ax)
         lc = self.limit_cycle
-        period = self.ultimate.pu_relay
-        w0 = 2.0 * np.pi / period
+        w0 = 2.0 * np.pi / self.ultimate.pu_relay
         w = np.geomspace(w0 / 20.0, w0 * 10.0, 800)
         g = self.model.frequency_response(w)
-        ax.plot(g.real, g.imag, label=f"{self.structure} ({self.method})")
+        ax.plot(g.real, g.imag, label=f"{self.structure.upper()} ({self.method})",
+                **style_for(self.method))
         harmonics = getattr(lc, "harmonics", None) or ()
-        pts = [h.G for h in harmonics if abs(getattr(h, "U", 1.0)) > 0]
+        pts = [h.G for h in harmonics if abs(getattr(h, "U", 1.0)) > 0 and np.isfinite(h.G)]
         if pts:
-            ax.plot([p.real for p in pts], [p.imag for p in pts], "o", label="measured G(jkw)")
-        ax.plot([-1.0 / self.ultimate.ku_relay], [0.0], "x", label="-1/Ku (relay, DF)")
-        ax.axhline(0.0, color="0.8", lw=0.5)
-        ax.axvline(0.0, color="0.8", lw=0.5)
-        ax.set_xlabel("Re G(jw)")
-        ax.set_ylabel("Im G(jw)")
-        ax.legend()
+            ax.plot([p.real for p in pts], [p.imag for p in pts], "o", ms=7, mfc="white",
+                    mec=MEASURED_COLOR, mew=1.4, ls="none", label="measured G(jkω)")
+        ax.plot([-1.0 / self.ultimate.ku_relay], [0.0], "*", ms=13, color="#ebb233", mec="k",
+                ls="none", label="−1/Ku (relay, describing function)")
+        ax.axhline(0.0, color="0.8", lw=0.6, zorder=0)
+        ax.axvline(0.0, color="0.8", lw=0.6, zorder=0)
+        ax.set_xlabel(axis_label("Re G(jω)", DIMENSIONLESS))
+        ax.set_ylabel(axis_label("Im G(jω)", DIMENSIONLESS))
+        if made:
+            legend_below(fig)
         return fig

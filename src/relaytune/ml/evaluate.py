@@ -110,12 +110,12 @@ def plot_leaderboard(
     board: pd.DataFrame, *, metric: str = "R2", target: str = "D", ax: Any = None
 ) -> Any:
     """Bar plot of one metric for one target across models (reference Figs. 6.1-6.8)."""
-    import matplotlib.pyplot as plt
+    from relaytune._style import new_figure
 
     metric = check_choice("metric", metric, ("R2", "MSE", "rms_log_error"))
     sub = board[board.target == target]
     if ax is None:
-        _, ax = plt.subplots(figsize=(6, 3.5))
+        ax = new_figure((6.0, 3.5)).subplots()  # not registered with pyplot
     labels = [_label(m) for m in sub.model]
     ax.bar(labels, sub[metric].to_numpy(), color="tab:blue")
     ax.set_ylabel({"R2": "R² score", "MSE": "MSE (s²)", "rms_log_error": "RMS log error"}[metric])
@@ -265,7 +265,7 @@ def data_statistics(df: pd.DataFrame, *, structure: str = "fopdt") -> pd.DataFra
 
 def plot_scatter(df: pd.DataFrame, *, structure: str = "fopdt", fig: Any = None) -> Any:
     """Inputs (H, A_p, T) against outputs (T_1, D): the reference's Figs. 5.3-5.8 on one figure."""
-    import matplotlib.pyplot as plt
+    from relaytune._style import new_figure
 
     if {"H", "A_p", "T", "T_1", "D"} <= set(df.columns):
         x = {"H": df.H, "A_p": df.A_p, "T": df["T"]}
@@ -274,7 +274,7 @@ def plot_scatter(df: pd.DataFrame, *, structure: str = "fopdt", fig: Any = None)
         x = {"H": df.h, "A_p": df.A_p, "T": df["T"]}
         y = {"T_1": df[f"{structure}_T1"], "D": df[f"{structure}_D"]}
     if fig is None:
-        fig = plt.figure(figsize=(10, 6))
+        fig = new_figure((10.0, 6.0))  # not registered with pyplot
     axes = fig.subplots(2, 3)
     for i, (yn, yv) in enumerate(y.items()):
         for j, (xn, xv) in enumerate(x.items()):

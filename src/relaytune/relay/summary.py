@@ -114,18 +114,26 @@ class LimitCycleBatch:
         })
 
     def plot(self, ax: Any = None) -> Any:
-        """Scatter of amplitude against period, one point per experiment."""
-        import matplotlib.pyplot as plt
+        """Scatter of amplitude against period, one point per experiment; the Figure."""
+        from relaytune._style import MEASURED_COLOR, axis_label, figure_of, new_figure
 
-        if ax is None:
-            _, ax = plt.subplots(figsize=(5.5, 4.0))
+        made = ax is None
+        if made:
+            fig = new_figure("small")
+            ax = fig.subplots()
+        else:
+            fig = figure_of(ax)
         ok = self.found
-        ax.scatter(self.period[ok], self.amplitude[ok], s=8, alpha=0.6)
-        ax.set_xlabel("period T (s)")
-        ax.set_ylabel("amplitude a")
-        ax.set_title(f"limit cycles of {int(ok.sum())} of {len(self)} experiments")
+        ax.scatter(self.period[ok], self.amplitude[ok], s=10, alpha=0.6, color=MEASURED_COLOR,
+                   edgecolors="none")
+        ax.set_xlabel(axis_label("period T", "s"))
+        ax.set_ylabel(axis_label("amplitude a", None))
+        ax.set_title(f"limit cycles of {int(ok.sum())} of {len(self)} experiments",
+                     fontsize="medium")
         ax.grid(True, alpha=0.3)
-        return ax
+        if made:
+            fig.tight_layout()
+        return fig
 
 
 def simulate_limit_cycles(

@@ -1,58 +1,149 @@
-"""Plot of a measured limit cycle (matplotlib imported lazily)."""
+"""Plot of a measured limit cycle (matplotlib imported lazily, never through pyplot)."""
 
 from __future__ import annotations
 
+import math
+from collections.abc import Mapping
 from typing import Any
 
 import numpy as np
 
-__all__ = ["plot_limit_cycle"]
+from relaytune._style import (
+    MEASURED_COLOR,
+    axis_label,
+    figure_of,
+    legend_below,
+    new_figure,
+    units_of,
+)
 
-_MAX_SWITCH_LINES = 400
+__all__ = ["plot_limit_cycle", "switching_band"]
+
+#: above this many switches the record shows too many to mark one by one
+_MAX_SWITCH_MARKS = 400
+_USED = {"color": "#7fbf7f", "alpha": 0.18, "lw": 0}
+_BAND = {"color": "#8fa8d8", "alpha": 0.35, "lw": 0}
+_UP = {"marker": "^", "color": "#cc5a00", "ms": 5.5, "ls": "none", "mec": "#5a2800", "mew": 0.6}
+_DOWN = {"marker": "v", "color": "#43b1e0", "ms": 5.5, "ls": "none", "mec": "#0b3a52", "mew": 0.6}
 
 
-def plot_limit_cycle(lc: Any, ax: Any = None) -> Any:
-    """``y`` and ``u`` with the used cycles shaded and switches marked; the folded cycle."""
-    import matplotlib.pyplot as plt
+def switching_band(lc: Any) -> tuple[float, float]:
+    """(centre, half-width ``eps``) of the band of ``y`` inside which the relay does not switch.
 
+    The centre is the mid-point of the folded (noise-free) ``y`` at the two switches of
+    a cycle; the half-width is the measured effective hysteresis ``lc.hysteresis``.
+    """
+    wf = lc.waveform
+    eps = float(lc.hysteresis) if math.isfinite(lc.hysteresis) else 0.0
+    phase_low = lc.half_period_high / lc.period
+    if wf.phase.size == 0 or not np.isfinite(wf.y).any():
+        return float(lc.y_mean), max(eps, 0.0)
+    ok = np.isfinite(wf.y)
+    at = np.interp([0.0, phase_low], wf.phase[ok], wf.y[ok], period=1.0)
+    return float(0.5 * (at[0] + at[1])), max(eps, 0.0)
+
+
+def _switch_directions(lc: Any) -> np.ndarray:
+    """+1 where ``u`` switched high, -1 where it switched low (0 unknown), per switch."""
+    sw = lc.switch_times
+    if lc.t is None or lc.u is None or sw.size == 0:
+        return np.zeros(sw.size)
+    idx = np.clip(np.searchsorted(lc.t, sw, side="right"), 0, lc.t.size - 1)
+    level = lc.relay_bias if math.isfinite(lc.relay_bias) else float(np.median(lc.u))
+    return np.sign(lc.u[idx] - level)
+
+
+def _axes(ax: Any) -> tuple[Any, Any, Any, Any | None, Any]:
     if ax is None:
-        fig = plt.figure(figsize=(10, 6.5), layout="constrained")
-        grid = fig.add_gridspec(2, 2, width_ratios=(3, 1))
+        fig = new_figure("tall")
+        grid = fig.add_gridspec(2, 2, width_ratios=(2.6, 1.0), height_ratios=(1.6, 1.0))
         ax_y = fig.add_subplot(grid[0, 0])
         ax_u = fig.add_subplot(grid[1, 0], sharex=ax_y)
-        ax_f = fig.add_subplot(grid[:, 1])
-    else:
-        ax_y, ax_u, ax_f = ax
-        fig = ax_y.figure
+        ax_fy = fig.add_subplot(grid[0, 1], sharey=ax_y)
+        ax_fu = fig.add_subplot(grid[1, 1], sharex=ax_fy, sharey=ax_u)
+        return fig, ax_y, ax_u, ax_fy, ax_fu
+    axes = list(ax)
+    if len(axes) not in (3, 4):
+        from relaytune.exceptions import InvalidParameterError
+
+        raise InvalidParameterError(
+            f"`ax` must be 3 or 4 Axes (y, u, folded y[, folded u]); got {len(axes)}."
+        )
+    ax_y, ax_u, ax_fy = axes[:3]
+    ax_fu = axes[3] if len(axes) == 4 else None
+    return figure_of(ax_y), ax_y, ax_u, ax_fy, ax_fu
+
+
+def plot_limit_cycle(lc: Any, ax: Any = None, *, units: Mapping[str, str] | None = None) -> Any:
+    """``y`` and ``u`` over time with the used cycles shaded, every switch marked and the
+    switching (hysteresis) band drawn; the folded cycle beside them. Returns the Figure."""
+    fig, ax_y, ax_u, ax_fy, ax_fu = _axes(ax)
+    yu, uu = units_of(units, "y"), units_of(units, "u")
+    centre, eps = switching_band(lc)
     s0, s1 = float(lc.cycle_starts[0]), float(lc.cycle_starts[-1])
-    if lc.t is not None:
-        ax_y.plot(lc.t, lc.y, lw=0.8, color="C0", label="y")
-        if lc.u is not None:
-            ax_u.plot(lc.t, lc.u, lw=0.8, color="C1", label="u")
     for a in (ax_y, ax_u):
-        a.axvspan(s0, s1, color="C2", alpha=0.12, lw=0,
-                  label=f"used: {lc.cycles_used} of {lc.cycles_total} cycles")
+        a.axvspan(s0, s1, **_USED, label=f"cycles used: {lc.cycles_used} of {lc.cycles_total}")
+    shown = 0.0 if abs(centre) < 1e-3 * max(abs(lc.amplitude), 1e-300) else centre
+    band_label = (f"switching band of the noise-free y: {shown:.4g} ± ε, ε = {eps:.3g}" if eps > 0
+                  else f"switching level {shown:.4g} (ideal relay)")
+    for a in (ax_y, ax_fy):
+        if eps > 0:
+            a.axhspan(centre - eps, centre + eps, **_BAND, label=band_label)
+        else:
+            a.axhline(centre, color=_BAND["color"], lw=1.2, label=band_label)
+        a.axhline(lc.y_max, color="#b43628", lw=0.9, ls=(0, (5, 2)),
+                  label=f"folded peaks, a = {lc.amplitude:.4g}")
+        a.axhline(lc.y_min, color="#b43628", lw=0.9, ls=(0, (5, 2)))
+    if lc.t is not None:
+        ax_y.plot(lc.t, lc.y, lw=0.7, color=MEASURED_COLOR, label="y measured", zorder=3)
+        if lc.u is not None:
+            ax_u.plot(lc.t, lc.u, lw=0.9, color=MEASURED_COLOR, drawstyle="steps-post",
+                      label="u recorded")
     sw = lc.switch_times
-    if sw.size <= _MAX_SWITCH_LINES:
-        for ts in sw:
-            ax_u.axvline(ts, color="0.5", lw=0.5, ls=":")
-    ax_y.axhline(lc.y_max, color="C3", lw=0.7, ls="--", label=f"folded peak, a = {lc.amplitude:.4g}")
-    ax_y.axhline(lc.y_min, color="C3", lw=0.7, ls="--")
-    ax_y.set_ylabel("y")
-    ax_u.set_ylabel("u")
-    ax_u.set_xlabel("t [s]")
-    ax_y.legend(loc="upper right", fontsize="small")
-    ax_y.set_title(f"P = {lc.period:.5g} s, a = {lc.amplitude:.5g}, noise std = {lc.noise_std:.3g}")
-    wf = lc.waveform
-    ax_f.fill_between(wf.phase, wf.y - wf.y_std, wf.y + wf.y_std, color="C0", alpha=0.2,
-                      lw=0, label="±1 std")
-    ax_f.plot(wf.phase, wf.y, color="C0", label="folded y")
-    if np.isfinite(wf.u).any():
-        ax2 = ax_f.twinx()
-        ax2.step(wf.phase, wf.u, color="C1", lw=0.8, where="mid")
-        ax2.set_ylabel("folded u")
-    ax_f.axvline(lc.half_period_high / lc.period, color="0.5", lw=0.6, ls=":")
-    ax_f.set_xlabel("phase (cycles)")
-    ax_f.set_ylabel("folded y")
-    ax_f.legend(loc="lower left", fontsize="small")
+    if lc.t is not None and 0 < sw.size <= _MAX_SWITCH_MARKS:
+        ys = np.interp(sw, lc.t, lc.y)
+        d = _switch_directions(lc)
+        ax_y.plot(sw[d > 0], ys[d > 0], **_UP, zorder=4, label="switch of u to high")
+        ax_y.plot(sw[d < 0], ys[d < 0], **_DOWN, zorder=4, label="switch of u to low")
+        if (d == 0).any():
+            ax_y.plot(sw[d == 0], ys[d == 0], "|", color="k", ms=8, label="switch")
+    elif sw.size:
+        ax_y.text(0.01, 0.02, f"{sw.size} switches (too many to mark)", transform=ax_y.transAxes,
+                  fontsize="small")
+    _folded(lc, ax_fy, ax_fu, centre, eps)
+    ax_y.set_ylabel(axis_label("output y", yu))
+    ax_u.set_ylabel(axis_label("input u", uu))
+    ax_u.set_xlabel(axis_label("time t", "s"))
+    ax_y.set_title("recorded", fontsize="medium")
+    ax_y.tick_params(labelbottom=False)
+    unit = f" {yu}" if yu else ""
+    fig.suptitle(f"Limit cycle: P = {lc.period:.4g} s, a = {lc.amplitude:.4g}{unit}, "
+                 f"noise std {lc.noise_std:.3g}{unit}", fontsize="large")
+    if ax is None:
+        legend_below(fig, top=0.96)
     return fig
+
+
+def _folded(lc: Any, ax_fy: Any, ax_fu: Any | None, centre: float, eps: float) -> None:
+    wf = lc.waveform
+    t = wf.phase * lc.period
+    t_low = lc.half_period_high
+    ax_fy.fill_between(t, wf.y - wf.y_std, wf.y + wf.y_std, color="#9a9a9a", alpha=0.35, lw=0,
+                       label="folded y ± 1 std")
+    ax_fy.plot(t, wf.y, color=MEASURED_COLOR, lw=1.6, label="folded y (synchronous mean)")
+    ax_fy.plot([0.0, lc.period], [centre - eps] * 2, **_UP)
+    ax_fy.plot([t_low], [centre + eps], **_DOWN)
+    ax_fy.set_title("one period, folded", fontsize="medium")
+    for a in (ax_fy, ax_fu):
+        if a is not None:
+            a.axvline(t_low, color="0.5", lw=0.7, ls=":")
+    ax_fy.tick_params(labelleft=False)
+    if ax_fu is None:
+        ax_fy.set_xlabel(axis_label("time since the switch to high", "s"))
+        return
+    ax_fy.tick_params(labelbottom=False)
+    if np.isfinite(wf.u).any():
+        ax_fu.plot(t, wf.u, color=MEASURED_COLOR, lw=1.2, drawstyle="steps-mid")
+    ax_fu.tick_params(labelleft=False)
+    ax_fu.set_xlabel(axis_label("time since u switched high", "s"))
+    ax_fu.set_xlim(0.0, lc.period)

@@ -199,13 +199,17 @@ class LimitCycle:
         )
         return out
 
-    def plot(self, ax: Any = None) -> Any:
-        """Plot ``y`` and ``u`` (used cycles shaded, switches marked) and the folded waveform.
+    def plot(self, ax: Any = None, *, units: Any = None) -> Any:
+        """Plot ``y`` and ``u`` (used cycles shaded, switches marked, the switching band) and
+        the folded waveform.
 
         Parameters
         ----------
-        ax : sequence of 3 matplotlib Axes, optional
-            Axes for ``y``, ``u`` and the folded waveform; a new figure otherwise.
+        ax : sequence of 3 or 4 matplotlib Axes, optional
+            Axes for ``y``, ``u``, the folded ``y`` (and the folded ``u``); a new figure
+            (not registered with pyplot) otherwise.
+        units : mapping, optional
+            Units of the axes, e.g. ``{'y': '°C', 'u': '%'}``.
 
         Returns
         -------
@@ -213,7 +217,7 @@ class LimitCycle:
         """
         from relaytune.signals._plot_limit_cycle import plot_limit_cycle
 
-        return plot_limit_cycle(self, ax=ax)
+        return plot_limit_cycle(self, ax=ax, units=units)
 
 
 def _num(x: float) -> float | None:
