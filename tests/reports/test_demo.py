@@ -8,6 +8,7 @@ import pytest
 
 from relaytune.identification import Identification
 from relaytune.io import read_experiment
+from relaytune.reports.figures import FIGURES
 
 
 def test_demo_writes_report_data_and_figures(demo):
@@ -21,7 +22,7 @@ def test_demo_writes_report_data_and_figures(demo):
     assert meta["relay"]["amplitude"] == 9.0
     rec = read_experiment(res.data)
     assert rec.t.size == res.analysis.recording.t.size
-    assert len(res.figures) == 7
+    assert len(res.figures) == len(FIGURES)
 
 
 def test_demo_noise_and_hysteresis_as_specified(demo):

@@ -200,8 +200,10 @@ class Analysis:
         }
 
     def plot(self, kind: str = "nyquist") -> Any:
-        """One of the report's figures: 'data', 'limit_cycle', 'waveforms', 'nyquist', 'bode',
-        'step' or 'closed_loop'; returns the matplotlib figure."""
+        """One of the report's figures (a key of :data:`relaytune.reports.figures.FIGURES`:
+        'data', 'limit_cycle', 'waveforms', 'nyquist', 'bode', 'step', 'closed_loop',
+        'closed_loop_load'); returns a :class:`matplotlib.figure.Figure`, not registered
+        with pyplot."""
         from relaytune.reports.figures import FIGURES
 
         kind = check_choice("kind", kind, FIGURES)
