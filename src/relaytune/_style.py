@@ -7,8 +7,8 @@ notebook shows each figure once. Sizes are for a 1280 px page at :data:`DPI`
 (8 in = 1200 px wide).
 
 Series are told apart by colour *and* dash, so a figure printed in greyscale still
-separates them: the method colours have CIE lightnesses ``L*`` 22, 32, ..., 76
-(at least 8 apart, :func:`lightness`), the true plant is black and solid, and
+separates them: the method colours have CIE lightnesses ``L*`` 22, 31, ..., 76
+(9 apart, :func:`lightness`), the true plant is black and solid, and
 measured points are markers, never lines.
 
 Examples
@@ -20,7 +20,7 @@ Examples
 >>> axis_label("time", "s"), axis_label("output y", None)
 ('time [s]', 'output y [a.u.]')
 >>> style_for("exact")["color"]
-'#b43628'
+'#ac3326'
 """
 
 from __future__ import annotations
@@ -30,15 +30,25 @@ from collections.abc import Iterable, Mapping, Sequence
 from typing import Any
 
 __all__ = [
+    "ALERT_COLOR",
+    "CRITICAL_STYLE",
     "DIMENSIONLESS",
     "DPI",
+    "GRID_STYLE",
+    "HARMONIC_STYLE",
     "LIMIT_STYLE",
     "MEASURED_COLOR",
     "METHOD_STYLES",
+    "OVER_CLEAN_COLOR",
+    "PALETTE",
+    "POINT_STYLE",
     "SETPOINT_STYLE",
     "SIZES",
+    "SWITCH_DOWN",
+    "SWITCH_UP",
     "TRUE_STYLE",
     "UNKNOWN_UNIT",
+    "ZERO_STYLE",
     "axis_label",
     "figure_of",
     "finite_range",
@@ -66,24 +76,52 @@ UNKNOWN_UNIT = "a.u."
 #: unit of a dimensionless quantity (a loop gain)
 DIMENSIONLESS = "–"
 
+#: every colour the figures use, by name (the method colours have L* 22, 31, ..., 76)
+PALETTE: dict[str, str] = {
+    "navy": "#192e76", "purple": "#702982", "red": "#ac3326", "orange": "#c05500",
+    "green": "#289f5b", "sky": "#3eaedf", "gold": "#ebb334",
+    "black": "#000000", "ink": "#3c3c3c", "grey": "#7a7a7a", "silver": "#9a9a9a",
+    "fill": "#c8c8c8", "guide": "#d1d1d1", "grid": "#e8e8e8", "band": "#8fa8d8", "used": "#7fbf7f",
+    "white": "#ffffff",
+}
 #: the true plant: black, solid, drawn under the models so that their dashes show on it
-TRUE_STYLE: dict[str, Any] = {"color": "#000000", "ls": "-", "lw": 2.2, "zorder": 2}
+TRUE_STYLE: dict[str, Any] = {"color": PALETTE["black"], "ls": "-", "lw": 2.2, "zorder": 2}
 #: measured data (lines of recorded samples, markers of measured points)
-MEASURED_COLOR = "#3c3c3c"
+MEASURED_COLOR = PALETTE["ink"]
+#: measured samples drawn over a clean (noise-free) trace
+OVER_CLEAN_COLOR = PALETTE["orange"]
 #: a setpoint or reference line
-SETPOINT_STYLE: dict[str, Any] = {"color": "#7a7a7a", "ls": (0, (1, 1.5)), "lw": 1.2}
+SETPOINT_STYLE: dict[str, Any] = {"color": PALETTE["grey"], "ls": (0, (1, 1.5)), "lw": 1.2}
 #: actuator limits
-LIMIT_STYLE: dict[str, Any] = {"color": "#9a9a9a", "ls": (0, (8, 2, 1, 2)), "lw": 1.1}
+LIMIT_STYLE: dict[str, Any] = {"color": PALETTE["silver"], "ls": (0, (8, 2, 1, 2)), "lw": 1.1}
+#: the axes through the origin, and grid lines
+ZERO_STYLE: dict[str, Any] = {"color": PALETTE["guide"], "lw": 0.6, "zorder": 0}
+GRID_STYLE: dict[str, Any] = {"color": PALETTE["grid"], "lw": 0.6}
+#: a warning drawn inside a panel (e.g. a loop unstable on the true plant)
+ALERT_COLOR = PALETTE["red"]
+#: a measured point: the describing function's -1/N(a), a star (unmistakable in greyscale)
+POINT_STYLE: dict[str, Any] = {"marker": "*", "ms": 15, "color": PALETTE["gold"],
+                               "mec": PALETTE["black"], "mew": 1.0, "ls": "none"}
+#: measured harmonics G(jkw0): open circles with a heavy edge
+HARMONIC_STYLE: dict[str, Any] = {"marker": "o", "ms": 7.5, "mfc": PALETTE["white"],
+                                  "mec": PALETTE["ink"], "mew": 1.6, "ls": "none"}
+#: the critical point (-1, 0)
+CRITICAL_STYLE: dict[str, Any] = {"marker": "P", "ms": 10, "color": PALETTE["black"], "ls": "none"}
+#: switches of the relay: up and down triangles
+SWITCH_UP: dict[str, Any] = {"marker": "^", "color": PALETTE["orange"], "ms": 5.5, "ls": "none",
+                             "mec": "#5a2800", "mew": 0.6}
+SWITCH_DOWN: dict[str, Any] = {"marker": "v", "color": PALETTE["sky"], "ms": 5.5, "ls": "none",
+                               "mec": "#0b3a52", "mew": 0.6}
 
-#: identification method -> colour and dash (lightness L* 22, 32, 42, 52, 60, 68, 76)
+#: identification method -> colour and dash (lightness L* 22, 31, 40, 49, 58, 67, 76)
 METHOD_STYLES: dict[str, dict[str, Any]] = {
-    "df": {"color": "#192f76", "ls": (0, (6, 2))},
-    "df-thesis": {"color": "#742a86", "ls": (0, (1, 1.3))},
-    "exact": {"color": "#b43628", "ls": (0, (7, 2, 1.5, 2))},
-    "harmonic": {"color": "#cc5a00", "ls": (0, (12, 3))},
-    "fit": {"color": "#34a464", "ls": (0, (3, 1.5, 1, 1.5, 1, 1.5))},
-    "auto": {"color": "#43b1e0", "ls": (0, (2.5, 2.5))},
-    "ml": {"color": "#ebb233", "ls": (0, (9, 2, 3, 2))},
+    "df": {"color": PALETTE["navy"], "ls": (0, (6, 2))},
+    "df-thesis": {"color": PALETTE["purple"], "ls": (0, (1, 1.3))},
+    "exact": {"color": PALETTE["red"], "ls": (0, (7, 2, 1.5, 2))},
+    "harmonic": {"color": PALETTE["orange"], "ls": (0, (12, 3))},
+    "fit": {"color": PALETTE["green"], "ls": (0, (3, 1.5, 1, 1.5, 1, 1.5))},
+    "auto": {"color": PALETTE["sky"], "ls": (0, (2.5, 2.5))},
+    "ml": {"color": PALETTE["gold"], "ls": (0, (9, 2, 3, 2))},
 }
 _CYCLE = tuple(METHOD_STYLES.values())
 

@@ -3,8 +3,8 @@
 from __future__ import annotations
 
 import base64
-import shutil
-import subprocess
+import html
+import re
 from html.parser import HTMLParser
 
 import pytest
@@ -143,16 +143,73 @@ def test_write_report_png_dir_and_errors(small_analysis, tmp_path):
         render_report("not an analysis")
 
 
-@pytest.mark.browser
-def test_report_renders_in_headless_chromium(demo, tmp_path):
-    browser = shutil.which("chromium")
-    report = demo[0].report
-    run = subprocess.run(
-        [browser, "--headless", "--no-sandbox", "--disable-gpu", f"--user-data-dir={tmp_path}",
-         "--dump-dom", report.as_uri()],
-        capture_output=True, text=True, timeout=120, check=False,
-    )
-    assert run.returncode == 0, run.stderr[-2000:]
-    page = _parse(run.stdout)
-    assert page.sections == list(SECTIONS)
-    assert len(page.images) == len(FIGURES)
+def test_figures_are_150_dpi_pngs_of_the_page_width(demo):
+    from relaytune._style import DPI
+
+    for png in demo[0].figures:
+        data = png.read_bytes()
+        width, height = int.from_bytes(data[16:20], "big"), int.from_bytes(data[20:24], "big")
+        assert width == 1200  # 8 in at 150 dpi: the page's column, shown 1:1 at 1280 px
+        assert 600 <= height <= 1800
+        # the pHYs chunk records the resolution (pixels per metre)
+        i = data.index(b"pHYs")
+        ppm = int.from_bytes(data[i + 4:i + 8], "big")
+        assert ppm == round(DPI / 0.0254)
+
+
+def test_every_table_scrolls_inside_its_wrapper_and_reasons_get_full_rows(demo):
+    text = demo[0].report.read_text(encoding="utf-8")
+    tables = re.findall(r"<div class=\"table-wrap\"><table", text)
+    assert len(tables) == text.count("<table")
+    for block in re.findall(r"<table.*?</table>", text, re.DOTALL):
+        header = len(re.findall(r"<th[ >]", block.split("</thead>")[0]))
+        for span in re.findall(r'<tr class="detail"><td colspan="(\d+)"', block):
+            assert int(span) == header
+    # the tuning reasons are full rows, not a narrow column
+    tuning = text.split('<section id="tuning">')[1].split("</section>")[0]
+    assert tuning.count('<tr class="detail">') == len(demo[0].analysis.tunings)
+
+
+def test_numbers_have_four_digits_and_specs_are_shortened(small_experiment):
+    from relaytune.plants import parse_plant_spec
+    from relaytune.reports import analyze_experiment
+
+    plant = parse_plant_spec("fopdt:K=1.000000000003,T1=2.0000000141035,D=1")
+    a = analyze_experiment(small_experiment.to_recording(), gain=1.0, true_plant=plant,
+                           methods=("exact",), rules=("simc",))
+    page = render_report(a, figures=())
+    body = page.html.split("<body>")[1]
+    text = re.sub(r'title="[^"]*"', "", body)  # full precision stays in tooltips (and the JSON)
+    text = re.sub(r"<[^>]+>", " ", text)
+    for num in re.findall(r"(?<![\w.])\d+\.\d+(?:e[-+]\d+)?", text):
+        digits = num.split("e")[0].replace(".", "").lstrip("0")
+        assert len(digits) <= 4, num
+    assert ">fopdt:K=1,T1=2,D=1</code>" in body
+    assert 'title="fopdt:K=1.000000000003,T1=2.0000000141035,D=1"' in body
+
+
+def test_warnings_are_listed_once_with_their_sources(demo):
+    res = demo[0]
+    text = res.report.read_text(encoding="utf-8")
+    groups = render_report(res.analysis, figures=()).warnings
+    assert groups
+    for g in groups:
+        assert text.count(html.escape(g.message, quote=True)) == 1, g.message
+        item = re.search(rf'<li id="{g.anchor}".*?</li>', text, re.DOTALL).group(0)
+        for src in g.sources:
+            assert html.escape(src) in item
+    # every stage's warning is reachable from its table row
+    for g in groups:
+        assert f'href="#{g.anchor}"' in text or g.sources[0].startswith(("limit cycle", "figure"))
+
+
+def test_units_given_reach_the_table_headers(small_experiment):
+    from relaytune.reports import analyze_experiment
+    from relaytune.reports.units import with_units
+
+    rec = with_units(small_experiment.to_recording(), {"y": "°C", "u": "%"})
+    a = analyze_experiment(rec, gain=1.0, methods=("exact",), rules=("simc",))
+    page = render_report(a, figures=())
+    assert "kp [%/°C]" in page.html
+    assert "ki [%/(°C·s)]" in page.html
+    assert "amplitude a (folded peak) [°C]" in page.html

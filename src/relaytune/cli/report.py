@@ -29,7 +29,11 @@ def register(sub: Any) -> argparse.ArgumentParser:
                    help="directory for the PNG figures; default <stem>_figures/ beside the HTML")
     p.add_argument("--figures", default=None, metavar="F1,F2,...",
                    help="figures to include: data, limit_cycle, waveforms, nyquist, bode, step, "
-                   "closed_loop; default all")
+                   "closed_loop, closed_loop_load; default all")
+    p.add_argument("--units", default=None, metavar="y=UNIT,u=UNIT",
+                   help="units of the output and input for axes and tables, e.g. 'y=°C,u=%%' "
+                   "(default: the sidecar's \"units\", else units in the column headers, else a.u.; "
+                   "time is always s)")
     p.add_argument("--model", choices=MODELS, default="fopdt", help="model structure; default fopdt")
     p.add_argument("--gain", type=positive_float, default=None, metavar="K",
                    help="known static gain K (from a steady-state test)")
@@ -52,7 +56,10 @@ def register(sub: Any) -> argparse.ArgumentParser:
     p.add_argument("--no-clip-check", action="store_true",
                    help="accept a flat-topped y (strongly dead-time-dominant processes)")
     p.add_argument("--json", action="store_true",
-                   help="print the analysis summary as one JSON object instead of the table")
+                   help="print the analysis as one JSON object instead of the table "
+                   "(schema: docs/report-json.md)")
+    p.add_argument("--no-progress", action="store_true",
+                   help="no progress bar (the bar goes to stderr; stdout stays clean)")
     p.set_defaults(func=run)
     return p
 
@@ -62,8 +69,13 @@ def run(args: argparse.Namespace) -> int:
     from relaytune.cli.identify import _columns
     from relaytune.io import read_experiment
     from relaytune.plants import parse_plant_spec
-    from relaytune.reports import ANALYSIS_METHODS, analyze_experiment, write_report
+    from relaytune.reports import ANALYSIS_METHODS, analyze_experiment, render_report
     from relaytune.reports.demo import format_summary
+    from relaytune.reports.figures import FIGURES
+    from relaytune.reports.progress import ProgressBar, analysis_steps
+    from relaytune.reports.report_json import report_dict
+    from relaytune.reports.units import parse_units, with_units
+    from relaytune.tuning import RULES
 
     out = Path(args.out)
     if out.suffix.lower() not in (".html", ".htm"):
@@ -73,13 +85,13 @@ def run(args: argparse.Namespace) -> int:
             f"the directory of `--out` does not exist: {out.parent}; create it or choose another path."
         )
     plant = parse_plant_spec(args.plant) if args.plant else None
+    units = parse_units(args.units) if args.units else {}
     methods = ANALYSIS_METHODS
     if args.methods:
         methods = tuple(m.strip() for m in args.methods.split(",") if m.strip())
-    figures = None
+    figures = tuple(FIGURES)
     if args.figures is not None:
         from relaytune._validation import check_choice
-        from relaytune.reports.figures import FIGURES
 
         figures = tuple(check_choice("--figures", f.strip(), FIGURES)
                         for f in args.figures.split(",") if f.strip())
@@ -88,14 +100,25 @@ def run(args: argparse.Namespace) -> int:
         rules = tuple(r.strip() for r in args.rules.split(",") if r.strip())
     rec = read_experiment(args.file, columns=_columns(args.columns),
                           check_clipping=not args.no_clip_check)
-    analysis = analyze_experiment(rec, model=args.model, true_plant=plant, gain=args.gain,
-                                  relay_height=args.relay_height, hysteresis=args.hysteresis,
-                                  methods=methods, rules=rules, controller=args.controller,
-                                  ms_target=args.ms_target)
-    path = write_report(analysis, out, png_dir=args.png_dir, figures=figures)
+    if units:
+        rec = with_units(rec, units)
+    n_rules = len(RULES) if rules is None else len({"auto", *rules})
+    bar = ProgressBar(analysis_steps(methods, n_rules, true_plant=plant is not None,
+                                     figures=len(figures)),
+                      enabled=not args.no_progress, desc="relaytune report")
+    try:
+        analysis = analyze_experiment(rec, model=args.model, true_plant=plant, gain=args.gain,
+                                      relay_height=args.relay_height, hysteresis=args.hysteresis,
+                                      methods=methods, rules=rules, controller=args.controller,
+                                      ms_target=args.ms_target, progress=bar)
+        page = render_report(analysis, figures=figures, progress=bar)
+        path, pngs = page.write(out, png_dir=args.png_dir)
+    finally:
+        bar.close()
     if args.json:
-        emit_json({**analysis.to_dict(), "report": str(path)})
+        emit_json(report_dict(analysis, report=path, figures=pngs, warnings=page.warnings))
     else:
-        print(format_summary(analysis))
-        print(f"\nreport: {path}")
+        print(format_summary(analysis, warnings=page.warnings))
+        figdir = pngs[0].parent if pngs else None
+        print(f"\nreport:  {path}" + (f"\nfigures: {figdir}/ ({len(pngs)} PNG)" if figdir else ""))
     return 0

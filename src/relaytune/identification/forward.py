@@ -64,6 +64,7 @@ class PredictedLimitCycle:
         """Plot one period of ``y`` and ``u``; returns the :class:`matplotlib.figure.Figure`."""
         from relaytune._style import (
             MEASURED_COLOR,
+            PALETTE,
             axis_label,
             figure_of,
             legend_below,
@@ -76,7 +77,7 @@ class PredictedLimitCycle:
             ax = fig.subplots()
         else:
             fig = figure_of(ax)
-        ax.plot(self.t, self.y, color="#192f76", lw=1.6, label="y predicted")
+        ax.plot(self.t, self.y, color=PALETTE["navy"], lw=1.6, label="y predicted")
         ax_u = ax.twinx()
         ax_u.plot(self.t, self.u, drawstyle="steps-post", color=MEASURED_COLOR, lw=1.0,
                   ls=(0, (5, 2)), label="u (relay)")

@@ -136,7 +136,9 @@ class Identification:
 
         from relaytune._style import (
             DIMENSIONLESS,
-            MEASURED_COLOR,
+            HARMONIC_STYLE,
+            POINT_STYLE,
+            ZERO_STYLE,
             axis_label,
             figure_of,
             legend_below,
@@ -159,12 +161,12 @@ class Identification:
         harmonics = getattr(lc, "harmonics", None) or ()
         pts = [h.G for h in harmonics if abs(getattr(h, "U", 1.0)) > 0 and np.isfinite(h.G)]
         if pts:
-            ax.plot([p.real for p in pts], [p.imag for p in pts], "o", ms=7, mfc="white",
-                    mec=MEASURED_COLOR, mew=1.4, ls="none", label="measured G(jkω)")
-        ax.plot([-1.0 / self.ultimate.ku_relay], [0.0], "*", ms=13, color="#ebb233", mec="k",
-                ls="none", label="−1/Ku (relay, describing function)")
-        ax.axhline(0.0, color="0.8", lw=0.6, zorder=0)
-        ax.axvline(0.0, color="0.8", lw=0.6, zorder=0)
+            ax.plot([p.real for p in pts], [p.imag for p in pts], label="measured G(jkω)",
+                    **HARMONIC_STYLE)
+        ax.plot([-1.0 / self.ultimate.ku_relay], [0.0], label="−1/Ku (relay, describing function)",
+                **POINT_STYLE)
+        ax.axhline(0.0, **ZERO_STYLE)
+        ax.axvline(0.0, **ZERO_STYLE)
         ax.set_xlabel(axis_label("Re G(jω)", DIMENSIONLESS))
         ax.set_ylabel(axis_label("Im G(jω)", DIMENSIONLESS))
         if made:

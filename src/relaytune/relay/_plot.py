@@ -7,6 +7,7 @@ from typing import Any
 
 from relaytune._style import (
     MEASURED_COLOR,
+    OVER_CLEAN_COLOR,
     SETPOINT_STYLE,
     TRUE_STYLE,
     axis_label,
@@ -34,7 +35,7 @@ def plot_experiment(exp: Any, *, ax: Any = None, units: Mapping[str, str] | None
     noisy = getattr(exp, "y_true", None) is not None and exp.settings.noise_std > 0
     if noisy:
         ax_y.plot(exp.t, exp.y_true, label="y noise-free", **{**TRUE_STYLE, "lw": 1.6})
-    ax_y.plot(exp.t, exp.y, lw=0.7, color="#cc5a00" if noisy else MEASURED_COLOR,
+    ax_y.plot(exp.t, exp.y, lw=0.7, color=OVER_CLEAN_COLOR if noisy else MEASURED_COLOR,
               label="y measured", zorder=3)
     ax_y.plot(exp.t, exp.r, label="setpoint r", **SETPOINT_STYLE)
     ax_y.set_ylabel(axis_label("output y", yu))

@@ -15,6 +15,8 @@ from typing import Any
 import numpy as np
 
 from relaytune._style import (
+    ALERT_COLOR,
+    GRID_STYLE,
     LIMIT_STYLE,
     SETPOINT_STYLE,
     TRUE_STYLE,
@@ -168,8 +170,8 @@ def _plot(analysis: Analysis, kind: str) -> Any:
             ax_u.plot(true.t, true.u, gid=f"{rule}:true:u", **{**TRUE_STYLE, "lw": 1.2})
         elif analysis.true_plant is not None:
             ax_y.text(0.5, 0.5, "unstable on the true plant", ha="center", va="center",
-                      transform=ax_y.transAxes, fontsize="small", color="#b43628", zorder=8,
-                      bbox={"facecolor": "white", "edgecolor": "#b43628", "lw": 0.6, "pad": 2})
+                      transform=ax_y.transAxes, fontsize="small", color=ALERT_COLOR, zorder=8,
+                      bbox={"facecolor": "white", "edgecolor": ALERT_COLOR, "lw": 0.6, "pad": 2})
         if model is not None:
             ax_y.plot(model.t, model.y, label=f"predicted on the model ({method})",
                       gid=f"{rule}:model:y", **model_style)
@@ -183,7 +185,7 @@ def _plot(analysis: Analysis, kind: str) -> Any:
         ax_y.set_title(_title(analysis, rule), fontsize="small", pad=3)
         for a in (ax_y, ax_u):
             a.tick_params(labelsize=7)
-            a.grid(True, color="0.92", lw=0.5)
+            a.grid(True, **GRID_STYLE)
         ax_y.tick_params(labelbottom=False)
         if i % cols:
             ax_y.tick_params(labelleft=False)

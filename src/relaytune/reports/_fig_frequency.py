@@ -14,9 +14,15 @@ import numpy as np
 from numpy.typing import NDArray
 
 from relaytune._style import (
+    CRITICAL_STYLE,
+    GRID_STYLE,
+    HARMONIC_STYLE,
     MEASURED_COLOR,
+    PALETTE,
+    POINT_STYLE,
     SETPOINT_STYLE,
     TRUE_STYLE,
+    ZERO_STYLE,
     axis_label,
     legend_below,
     new_figure,
@@ -46,11 +52,7 @@ __all__ = [
     "zoom_box",
 ]
 
-_POINT = {"marker": "*", "ms": 15, "color": "#ebb233", "mec": "#000000", "mew": 1.0, "ls": "none"}
-_HARMONIC = {"marker": "o", "ms": 7.5, "mfc": "#ffffff", "mec": MEASURED_COLOR, "mew": 1.6,
-             "ls": "none"}
-_CRITICAL = {"marker": "P", "ms": 10, "color": "#000000", "ls": "none"}
-_LOCUS = {"color": "#7a7a7a", "lw": 1.4, "ls": "-"}
+_LOCUS = {"color": PALETTE["grey"], "lw": 1.4, "ls": "-"}
 
 
 def nyquist_frequencies(analysis: Analysis, n: int = 600) -> NDArray[np.float64]:
@@ -200,15 +202,15 @@ def _draw_nyquist(ax: Any, analysis: Analysis, w: NDArray[np.float64]) -> None:
     ax.plot([far, 0.0], [im, im], label=what, gid="locus", zorder=1, **_LOCUS)
     p = measured_point(analysis)
     ax.plot([p.real], [p.imag], label=f"measured −1/N(a), a = {lc.amplitude:.4g}", gid="measured",
-            zorder=6, **_POINT)
+            zorder=6, **POINT_STYLE)
     hs = measured_harmonics(analysis)
     if hs:
         ax.plot([h.G.real for h in hs], [h.G.imag for h in hs], zorder=5, gid="harmonics",
                 label="measured G(jkω0) = Y_k/U_k, k = " + ", ".join(str(h.k) for h in hs),
-                **_HARMONIC)
-    ax.plot([-1.0], [0.0], label="(−1, 0)", gid="critical", zorder=6, **_CRITICAL)
-    ax.axhline(0.0, color="0.82", lw=0.6, zorder=0)
-    ax.axvline(0.0, color="0.82", lw=0.6, zorder=0)
+                **HARMONIC_STYLE)
+    ax.plot([-1.0], [0.0], label="(−1, 0)", gid="critical", zorder=6, **CRITICAL_STYLE)
+    ax.axhline(0.0, **ZERO_STYLE)
+    ax.axvline(0.0, **ZERO_STYLE)
 
 
 def plot_nyquist(analysis: Analysis) -> Any:
@@ -245,7 +247,7 @@ def plot_nyquist(analysis: Analysis) -> Any:
     if not with_critical:
         ax.annotate("(−1, 0) is off scale to the left", xy=(0.0, 0.0), xycoords=("axes fraction", "data"),
                     xytext=(6, 6), textcoords="offset points", fontsize="small",
-                    arrowprops={"arrowstyle": "<-", "color": "0.3"})
+                    arrowprops={"arrowstyle": "<-", "color": PALETTE["ink"]})
     w0 = 2.0 * math.pi / analysis.limit_cycle.period
     ax.set_title(f"G(jω), ω = {w0 / 50:.3g} to {8 * w0:.3g} rad/s", fontsize="medium")
     zoom.set_title("zoom on the intersection", fontsize="medium")
@@ -254,7 +256,7 @@ def plot_nyquist(analysis: Analysis) -> Any:
         _equal_aspect(a)
         _label_harmonics(a, analysis)
     (zx0, zx1), (zy0, zy1) = zoom.get_xlim(), zoom.get_ylim()
-    ax.add_patch(Rectangle((zx0, zy0), zx1 - zx0, zy1 - zy0, fill=False, edgecolor="0.3", lw=1.0,
+    ax.add_patch(Rectangle((zx0, zy0), zx1 - zx0, zy1 - zy0, fill=False, edgecolor=PALETTE["ink"], lw=1.0,
                            zorder=7, gid="zoom-box"))
     return fig
 
@@ -305,7 +307,7 @@ def plot_bode(analysis: Analysis) -> Any:
     ax_p.set_xlabel(axis_label("angular frequency ω", "rad/s"))
     ax_p.set_xlim(w[0], w[-1])
     for a in (ax_m, ax_p):
-        a.grid(True, which="major", color="0.9", lw=0.6)
+        a.grid(True, which="major", **GRID_STYLE)
     ax_m.set_title("Bode plot (dead time exact)", fontsize="medium")
     legend_below(fig, ncol=2)
     return fig
@@ -317,10 +319,10 @@ def _bode_measured(ax_m: Any, ax_p: Any, analysis: Analysis, w: NDArray[np.float
     if not pts:
         return
     ax_m.loglog([h.omega for h in pts], [abs(h.G) for h in pts], zorder=5, gid="harmonics",
-                label="measured G(jkω0), k = " + ", ".join(str(h.k) for h in pts), **_HARMONIC)
+                label="measured G(jkω0), k = " + ", ".join(str(h.k) for h in pts), **HARMONIC_STYLE)
     ref = analysis.model if analysis.successful_identifications() else next(iter(curves.values()), None)
     ax_p.semilogx([h.omega for h in pts], harmonic_phases(pts, ref, w), zorder=5, gid="harmonics",
-                  **_HARMONIC)
+                  **HARMONIC_STYLE)
 
 
 def harmonic_phases(harmonics: list[Any], reference: Plant | None,
@@ -353,7 +355,7 @@ def _bode_crossovers(ax_m: Any, ax_p: Any, analysis: Analysis) -> None:
               {**style_for(analysis.recommended_method), "lw": 1.0, "zorder": 1})]
     if analysis.true_plant is not None:
         marks.append((f"ω180 of the {TRUE_LABEL}", analysis.true_plant,
-                      {"color": "#000000", "ls": (0, (1, 1.2)), "lw": 1.2, "zorder": 1}))
+                      {"color": PALETTE["black"], "ls": (0, (1, 1.2)), "lw": 1.2, "zorder": 1}))
     for what, plant, style in marks:
         w180 = _crossover(plant)
         if w180 is None:
@@ -364,5 +366,5 @@ def _bode_crossovers(ax_m: Any, ax_p: Any, analysis: Analysis) -> None:
         ax_p.plot([w180], [-180.0], "o", ms=5, color=style["color"], zorder=6)
     w0 = 2.0 * math.pi / analysis.limit_cycle.period
     for a in (ax_m, ax_p):
-        a.axvline(w0, color="0.55", lw=0.8, ls=(0, (3, 3)), zorder=0,
+        a.axvline(w0, color=PALETTE["grey"], lw=0.8, ls=(0, (3, 3)), zorder=0,
                   label=f"ω0 = 2π/P of the measured cycle = {w0:.4g} rad/s" if a is ax_m else None)

@@ -9,8 +9,11 @@ import numpy as np
 
 from relaytune._style import (
     MEASURED_COLOR,
+    OVER_CLEAN_COLOR,
+    PALETTE,
     SETPOINT_STYLE,
     TRUE_STYLE,
+    ZERO_STYLE,
     axis_label,
     legend_below,
     new_figure,
@@ -24,9 +27,6 @@ from relaytune.reports._figure_common import TRUE_LABEL, figure_units, model_lab
 from relaytune.reports.analysis import Analysis, operating_output
 
 __all__ = ["plot_data", "plot_limit_cycle", "plot_steps", "plot_waveforms"]
-
-#: colour of measured samples drawn over a clean (noise-free) trace
-_OVER_CLEAN = "#cc5a00"
 
 
 def _detail_window(analysis: Analysis) -> tuple[float, float]:
@@ -42,7 +42,7 @@ def _draw_record(ax_y: Any, ax_u: Any, analysis: Analysis, sl: slice) -> None:
     if rec.y_true is not None:
         # the clean trace underneath, the measured samples over it: the noise stays visible
         ax_y.plot(t, rec.y_true[sl], label="y noise-free (simulation)", **{**TRUE_STYLE, "lw": 1.8})
-        ax_y.plot(t, rec.y[sl], lw=0.6, color=_OVER_CLEAN, alpha=0.75, label="y measured", zorder=3)
+        ax_y.plot(t, rec.y[sl], lw=0.6, color=OVER_CLEAN_COLOR, alpha=0.75, label="y measured", zorder=3)
     else:
         ax_y.plot(t, rec.y[sl], lw=0.7, color=MEASURED_COLOR, label="y measured", zorder=3)
     if rec.r is not None:
@@ -112,7 +112,7 @@ def plot_waveforms(analysis: Analysis) -> Any:
     ax = fig.subplots()
     wf = lc.waveform
     t_meas = wf.phase * lc.period
-    ax.fill_between(t_meas, wf.y - y0 - wf.y_std, wf.y - y0 + wf.y_std, color="#c8c8c8",
+    ax.fill_between(t_meas, wf.y - y0 - wf.y_std, wf.y - y0 + wf.y_std, color=PALETTE["fill"],
                     lw=0, label="measured ± 1 std", zorder=1)
     ax.plot(t_meas, wf.y - y0, color=MEASURED_COLOR, lw=3.0, alpha=0.55,
             label=f"measured, folded (P = {lc.period:.4g} s, a = {lc.amplitude:.4g})", zorder=2)
@@ -132,7 +132,7 @@ def plot_waveforms(analysis: Analysis) -> Any:
         style = ({**TRUE_STYLE, "lw": 1.6} if label == TRUE_LABEL else style_for(label, i))
         ax.plot(t[order], pc.y[order], label=f"{label} (P = {pc.period:.4g} s, a = {pc.amplitude:.4g})",
                 **style)
-    ax.axvline(lc.half_period_high, color="0.6", lw=0.7, ls=":", zorder=0)
+    ax.axvline(lc.half_period_high, color=PALETTE["silver"], lw=0.7, ls=":", zorder=0)
     ax.set_xlabel(axis_label("time since u switched high", "s"))
     ax.set_ylabel(axis_label("y − y0", units["y"]))
     ax.set_title("One period: the measured cycle and each model's exact limit cycle", fontsize="medium")
@@ -163,7 +163,7 @@ def plot_steps(analysis: Analysis) -> Any:
         t, y = step_response(plant, horizon, n=1500)
         style = ({**TRUE_STYLE, "lw": 2.0} if label.startswith(TRUE_LABEL) else style_for(label, i))
         ax.plot(t, y, label=label, gid=label.split(":")[0], **style)
-    ax.axhline(0.0, color="0.8", lw=0.6, zorder=0)
+    ax.axhline(0.0, **ZERO_STYLE)
     ax.set_xlim(0.0, horizon)
     ax.set_xlabel(axis_label("time since the step", "s"))
     ax.set_ylabel(axis_label("y − y0", units["y"]))

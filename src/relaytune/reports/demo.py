@@ -35,7 +35,15 @@ from relaytune.reports.analysis import (
     TrueEvaluation,
     analyze_experiment,
 )
+from relaytune.reports.figures import FIGURES
 from relaytune.reports.html import write_report
+from relaytune.reports.progress import ProgressBar
+from relaytune.reports.warning_groups import (
+    WarningGroup,
+    format_warnings,
+    group_warnings,
+    sources_of,
+)
 from relaytune.tuning import RULES, Tuning
 
 __all__ = ["DEMO_RELAY_HEIGHT", "DemoResult", "format_summary", "run_demo"]
@@ -93,8 +101,14 @@ def _f(x: Any, width: int = 9) -> str:
     return f"{v:>{width}.4g}"
 
 
-def format_summary(analysis: Analysis, rules: tuple[str, ...] = SUMMARY_RULES) -> str:
-    """A short plain-text table of the identifications and the main tunings.
+def _refs(groups: list[WarningGroup], method: str) -> str:
+    return " ".join(f"W{g.number}" for g in sources_of(groups, f"identification {method}")) or "-"
+
+
+def format_summary(analysis: Analysis, rules: tuple[str, ...] = SUMMARY_RULES,
+                   warnings: list[WarningGroup] | None = None) -> str:
+    """A short plain-text table of the identifications and the main tunings, then every
+    warning once with its sources (`warnings`, default :func:`group_warnings` of `analysis`).
 
     Examples
     --------
@@ -106,16 +120,17 @@ def format_summary(analysis: Analysis, rules: tuple[str, ...] = SUMMARY_RULES) -
     identification (FOPDT)
     """
     lc = analysis.limit_cycle
+    groups = group_warnings(analysis) if warnings is None else warnings
     lines = [(f"limit cycle: period {lc.period:.4g} s, amplitude {lc.amplitude:.4g}, "
              f"{lc.cycles_used} cycles used"), "",
              f"identification ({analysis.structure.upper()})",
-             f"  {'method':<10} {'used':<10} {'K':>9} {'T1':>9} {'D':>9}  note"]
+             f"  {'method':<10} {'used':<10} {'K':>9} {'T1':>9} {'D':>9}  warnings"]
     for key, res in analysis.identifications.items():
         mark = "*" if key == analysis.recommended_method else " "
         if isinstance(res, Identification):
             p = res.parameters
             lines.append(f"{mark} {key:<10} {res.method:<10} {_f(p.get('K'))} {_f(p.get('T1'))} "
-                         f"{_f(p.get('D'))}  {len(res.warnings)} warning(s)")
+                         f"{_f(p.get('D'))}  {_refs(groups, key)}")
         else:
             lines.append(f"{mark} {key:<10} {'-':<10} {'':>9} {'':>9} {'':>9}  {res[:70]}")
     truth = analysis.true_plant is not None
@@ -135,31 +150,8 @@ def format_summary(analysis: Analysis, rules: tuple[str, ...] = SUMMARY_RULES) -
             row += (f" {_f(ev.ms)} {_f(ev.iae_load)}" if isinstance(ev, TrueEvaluation)
                     else f" {'-':>9} {'-':>9}")
         lines.append(row)
-    lines += ["", f"recommended (*): {analysis.recommendation}",
-              f"{len(analysis.warnings)} warning(s); all in the report."]
+    lines += ["", f"recommended (*): {analysis.recommendation}", "", format_warnings(groups)]
     return "\n".join(lines)
-
-
-class _Bar:
-    """A tqdm bar over the demo's stages (or nothing)."""
-
-    def __init__(self, total: int, enabled: bool) -> None:
-        self._bar = None
-        if enabled:
-            from tqdm.auto import tqdm
-
-            self._bar = tqdm(total=total, desc="relaytune demo", unit="step", file=sys.stderr,
-                             leave=False, dynamic_ncols=True)
-
-    def step(self, name: str) -> None:
-        if self._bar is not None:
-            self._bar.set_postfix_str(name[:30], refresh=False)
-            self._bar.update(1)
-
-    def close(self) -> None:
-        if self._bar is not None:
-            self._bar.n = self._bar.total
-            self._bar.close()
 
 
 def run_demo(
@@ -205,7 +197,8 @@ def run_demo(
     plant = ReferenceCircuit()
     methods = ANALYSIS_METHODS
     n_rules = len(RULES) + 1
-    bar = _Bar(total=3 + 1 + len(methods) + 2 * n_rules + 1 + 1, enabled=progress)
+    bar = ProgressBar(3 + 1 + len(methods) + 2 * n_rules + 1 + len(FIGURES), enabled=progress,
+                      desc="relaytune demo")
     try:
         bar.step("simulate")
         w180 = plant.phase_crossover()
@@ -217,13 +210,14 @@ def run_demo(
         exp = simulate_relay_experiment(plant, relay, dt=period / DEMO_SAMPLES_PER_PERIOD,
                                         duration=DEMO_PERIODS * period, noise_std=sigma, rng=rng)
         bar.step("write run.csv")
-        data, sidecar = write_experiment(exp.to_recording(), out / "run.csv")
+        # the rig measures and drives in volts: the figures and tables say so
+        data, sidecar = write_experiment(exp.to_recording(), out / "run.csv",
+                                         metadata={"units": {"y": "V", "u": "V"}})
         bar.step("read run.csv")
         rec = read_experiment(data)
         analysis = analyze_experiment(rec, model="sopdt", true_plant=plant, gain=1.0,
                                       methods=methods, controller="pid", progress=bar.step)
-        bar.step("report")
-        report = write_report(analysis, out / "report.html")
+        report = write_report(analysis, out / "report.html", progress=bar.step)
     finally:
         bar.close()
     figures = tuple(sorted((out / "report_figures").glob("*.png")))

@@ -10,6 +10,9 @@ import numpy as np
 
 from relaytune._style import (
     MEASURED_COLOR,
+    PALETTE,
+    SWITCH_DOWN,
+    SWITCH_UP,
     axis_label,
     figure_of,
     legend_below,
@@ -21,10 +24,9 @@ __all__ = ["plot_limit_cycle", "switching_band"]
 
 #: above this many switches the record shows too many to mark one by one
 _MAX_SWITCH_MARKS = 400
-_USED = {"color": "#7fbf7f", "alpha": 0.18, "lw": 0}
-_BAND = {"color": "#8fa8d8", "alpha": 0.35, "lw": 0}
-_UP = {"marker": "^", "color": "#cc5a00", "ms": 5.5, "ls": "none", "mec": "#5a2800", "mew": 0.6}
-_DOWN = {"marker": "v", "color": "#43b1e0", "ms": 5.5, "ls": "none", "mec": "#0b3a52", "mew": 0.6}
+_USED = {"color": PALETTE["used"], "alpha": 0.18, "lw": 0}
+_BAND = {"color": PALETTE["band"], "alpha": 0.35, "lw": 0}
+_PEAK = {"color": PALETTE["red"], "lw": 0.9, "ls": (0, (5, 2))}
 
 
 def switching_band(lc: Any) -> tuple[float, float]:
@@ -91,9 +93,8 @@ def plot_limit_cycle(lc: Any, ax: Any = None, *, units: Mapping[str, str] | None
             a.axhspan(centre - eps, centre + eps, **_BAND, label=band_label)
         else:
             a.axhline(centre, color=_BAND["color"], lw=1.2, label=band_label)
-        a.axhline(lc.y_max, color="#b43628", lw=0.9, ls=(0, (5, 2)),
-                  label=f"folded peaks, a = {lc.amplitude:.4g}")
-        a.axhline(lc.y_min, color="#b43628", lw=0.9, ls=(0, (5, 2)))
+        a.axhline(lc.y_max, label=f"folded peaks, a = {lc.amplitude:.4g}", **_PEAK)
+        a.axhline(lc.y_min, **_PEAK)
     if lc.t is not None:
         ax_y.plot(lc.t, lc.y, lw=0.7, color=MEASURED_COLOR, label="y measured", zorder=3)
         if lc.u is not None:
@@ -103,8 +104,8 @@ def plot_limit_cycle(lc: Any, ax: Any = None, *, units: Mapping[str, str] | None
     if lc.t is not None and 0 < sw.size <= _MAX_SWITCH_MARKS:
         ys = np.interp(sw, lc.t, lc.y)
         d = _switch_directions(lc)
-        ax_y.plot(sw[d > 0], ys[d > 0], **_UP, zorder=4, label="switch of u to high")
-        ax_y.plot(sw[d < 0], ys[d < 0], **_DOWN, zorder=4, label="switch of u to low")
+        ax_y.plot(sw[d > 0], ys[d > 0], **SWITCH_UP, zorder=4, label="switch of u to high")
+        ax_y.plot(sw[d < 0], ys[d < 0], **SWITCH_DOWN, zorder=4, label="switch of u to low")
         if (d == 0).any():
             ax_y.plot(sw[d == 0], ys[d == 0], "|", color="k", ms=8, label="switch")
     elif sw.size:
@@ -128,15 +129,15 @@ def _folded(lc: Any, ax_fy: Any, ax_fu: Any | None, centre: float, eps: float) -
     wf = lc.waveform
     t = wf.phase * lc.period
     t_low = lc.half_period_high
-    ax_fy.fill_between(t, wf.y - wf.y_std, wf.y + wf.y_std, color="#9a9a9a", alpha=0.35, lw=0,
+    ax_fy.fill_between(t, wf.y - wf.y_std, wf.y + wf.y_std, color=PALETTE["silver"], alpha=0.35, lw=0,
                        label="folded y ± 1 std")
     ax_fy.plot(t, wf.y, color=MEASURED_COLOR, lw=1.6, label="folded y (synchronous mean)")
-    ax_fy.plot([0.0, lc.period], [centre - eps] * 2, **_UP)
-    ax_fy.plot([t_low], [centre + eps], **_DOWN)
+    ax_fy.plot([0.0, lc.period], [centre - eps] * 2, **SWITCH_UP)
+    ax_fy.plot([t_low], [centre + eps], **SWITCH_DOWN)
     ax_fy.set_title("one period, folded", fontsize="medium")
     for a in (ax_fy, ax_fu):
         if a is not None:
-            a.axvline(t_low, color="0.5", lw=0.7, ls=":")
+            a.axvline(t_low, color=PALETTE["grey"], lw=0.7, ls=":")
     ax_fy.tick_params(labelleft=False)
     if ax_fu is None:
         ax_fy.set_xlabel(axis_label("time since the switch to high", "s"))

@@ -7,18 +7,20 @@ from typing import Any
 import numpy as np
 
 from relaytune._style import (
+    CRITICAL_STYLE,
     DIMENSIONLESS,
     LIMIT_STYLE,
-    MEASURED_COLOR,
+    PALETTE,
     SETPOINT_STYLE,
+    ZERO_STYLE,
     axis_label,
     figure_of,
     legend_below,
     new_figure,
 )
 
-_Y = {"color": "#192f76", "lw": 1.5}
-_U = {"color": "#cc5a00", "lw": 1.2}
+_Y = {"color": PALETTE["navy"], "lw": 1.5}
+_U = {"color": PALETTE["orange"], "lw": 1.2}
 
 
 def _limits(ax: Any, limits: Any) -> None:
@@ -99,17 +101,18 @@ def plot_nyquist(margins: Any, plant: Any, pid: Any, *, ax: Any = None) -> Any:
     w = frequency_grid(plant)
     loop = pid.frequency_response(w) * plant.frequency_response(w)
     keep = np.abs(loop) < 5.0
-    ax.plot(loop.real[keep], loop.imag[keep], color="#192f76", lw=1.5, label="L(jω) = C(jω) G(jω)")
+    ax.plot(loop.real[keep], loop.imag[keep], color=PALETTE["navy"], lw=1.5,
+            label="L(jω) = C(jω) G(jω)")
     th = np.linspace(0, 2 * np.pi, 200)
     r = 1.0 / margins.ms
-    ax.plot(-1 + r * np.cos(th), r * np.sin(th), color="#b43628", ls=(0, (5, 2)), lw=1.1,
+    ax.plot(-1 + r * np.cos(th), r * np.sin(th), color=PALETTE["red"], ls=(0, (5, 2)), lw=1.1,
             label=f"|1 + L| = 1/Ms, Ms = {margins.ms:.2f}")
-    ax.plot([-1], [0], "P", color=MEASURED_COLOR, ms=9, ls="none", label="(−1, 0)")
+    ax.plot([-1], [0], label="(−1, 0)", **CRITICAL_STYLE)
     ax.set_xlim(-3, 1.5)
     ax.set_ylim(-3, 1.5)
     ax.set_aspect("equal")
-    ax.axhline(0.0, color="0.8", lw=0.6, zorder=0)
-    ax.axvline(0.0, color="0.8", lw=0.6, zorder=0)
+    ax.axhline(0.0, **ZERO_STYLE)
+    ax.axvline(0.0, **ZERO_STYLE)
     ax.set_xlabel(axis_label("Re L(jω)", DIMENSIONLESS))
     ax.set_ylabel(axis_label("Im L(jω)", DIMENSIONLESS))
     ax.set_title(f"gain margin {margins.gm:.2f}, phase margin {margins.pm:.0f}°", fontsize="medium")
