@@ -133,3 +133,21 @@ def test_readme_report_example_renders_without_overflow(tmp_path, monkeypatch, c
     capsys.readouterr()
     m = check_in_browser(tmp_path / "report.html", "readme-example", tmp_path)
     assert len(m[1280]["images"]) == len(list((tmp_path / "report_figures").glob("*.png")))
+
+
+def test_the_checks_catch_overflow_a_broken_image_and_console_errors(tmp_path):
+    # a page with each fault the report must never have: the detectors must see every one
+    bad = tmp_path / "bad.html"
+    bad.write_text(
+        "<!DOCTYPE html><html><head><meta name='viewport' content='width=device-width'></head><body>"
+        "<section id='a'><div style='width:2000px'>too wide</div></section>"
+        "<section id='b'><figure id='fig-x'><img src='data:image/png;base64,AAAA' alt='x'></figure>"
+        "</section><script>console.error('boom')</script></body></html>", encoding="utf-8")
+    with Chromium(shutil.which("chromium"), tmp_path / "profile") as browser:
+        page = browser.open_page(bad.as_uri(), 390)
+        m = page.evaluate(MEASURE.replace("document.querySelector('header').getBoundingClientRect()"
+                                          ".top", "0"))
+        assert m["page"]["scroll"] > m["page"]["client"]
+        assert any("too wide" in w for w in m["wide"])
+        assert m["images"][0]["natural"] == 0
+        assert "console.error: boom" in page.problems()
