@@ -341,3 +341,17 @@ def test_analysis_plot_returns_each_figure(small_analysis):
 
     for kind in F.FIGURES:
         assert isinstance(small_analysis.plot(kind), Figure)
+
+
+def test_actuator_range_far_beyond_the_responses_is_named_not_drawn():
+    from relaytune._style import new_figure
+    from relaytune.reports._fig_closed_loop import _draw_limits
+
+    ax = new_figure("small").subplots()
+    # |u| reaches 3: a range of +-10 is drawn, a range of +-50 would flatten it and is named
+    assert _draw_limits([(ax, "simc", (-10.0, 10.0, "range"))], 3.0) is None
+    assert sorted(ln.get_ydata()[0] for ln in ax.get_lines()) == [-10.0, 10.0]
+    ax2 = new_figure("small").subplots()
+    off = _draw_limits([(ax2, "simc", (-50.0, 50.0, "range"))], 3.0)
+    assert ax2.get_lines() == []
+    assert off == "range (u − u0 = -50 to 50): beyond the axes, never reached"

@@ -115,7 +115,7 @@ def _title(analysis: Analysis, rule: str) -> str:
     tu = analysis.tunings[rule]
     assert isinstance(tu, Tuning)
     name = f"{rule} = {tu.rule}" if tu.rule != rule else rule
-    return f"★ {name} (recommended)" if rule == analysis.recommended_rule else name
+    return f"★ {name}" if rule == analysis.recommended_rule else name
 
 
 def _responses(analysis: Analysis, rule: str, kind: str) -> tuple[Any, Any]:
@@ -143,6 +143,44 @@ def _t_end(analysis: Analysis, rules: list[str], kind: str) -> float:
     return min(longest, max(1.3 * float(np.percentile(ends, 75)), 1.2 * ends[0]))
 
 
+#: actuator limits further out than this many times the largest |u| shown are not drawn to scale
+_LIMIT_SCALE = 4.0
+
+
+def _draw_limits(limits: list[tuple[Any, str, tuple[float, float, str] | None]],
+                 u_peak: float) -> str | None:
+    """Draw each panel's actuator range; return its description when it lies off scale.
+
+    A range more than :data:`_LIMIT_SCALE` times wider than the largest controller output
+    shown would flatten every response: it is then named in the legend (u stays inside it)
+    instead of drawn.
+    """
+    off = None
+    for ax_u, rule, rng in limits:
+        if rng is None:
+            continue
+        lo, hi, what = rng
+        label = f"{what} (u − u0 = {lo:.4g} to {hi:.4g})"
+        if max(abs(lo), abs(hi)) <= _LIMIT_SCALE * max(u_peak, 1e-300):
+            for v in (lo, hi):
+                ax_u.axhline(v, label=label, gid=f"{rule}:limit", **LIMIT_STYLE)
+        else:
+            off = f"{label}: beyond the axes, never reached"
+    return off
+
+
+def _legend_entries(fig: Any, off_scale: str | None) -> tuple[list[Any], list[str]]:
+    from matplotlib.lines import Line2D
+
+    seen: dict[str, Any] = {}
+    for ax in fig.axes:
+        for h, lb in zip(*ax.get_legend_handles_labels(), strict=True):
+            seen.setdefault(lb, h)
+    if off_scale is not None:
+        seen[off_scale] = Line2D([], [], **LIMIT_STYLE)
+    return list(seen.values()), list(seen)
+
+
 def _plot(analysis: Analysis, kind: str) -> Any:
     units = figure_units(analysis)
     rules = [r for r in _rules(analysis) if any(x is not None for x in _responses(analysis, r, kind))]
@@ -159,6 +197,8 @@ def _plot(analysis: Analysis, kind: str) -> Any:
     if resolved != method:
         method = f"{method} = {resolved}"
     model_style = {**style_for(resolved), "lw": 1.4}
+    u_peak = 0.0
+    limits: list[tuple[Any, str, tuple[float, float, str] | None]] = []
     for i, rule in enumerate(rules):
         cell = outer[i // cols, i % cols].subgridspec(2, 1, height_ratios=(1.55, 1.0), hspace=0.08)
         ax_y = fig.add_subplot(cell[0], sharex=first_y, sharey=first_y)
@@ -178,10 +218,11 @@ def _plot(analysis: Analysis, kind: str) -> Any:
             ax_u.plot(model.t, model.u, gid=f"{rule}:model:u", **model_style)
         ref = true if true is not None else model
         ax_y.plot(ref.t, ref.r, label="setpoint r", **SETPOINT_STYLE)
-        rng = actuator_range(analysis, analysis.tunings[rule])  # type: ignore[arg-type]
-        if rng is not None:
-            for v in rng[:2]:
-                ax_u.axhline(v, label=f"{rng[2]} (as u − u0)", gid=f"{rule}:limit", **LIMIT_STYLE)
+        for resp in (model, true):
+            if resp is not None:
+                shown = resp.t <= t_end
+                u_peak = max(u_peak, float(np.max(np.abs(resp.u[shown]), initial=0.0)))
+        limits.append((ax_u, rule, actuator_range(analysis, analysis.tunings[rule])))  # type: ignore[arg-type]
         ax_y.set_title(_title(analysis, rule), fontsize="small", pad=3)
         for a in (ax_y, ax_u):
             a.tick_params(labelsize=7)
@@ -199,17 +240,19 @@ def _plot(analysis: Analysis, kind: str) -> Any:
             ax_u.tick_params(labelbottom=False)
     if first_y is not None:
         first_y.set_xlim(0.0, t_end)
-    where = "the true plant (solid) and the model (dashed)" if analysis.true_plant is not None \
-        else f"the identified model ({method})"
+    off_scale = _draw_limits(limits, u_peak)
+    where = "true plant solid, model dashed" if analysis.true_plant is not None \
+        else f"on the model ({method})"
     if kind == "setpoint":
         step = f"{1:g} {units['y']}" if units["y"] else "1"
-        title = f"Set-point step of {step} at t = 0: every rule on {where}"
+        title = f"Set-point step of {step} at t = 0, every rule (★ recommended): {where}"
     else:
         step = f"{1:g} {units['u']}" if units["u"] else "1"
-        title = f"Load step of {step} at the plant input at t = 0: every rule on {where}"
+        title = f"Load step of {step} at the plant input, every rule (★ recommended): {where}"
     fig.suptitle(title, fontsize="medium", y=1.0 - 0.12 / height)
     # a fixed grid: place it by hand (tight layout costs seconds on 2 x 14 axes)
-    legend = legend_below(fig, tight=False)
+    handles, labels = _legend_entries(fig, off_scale)
+    legend = legend_below(fig, handles=handles, labels=labels, tight=False)
     outer.update(left=0.68 / width, right=1.0 - 0.12 / width, top=1.0 - 0.5 / height,
                  bottom=legend_height(fig, legend) + 0.5 / height)
     for ax in fig.axes:  # the nested cells do not follow the outer grid by themselves
