@@ -182,7 +182,7 @@ def _label_harmonics(ax: Any, analysis: Analysis) -> None:
         x, y = (h.G.real - x0) / (x1 - x0), (h.G.imag - y0) / (y1 - y0)
         if not (0.0 <= x <= 0.95 and 0.0 <= y <= 0.95):
             continue
-        if any(abs(x - a) < 0.06 and abs(y - b) < 0.04 for a, b in placed):
+        if any(abs(x - a) < 0.1 and abs(y - b) < 0.05 for a, b in placed):
             continue
         placed.append((x, y))
         ax.annotate(f"k={h.k}", (h.G.real, h.G.imag), xytext=(6, 5), textcoords="offset points",
@@ -245,9 +245,10 @@ def plot_nyquist(analysis: Analysis) -> Any:
             axis.set_major_locator(MaxNLocator(5))
     ax.set_ylabel(axis_label("Im G(jω)", unit))
     if not with_critical:
-        ax.annotate("(−1, 0) is off scale to the left", xy=(0.0, 0.0), xycoords=("axes fraction", "data"),
-                    xytext=(6, 6), textcoords="offset points", fontsize="small",
-                    arrowprops={"arrowstyle": "<-", "color": PALETTE["ink"]})
+        ax.annotate("(−1, 0) is off scale to the left", xy=(0.0, 0.03), xycoords="axes fraction",
+                    xytext=(28, 0), textcoords="offset points", fontsize="small", va="center",
+                    arrowprops={"arrowstyle": "->", "color": PALETTE["ink"]}, zorder=8,
+                    bbox={"facecolor": PALETTE["white"], "edgecolor": "none", "alpha": 0.85, "pad": 1})
     w0 = 2.0 * math.pi / analysis.limit_cycle.period
     ax.set_title(f"G(jω), ω = {w0 / 50:.3g} to {8 * w0:.3g} rad/s", fontsize="medium")
     zoom.set_title("zoom on the intersection", fontsize="medium")
