@@ -27,7 +27,7 @@ class _Collect(HTMLParser):
         self.mismatched: list[str] = []
         self._in_h2 = False
 
-    VOID = frozenset({"meta", "img", "br", "hr", "link", "input"})
+    VOID = frozenset({"meta", "img", "br", "wbr", "hr", "link", "input"})
 
     def handle_starttag(self, tag, attrs):
         a = dict(attrs)
@@ -184,7 +184,7 @@ def test_numbers_have_four_digits_and_specs_are_shortened(small_experiment):
     for num in re.findall(r"(?<![\w.])\d+\.\d+(?:e[-+]\d+)?", text):
         digits = num.split("e")[0].replace(".", "").lstrip("0")
         assert len(digits) <= 4, num
-    assert ">fopdt:K=1,T1=2,D=1</code>" in body
+    assert ">fopdt:K=1,<wbr>T1=2,<wbr>D=1</code>" in body
     assert 'title="fopdt:K=1.000000000003,T1=2.0000000141035,D=1"' in body
 
 

@@ -29,7 +29,7 @@ nav ul{list-style:none;padding:0;display:flex;flex-wrap:wrap;gap:.4em 1em}
 section{max-width:100%}
 .table-wrap{max-width:100%;overflow-x:auto;margin:.6em 0}
 table{border-collapse:collapse;font-size:.86em;width:100%}
-td code.spec{white-space:nowrap}
+code.spec{overflow-wrap:normal}
 th,td{border:1px solid #ccd;padding:.25em .45em;text-align:right;vertical-align:top;overflow-wrap:normal}
 th{background:#eef}td.text,th.text{text-align:left}
 tr.recommended>td{background:#efe;font-weight:600}tr.failed>td{color:#a00}
@@ -100,10 +100,17 @@ def short_spec(spec: str, digits: int = 4) -> str:
 
 
 def code(spec: str) -> str:
-    """``<code>`` of a shortened spec, the full one in its title."""
+    """``<code>`` of a shortened spec, the full one in its title.
+
+    Examples
+    --------
+    >>> code("fopdt:K=1,T1=2.00000001,D=1")
+    '<code class="spec" title="fopdt:K=1,T1=2.00000001,D=1">fopdt:K=1,<wbr>T1=2,<wbr>D=1</code>'
+    """
     short = short_spec(spec)
     title = f' title="{e(spec)}"' if short != spec else ""
-    return f"<code class=\"spec\"{title}>{e(short)}</code>"
+    # a long spec may break after a comma, never inside a parameter
+    return f"<code class=\"spec\"{title}>{e(short).replace(',', ',<wbr>')}</code>"
 
 
 def table(header: list[str], rows: list[list[str]], *, text_cols: tuple[int, ...] = (),
