@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import os
 import shutil
+import time
 
 import matplotlib as mpl
 import pytest
@@ -64,3 +65,16 @@ def pytest_runtest_setup(item):
                         f"{install}", pytrace=False)
         pytest.skip(f"{', '.join(missing)} not on PATH; to run these tests: {install} "
                     "(.ci/run installs every tool)")
+
+
+_START = time.time()
+
+
+def pytest_terminal_summary(terminalreporter):
+    """Say where the browser test's screenshots of this run are (CI keeps them as artefacts)."""
+    from reports.chromium import artifacts_root
+
+    base = artifacts_root() / "browser"
+    shots = [p for p in base.rglob("*.png") if p.stat().st_mtime >= _START] if base.is_dir() else []
+    if shots:
+        terminalreporter.write_line(f"browser screenshots ({len(shots)} PNG): {base}")

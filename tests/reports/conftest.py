@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import io
-import time
 
 import pytest
 
@@ -40,15 +39,3 @@ def small_analysis(small_experiment):
                               methods=("df", "exact", "harmonic", "df-thesis", "ml"),
                               rules=("simc", "zn"))
 
-
-_START = time.time()
-
-
-def pytest_terminal_summary(terminalreporter):
-    """Say where the browser test's screenshots are (CI keeps them as artefacts)."""
-    from reports.chromium import artifacts_root
-
-    base = artifacts_root() / "browser"
-    shots = [p for p in base.rglob("*.png") if p.stat().st_mtime >= _START] if base.is_dir() else []
-    if shots:
-        terminalreporter.write_line(f"browser screenshots ({len(shots)} PNG): {base}")
