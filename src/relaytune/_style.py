@@ -51,12 +51,14 @@ __all__ = [
     "ZERO_STYLE",
     "axis_label",
     "figure_of",
+    "figure_with_axes",
     "finite_range",
     "legend_below",
     "legend_height",
     "lightness",
     "new_figure",
     "ratio_unit",
+    "record_axes",
     "style_for",
     "units_of",
 ]
@@ -178,6 +180,30 @@ def new_figure(size: str | tuple[float, float] = "wide") -> Any:
     fig = Figure(figsize=(w, h), dpi=DPI)
     FigureCanvasAgg(fig)
     return fig
+
+
+def figure_with_axes(ax: Any = None, size: str | tuple[float, float] = "wide"
+                     ) -> tuple[Any, Any, bool]:
+    """``(figure, axes, made)``: the caller's `ax` and its figure, or a new figure of `size`
+    with one axes (``made`` True: the plot may lay the figure out and add its legend)."""
+    if ax is not None:
+        return figure_of(ax), ax, False
+    fig = new_figure(size)
+    return fig, fig.subplots(), True
+
+
+def record_axes(fig: Any, *, width_ratios: tuple[float, float] = (2.6, 1.0)) -> tuple[Any, ...]:
+    """The four axes of a record beside one period of it: ``(y, u, y detail, u detail)``.
+
+    Left: ``y`` over ``u`` sharing the time axis; right: a detail sharing the left's
+    vertical scales (the same units, the same levels).
+    """
+    grid = fig.add_gridspec(2, 2, width_ratios=width_ratios, height_ratios=(1.6, 1.0))
+    ax_y = fig.add_subplot(grid[0, 0])
+    ax_u = fig.add_subplot(grid[1, 0], sharex=ax_y)
+    ax_dy = fig.add_subplot(grid[0, 1], sharey=ax_y)
+    ax_du = fig.add_subplot(grid[1, 1], sharex=ax_dy, sharey=ax_u)
+    return ax_y, ax_u, ax_dy, ax_du
 
 
 def figure_of(ax: Any) -> Any:

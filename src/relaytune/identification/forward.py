@@ -66,17 +66,11 @@ class PredictedLimitCycle:
             MEASURED_COLOR,
             PALETTE,
             axis_label,
-            figure_of,
+            figure_with_axes,
             legend_below,
-            new_figure,
         )
 
-        made = ax is None
-        if made:
-            fig = new_figure("wide")
-            ax = fig.subplots()
-        else:
-            fig = figure_of(ax)
+        fig, ax, made = figure_with_axes(ax, "wide")
         ax.plot(self.t, self.y, color=PALETTE["navy"], lw=1.6, label="y predicted")
         ax_u = ax.twinx()
         ax_u.plot(self.t, self.u, drawstyle="steps-post", color=MEASURED_COLOR, lw=1.0,

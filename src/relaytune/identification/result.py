@@ -140,18 +140,12 @@ class Identification:
             POINT_STYLE,
             ZERO_STYLE,
             axis_label,
-            figure_of,
+            figure_with_axes,
             legend_below,
-            new_figure,
             style_for,
         )
 
-        made = ax is None
-        if made:
-            fig = new_figure((6.0, 5.4))
-            ax = fig.subplots()
-        else:
-            fig = figure_of(ax)
+        fig, ax, made = figure_with_axes(ax, (6.0, 5.4))
         lc = self.limit_cycle
         w0 = 2.0 * np.pi / self.ultimate.pu_relay
         w = np.geomspace(w0 / 20.0, w0 * 10.0, 800)

@@ -115,14 +115,9 @@ class LimitCycleBatch:
 
     def plot(self, ax: Any = None) -> Any:
         """Scatter of amplitude against period, one point per experiment; the Figure."""
-        from relaytune._style import MEASURED_COLOR, axis_label, figure_of, new_figure
+        from relaytune._style import MEASURED_COLOR, axis_label, figure_with_axes
 
-        made = ax is None
-        if made:
-            fig = new_figure("small")
-            ax = fig.subplots()
-        else:
-            fig = figure_of(ax)
+        fig, ax, made = figure_with_axes(ax, "small")
         ok = self.found
         ax.scatter(self.period[ok], self.amplitude[ok], s=10, alpha=0.6, color=MEASURED_COLOR,
                    edgecolors="none")

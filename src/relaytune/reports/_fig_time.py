@@ -17,6 +17,7 @@ from relaytune._style import (
     axis_label,
     legend_below,
     new_figure,
+    record_axes,
     style_for,
 )
 from relaytune.exceptions import RelayTuneError
@@ -60,11 +61,7 @@ def plot_data(analysis: Analysis) -> Any:
     rec = analysis.recording
     units = figure_units(analysis)
     fig = new_figure("wide")
-    grid = fig.add_gridspec(2, 2, width_ratios=(2.5, 1.0), height_ratios=(1.6, 1.0))
-    ax_y = fig.add_subplot(grid[0, 0])
-    ax_u = fig.add_subplot(grid[1, 0], sharex=ax_y)
-    ax_dy = fig.add_subplot(grid[0, 1], sharey=ax_y)
-    ax_du = fig.add_subplot(grid[1, 1], sharex=ax_dy, sharey=ax_u)
+    ax_y, ax_u, ax_dy, ax_du = record_axes(fig, width_ratios=(2.5, 1.0))
     _draw_record(ax_y, ax_u, analysis, slice(None))
     t0, t1 = _detail_window(analysis)
     i0, i1 = np.searchsorted(rec.t, [t0, t1])

@@ -38,6 +38,7 @@ from relaytune.reports.analysis import (
 from relaytune.reports.figures import FIGURES
 from relaytune.reports.html import write_report
 from relaytune.reports.progress import ProgressBar
+from relaytune.reports.units import signal_units
 from relaytune.reports.warning_groups import (
     WarningGroup,
     format_warnings,
@@ -121,8 +122,9 @@ def format_summary(analysis: Analysis, rules: tuple[str, ...] = SUMMARY_RULES,
     """
     lc = analysis.limit_cycle
     groups = group_warnings(analysis) if warnings is None else warnings
-    lines = [(f"limit cycle: period {lc.period:.4g} s, amplitude {lc.amplitude:.4g}, "
-             f"{lc.cycles_used} cycles used"), "",
+    y_unit = signal_units(analysis.recording)["y"]
+    lines = [(f"limit cycle: period {lc.period:.4g} s, amplitude {lc.amplitude:.4g}"
+              f"{' ' + y_unit if y_unit else ''}, {lc.cycles_used} cycles used"), "",
              f"identification ({analysis.structure.upper()})",
              f"  {'method':<10} {'used':<10} {'K':>9} {'T1':>9} {'D':>9}  warnings"]
     for key, res in analysis.identifications.items():

@@ -17,6 +17,7 @@ from relaytune._style import (
     figure_of,
     legend_below,
     new_figure,
+    record_axes,
     units_of,
 )
 
@@ -58,12 +59,7 @@ def _switch_directions(lc: Any) -> np.ndarray:
 def _axes(ax: Any) -> tuple[Any, Any, Any, Any | None, Any]:
     if ax is None:
         fig = new_figure("tall")
-        grid = fig.add_gridspec(2, 2, width_ratios=(2.6, 1.0), height_ratios=(1.6, 1.0))
-        ax_y = fig.add_subplot(grid[0, 0])
-        ax_u = fig.add_subplot(grid[1, 0], sharex=ax_y)
-        ax_fy = fig.add_subplot(grid[0, 1], sharey=ax_y)
-        ax_fu = fig.add_subplot(grid[1, 1], sharex=ax_fy, sharey=ax_u)
-        return fig, ax_y, ax_u, ax_fy, ax_fu
+        return (fig, *record_axes(fig))
     axes = list(ax)
     if len(axes) not in (3, 4):
         from relaytune.exceptions import InvalidParameterError

@@ -15,6 +15,7 @@ from relaytune._style import (
     ZERO_STYLE,
     axis_label,
     figure_of,
+    figure_with_axes,
     legend_below,
     new_figure,
 )
@@ -92,12 +93,7 @@ def plot_nyquist(margins: Any, plant: Any, pid: Any, *, ax: Any = None) -> Any:
     """Nyquist curve of ``L = C G`` with the circle ``|1 + L| = 1/Ms`` around -1; the Figure."""
     from relaytune.tuning.robustness import frequency_grid
 
-    made = ax is None
-    if made:
-        fig = new_figure((6.0, 5.4))
-        ax = fig.subplots()
-    else:
-        fig = figure_of(ax)
+    fig, ax, made = figure_with_axes(ax, (6.0, 5.4))
     w = frequency_grid(plant)
     loop = pid.frequency_response(w) * plant.frequency_response(w)
     keep = np.abs(loop) < 5.0
