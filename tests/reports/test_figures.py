@@ -355,3 +355,22 @@ def test_actuator_range_far_beyond_the_responses_is_named_not_drawn():
     off = _draw_limits([(ax2, "simc", (-50.0, 50.0, "range"))], 3.0)
     assert ax2.get_lines() == []
     assert off == "range (u − u0 = -50 to 50): beyond the axes, never reached"
+
+
+def test_a_record_without_u_still_marks_each_switch_by_its_direction(small_experiment):
+    from relaytune.reports import analyze_experiment
+    from relaytune.signals import Recording
+
+    rec = small_experiment.to_recording()
+    a = analyze_experiment(Recording(t=rec.t, y=rec.y), relay_height=1.0, gain=1.0,
+                           methods=("exact",), rules=("simc",))
+    fig = F.plot_limit_cycle(a)
+    lines = {ln.get_label(): ln for ln in fig.axes[0].get_lines()}
+    ups, downs = lines["switch of u to high"].get_xdata(), lines["switch of u to low"].get_xdata()
+    # the recorded u (not given to the analysis) says when and which way the relay switched;
+    # from y alone the first switch, in the start-up transient, may go unseen
+    du = np.diff(rec.u)
+    for marks, true in ((ups, rec.t[1:][du > 0]), (downs, rec.t[1:][du < 0])):
+        assert len(true) - 1 <= len(marks) <= len(true)
+        assert np.max(np.min(np.abs(np.subtract.outer(marks, true)), axis=1)) < 2 * a.limit_cycle.dt
+    assert "u not recorded" in [t.get_text() for t in fig.axes[1].texts]

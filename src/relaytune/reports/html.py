@@ -156,7 +156,8 @@ def _render_images(analysis: Analysis, names: tuple[str, ...], dpi: int,
             fig.savefig(buf, format="png", dpi=dpi)
             images[name] = buf.getvalue()
         # a figure must never cost the user the whole report
-        except (RelayTuneError, ValueError, ArithmeticError, RuntimeError, np.linalg.LinAlgError) as exc:
+        except (RelayTuneError, ValueError, ArithmeticError, RuntimeError, LookupError, TypeError,
+                np.linalg.LinAlgError) as exc:
             failed[name] = f"{type(exc).__name__}: {exc}"
     return images, failed
 

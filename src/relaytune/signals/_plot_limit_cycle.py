@@ -47,11 +47,18 @@ def switching_band(lc: Any) -> tuple[float, float]:
 
 
 def _switch_directions(lc: Any) -> np.ndarray:
-    """+1 where ``u`` switched high, -1 where it switched low (0 unknown), per switch."""
+    """+1 where ``u`` switched high, -1 where it switched low (0 unknown), per switch.
+
+    Without a recorded ``u`` the direction follows from ``y``: the relay switches high
+    as ``y`` falls through the band, low as it rises (as the measurement assumes).
+    """
     sw = lc.switch_times
-    if lc.t is None or lc.u is None or sw.size == 0:
+    if lc.t is None or sw.size == 0:
         return np.zeros(sw.size)
     idx = np.clip(np.searchsorted(lc.t, sw, side="right"), 0, lc.t.size - 1)
+    if lc.u is None:
+        lo, hi = np.clip(idx - 3, 0, lc.t.size - 1), np.clip(idx + 3, 0, lc.t.size - 1)
+        return -np.sign(lc.y[hi] - lc.y[lo])
     level = lc.relay_bias if math.isfinite(lc.relay_bias) else float(np.median(lc.u))
     return np.sign(lc.u[idx] - level)
 
@@ -96,6 +103,8 @@ def plot_limit_cycle(lc: Any, ax: Any = None, *, units: Mapping[str, str] | None
         if lc.u is not None:
             ax_u.plot(lc.t, lc.u, lw=0.9, color=MEASURED_COLOR, drawstyle="steps-post",
                       label="u recorded")
+    if lc.u is None:
+        ax_u.text(0.5, 0.5, "u not recorded", ha="center", va="center", transform=ax_u.transAxes)
     sw = lc.switch_times
     if lc.t is not None and 0 < sw.size <= _MAX_SWITCH_MARKS:
         ys = np.interp(sw, lc.t, lc.y)
