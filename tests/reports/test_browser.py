@@ -118,7 +118,7 @@ def _readme_report_commands() -> list[list[str]]:
     """The README's report example: its `relaytune simulate` and first `relaytune report` lines."""
     text = (ROOT / "README.md").read_text(encoding="utf-8")
     section = text.split("## Reports", 1)[1].split("\n## ", 1)[0]
-    block = re.search(r"```bash\n(.*?)```", section, re.DOTALL).group(1)
+    block = re.search(r"```bash\n(.*?)```", section, re.DOTALL).group(1).replace("\\\n", " ")
     lines = [ln.split("  #")[0].strip() for ln in block.splitlines()]
     sim = next(ln for ln in lines if ln.startswith("relaytune simulate"))
     rep = next(ln for ln in lines if ln.startswith("relaytune report") and "--out report.html" in ln)

@@ -16,7 +16,7 @@ from typing import Any
 
 import numpy as np
 
-__all__ = ["CSS", "code", "e", "fmt", "kv_table", "pm", "short_spec", "table"]
+__all__ = ["CSS", "code", "e", "fmt", "kv_table", "pm", "record_name", "short_spec", "table"]
 
 #: the page's style sheet: one column of at most 1200 px (the figures' width at 150 dpi)
 CSS = """
@@ -111,6 +111,14 @@ def code(spec: str) -> str:
     title = f' title="{e(spec)}"' if short != spec else ""
     # a long spec may break after a comma, never inside a parameter
     return f"<code class=\"spec\"{title}>{e(short).replace(',', ',<wbr>')}</code>"
+
+
+def record_name(analysis: Any) -> str:
+    """The file the analysed record was read from, else the analysis's source."""
+    read = dict(analysis.recording.metadata).get("read")
+    if isinstance(read, dict) and read.get("file"):
+        return str(read["file"])
+    return str(analysis.source)
 
 
 def table(header: list[str], rows: list[list[str]], *, text_cols: tuple[int, ...] = (),

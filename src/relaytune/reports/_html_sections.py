@@ -11,7 +11,7 @@ import numpy as np
 from relaytune._style import ratio_unit
 from relaytune.identification import Identification
 from relaytune.reports._fig_frequency import measured_point
-from relaytune.reports._html_format import code, e, fmt, kv_table, pm, table
+from relaytune.reports._html_format import code, e, fmt, kv_table, pm, record_name, table
 from relaytune.reports.analysis import BASELINE, Analysis, TrueEvaluation
 from relaytune.reports.units import signal_units
 from relaytune.reports.warning_groups import WarningGroup, sources_of
@@ -53,7 +53,7 @@ def section_summary(a: Analysis, groups: list[WarningGroup]) -> str:
              f"kd = {fmt(tu.kd)}.")
     warn = (f' <a href="#warnings">{len(groups)} warning{"s" if len(groups) != 1 else ""}</a>.'
             if groups else " No warnings.")
-    return (f"<p>Relay experiment <b>{e(a.source)}</b>: limit cycle of period {fmt(lc.period)} s and "
+    return (f"<p>Relay experiment <b>{e(record_name(a))}</b>: limit cycle of period {fmt(lc.period)} s and "
             f"amplitude {fmt(lc.amplitude)}{e(' ' + yu) if yu else ''} ({lc.cycles_used} cycles). "
             f"Model ({e(a.structure.upper())}, method {e(a.recommended_method)}): "
             f"{code(a.model.spec)}. {gains}{warn}</p>")
@@ -70,7 +70,8 @@ def section_data(a: Analysis, groups: list[WarningGroup]) -> str:
     if unknown:
         shown += (f"; {', '.join(unknown)} not recorded (figures say a.u.; give them with "
                   "--units y=°C,u=% or a sidecar \"units\")")
-    rows = [("source", e(a.source)), ("samples", fmt(rec.t.size, 12)),
+    rows = [("file", e(record_name(a))), ("source", e(meta.get("source", a.source))),
+            ("samples", fmt(rec.t.size, 12)),
             ("sample interval dt [s]", fmt(dt)), ("duration [s]", fmt(float(rec.t[-1] - rec.t[0]))),
             ("signals", e(signals)), ("units", e(shown))]
     for key in ("plant", "relay", "settings"):

@@ -29,7 +29,7 @@ from relaytune._style import DPI
 from relaytune._validation import check_choice, check_int
 from relaytune.exceptions import InvalidParameterError, RelayTuneError
 from relaytune.io import atomic_write_bytes, atomic_write_text
-from relaytune.reports._html_format import CSS, e
+from relaytune.reports._html_format import CSS, e, record_name
 from relaytune.reports._html_sections import SECTION_BUILDERS
 from relaytune.reports.analysis import Analysis
 from relaytune.reports.figures import FIGURES
@@ -208,12 +208,13 @@ def render_report(analysis: Analysis, *, figures: Sequence[str] | None = None, d
     for name, png in images.items():
         figs.setdefault(FIGURE_CAPTIONS[name][0], []).append(_figure_html(name, png))
     stamp = datetime.now(UTC).strftime("%Y-%m-%d %H:%M UTC")
+    name = record_name(analysis)
     nav = "".join(f'<li><a href="#{sid}">{e(title)}</a></li>' for sid, title in SECTIONS.items())
     parts = [
         "<!DOCTYPE html>", '<html lang="en">', "<head>", '<meta charset="utf-8">',
         '<meta name="viewport" content="width=device-width, initial-scale=1">',
-        f"<title>relaytune report: {e(analysis.source)}</title>", f"<style>{CSS}</style>", "</head>",
-        "<body>", (f"<header><h1>relaytune report</h1><p class='note'>{e(analysis.source)} · "
+        f"<title>relaytune report: {e(name)}</title>", f"<style>{CSS}</style>", "</head>",
+        "<body>", (f"<header><h1>relaytune report</h1><p class='note'>{e(name)} · "
         f"relaytune {e(__version__)} · {e(stamp)}</p></header>"), f"<nav><ul>{nav}</ul></nav>",
     ]
     for sid, title in SECTIONS.items():
