@@ -38,3 +38,4 @@ def small_analysis(small_experiment):
     return analyze_experiment(small_experiment.to_recording(), gain=1.0, true_plant=PLANT,
                               methods=("df", "exact", "harmonic", "df-thesis", "ml"),
                               rules=("simc", "zn"))
+

@@ -66,18 +66,25 @@ class PredictedLimitCycle:
     note: str = ""
 
     def plot(self, ax: Any = None) -> Any:
-        """Plot one period of ``y`` and ``u``; returns the matplotlib figure."""
-        from matplotlib.figure import Figure
+        """Plot one period of ``y`` and ``u``; returns the :class:`matplotlib.figure.Figure`."""
+        from relaytune._style import (
+            MEASURED_COLOR,
+            PALETTE,
+            axis_label,
+            figure_with_axes,
+            legend_below,
+        )
 
-        if ax is None:
-            fig = Figure(figsize=(6.4, 4.8), dpi=150)
-            ax = fig.add_subplot()
-        else:
-            fig = ax.figure
-        ax.plot(self.t, self.y, label="y (predicted)")
-        ax.step(self.t, self.u, where="post", label="u (relay)")
-        ax.set_xlabel("time since relay switch [s]")
-        ax.legend()
+        fig, ax, made = figure_with_axes(ax, "wide")
+        ax.plot(self.t, self.y, color=PALETTE["navy"], lw=1.6, label="y predicted")
+        ax_u = ax.twinx()
+        ax_u.plot(self.t, self.u, drawstyle="steps-post", color=MEASURED_COLOR, lw=1.0,
+                  ls=(0, (5, 2)), label="u (relay)")
+        ax.set_xlabel(axis_label("time since the relay switched", "s"))
+        ax.set_ylabel(axis_label("output y", None))
+        ax_u.set_ylabel(axis_label("input u", None))
+        if made:
+            legend_below(fig, [ax, ax_u])
         return fig
 
 
