@@ -226,7 +226,6 @@ class Identification:
         Returns the :class:`matplotlib.figure.Figure` (not registered with pyplot).
         """
         import numpy as np
-        from matplotlib.figure import Figure
 
         from relaytune._style import (
             DIMENSIONLESS,
