@@ -11,14 +11,15 @@
 :class:`ReferenceCircuit`  the reference hardware's eight buffered RC stages
 :class:`TransferFunctionPlant`  any rational transfer function with dead time
 :func:`parse_plant_spec`   build a plant from ``'fopdt:K=1,T1=10,D=1'``
-:func:`plant_from_control` from a python-control ``TransferFunction``
+:func:`plant_from_control` from a python-control ``TransferFunction`` (FOPDT/SOPDT/... recognised)
+:func:`as_plant`           a Plant, a spec string or a python-control system -> Plant
 :func:`simulate_response`  exact open-loop response to a piecewise-constant input
 :func:`step_response`      step response on a default horizon
 =========================  ======================================================
 """
 
 from relaytune.plants.base import Plant, StateSpaceRealization
-from relaytune.plants.convert import plant_from_control
+from relaytune.plants.convert import as_plant, plant_from_control
 from relaytune.plants.fopdt import FOPDT, UnstableFOPDT
 from relaytune.plants.integrating import IFOPDT, IPDT
 from relaytune.plants.lags import LagCascade, ReferenceCircuit
@@ -40,6 +41,7 @@ __all__ = [
     "StateSpaceRealization",
     "TransferFunctionPlant",
     "UnstableFOPDT",
+    "as_plant",
     "parse_plant_spec",
     "plant_from_control",
     "simulate_response",

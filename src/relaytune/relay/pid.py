@@ -3,12 +3,16 @@
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import TYPE_CHECKING
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from relaytune._validation import as_float, check_nonnegative
+from relaytune._validation import as_float, check_nonnegative, check_positive
 from relaytune.exceptions import InvalidParameterError
+
+if TYPE_CHECKING:
+    import control
 
 __all__ = ["PID"]
 
@@ -53,7 +57,7 @@ class PID:
     >>> pid.tf
     0.05
     >>> complex(pid.frequency_response(1.0)).real
-    1.9975062344139651
+    2.0498753117206983
     """
 
     kp: float
@@ -109,3 +113,58 @@ class PID:
         """``C(j w)`` of the continuous-time controller (filter included)."""
         s = 1j * np.asarray(omega, dtype=np.float64)
         return self.kp + self.ki / s + self.kd * s / (self.tf * s + 1.0)
+
+    def to_control(self, *, sample_time: float | None = None) -> control.TransferFunction:
+        """The controller as a python-control ``TransferFunction`` from error to output.
+
+        Continuous (default): the parallel form with the derivative filter,
+        ``kp + ki/s + kd s/(tf s + 1)`` over the common denominator ``s (tf s + 1)``
+        (improper ``kp + ki/s + kd s`` when ``tf = 0``). With `sample_time` ``h``: the
+        discrete controller this class simulates at that period, ``kp + ki h/(z - 1) +
+        kd (z - 1)/((tf + h) z - tf)`` (integral of past errors, backward-Euler filtered
+        derivative). Setpoint weights, anti-windup and limits are not part of a transfer
+        function; for ``setpoint_weight = 1`` and ``derivative_weight = 1`` this is the
+        whole controller, otherwise it is its feedback path from ``-y``.
+
+        Parameters
+        ----------
+        sample_time : float, optional
+            Controller period in seconds for the discrete form.
+
+        Returns
+        -------
+        control.TransferFunction
+
+        Examples
+        --------
+        >>> from relaytune.relay import PID
+        >>> c = PID(kp=2.0, ki=0.5, kd=1.0, tf=0.1).to_control()
+        >>> [round(float(v), 6) for v in c.num[0][0]], [float(v) for v in c.den[0][0]]
+        ([1.2, 2.05, 0.5], [0.1, 1.0, 0.0])
+        >>> PID(kp=1.0, ki=1.0).to_control(sample_time=0.5).dt
+        0.5
+        """
+        import control
+
+        kp, ki, kd, tf = self.kp, self.ki, self.kd, float(self.tf or 0.0)
+        if sample_time is not None:
+            h = check_positive("sample_time", sample_time, unit="seconds")
+            P = np.polynomial.polynomial
+            one = P.polyfromroots([1.0])  # z - 1, coefficients in ascending powers
+            filt = np.array([-tf, tf + h])  # (tf + h) z - tf
+            num, den = np.array([kp]), np.array([1.0])
+            if ki:
+                num, den = P.polyadd(P.polymul(num, one), [ki * h]), one
+            if kd:
+                num = P.polyadd(P.polymul(num, filt), kd * P.polymul(den, one))
+                den = P.polymul(den, filt)
+            return control.tf(num[::-1].tolist(), den[::-1].tolist(), h)
+        if kd == 0.0:
+            return control.tf([kp, ki], [1.0, 0.0]) if ki else control.tf([kp], [1.0])
+        if tf == 0.0:
+            return control.tf([kd, kp, ki], [1.0, 0.0]) if ki else control.tf([kd, kp], [1.0])
+        # (kp s + ki)(tf s + 1) + kd s^2 over s (tf s + 1)
+        num = [kp * tf + kd, kp + ki * tf, ki]
+        if ki == 0.0:
+            return control.tf([kp * tf + kd, kp], [tf, 1.0])
+        return control.tf(num, [tf, 1.0, 0.0])
