@@ -93,7 +93,9 @@ def test_stability_with_dead_time_matches_ultimate_gain():
 
 
 def test_bad_arguments():
-    with pytest.raises(InvalidParameterError, match="`plant` must be a relaytune Plant"):
+    with pytest.raises(InvalidParameterError, match=r"`plant` must be a relaytune Plant.*plant_from_control"):
+        robustness(3.0, PID(kp=1.0))
+    with pytest.raises(InvalidParameterError, match="a fopdt plant needs `T1`"):
         robustness("fopdt", PID(kp=1.0))
     with pytest.raises(InvalidParameterError, match="`pid` must be a relaytune PID"):
         robustness(FOPDT(gain=1.0, time_constant=1.0, dead_time=1.0), (1, 2, 3))

@@ -20,11 +20,12 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
+from relaytune._validation import check_positive
 from relaytune.exceptions import InvalidParameterError
 from relaytune.plants import Plant
 from relaytune.relay import PID
 
-__all__ = ["Margins", "frequency_grid", "robustness"]
+__all__ = ["LoopAnalysis", "Margins", "frequency_grid", "robustness"]
 
 #: points per decade of the default grid
 POINTS_PER_DECADE = 600
@@ -175,18 +176,141 @@ def _refine_peak(fn: Any, w: NDArray[np.float64], vals: NDArray[np.float64]) -> 
     return float(vals[i]), float(w[i])
 
 
-def robustness(plant: Plant, pid: PID, *, omega: NDArray[np.float64] | None = None) -> Margins:
-    """Ms, Mt, gain and phase margins of ``pid`` on ``plant`` (dead time exact).
+class LoopAnalysis:
+    """Frequency-domain view of one plant in a PID loop: continuous, or sampled at ``h``.
+
+    The plant's response on the analysis grid is computed once; :meth:`loop`,
+    :meth:`stable` and :meth:`margins` then only evaluate the controller, which is what
+    an optimiser varies.
 
     Parameters
     ----------
     plant : Plant
-        The process (true plant or identified model).
+        The process.
+    sample_time : float, optional
+        Controller period in seconds: analyse the sampled loop exactly (see
+        :mod:`relaytune.tuning.sampled`); None for the continuous loop.
+    omega : ndarray, optional
+        Grid in rad/s (continuous loop only); default :func:`frequency_grid`.
+    points_per_decade : int
+        Density of the default grid.
+    """
+
+    __slots__ = ("_sampled", "g", "n_int", "plant", "rhp", "sample_time", "w")
+
+    def __init__(self, plant: Plant, sample_time: float | None = None, *,
+                 omega: NDArray[np.float64] | None = None,
+                 points_per_decade: int = POINTS_PER_DECADE) -> None:
+        from relaytune.tuning.sampled import SampledPlant
+
+        self.plant = plant
+        self.sample_time = sample_time
+        self._sampled = None
+        if sample_time is None:
+            self.w = (frequency_grid(plant, points_per_decade=points_per_decade) if omega is None
+                      else np.asarray(omega, dtype=np.float64))
+            self.g = plant.frequency_response(self.w)
+        else:
+            sp = SampledPlant(plant, sample_time)
+            self._sampled = sp
+            w0 = frequency_grid(plant, points_per_decade=2)[0]
+            self.w = sp.grid(w0, points_per_decade=points_per_decade)
+            self.g = sp(self.w)
+        self.rhp, self.n_int = _open_loop_counts(plant, _P_ONLY)
+
+    def plant_at(self, w: Any) -> Any:
+        """The plant's (continuous or sampled) response at `w` rad/s."""
+        return self.plant.frequency_response(w) if self._sampled is None else self._sampled(w)
+
+    def controller_at(self, pid: PID, w: Any) -> Any:
+        """The controller's (continuous or discrete) response at `w` rad/s."""
+        if self.sample_time is None:
+            return pid.frequency_response(w)
+        from relaytune.tuning.sampled import sampled_controller_response
+
+        return sampled_controller_response(pid, self.sample_time, w)
+
+    def loop(self, pid: PID) -> NDArray[np.complex128]:
+        """``L = C G`` on the grid."""
+        return self.controller_at(pid, self.w) * self.g
+
+    def stable(self, pid: PID, loop: NDArray[np.complex128] | None = None) -> bool:
+        """Closed-loop stability by the Nyquist argument test."""
+        lp = self.loop(pid) if loop is None else loop
+        return is_stable(self.w, lp, self.rhp, self.n_int + (1 if pid.ki != 0.0 else 0))
+
+    def margins(self, pid: PID) -> Margins:
+        """Ms, Mt, gain, phase and delay margins, stability (peaks and crossings refined)."""
+        from scipy.optimize import brentq
+
+        w = self.w
+
+        def loop_at(x: Any) -> Any:
+            return self.controller_at(pid, x) * self.plant_at(x)
+
+        loop = self.loop(pid)
+        if self.sample_time is None:
+            # a continuous grid ends a few decades above the plant's own scale; a fast
+            # controller on a delay-free plant can still have |L| ~ 1 there: extend it until
+            # the loop gain has died out, or the peaks of S and T would be cut off
+            for _ in range(8):
+                if abs(loop[-1]) < 1e-3:
+                    break
+                top = np.geomspace(w[-1], w[-1] * 10.0, POINTS_PER_DECADE + 1)[1:]
+                w = np.concatenate([w, top])
+                loop = np.concatenate([loop, loop_at(top)])
+        sens = 1.0 / np.abs(1.0 + loop)
+        comp = np.abs(loop) * sens
+        ms, w_ms = _refine_peak(lambda x: 1.0 / abs(1.0 + loop_at(x)), w, sens)
+        mt, w_mt = _refine_peak(lambda x: abs(loop_at(x)) / abs(1.0 + loop_at(x)), w, comp)
+        stable = is_stable(w, loop, self.rhp, self.n_int + (1 if pid.ki != 0.0 else 0))
+
+        gm, w_pc = math.inf, math.nan
+        # a sampled loop is real at the Nyquist frequency: judge that end point by itself
+        inner = w.size - 1 if self.sample_time is not None else w.size
+        im = loop.imag[:inner]
+        cand = np.flatnonzero((np.sign(im[:-1]) != np.sign(im[1:])) & (loop.real[:inner - 1] < 0))
+        if cand.size:
+            # the smallest gain margin is at the crossing with the largest |L|: refine only that one
+            i = int(cand[np.argmax(np.abs(loop[cand]))])
+            wc = brentq(lambda x: float(np.imag(loop_at(x))), w[i], w[i + 1], xtol=1e-14 * w[i])
+            gm, w_pc = float(1.0 / abs(loop_at(wc))), float(wc)
+        if self.sample_time is not None and loop[-1].real < 0 and 1.0 / abs(loop[-1]) < gm:
+            gm, w_pc = float(1.0 / abs(loop[-1])), float(w[-1])
+        pm, w_gc = math.inf, math.nan
+        mag = np.abs(loop) - 1.0
+        for i in np.flatnonzero(np.sign(mag[:-1]) != np.sign(mag[1:])):
+            wc = brentq(lambda x: float(abs(loop_at(x))) - 1.0, w[i], w[i + 1],
+                        xtol=1e-14 * w[i])
+            p = math.degrees(float(np.angle(loop_at(wc)))) + 180.0
+            p = (p + 180.0) % 360.0 - 180.0
+            if p < pm:
+                pm, w_gc = p, float(wc)
+        delay_margin = math.radians(pm) / w_gc if math.isfinite(pm) else math.inf
+        return Margins(ms=ms, ms_frequency=w_ms, mt=mt, mt_frequency=w_mt, gm=gm,
+                       phase_crossover=w_pc, pm=pm, gain_crossover=w_gc,
+                       delay_margin=delay_margin, stable=stable)
+
+
+def robustness(plant: Plant, pid: PID, *, omega: NDArray[np.float64] | None = None,
+               sample_time: float | None = None) -> Margins:
+    """Ms, Mt, gain and phase margins of ``pid`` on ``plant`` (dead time exact).
+
+    Parameters
+    ----------
+    plant : Plant or control.TransferFunction
+        The process (true plant or identified model); python-control systems are
+        converted by :func:`relaytune.plants.as_plant`.
     pid : PID
         The controller, parallel form with derivative filter ``tf``.
     omega : ndarray, optional
-        Frequency grid in rad/s; default :func:`frequency_grid` (600 points per decade,
-        four decades below and three above the plant's phase crossover).
+        Frequency grid in rad/s for the continuous loop; default :func:`frequency_grid`
+        (600 points per decade, four decades below and three above the plant's phase
+        crossover).
+    sample_time : float, optional
+        Controller period in seconds: the margins of the *sampled* loop, exact (the
+        discrete PID on the zero-order-hold plant, :mod:`relaytune.tuning.sampled`), up
+        to the Nyquist frequency. Default: the continuous loop.
 
     Returns
     -------
@@ -195,7 +319,7 @@ def robustness(plant: Plant, pid: PID, *, omega: NDArray[np.float64] | None = No
     Raises
     ------
     InvalidParameterError
-        If `plant` or `pid` has the wrong type.
+        If `plant` or `pid` has the wrong type, or `omega` is given with `sample_time`.
 
     Notes
     -----
@@ -210,43 +334,19 @@ def robustness(plant: Plant, pid: PID, *, omega: NDArray[np.float64] | None = No
     >>> m = robustness(FOPDT(gain=1.0, time_constant=1.0, dead_time=1.0), PID(kp=0.5, ki=0.5))
     >>> round(m.ms, 3), m.stable
     (1.59, True)
+    >>> round(robustness(FOPDT(gain=1.0, time_constant=1.0, dead_time=1.0), PID(kp=0.5, ki=0.5),
+    ...                  sample_time=0.2).ms, 3)   # the hold costs robustness
+    1.675
     """
-    if not isinstance(plant, Plant):
-        raise InvalidParameterError(f"`plant` must be a relaytune Plant; got {type(plant).__name__}.")
+    from relaytune.plants import as_plant
+
+    plant = as_plant(plant)
     if not isinstance(pid, PID):
         raise InvalidParameterError(f"`pid` must be a relaytune PID; got {type(pid).__name__}.")
-    from scipy.optimize import brentq
-
-    w = frequency_grid(plant) if omega is None else np.asarray(omega, dtype=np.float64)
-
-    def loop_at(x: Any) -> Any:
-        return pid.frequency_response(x) * plant.frequency_response(x)
-
-    loop = loop_at(w)
-    sens = 1.0 / np.abs(1.0 + loop)
-    comp = np.abs(loop) * sens
-    ms, w_ms = _refine_peak(lambda x: 1.0 / abs(1.0 + loop_at(x)), w, sens)
-    mt, w_mt = _refine_peak(lambda x: abs(loop_at(x)) / abs(1.0 + loop_at(x)), w, comp)
-    rhp, n0 = _open_loop_counts(plant, pid)
-    stable = is_stable(w, loop, rhp, n0)
-
-    gm, w_pc = math.inf, math.nan
-    im = loop.imag
-    cand = np.flatnonzero((np.sign(im[:-1]) != np.sign(im[1:])) & (loop.real[:-1] < 0))
-    if cand.size:
-        # the smallest gain margin is at the crossing with the largest |L|: refine only that one
-        i = int(cand[np.argmax(np.abs(loop[cand]))])
-        wc = brentq(lambda x: float(loop_at(x).imag), w[i], w[i + 1], xtol=1e-14 * w[i])
-        gm, w_pc = float(1.0 / abs(loop_at(wc))), float(wc)
-    pm, w_gc = math.inf, math.nan
-    mag = np.abs(loop) - 1.0
-    for i in np.flatnonzero(np.sign(mag[:-1]) != np.sign(mag[1:])):
-        wc = brentq(lambda x: float(abs(loop_at(x))) - 1.0, w[i], w[i + 1], xtol=1e-14 * w[i])
-        p = math.degrees(float(np.angle(loop_at(wc)))) + 180.0
-        p = (p + 180.0) % 360.0 - 180.0
-        if p < pm:
-            pm, w_gc = p, float(wc)
-    delay_margin = math.radians(pm) / w_gc if math.isfinite(pm) else math.inf
-    return Margins(ms=ms, ms_frequency=w_ms, mt=mt, mt_frequency=w_mt, gm=gm,
-                   phase_crossover=w_pc, pm=pm, gain_crossover=w_gc,
-                   delay_margin=delay_margin, stable=stable)
+    if omega is not None and sample_time is not None:
+        raise InvalidParameterError(
+            "`omega` sets the continuous loop's grid; leave it out with `sample_time`."
+        )
+    if sample_time is not None:
+        sample_time = check_positive("sample_time", sample_time, unit="seconds")
+    return LoopAnalysis(plant, sample_time, omega=omega).margins(pid)
