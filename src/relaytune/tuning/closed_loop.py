@@ -26,6 +26,8 @@ __all__ = ["ClosedLoopMetrics", "ClosedLoopResponse", "evaluate_closed_loop", "l
 
 #: samples per simulated response
 STEPS = 12_000
+#: most samples one simulated test of a sampled controller may take
+MAX_SAMPLED_STEPS = 2_000_000
 #: band (fraction of the step or of the peak deviation) for the settling time
 SETTLE_BAND = 0.02
 
@@ -41,7 +43,14 @@ class ClosedLoopResponse:
     size : float
         Step size (output units for a setpoint step, input units for a load step).
     t, y, u, r : ndarray
-        Time (s), plant output, plant input and setpoint.
+        Time (s), plant output, plant input and setpoint. ``y`` and ``r`` are deviations
+        from the operating point; ``u`` is absolute: the operating input plus the
+        controller's change.
+    u_limits : (float, float) or None
+        The actuator limits the controller output was clipped to (absolute units).
+    sample_time : float or None
+        The controller period the loop was simulated with (None: a fine step standing in
+        for a continuous controller).
     """
 
     kind: str
@@ -50,6 +59,8 @@ class ClosedLoopResponse:
     y: NDArray[np.float64]
     u: NDArray[np.float64]
     r: NDArray[np.float64]
+    u_limits: tuple[float, float] | None = None
+    sample_time: float | None = None
 
     def plot(self, ax: Any = None) -> Any:
         """Plot output and input against time; returns the figure."""
@@ -79,14 +90,19 @@ class ClosedLoopMetrics:
     settling_time : float
         Time (s) after which ``|y - r|`` stays within 2 % of the step.
     peak_control : float
-        ``max |u|`` during the setpoint test (input units): the peak control effort.
+        ``max |u - u_op|`` during the setpoint test (input units): the peak control effort
+        (``u_op`` the operating input).
     peak_control_load : float
-        ``max |u|`` during the load test.
+        ``max |u - u_op|`` during the load test.
     stable : bool
         False if the simulation diverged (all integrals are then inf).
+    saturated : bool
+        True if the controller output reached an output limit in either test.
     setpoint : ClosedLoopResponse or None
     load : ClosedLoopResponse or None
         The responses themselves (None when `stable` is False).
+    setpoint_step, load_step : float
+        The step sizes simulated (output units, input units).
     """
 
     iae_load: float
@@ -103,12 +119,15 @@ class ClosedLoopMetrics:
     stable: bool
     setpoint: ClosedLoopResponse | None = None
     load: ClosedLoopResponse | None = None
+    saturated: bool = False
+    setpoint_step: float = 1.0
+    load_step: float = 1.0
 
     def to_dict(self) -> dict[str, float | bool]:
         """The scalar metrics as a JSON-ready dict (responses left out)."""
         keys = ("iae_load", "ise_load", "peak_load", "settling_time_load", "iae_setpoint",
                 "ise_setpoint", "overshoot", "rise_time", "settling_time", "peak_control",
-                "peak_control_load", "stable")
+                "peak_control_load", "stable", "saturated", "setpoint_step", "load_step")
         return {k: getattr(self, k) for k in keys}
 
     def plot(self, ax: Any = None) -> Any:
@@ -140,16 +159,23 @@ def loop_horizon(plant: Plant, pid: PID) -> float:
     return float(max(30.0 * (plant.dead_time + lags), 15.0 * ti, 10.0 * pu, 1e-9))
 
 
-def _simulate_pair(plant: Plant, pid: PID, sp: float, ld: float, dt: float,
-                   duration: float) -> tuple[ClosedLoopResponse, ClosedLoopResponse]:
-    """Setpoint and load responses sharing one discretisation of the plant."""
+def _simulate_pair(plant: Plant, pid: PID, sp: float, ld: float, dt: float, duration: float,
+                   u_op: float, limits: tuple[float, float] | None, sample_time: float | None,
+                   ) -> tuple[ClosedLoopResponse, ClosedLoopResponse]:
+    """Setpoint and load responses sharing one discretisation of the plant.
+
+    The kernel runs in deviation variables: the limits it sees are the absolute ones
+    minus the operating input, and the operating input is added back to ``u``.
+    """
     sim = StepSimulator(plant, dt, duration)
     t = sim.time()
     y, u = sim.run(pid, setpoint_step=sp)
     r = np.full(t.size, sp)
-    r_sp = ClosedLoopResponse(kind="setpoint", size=sp, t=t, y=y, u=u, r=r)
+    r_sp = ClosedLoopResponse(kind="setpoint", size=sp, t=t, y=y, u=u + u_op, r=r,
+                              u_limits=limits, sample_time=sample_time)
     y, u = sim.run(pid, load_step=ld)
-    r_ld = ClosedLoopResponse(kind="load", size=ld, t=t, y=y, u=u, r=np.zeros(t.size))
+    r_ld = ClosedLoopResponse(kind="load", size=ld, t=t, y=y, u=u + u_op, r=np.zeros(t.size),
+                              u_limits=limits, sample_time=sample_time)
     return r_sp, r_ld
 
 
@@ -194,13 +220,16 @@ def evaluate_closed_loop(
     dt: float | None = None,
     output_limits: tuple[float, float] | None = None,
     setpoint_weight: float | None = None,
+    sample_time: float | None = None,
+    operating_input: float = 0.0,
 ) -> ClosedLoopMetrics:
     """Simulate a setpoint step and a load step and measure the loop's performance.
 
     Parameters
     ----------
-    plant : Plant
-        True plant (in simulation) or identified model.
+    plant : Plant or control.TransferFunction
+        True plant (in simulation) or identified model (python-control systems are
+        converted by :func:`relaytune.plants.as_plant`).
     pid : PID
         The controller (parallel form with derivative filter, anti-windup).
     setpoint_step : float
@@ -211,11 +240,20 @@ def evaluate_closed_loop(
         Length of each test in seconds; default :func:`loop_horizon`, extended (up to
         9x) until the response has settled.
     dt : float, optional
-        Sample interval in seconds; default ``duration / 12000``.
+        Simulation step in seconds for a continuous controller; default
+        ``duration / 12000``. Leave it out with `sample_time`.
     output_limits : (float, float), optional
-        Controller output limits (input units) to apply, overriding the PID's own.
+        Actuator limits in absolute plant-input units, overriding the PID's own; the
+        integrator then winds back by the PID's back-calculation anti-windup.
     setpoint_weight : float, optional
         Setpoint weight ``b`` of the proportional term, overriding the PID's own.
+    sample_time : float, optional
+        The controller's period in seconds: the loop is simulated with the discrete PID
+        running at exactly this period (output held between samples), the plant exact in
+        between; the metrics are read at the samples.
+    operating_input : float
+        The plant input at the operating point (absolute units, default 0); the tests
+        start in steady state there, so with `output_limits` it sets the headroom.
 
     Returns
     -------
@@ -242,8 +280,9 @@ def evaluate_closed_loop(
     >>> round(m.iae_load, 3)    # e(t) = t e^{-t} for this loop: IAE = 1
     1.0
     """
-    if not isinstance(plant, Plant):
-        raise InvalidParameterError(f"`plant` must be a relaytune Plant; got {type(plant).__name__}.")
+    from relaytune.plants import as_plant
+
+    plant = as_plant(plant)
     if not isinstance(pid, PID):
         raise InvalidParameterError(f"`pid` must be a relaytune PID; got {type(pid).__name__}.")
     sp = as_float("setpoint_step", setpoint_step)
@@ -252,19 +291,44 @@ def evaluate_closed_loop(
         raise InvalidParameterError(
             f"`setpoint_step` and `load_step` must be non-zero; got {sp} and {ld}."
         )
-    if output_limits is not None or setpoint_weight is not None:
-        pid = replace(
-            pid,
-            output_limits=output_limits if output_limits is not None else pid.output_limits,
-            setpoint_weight=(pid.setpoint_weight if setpoint_weight is None
-                             else as_float("setpoint_weight", setpoint_weight)),
-        )
+    u_op = as_float("operating_input", operating_input)
+    if sample_time is not None:
+        sample_time = check_positive("sample_time", sample_time, unit="seconds")
+        if dt is not None:
+            raise InvalidParameterError(
+                "give `sample_time` (the controller's period, which is the simulation step) "
+                "or `dt`, not both."
+            )
+    limits = output_limits if output_limits is not None else pid.output_limits
+    if limits is not None:
+        lo, hi = (as_float("output_limits[0]", limits[0]), as_float("output_limits[1]", limits[1]))
+        if not lo < u_op < hi:
+            raise InvalidParameterError(
+                f"`operating_input` {u_op:g} must lie inside `output_limits` ({lo:g}, {hi:g})."
+            )
+        limits = (lo, hi)
+    pid = replace(
+        pid,
+        output_limits=None if limits is None else (limits[0] - u_op, limits[1] - u_op),
+        setpoint_weight=(pid.setpoint_weight if setpoint_weight is None
+                         else as_float("setpoint_weight", setpoint_weight)),
+    )
     fixed = duration is not None
     horizon = check_positive("duration", duration, unit="seconds") if fixed else loop_horizon(plant, pid)
     try:
         for _ in range(3):
-            step = check_positive("dt", dt, unit="seconds") if dt is not None else horizon / STEPS
-            r_sp, r_ld = _simulate_pair(plant, pid, sp, ld, step, horizon)
+            if sample_time is not None:
+                step = sample_time
+                if horizon / step > MAX_SAMPLED_STEPS:
+                    raise InvalidParameterError(
+                        f"`sample_time` {step:g} s is {horizon / step:.3g} samples of the "
+                        f"{horizon:.3g} s test; give a longer `sample_time` or none (a "
+                        "continuous controller)."
+                    )
+            else:
+                step = check_positive("dt", dt, unit="seconds") if dt is not None else horizon / STEPS
+            r_sp, r_ld = _simulate_pair(plant, pid, sp, ld, step, horizon, u_op, limits,
+                                        sample_time)
             peak = float(np.max(np.abs(r_ld.y)))
             if fixed or (_settled(r_sp, abs(sp)) and _settled(r_ld, max(peak, 1e-300))):
                 break
@@ -276,6 +340,11 @@ def evaluate_closed_loop(
     iae_sp, ise_sp = _integrals(r_sp)
     iae_ld, ise_ld = _integrals(r_ld)
     y_sp = r_sp.y / sp
+    saturated = False
+    if limits is not None:
+        tol = 1e-12 * (limits[1] - limits[0])
+        saturated = bool(any(np.any((r.u <= limits[0] + tol) | (r.u >= limits[1] - tol))
+                             for r in (r_sp, r_ld)))
     return ClosedLoopMetrics(
         iae_load=iae_ld, ise_load=ise_ld, peak_load=peak,
         settling_time_load=_settling(r_ld.t, r_ld.y, SETTLE_BAND * peak),
@@ -283,9 +352,10 @@ def evaluate_closed_loop(
         overshoot=max(float(np.max(y_sp)) - 1.0, 0.0),
         rise_time=_crossing(r_sp.t, y_sp, 0.9) - _crossing(r_sp.t, y_sp, 0.1),
         settling_time=_settling(r_sp.t, y_sp - 1.0, SETTLE_BAND),
-        peak_control=float(np.max(np.abs(r_sp.u))),
-        peak_control_load=float(np.max(np.abs(r_ld.u))),
-        stable=True, setpoint=r_sp, load=r_ld,
+        peak_control=float(np.max(np.abs(r_sp.u - u_op))),
+        peak_control_load=float(np.max(np.abs(r_ld.u - u_op))),
+        stable=True, setpoint=r_sp, load=r_ld, saturated=saturated,
+        setpoint_step=sp, load_step=ld,
     )
 
 
@@ -294,5 +364,5 @@ def _unstable() -> ClosedLoopMetrics:
     return ClosedLoopMetrics(
         iae_load=inf, ise_load=inf, peak_load=inf, settling_time_load=inf, iae_setpoint=inf,
         ise_setpoint=inf, overshoot=inf, rise_time=nan, settling_time=inf, peak_control=inf,
-        peak_control_load=inf, stable=False,
+        peak_control_load=inf, stable=False, setpoint_step=nan, load_step=nan,
     )
