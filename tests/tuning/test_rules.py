@@ -158,8 +158,11 @@ def test_rule_errors_name_the_problem():
         tune_pid(LagCascade(gain=1.0, time_constants=(1.0, 1.0), dead_time=0.1), "simc")
     with pytest.raises(InvalidParameterError, match="dead time"):
         tune_pid(FOPDT(gain=1.0, time_constant=1.0, dead_time=0.0), "amigo")
-    with pytest.raises(InvalidParameterError, match="`model` must be a relaytune Plant"):
-        tune_pid("fopdt:K=1,T1=1,D=1", "simc")
+    with pytest.raises(InvalidParameterError, match=r"`model` must be a relaytune Plant.*plant_from"):
+        tune_pid(3.0, "simc")
+    # a spec string is a plant description: the same tuning as the plant
+    assert tune_pid("fopdt:K=1,T1=1,D=1", "simc", evaluate=False).kp == tune_pid(
+        m, "simc", evaluate=False).kp
     with pytest.raises(InvalidParameterError, match="`ms_target` must be > 1"):
         tune_pid(m, "optimal", ms_target=0.9)
     with pytest.raises(InvalidParameterError, match="`ultimate_gain` must be > 0"):

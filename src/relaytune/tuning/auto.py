@@ -1,9 +1,11 @@
 """The recommended tuning for a model: which rule, and why.
 
 The recommendation is Ms-constrained IAE optimisation on the model (see
-:mod:`relaytune.tuning.optimize`) with an Ms bound 0.05 tighter than the user's target, so
-that the Ms on the *true* plant, which differs from the identified model mostly above
-the phase crossover, stays well below ``ms_target + 0.2``. ``benchmarks/autotune.py``
+:mod:`relaytune.tuning.optimize`) with an Ms bound tighter than the user's target by
+``min(0.05, (ms_target - 1)/4)``, so that the Ms on the *true* plant, which differs from
+the identified model mostly above the phase crossover, stays well below
+``ms_target + 0.2``, while a very robust target (1.1) is still met on the model rather than
+overridden. ``benchmarks/autotune.py``
 measured the trade-off: with the best-fitting identified model the true-plant Ms stayed in
 1.52-1.63 for a 1.6 target and the load IAE within 1.14x of the best PID; a 0.1 margin
 cost up to 1.24x IAE on an exact model. SIMC is the fallback when the optimisation cannot
@@ -17,16 +19,26 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
+from relaytune._validation import check_choice
 from relaytune.exceptions import InvalidParameterError
 from relaytune.plants import Plant
 from relaytune.tuning.rules_model import reduce_model
 
-__all__ = ["MODEL_MS_MARGIN", "AutoChoice", "recommend_rule"]
+__all__ = ["MODEL_MS_MARGIN", "AutoChoice", "model_ms_bound", "recommend_rule"]
 
 #: how much tighter than the target the Ms on the model is made (room for model error)
 MODEL_MS_MARGIN = 0.05
-#: never design for an Ms below this on the model
-MODEL_MS_FLOOR = 1.2
+
+
+def model_ms_bound(ms_target: float) -> float:
+    """The Ms bound used on the model for a target: never above it, and always above 1.
+
+    Examples
+    --------
+    >>> model_ms_bound(1.6), model_ms_bound(1.1)
+    (1.55, 1.075)
+    """
+    return ms_target - min(MODEL_MS_MARGIN, 0.25 * (ms_target - 1.0))
 
 
 @dataclass(frozen=True, slots=True)
@@ -71,7 +83,8 @@ def _regime(model: Plant) -> tuple[str, float]:
     return "balanced", tau
 
 
-def recommend_rule(model: Plant, *, controller: str = "pid", ms_target: float = 1.6) -> AutoChoice:
+def recommend_rule(model: Plant, *, controller: str = "pid", ms_target: float = 1.6,
+                   goal: str = "load") -> AutoChoice:
     """Choose the tuning for `model` and say why.
 
     Parameters
@@ -82,6 +95,8 @@ def recommend_rule(model: Plant, *, controller: str = "pid", ms_target: float = 
         Controller structure asked for.
     ms_target : float
         The robustness target on the true plant.
+    goal : {'load', 'setpoint', 'no-overshoot'}
+        The design goal (:data:`relaytune.tuning.GOALS`), named in the reason.
 
     Returns
     -------
@@ -94,8 +109,11 @@ def recommend_rule(model: Plant, *, controller: str = "pid", ms_target: float = 
     >>> c.rule, c.regime, round(c.model_ms, 2)
     ('optimal', 'lag-dominant', 1.55)
     """
+    from relaytune.tuning.conditions import GOALS
+
+    goal = check_choice("goal", goal, GOALS)
     regime, tau = _regime(model)
-    model_ms = max(ms_target - MODEL_MS_MARGIN, MODEL_MS_FLOOR)
+    model_ms = model_ms_bound(ms_target)
     head = {
         "lag-dominant": f"lag-dominant process (normalised dead time tau = L/(T+L) = {tau:.2f} < 0.2)",
         "balanced": f"balanced lag and dead time (tau = L/(T+L) = {tau:.2f})",
@@ -111,9 +129,12 @@ def recommend_rule(model: Plant, *, controller: str = "pid", ms_target: float = 
     if controller == "pid" and type(model).__name__ == "FOPDT":
         advice += ("; an FOPDT model hides a second lag that derivative action could use: "
                    "for a PID, identify an SOPDT model")
+    what = {"load": "least load-disturbance IAE",
+            "setpoint": "least set-point IAE within the overshoot bound",
+            "no-overshoot": "least load-disturbance IAE without set-point overshoot"}[goal]
     reason = (
-        f"{head}: least load-disturbance IAE found by optimisation on the model under "
-        f"Ms <= {model_ms:.2f} ({ms_target - model_ms:.2f} below the {ms_target:g} target, "
+        f"{head}: {what} found by optimisation on the model under "
+        f"Ms <= {model_ms:.4g} ({ms_target - model_ms:.2g} below the {ms_target:g} target, "
         f"room for model error){advice}"
     )
     return AutoChoice(rule="optimal", model_ms=model_ms, regime=regime, tau=tau, reason=reason)

@@ -2,15 +2,21 @@
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, field
 from typing import Any
 
 from relaytune.relay import PID
 from relaytune.tuning.closed_loop import ClosedLoopMetrics
+from relaytune.tuning.conditions import LoopConditions
 from relaytune.tuning.forms import ControllerForms
 from relaytune.tuning.robustness import Margins
 
-__all__ = ["Tuning"]
+__all__ = ["SCHEMA_VERSION", "Tuning"]
+
+#: version of :meth:`Tuning.to_dict` (and of ``relaytune tune --json``, docs/tune-json.md):
+#: 1 was the unversioned output before loop conditions, warnings and noise were added
+SCHEMA_VERSION = 2
 
 
 @dataclass(frozen=True, slots=True)
@@ -48,9 +54,28 @@ class Tuning:
     ms_target : float or None
         Robustness target (for 'optimal' and 'auto').
     margins : Margins or None
-        Predicted robustness on `model`.
+        Predicted robustness on `model` (of the sampled loop when the design was sampled).
     metrics : ClosedLoopMetrics or None
-        Predicted closed-loop performance on `model`.
+        Predicted closed-loop performance on `model` under `conditions` (steps, limits,
+        sample time).
+    setpoint_weight : float
+        Setpoint weight ``b`` of the proportional term (1 unless given or chosen by the
+        goal).
+    goal : str
+        The design goal ('load', 'setpoint' or 'no-overshoot').
+    conditions : LoopConditions or None
+        The loop conditions designed for and predicted under.
+    u_noise : float
+        Predicted standard deviation of ``u`` caused by the measurement noise (input units;
+        exact for white noise through the sampled closed loop), NaN without noise data.
+    u_noise_share : float
+        `u_noise` as a share of the actuator range (NaN without output limits).
+    design_model : str or None
+        Spec of the model the controller was designed on when it differs from `model`
+        (assumed dead time, hold delay added for a rule, mirrored sign).
+    warnings : tuple of str
+        What the user must know before using these gains (noise, overshoot, fallbacks,
+        assumptions, poor robustness); empty when there is nothing to say.
     """
 
     kp: float
@@ -70,11 +95,28 @@ class Tuning:
     ms_target: float | None = None
     margins: Margins | None = None
     metrics: ClosedLoopMetrics | None = None
+    setpoint_weight: float = 1.0
+    goal: str = "load"
+    conditions: LoopConditions | None = None
+    u_noise: float = math.nan
+    u_noise_share: float = math.nan
+    design_model: str | None = None
+    warnings: tuple[str, ...] = ()
 
     @property
     def pid(self) -> PID:
-        """The controller as a :class:`relaytune.relay.PID` (for simulation)."""
-        return PID(kp=self.kp, ki=self.ki, kd=self.kd, tf=self.tf)
+        """The controller as a :class:`relaytune.relay.PID` (for simulation).
+
+        Gains, filter and setpoint weight; the actuator limits are in `conditions`
+        (absolute units, around its operating input).
+        """
+        return PID(kp=self.kp, ki=self.ki, kd=self.kd, tf=self.tf,
+                   setpoint_weight=self.setpoint_weight)
+
+    @property
+    def overshoot(self) -> float:
+        """Predicted set-point overshoot (fraction), NaN without metrics."""
+        return self.metrics.overshoot if self.metrics is not None else math.nan
 
     @property
     def ms(self) -> float:
@@ -91,7 +133,13 @@ class Tuning:
                        "phase_crossover": self.margins.phase_crossover,
                        "stable": self.margins.stable}
         return {
+            "schema_version": SCHEMA_VERSION,
             "kp": self.kp, "ki": self.ki, "kd": self.kd, "tf": self.tf,
+            "setpoint_weight": self.setpoint_weight, "goal": self.goal,
+            "conditions": None if self.conditions is None else self.conditions.to_dict(),
+            "overshoot": self.overshoot, "u_noise": self.u_noise,
+            "u_noise_share": self.u_noise_share, "design_model": self.design_model,
+            "warnings": list(self.warnings),
             "form": self.form, "stated": dict(self.stated), "forms": self.forms.to_dict(),
             "rule": self.rule, "controller": self.controller, "reason": self.reason,
             "source": self.source, "notes": list(self.notes),

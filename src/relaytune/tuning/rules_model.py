@@ -92,11 +92,13 @@ def _half_rule(m: ProcessModel) -> tuple[float, float, list[str]]:
     return m.T1 + m.T2 / 2.0, m.L + m.T2 / 2.0, [note]
 
 
-def _need_dead_time(rule: str, L: float) -> None:
-    if L <= 0.0:
+def _need_dead_time(rule: str, L: float, tau_c: float | None = None) -> None:
+    """Refuse a delay-free model unless the rule's time parameter stands in for ``L``."""
+    if L <= 0.0 and tau_c is None:
         raise InvalidParameterError(
-            f"rule {rule!r} needs a model with dead time `L` > 0 seconds; got {L}. "
-            "Use rule='optimal' for a delay-free model."
+            f"rule {rule!r} needs a model with dead time `L` > 0 seconds; got {L}"
+            + (" (or a `closed_loop_time`)" if rule in ("simc", "simc-improved") else "")
+            + "."
         )
 
 
@@ -106,7 +108,7 @@ def _tau_c(value: float | None, default: float) -> float:
 
 def simc(m: ProcessModel, controller: str, tau_c: float | None = None) -> RuleGains:
     """SIMC (Skogestad 2003): PI for one lag, series PID with ``td = T2`` for two."""
-    _need_dead_time("simc", m.L)
+    _need_dead_time("simc", m.L, tau_c)
     src = "SIMC, Skogestad (2003) J. Process Control 13:291"
     notes: list[str] = []
     if controller == "pid" and m.T2 > 0.0:
@@ -131,7 +133,7 @@ def simc(m: ProcessModel, controller: str, tau_c: float | None = None) -> RuleGa
 
 def simc_improved(m: ProcessModel, controller: str, tau_c: float | None = None) -> RuleGains:
     """Improved SIMC (Grimholt & Skogestad 2018): ``T -> T + L/3``; PID adds ``td = L/3``."""
-    _need_dead_time("simc-improved", m.L)
+    _need_dead_time("simc-improved", m.L, tau_c)
     src = "improved SIMC, Grimholt & Skogestad (2018) J. Process Control 70:36"
     t, L, notes = _half_rule(m)
     tc = _tau_c(tau_c, L)
@@ -171,8 +173,10 @@ def amigo(m: ProcessModel, controller: str, tau_c: float | None = None) -> RuleG
 
 
 def imc(m: ProcessModel, controller: str, tau_c: float | None = None) -> RuleGains:
-    """IMC-PID (Rivera, Morari & Skogestad 1986), ideal form."""
-    _need_dead_time("imc", m.L)
+    """IMC-PID (Rivera, Morari & Skogestad 1986), ideal form.
+
+    The default ``lambda`` is at least ``0.2 T``, so a delay-free model is tuned too.
+    """
     if m.integrating:
         raise InvalidParameterError(
             "rule 'imc' is stated for self-regulating models; for an integrating `model` use "
@@ -200,7 +204,7 @@ def lambda_tuning(m: ProcessModel, controller: str, tau_c: float | None = None) 
     """Lambda (Dahlin) tuning: pole cancellation, closed-loop time constant ``lam``."""
     src = "lambda tuning, Dahlin (1968)"
     if m.integrating:
-        _need_dead_time("lambda", m.L + m.T2)
+        _need_dead_time("lambda", m.L + m.T2, tau_c)
         L = m.L + m.T2 / 2.0 if controller == "pi" else m.L
         lam = _tau_c(tau_c, 3.0 * L)
         kc, ti = (2 * lam + L) / (m.K * (lam + L) ** 2), 2 * lam + L
