@@ -8,7 +8,7 @@ import math
 from pathlib import Path
 from typing import Any
 
-from relaytune.cli._common import emit_json, positive_float
+from relaytune.cli._common import emit_json, nonnegative_float, parse_floats, positive_float
 from relaytune.cli._registry import summary
 from relaytune.exceptions import InvalidDataError, InvalidParameterError
 from relaytune.plants import FOPDT, IFOPDT, IPDT, SOPDT, Plant, UnstableFOPDT, parse_plant_spec
@@ -54,10 +54,85 @@ def register(sub: Any) -> argparse.ArgumentParser:
                    help="robustness target (maximum sensitivity) for auto/optimal; default 1.6")
     p.add_argument("--closed-loop-time", type=positive_float, default=None, metavar="S",
                    help="tau_c of SIMC or lambda of IMC/lambda tuning, seconds; default per rule")
+    _add_tuning_options(p)
     p.add_argument("--json", action="store_true",
                    help="print the tuning as one JSON object (schema in docs/tune-json.md)")
     p.set_defaults(func=run)
     return p
+
+
+_GOALS = ("load", "setpoint", "no-overshoot")
+
+
+def _add_tuning_options(p: argparse.ArgumentParser) -> None:
+    """The options saying how the loop will run (sample time, limits, noise, goal)."""
+    g = p.add_argument_group("the loop as it will run")
+    g.add_argument("--sample-time", type=positive_float, default=None, metavar="S",
+                   help="the controller's period in seconds: auto/optimal design the sampled "
+                   "loop exactly (the rules add S/2 to the dead time), the derivative filter "
+                   "is never below S, and the predictions are of the sampled loop")
+    g.add_argument("--output-limits", default=None, metavar="LO,HI",
+                   help="actuator limits in plant-input units, e.g. 0,100: the predicted steps "
+                   "saturate there (with anti-windup); with --noise-std the u noise is "
+                   "compared with the range")
+    g.add_argument("--setpoint-weight", type=nonnegative_float, default=None, metavar="B",
+                   help="setpoint weight b of the proportional term, 0..1; default 1 for "
+                   "--goal load, chosen by the design for the other goals")
+    g.add_argument("--noise-std", type=nonnegative_float, default=None, metavar="SIGMA",
+                   help="measurement noise standard deviation per sample (plant-output units; "
+                   "needs --sample-time): the predicted std of u is reported, warned about "
+                   "above 10 %% of the actuator range and kept within it by auto/optimal")
+    g.add_argument("--goal", choices=_GOALS, default="load",
+                   help="what auto/optimal optimise under the Ms target: 'load' least "
+                   "load-disturbance IAE (default), 'setpoint' least set-point IAE with at most "
+                   "--max-overshoot (default 10 %%), 'no-overshoot' least load IAE with at most "
+                   "2 %% set-point overshoot; for a rule it picks the setpoint weight")
+    g.add_argument("--max-overshoot", type=nonnegative_float, default=None, metavar="PERCENT",
+                   help="set-point overshoot bound in percent of the step; default per --goal")
+    g.add_argument("--setpoint-step", type=float, default=None, metavar="R",
+                   help="size of the predicted set-point step (output units); default 1, or "
+                   "with --output-limits the step needing 20 %% of the range")
+    g.add_argument("--load-step", type=float, default=None, metavar="D",
+                   help="size of the predicted load step at the plant input (input units); "
+                   "default 1, or 10 %% of the range with --output-limits")
+
+
+def _tuning_kwargs(args: argparse.Namespace, *, sample_time: float | None = None,
+                   noise_std: float | None = None, operating_input: float | None = None,
+                   output_limits: tuple[float, float] | None = None) -> dict[str, Any]:
+    """Keyword arguments of ``tune_pid`` from the options, over values seen in a recording.
+
+    The keyword arguments are what identification observed (the recording's sample
+    interval, the limit cycle's noise, the mean input over its cycles, the relay's output
+    levels when they are the actuator's); an option the user gave wins.
+    """
+    limits = output_limits
+    if args.output_limits is not None:
+        lo, hi = parse_floats("--output-limits", args.output_limits, 2)
+        limits = (lo, hi)
+    if args.setpoint_weight is not None and args.setpoint_weight > 1:
+        raise InvalidParameterError(
+            f"`--setpoint-weight` must lie in [0, 1]; got {args.setpoint_weight:g}."
+        )
+    noise = args.noise_std if args.noise_std is not None else noise_std
+    h = args.sample_time if args.sample_time is not None else sample_time
+    if noise and h is None:
+        raise InvalidParameterError(
+            f"`--noise-std` ({noise:g}) is the noise on one sample; give `--sample-time S` (the "
+            "controller's period) as well."
+        )
+    for name in ("setpoint_step", "load_step"):
+        v = getattr(args, name)
+        if v is not None and (v == 0 or not math.isfinite(v)):
+            raise InvalidParameterError(
+                f"`--{name.replace('_', '-')}` must be a non-zero finite number; got {v}."
+            )
+    return {
+        "sample_time": h, "output_limits": limits, "operating_input": operating_input,
+        "setpoint_weight": args.setpoint_weight, "noise_std": noise or 0.0, "goal": args.goal,
+        "max_overshoot": None if args.max_overshoot is None else args.max_overshoot / 100.0,
+        "setpoint_step": args.setpoint_step, "load_step": args.load_step,
+    }
 
 
 def _number(obj: dict[str, Any], key: str, path: str) -> float | None:
@@ -188,7 +263,7 @@ def run(args: argparse.Namespace) -> int:
         model, data = _identify_run(args.run, args.model)
         baseline = _relay_baseline(data, args.run)
     tuning = tune_pid(model, args.rule, controller=args.controller, ms_target=args.ms_target,
-                      closed_loop_time=args.closed_loop_time)
+                      closed_loop_time=args.closed_loop_time, **_tuning_kwargs(args))
     out = tuning.to_dict()
     out["relay_zn"] = baseline
     try:
@@ -207,6 +282,21 @@ def run(args: argparse.Namespace) -> int:
 
 def _fmt(x: Any) -> str:
     return "n/a" if x is None or (isinstance(x, float) and not math.isfinite(x)) else f"{x:.4g}"
+
+
+def _print_loop(d: dict[str, Any]) -> None:
+    c = d.get("conditions") or {}
+    parts = []
+    if c.get("sample_time") is not None:
+        parts.append(f"sampled every {_fmt(c['sample_time'])} s")
+    if c.get("output_limits") is not None:
+        lo, hi = c["output_limits"]
+        parts.append(f"output limits {_fmt(lo)}..{_fmt(hi)} around u = {_fmt(c['operating_input'])}")
+    parts.append(f"setpoint weight b = {_fmt(d.get('setpoint_weight'))}")
+    parts.append(f"goal {c.get('goal', 'load')}")
+    if c.get("max_overshoot") is not None:
+        parts.append(f"overshoot <= {_fmt(100 * c['max_overshoot'])} %")
+    print("loop       " + ", ".join(parts))
 
 
 def _print_human(d: dict[str, Any]) -> None:
@@ -230,11 +320,21 @@ def _print_human(d: dict[str, Any]) -> None:
         print(f"margins    Ms = {_fmt(g['ms'])}, Mt = {_fmt(g['mt'])}, gain margin = {_fmt(g['gm'])}, "
               f"phase margin = {_fmt(g['pm'])} deg, delay margin = {_fmt(g['delay_margin'])} s"
               + ("" if g["stable"] else "   UNSTABLE"))
+    _print_loop(d)
     if m is not None:
-        print(f"predicted  load step: IAE = {_fmt(m['iae_load'])}, peak = {_fmt(m['peak_load'])}; "
-              f"setpoint step: overshoot = {_fmt(100 * m['overshoot'])} %, rise = "
-              f"{_fmt(m['rise_time'])} s, settling = {_fmt(m['settling_time'])} s, peak u = "
-              f"{_fmt(m['peak_control'])}")
+        print(f"predicted  load step of {_fmt(m['load_step'])}: IAE = {_fmt(m['iae_load'])}, peak = "
+              f"{_fmt(m['peak_load'])}; setpoint step of {_fmt(m['setpoint_step'])}: overshoot = "
+              f"{_fmt(None if m['overshoot'] is None else 100 * m['overshoot'])} %, rise = "
+              f"{_fmt(m['rise_time'])} s, settling = {_fmt(m['settling_time'])} s, peak du = "
+              f"{_fmt(m['peak_control'])}" + ("   (reaches the output limits)" if m["saturated"] else ""))
+    if d.get("u_noise") is not None and math.isfinite(d["u_noise"]):
+        share = d.get("u_noise_share")
+        print(f"u noise    std {_fmt(d['u_noise'])} from measurement noise "
+              f"{_fmt(d['conditions']['noise_std'])}"
+              + (f" = {_fmt(100 * share)} % of the actuator range"
+                 if share is not None and math.isfinite(share) else ""))
+    for w in d.get("warnings", ()):
+        print(f"warning    {w}")
     um = d.get("ultimate_model")
     if um is not None:
         print(f"ultimate   exact from the model: Ku = {_fmt(um['ku'])}, Pu = {_fmt(um['pu'])} s")
