@@ -91,7 +91,7 @@ def test_auto_falls_back_to_simc(monkeypatch):
     assert t.rule == "simc"
     assert "fallback" in t.reason
     assert (t.kp, t.ki) == pytest.approx((0.5, 0.5))
-    with pytest.raises(InvalidParameterError, match="no feasible controller"):
+    with pytest.raises(InvalidParameterError, match=r"'optimal' found no controller.*exists"):
         tune_pid(PLANT, "optimal", evaluate=False)
 
 

@@ -21,7 +21,7 @@ from relaytune.tuning.design import (
     with_dead_time,
 )
 from relaytune.tuning.forms import convert_gains
-from relaytune.tuning.optimize import FILTER_RATIO, design_sample_time, optimize_pid
+from relaytune.tuning.optimize import FILTER_RATIO, design_sample_time, least_ms, optimize_pid
 from relaytune.tuning.result import Tuning
 from relaytune.tuning.robustness import Margins, plant_sign, robustness
 from relaytune.tuning.rules_model import model_rule_gains
@@ -159,8 +159,8 @@ def _design(model: Plant, rule: str, controller: str, ms_target: float,
         try:
             res = optimize_pid(design, ms_max=bound, controller=controller,
                                filter_ratio=filter_ratio, conditions=cond)
-        except InvalidParameterError as err:
-            failure = str(err)
+        except InvalidParameterError:
+            failure = f"no stabilising controller with Ms <= {bound:.4g} was found"
         else:
             if res.success:
                 if h is not None and res.sample_time is None:
@@ -175,33 +175,52 @@ def _design(model: Plant, rule: str, controller: str, ms_target: float,
                                "Panagopoulos & Hägglund 1998)", (*notes, res.message),
                                tuple(warnings), {"ms_max": bound, "iae_model": res.iae},
                                ms_target, design, res.sample_time)
-            failure = f"{res.message} (best Ms {res.ms:.3g})"
-        if rule == "optimal":
-            raise InvalidParameterError(
-                f"rule 'optimal' found no feasible controller for `model` {model.spec} under "
-                f"Ms <= {ms_target:g}: {failure}. Raise `ms_target`"
-                + (" or relax `max_overshoot`" if cond.overshoot_bound is not None else "") + "."
-            )
-        # 'auto': SIMC as the fallback, only if it meets the target on the model
-        try:
-            fb = _design(model, "simc", controller, ms_target, tau_c, filter_ratio, cond)
-        except InvalidParameterError as err:
-            raise InvalidParameterError(
-                f"rule 'auto' found no controller for `model` {model.spec}: the Ms-constrained "
-                f"optimisation failed under Ms <= {bound:.4g} ({failure}) and the SIMC fallback "
-                f"does not apply ({err})"
-            ) from None
-        fb_ms = robustness(model, PID(kp=fb.kp, ki=fb.ki, kd=fb.kd, tf=fb.tf), sample_time=h).ms
-        if not fb_ms <= ms_target:
-            raise InvalidParameterError(
-                f"rule 'auto' found no controller for `model` {model.spec} with Ms <= "
-                f"{ms_target:g}: the optimisation failed ({failure}) and the SIMC fallback has "
-                f"Ms = {fb_ms:.3g}. Raise `ms_target`."
-            )
-        warn = (f"the Ms-constrained optimisation failed ({failure}); SIMC is the fallback "
-                f"(Ms {fb_ms:.3g} on the model)")
-        return replace(fb, reason=f"optimisation failed, SIMC fallback; {choice.reason}",
-                       warnings=(*fb.warnings, warn), ms_target=ms_target)
+            failure = f"no local search met every constraint (Ms {res.ms:.3g} at best)"
+        fb: _Design | None = None
+        fb_ms = math.inf
+        if rule == "auto":
+            # SIMC as the fallback, only if it meets the target on the model
+            try:
+                fb = _design(model, "simc", controller, ms_target, tau_c, filter_ratio, cond)
+            except InvalidParameterError:
+                fb = None
+            else:
+                fb_ms = robustness(model, PID(kp=fb.kp, ki=fb.ki, kd=fb.kd, tf=fb.tf),
+                                   sample_time=h).ms
+        if fb is not None and fb_ms <= ms_target:
+            warn = (f"the Ms-constrained optimisation failed ({failure}); SIMC is the fallback "
+                    f"(Ms {fb_ms:.3g} on the model)")
+            return replace(fb, reason=f"optimisation failed, SIMC fallback; {choice.reason}",
+                           warnings=(*fb.warnings, warn), ms_target=ms_target)
+        least = least_ms(design, controller=controller, filter_ratio=filter_ratio,
+                         sample_time=h)
+        others = [name for name, on in (
+            ("`max_overshoot` (--max-overshoot)", cond.overshoot_bound is not None),
+            ("the noise budget (less `noise_std`, wider `output_limits`)",
+             cond.noise_std > 0 and cond.output_limits is not None)) if on]
+        if least < bound and others:
+            advice = (f"A controller with Ms = {least:.3g} exists, but not one that also meets "
+                      f"the other constraints: relax {' or '.join(others)}, or raise "
+                      "`ms_target` (--ms-target)")
+        elif least < bound:
+            advice = (f"A controller with Ms = {least:.3g} exists, but the search did not reach "
+                      "it from its start: raise `ms_target` (--ms-target) or use a rule")
+        elif least < ms_target:
+            advice = (f"The most robust {controller.upper()} found has Ms = {least:.3g}, inside "
+                      f"the {ms_target - bound:.2g} that 'auto' keeps for model error: use rule "
+                      f"'optimal' (designs for the target itself) or raise `ms_target` "
+                      f"(--ms-target) above {least + ms_target - bound:.3g}")
+        else:
+            advice = (f"The most robust {controller.upper()} found has Ms = {least:.3g}; raise "
+                      "`ms_target` (--ms-target) above it")
+        raise _TargetError(
+            f"rule {rule!r} found no controller for `model` {model.spec} with Ms <= "
+            f"{ms_target:g}: {failure}"
+            + ("" if rule == "optimal" else
+               ("; the SIMC fallback has Ms = " + f"{fb_ms:.3g}" if fb is not None
+                else "; the SIMC fallback does not apply to this model"))
+            + f". {advice}."
+        )
     design = model
     if h is not None:
         design = with_dead_time(model, model.dead_time + h / 2.0)
@@ -252,7 +271,7 @@ def _warnings(d: _Design, cond: LoopConditions, margins: Margins | None,
     elif margins is not None and d.ms_target is None and margins.ms > 2.0:
         out.append(f"Ms = {margins.ms:.3g} on the model (above 2: a small model error can make "
                    f"the loop oscillate); rule 'auto' meets an Ms target")
-    if math.isfinite(share) and share > cond.noise_share:
+    if math.isfinite(share) and share > cond.noise_share * (1.0 + 1e-3):
         out.append(
             f"predicted noise in u: std {u_noise:.3g} = {100 * share:.3g} % of the actuator "
             f"range (above {100 * cond.noise_share:g} %) from measurement noise "
@@ -265,16 +284,33 @@ def _warnings(d: _Design, cond: LoopConditions, margins: Margins | None,
     return out
 
 
+class _TargetError(InvalidParameterError):
+    """A target (Ms, overshoot, noise) no controller met: the advice is in the message."""
+
+
 def _failure(rule: str, err: InvalidParameterError, model: Plant, controller: str,
              ms_target: float, tau_c: float | None, filter_ratio: float,
              cond: LoopConditions) -> InvalidParameterError:
-    """`err` with the rules that do work on `model` (each tried) appended."""
+    """`err` with the rules that do work on `model` appended.
+
+    Each rule is tried on the model; for 'auto' (an optimisation, seconds) only its
+    preconditions are: a time scale and a stabilising starting controller.
+    """
+    from relaytune.tuning.optimize import _initial_gains
+
+    if isinstance(err, _TargetError):
+        return InvalidParameterError(str(err))
     works: list[str] = []
     probe = 0.2 * model._slowest_time()
+    if rule not in ("auto", "optimal") and controller != "p":
+        try:
+            extra, _ = assumed_dead_time(model, cond.sample_time)
+            _initial_gains(with_dead_time(model, model.dead_time + extra), controller)
+            works.append("'auto'")
+        except InvalidParameterError:
+            pass
     for r in RULES:
-        if r == rule or (r == "optimal" and rule == "auto"):
-            continue
-        if r == "optimal" and "'auto'" in works:
+        if r in (rule, "auto", "optimal"):
             continue
         try:
             _design(model, r, controller, ms_target, tau_c, filter_ratio, cond)
@@ -288,7 +324,7 @@ def _failure(rule: str, err: InvalidParameterError, model: Plant, controller: st
                     pass
     msg = str(err).rstrip(".")
     tail = (f"rules that work for this model: {', '.join(works)}." if works
-            else "no rule works for this model; identify a model with dead time.")
+            else f"no rule applies to this model as a {controller.upper()}.")
     return InvalidParameterError(f"{msg}. {tail}")
 
 
@@ -401,12 +437,20 @@ def tune_pid(
     filter_ratio = check_positive("filter_ratio", filter_ratio)
     if closed_loop_time is not None:
         closed_loop_time = check_positive("closed_loop_time", closed_loop_time, unit="seconds")
-    if rule in ("auto", "optimal") and controller == "p":
-        raise InvalidParameterError(f"rule {rule!r} tunes 'pi' or 'pid' controllers; got 'p'.")
     cond = _conditions(conditions, sample_time=sample_time, output_limits=output_limits,
                        operating_input=operating_input, setpoint_weight=setpoint_weight,
                        noise_std=noise_std, goal=goal, max_overshoot=max_overshoot,
                        setpoint_step=setpoint_step, load_step=load_step)
+    return _tune_pid(model, rule, controller, ms_target, closed_loop_time, filter_ratio,
+                     evaluate, cond, suggest=True)
+
+
+def _tune_pid(model: Plant, rule: str, controller: str, ms_target: float,
+              closed_loop_time: float | None, filter_ratio: float, evaluate: bool,
+              cond: LoopConditions, *, suggest: bool) -> Tuning:
+    """:func:`tune_pid` on validated arguments; `suggest`: name working rules on failure."""
+    if rule in ("auto", "optimal") and controller == "p":
+        raise InvalidParameterError(f"rule {rule!r} tunes 'pi' or 'pid' controllers; got 'p'.")
     reverse = plant_sign(model) < 0
     design_model, design_cond = ((mirrored(model), mirrored_conditions(cond)) if reverse
                                  else (model, cond))
@@ -414,6 +458,8 @@ def tune_pid(
         d = _design(design_model, rule, controller, ms_target, closed_loop_time, filter_ratio,
                     design_cond)
     except InvalidParameterError as err:
+        if not suggest:
+            raise
         raise _failure(rule, err, design_model, controller, ms_target, closed_loop_time,
                        filter_ratio, design_cond) from None
     if reverse:
@@ -545,14 +591,23 @@ def tune_all(
     ...                 rules=("simc", "imc", "zn", "pessen")))
     ['simc', 'zn']
     """
+    from relaytune.plants import as_plant
+
+    model = as_plant(model, name="model")
+    controller = check_choice("controller", controller, CONTROLLERS)
+    ms_target = check_positive("ms_target", ms_target)
+    if ms_target <= 1.0:
+        raise InvalidParameterError(f"`ms_target` must be > 1 (every loop has Ms >= 1); got {ms_target}.")
+    cond = _conditions(conditions)
     names = tuple(r for r in RULES if r != "optimal") if rules is None else tuple(rules)
     for r in names:
         check_choice("rules", r, RULES)
     out: dict[str, Tuning] = {}
     for r in names:
         try:
-            out[r] = tune_pid(model, r, controller=controller, ms_target=ms_target,
-                              evaluate=evaluate, conditions=conditions)
+            # (a rule that does not apply is left out: no need to find the ones that do)
+            out[r] = _tune_pid(model, r, controller, ms_target, None, FILTER_RATIO, evaluate,
+                               cond, suggest=False)
         except InvalidParameterError:
             continue
     return out

@@ -35,7 +35,7 @@ def model_ms_bound(ms_target: float) -> float:
 
     Examples
     --------
-    >>> model_ms_bound(1.6), model_ms_bound(1.1)
+    >>> round(model_ms_bound(1.6), 6), round(model_ms_bound(1.1), 6)
     (1.55, 1.075)
     """
     return ms_target - min(MODEL_MS_MARGIN, 0.25 * (ms_target - 1.0))

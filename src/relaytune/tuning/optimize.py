@@ -32,7 +32,8 @@ from relaytune.tuning.conditions import LoopConditions
 from relaytune.tuning.objective import DesignProblem
 from relaytune.tuning.robustness import plant_sign
 
-__all__ = ["OptimizationResult", "design_sample_time", "optimize_pid", "setpoint_weight_for"]
+__all__ = ["OptimizationResult", "design_sample_time", "least_ms", "optimize_pid",
+           "setpoint_weight_for"]
 
 #: derivative filter: tf = td / N
 FILTER_RATIO = 10.0
@@ -194,6 +195,62 @@ def design_sample_time(h: float | None, horizon: float) -> float | None:
     return h
 
 
+def _most_robust(prob: DesignProblem, x0: np.ndarray) -> tuple[float, np.ndarray]:
+    """(Ms, point) of the most robust stabilising controller near `x0` (Nelder–Mead on Ms).
+
+    The fallback when scaling the starting controller finds nothing feasible (open-loop
+    unstable plants, tight Ms targets): the search on Ms alone either reaches the bound or
+    shows how close the plant lets a PID come to it.
+    """
+    from scipy.optimize import minimize
+
+    n = prob.n_gains
+
+    def ms(x: np.ndarray) -> float:
+        y = x0.copy()
+        y[:n] = x
+        pid = prob.pid(y)
+        loop = prob.analysis.loop(pid)
+        if not prob.analysis.stable(pid, loop):
+            return 1e3
+        return float(np.max(1.0 / np.abs(1.0 + loop)))
+
+    best = (math.inf, x0)
+    for shift in (0.0, -1.0, 1.0):
+        res = minimize(ms, x0[:n] + shift, method="Nelder-Mead",
+                       options={"xatol": 1e-3, "fatol": 1e-4, "maxfev": 400})
+        if float(res.fun) < best[0]:
+            y = x0.copy()
+            y[:n] = res.x
+            best = (float(res.fun), y)
+    return best if best[0] < 1e3 else (math.inf, x0)
+
+
+def least_ms(plant: Plant, *, controller: str = "pid", filter_ratio: float = FILTER_RATIO,
+             sample_time: float | None = None) -> float:
+    """The smallest Ms a stabilising PI/PID reaches on `plant` (a search, for error advice).
+
+    Nelder–Mead on Ms alone, in log-gains, from the default starting controller; inf if
+    no stabilising controller was found.
+
+    Examples
+    --------
+    >>> from relaytune.plants import UnstableFOPDT
+    >>> 1.5 < least_ms(UnstableFOPDT(gain=1.0, time_constant=2.0, dead_time=0.5), controller="pi")
+    True
+    """
+    try:
+        kp, ki, kd = _initial_gains(plant, controller)
+    except InvalidParameterError:
+        return math.inf
+    horizon = loop_horizon(plant, PID(kp=kp, ki=ki, kd=kd if controller == "pid" else 0.0))
+    prob = DesignProblem(plant, LoopConditions(sample_time=sample_time), controller,
+                         filter_ratio, math.inf, horizon, design_sample_time(sample_time, horizon),
+                         OPT_STEPS)
+    xs = _start_vector(prob, kp, ki, kd if controller == "pid" else 0.0)
+    return math.inf if xs is None else _most_robust(prob, xs)[0]
+
+
 def setpoint_weight_for(plant: Plant, pid: PID, conditions: LoopConditions,
                         filter_ratio: float) -> float | None:
     """The largest setpoint weight in [0, 1] with which `pid` meets the overshoot bound.
@@ -301,6 +358,9 @@ def optimize_pid(
     prob = problem(load_cond)
     xs = _start_vector(prob, kp0, ki0, kd0)
     x0 = None if xs is None else _scaled_start(prob, xs)
+    if x0 is None and xs is not None:
+        _, xr = _most_robust(prob, xs)
+        x0 = xr if prob.feasible(xr, rtol=0.0) else None
     if x0 is None:
         raise InvalidParameterError(
             f"no stabilising starting controller with Ms <= {ms_max} was found for `plant` "

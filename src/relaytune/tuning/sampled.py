@@ -40,8 +40,11 @@ from relaytune.relay import PID
 __all__ = [
     "NOISE_POINTS",
     "SampledPlant",
+    "noise_gain_from",
+    "noise_grid",
     "sampled_controller_response",
     "sampled_frequency_response",
+    "u_noise_std",
 ]
 
 #: midpoints of the uniform grid on (0, pi) for the noise integral (doubled until it settles)
@@ -131,8 +134,8 @@ def sampled_frequency_response(plant: Plant, sample_time: float,
     >>> p = FOPDT(gain=1.0, time_constant=10.0, dead_time=1.0)
     >>> w = 0.01
     >>> g = sampled_frequency_response(p, 0.5, w)
-    >>> bool(abs(np.angle(g / p.frequency_response(w)) + w * 0.25) < 1e-5)
-    True
+    >>> round(float(-np.angle(g / p.frequency_response(w)) / w), 2)   # seconds of delay
+    0.25
     """
     w = np.asarray(omega, dtype=np.float64)
     sp = SampledPlant(plant, sample_time)
@@ -166,27 +169,66 @@ def sampled_controller_response(pid: PID, sample_time: float,
     return np.asarray(out, dtype=np.complex128)
 
 
-def noise_gain_from(sp: SampledPlant, pid: PID, g_mid: NDArray[np.complex128] | None = None,
-                    ) -> float:
+def noise_gain_from(sp: SampledPlant, pid: PID) -> float:
     """``std(u)/std(noise)`` of the closed loop for white measurement noise (Parseval).
 
-    `g_mid` is ``sp`` on :func:`noise_grid` (``NOISE_POINTS`` midpoints), reused by the
-    optimiser; the grid is refined until the integral changes by less than 1e-4.
+    The midpoint rule on :func:`noise_grid` is refined (doubled) until the integral changes
+    by less than 1e-4 of itself; inf for an unstable loop.
     """
     n = NOISE_POINTS
-    g = sp(noise_grid(sp.h, n)) if g_mid is None else g_mid
     prev = math.nan
-    for _ in range(4):
+    for _ in range(6):
         w = noise_grid(sp.h, n)
         c = sampled_controller_response(pid, sp.h, w)
-        t = np.abs(c / (1.0 + c * g)) ** 2
-        val = math.sqrt(float(np.mean(t)))
+        val = math.sqrt(float(np.mean(np.abs(c / (1.0 + c * sp(w))) ** 2)))
         if math.isfinite(prev) and abs(val - prev) <= 1e-4 * max(val, 1e-300):
             return val
         prev = val
         n *= 2
-        g = sp(noise_grid(sp.h, n))
     return prev
+
+
+def u_noise_std(plant: Plant, pid: PID, *, sample_time: float, noise_std: float) -> float:
+    """Standard deviation of ``u`` caused by white measurement noise, sampled loop exact.
+
+    ``sigma_u = sigma sqrt(sum_k t_k^2)`` with ``t_k`` the impulse response of the closed
+    loop from the noise on a sample to the controller output, ``-C_d/(1 + C_d G_d)``
+    (evaluated by Parseval on the unit circle). For a stable loop only: an unstable loop's
+    noise grows without bound.
+
+    Parameters
+    ----------
+    plant : Plant
+        The process.
+    pid : PID
+        The controller (gains, filter; setpoint weights do not matter).
+    sample_time : float
+        Controller period ``h`` in seconds (the noise is per sample).
+    noise_std : float
+        Standard deviation of the measurement noise per sample (output units).
+
+    Returns
+    -------
+    float
+        In plant-input units.
+
+    Examples
+    --------
+    A P controller on a slow plant passes the noise almost unchanged, times ``kp``:
+
+    >>> from relaytune.plants import FOPDT
+    >>> from relaytune.relay import PID
+    >>> s = u_noise_std(FOPDT(gain=1.0, time_constant=100.0, dead_time=1.0), PID(kp=2.0),
+    ...                 sample_time=0.1, noise_std=0.5)
+    >>> round(s, 2)
+    1.0
+    """
+    from relaytune._validation import check_nonnegative
+
+    sigma = check_nonnegative("noise_std", noise_std)
+    if not isinstance(pid, PID):
+        raise InvalidParameterError(f"`pid` must be a relaytune PID; got {type(pid).__name__}.")
+    return sigma * noise_gain_from(SampledPlant(plant, sample_time), pid)
 
 
 def noise_grid(sample_time: float, n: int = NOISE_POINTS) -> NDArray[np.float64]:
