@@ -81,12 +81,12 @@ def test_recommend_rule_regimes():
 
 
 def test_auto_falls_back_to_simc(monkeypatch):
-    from relaytune.tuning import api
+    from relaytune.tuning import _designer
 
     def fail(*args, **kwargs):
         raise InvalidParameterError("no feasible start")
 
-    monkeypatch.setattr(api, "optimize_pid", fail)
+    monkeypatch.setattr(_designer, "optimize_pid", fail)
     t = tune_pid(PLANT, controller="pi", evaluate=False)
     assert t.rule == "simc"
     assert "fallback" in t.reason

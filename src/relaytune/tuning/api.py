@@ -1,85 +1,26 @@
-"""Public entry points: :func:`tune_pid` (from a model) and :func:`tune_from_ultimate`."""
+"""Public entry points: :func:`tune_pid` (from a model), :func:`tune_all` and
+:func:`tune_from_ultimate`."""
 
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, replace
+from dataclasses import replace
 from typing import Any
 
 from relaytune._validation import check_choice, check_positive
 from relaytune.exceptions import InvalidParameterError
 from relaytune.plants import Plant
-from relaytune.relay import PID
-from relaytune.tuning._gains import RuleGains
-from relaytune.tuning.auto import recommend_rule
-from relaytune.tuning.closed_loop import ClosedLoopMetrics, evaluate_closed_loop, loop_horizon
-from relaytune.tuning.conditions import GOALS, LoopConditions
-from relaytune.tuning.design import (
-    assumed_dead_time,
-    mirrored,
-    mirrored_conditions,
-    with_dead_time,
-)
+from relaytune.tuning import _designer as d_
+from relaytune.tuning.conditions import LoopConditions
+from relaytune.tuning.design import mirrored, mirrored_conditions
 from relaytune.tuning.forms import convert_gains
-from relaytune.tuning.optimize import FILTER_RATIO, design_sample_time, least_ms, optimize_pid
+from relaytune.tuning.optimize import FILTER_RATIO
 from relaytune.tuning.result import Tuning
-from relaytune.tuning.robustness import Margins, plant_sign, robustness
-from relaytune.tuning.rules_model import model_rule_gains
-from relaytune.tuning.rules_ultimate import ULTIMATE_RULES, ultimate_rule_gains
-from relaytune.tuning.sampled import SampledPlant, noise_gain_from
+from relaytune.tuning.robustness import plant_sign
+from relaytune.tuning.rules import CONTROLLERS, RULES
+from relaytune.tuning.rules_ultimate import ultimate_rule_gains
 
 __all__ = ["CONTROLLERS", "RULES", "tune_all", "tune_from_ultimate", "tune_pid"]
-
-CONTROLLERS: tuple[str, ...] = ("p", "pi", "pid")
-
-#: every rule name -> one line on what it is
-RULES: dict[str, str] = {
-    "auto": "recommended: Ms-constrained IAE optimisation on the model, SIMC as fallback",
-    "optimal": "least load IAE subject to Ms <= ms_target, by optimisation on the model",
-    "simc": "Skogestad (2003) SIMC, tau_c = L",
-    "simc-improved": "Grimholt & Skogestad (2018) improved SIMC",
-    "amigo": "Åström & Hägglund (2004) AMIGO",
-    "imc": "Rivera, Morari & Skogestad (1986) IMC-PID",
-    "lambda": "lambda (Dahlin) tuning",
-    "cohen-coon": "Cohen & Coon (1953)",
-    "zn": "Ziegler & Nichols (1942) from the ultimate point",
-    "tl": "Tyreus & Luyben (1992) from the ultimate point",
-    "pessen": "Pessen integral rule from the ultimate point",
-    "some-overshoot": "'some overshoot' rule from the ultimate point",
-    "no-overshoot": "'no overshoot' rule from the ultimate point",
-}
-
-
-#: stands in for "no model" where a rule's gains are built without one (never evaluated)
-_NO_MODEL: Any = None
-#: rules whose time parameter (``tau_c``/``lambda``) lets them tune a delay-free model
-_TIME_PARAMETER_RULES = ("simc", "simc-improved", "imc", "lambda")
-
-
-def _stated(g: RuleGains) -> dict[str, float]:
-    return {"kc": g.kc, "ti": g.ti, "td": g.td}
-
-
-@dataclass(frozen=True, slots=True)
-class _Design:
-    """Gains designed on the (possibly mirrored) design model, before they are negated."""
-
-    kp: float
-    ki: float
-    kd: float
-    tf: float
-    b: float
-    form: str
-    stated: dict[str, float]
-    rule: str
-    reason: str
-    source: str
-    notes: tuple[str, ...]
-    warnings: tuple[str, ...]
-    parameters: dict[str, float]
-    ms_target: float | None
-    design_model: Plant
-    sample_time: float | None
 
 
 def _conditions(conditions: LoopConditions | None, **flat: Any) -> LoopConditions:
@@ -96,236 +37,6 @@ def _conditions(conditions: LoopConditions | None, **flat: Any) -> LoopCondition
             )
         return conditions
     return LoopConditions(**{k: v for k, v in flat.items() if v is not None})
-
-
-def _rule_gains(rule: str, design: Plant, controller: str, tau_c: float | None) -> RuleGains:
-    if rule in ULTIMATE_RULES:
-        ku, pu = design.ultimate_point()
-        return ultimate_rule_gains(rule, ku, pu, controller)
-    return model_rule_gains(rule, design, controller, tau_c)
-
-
-def _from_rule(g: RuleGains, rule: str, reason: str, design: Plant, controller: str,
-               cond: LoopConditions, filter_ratio: float, notes: list[str],
-               warnings: list[str], ms_target: float | None) -> _Design:
-    par = g.parallel()
-    h = cond.sample_time
-    tf = abs(convert_gains(par.kp, par.ki, par.kd).ideal.td) / filter_ratio if par.kd else 0.0
-    if par.kd and h is not None and tf < h:
-        notes.append(f"derivative filter tf = td/N = {tf:.4g} s raised to the sample time "
-                     f"{h:.4g} s (a filter faster than the sampling filters nothing)")
-        tf = h
-    b = 1.0 if cond.setpoint_weight is None else cond.setpoint_weight
-    if cond.goal != "load" and cond.setpoint_weight is None and par.ki:
-        from relaytune.tuning.optimize import setpoint_weight_for
-
-        pid = PID(kp=par.kp, ki=par.ki, kd=par.kd, tf=tf)
-        found = setpoint_weight_for(design, pid, cond, filter_ratio)
-        if found is None:
-            warnings.append(
-                f"goal {cond.goal!r}: no setpoint weight keeps the overshoot of rule {rule!r} "
-                f"within {100 * (cond.overshoot_bound or 0):g} %; use rule 'auto', which "
-                "detunes the gains to meet it")
-            b = 0.0
-        else:
-            b = found
-            notes.append(f"setpoint weight b = {b:.3g}: the largest that meets the goal's "
-                         f"overshoot bound of {100 * (cond.overshoot_bound or 0):g} %")
-    return _Design(par.kp, par.ki, par.kd, tf, b, g.form, _stated(g), rule, reason, g.source,
-                   tuple(notes) + g.notes, tuple(warnings), dict(g.parameters), ms_target,
-                   design, h)
-
-
-def _design(model: Plant, rule: str, controller: str, ms_target: float,
-            tau_c: float | None, filter_ratio: float, cond: LoopConditions) -> _Design:
-    """Gains for `rule` on `model` (already direct-acting) under `cond`."""
-    notes: list[str] = []
-    warnings: list[str] = []
-    h = cond.sample_time
-    if rule in ("auto", "optimal"):
-        extra, note = assumed_dead_time(model, h)
-        design = model
-        if extra:
-            design = with_dead_time(model, model.dead_time + extra)
-            warnings.append(note or "")
-        choice = recommend_rule(design, controller=controller, ms_target=ms_target,
-                                goal=cond.goal)
-        bound = choice.model_ms if rule == "auto" else ms_target
-        if rule == "auto":
-            reason = choice.reason
-        else:
-            reason = f"{GOALS[cond.goal]}, by optimisation on the model under Ms <= {ms_target:g}"
-        failure = ""
-        try:
-            res = optimize_pid(design, ms_max=bound, controller=controller,
-                               filter_ratio=filter_ratio, conditions=cond)
-        except InvalidParameterError:
-            failure = f"no stabilising controller with Ms <= {bound:.4g} was found"
-        else:
-            if res.success:
-                if h is not None and res.sample_time is None:
-                    notes.append(f"the sample time {h:g} s is below 1e-5 of the loop's horizon: "
-                                 "designed as a continuous loop")
-                elif h is not None:
-                    notes.append(f"designed for the sampled loop at h = {h:g} s exactly (ZOH "
-                                 "plant, discrete PID, derivative filter tf >= h)")
-                return _Design(res.kp, res.ki, res.kd, res.tf, res.setpoint_weight, "parallel",
-                               {"kp": res.kp, "ki": res.ki, "kd": res.kd}, "optimal", reason,
-                               "Ms-constrained IAE optimisation (MIGO-style, Åström, "
-                               "Panagopoulos & Hägglund 1998)", (*notes, res.message),
-                               tuple(warnings), {"ms_max": bound, "iae_model": res.iae},
-                               ms_target, design, res.sample_time)
-            failure = f"no local search met every constraint (Ms {res.ms:.3g} at best)"
-        fb: _Design | None = None
-        fb_ms = math.inf
-        if rule == "auto":
-            # SIMC as the fallback, only if it meets the target on the model
-            try:
-                fb = _design(model, "simc", controller, ms_target, tau_c, filter_ratio, cond)
-            except InvalidParameterError:
-                fb = None
-            else:
-                fb_ms = robustness(model, PID(kp=fb.kp, ki=fb.ki, kd=fb.kd, tf=fb.tf),
-                                   sample_time=h).ms
-        if fb is not None and fb_ms <= ms_target:
-            warn = (f"the Ms-constrained optimisation failed ({failure}); SIMC is the fallback "
-                    f"(Ms {fb_ms:.3g} on the model)")
-            return replace(fb, reason=f"optimisation failed, SIMC fallback; {choice.reason}",
-                           warnings=(*fb.warnings, warn), ms_target=ms_target)
-        least = least_ms(design, controller=controller, filter_ratio=filter_ratio,
-                         sample_time=h)
-        others = [name for name, on in (
-            ("`max_overshoot` (--max-overshoot)", cond.overshoot_bound is not None),
-            ("the noise budget (less `noise_std`, wider `output_limits`)",
-             cond.noise_std > 0 and cond.output_limits is not None)) if on]
-        if least < bound and others:
-            advice = (f"A controller with Ms = {least:.3g} exists, but not one that also meets "
-                      f"the other constraints: relax {' or '.join(others)}, or raise "
-                      "`ms_target` (--ms-target)")
-        elif least < bound:
-            advice = (f"A controller with Ms = {least:.3g} exists, but the search did not reach "
-                      "it from its start: raise `ms_target` (--ms-target) or use a rule")
-        elif least < ms_target:
-            advice = (f"The most robust {controller.upper()} found has Ms = {least:.3g}, inside "
-                      f"the {ms_target - bound:.2g} that 'auto' keeps for model error: use rule "
-                      f"'optimal' (designs for the target itself) or raise `ms_target` "
-                      f"(--ms-target) above {least + ms_target - bound:.3g}")
-        else:
-            advice = (f"The most robust {controller.upper()} found has Ms = {least:.3g}; raise "
-                      "`ms_target` (--ms-target) above it")
-        raise _TargetError(
-            f"rule {rule!r} found no controller for `model` {model.spec} with Ms <= "
-            f"{ms_target:g}: {failure}"
-            + ("" if rule == "optimal" else
-               ("; the SIMC fallback has Ms = " + f"{fb_ms:.3g}" if fb is not None
-                else "; the SIMC fallback does not apply to this model"))
-            + f". {advice}."
-        )
-    design = model
-    if h is not None:
-        design = with_dead_time(model, model.dead_time + h / 2.0)
-        notes.append(f"rule applied to the model with the hold's delay h/2 = {h / 2:.4g} s "
-                     "added to its dead time")
-    g = _rule_gains(rule, design, controller, tau_c)
-    if rule in ULTIMATE_RULES:
-        ku, pu = g.parameters["ultimate_gain"], g.parameters["ultimate_period"]
-        reason = (f"{RULES[rule]}, with the exact ultimate point of the model "
-                  f"(Ku = {ku:.4g}, Pu = {pu:.4g} s)")
-    else:
-        reason = RULES[rule]
-    return _from_rule(g, rule, reason, design, controller, cond, filter_ratio, notes,
-                      warnings, None)
-
-
-def _negated(d: _Design) -> _Design:
-    stated = {k: (-v if k in ("kc", "kp", "ki", "kd") else v) for k, v in d.stated.items()}
-    return replace(d, kp=-d.kp, ki=-d.ki, kd=-d.kd, stated=stated)
-
-
-def _predict(model: Plant, d: _Design, cond: LoopConditions, evaluate: bool,
-             ) -> tuple[Margins | None, ClosedLoopMetrics | None, float, float]:
-    """Margins, metrics, noise in u and its share of the range, on `model` under `cond`."""
-    pid = PID(kp=d.kp, ki=d.ki, kd=d.kd, tf=d.tf, setpoint_weight=d.b)
-    margins = metrics = None
-    if evaluate:
-        h = d.sample_time if d.rule == "optimal" else design_sample_time(
-            cond.sample_time, loop_horizon(model, pid))
-        margins = robustness(model, pid, sample_time=h)
-        sp, ld = cond.steps(model)
-        metrics = evaluate_closed_loop(model, pid, setpoint_step=sp, load_step=ld,
-                                       output_limits=cond.output_limits, sample_time=h,
-                                       operating_input=cond.u_op)
-    u_noise = share = math.nan
-    if cond.noise_std > 0 and cond.sample_time is not None:
-        u_noise = cond.noise_std * noise_gain_from(SampledPlant(model, cond.sample_time), pid)
-        if cond.input_range is not None:
-            share = u_noise / cond.input_range
-    return margins, metrics, u_noise, share
-
-
-def _warnings(d: _Design, cond: LoopConditions, margins: Margins | None,
-              metrics: ClosedLoopMetrics | None, u_noise: float, share: float) -> list[str]:
-    out = list(d.warnings)
-    if margins is not None and not margins.stable:
-        out.append("the loop is UNSTABLE on the model: do not use these gains")
-    elif margins is not None and d.ms_target is None and margins.ms > 2.0:
-        out.append(f"Ms = {margins.ms:.3g} on the model (above 2: a small model error can make "
-                   f"the loop oscillate); rule 'auto' meets an Ms target")
-    if math.isfinite(share) and share > cond.noise_share * (1.0 + 1e-3):
-        out.append(
-            f"predicted noise in u: std {u_noise:.3g} = {100 * share:.3g} % of the actuator "
-            f"range (above {100 * cond.noise_share:g} %) from measurement noise "
-            f"{cond.noise_std:g}; use less derivative action (controller='pi' or a smaller "
-            "`filter_ratio`) or filter the measurement")
-    bound = cond.overshoot_bound
-    if metrics is not None and metrics.stable and bound is not None and metrics.overshoot > bound * 1.001 + 1e-4:
-        out.append(f"predicted set-point overshoot {100 * metrics.overshoot:.3g} % exceeds the "
-                   f"goal's bound of {100 * bound:g} %")
-    return out
-
-
-class _TargetError(InvalidParameterError):
-    """A target (Ms, overshoot, noise) no controller met: the advice is in the message."""
-
-
-def _failure(rule: str, err: InvalidParameterError, model: Plant, controller: str,
-             ms_target: float, tau_c: float | None, filter_ratio: float,
-             cond: LoopConditions) -> InvalidParameterError:
-    """`err` with the rules that do work on `model` appended.
-
-    Each rule is tried on the model; for 'auto' (an optimisation, seconds) only its
-    preconditions are: a time scale and a stabilising starting controller.
-    """
-    from relaytune.tuning.optimize import _initial_gains
-
-    if isinstance(err, _TargetError):
-        return InvalidParameterError(str(err))
-    works: list[str] = []
-    probe = 0.2 * model._slowest_time()
-    if rule not in ("auto", "optimal") and controller != "p":
-        try:
-            extra, _ = assumed_dead_time(model, cond.sample_time)
-            _initial_gains(with_dead_time(model, model.dead_time + extra), controller)
-            works.append("'auto'")
-        except InvalidParameterError:
-            pass
-    for r in RULES:
-        if r in (rule, "auto", "optimal"):
-            continue
-        try:
-            _design(model, r, controller, ms_target, tau_c, filter_ratio, cond)
-            works.append(repr(r))
-        except InvalidParameterError:
-            if r in _TIME_PARAMETER_RULES and tau_c is None:
-                try:
-                    _design(model, r, controller, ms_target, probe, filter_ratio, cond)
-                    works.append(f"{r!r} with `closed_loop_time` (--closed-loop-time)")
-                except InvalidParameterError:
-                    pass
-    msg = str(err).rstrip(".")
-    tail = (f"rules that work for this model: {', '.join(works)}." if works
-            else f"no rule applies to this model as a {controller.upper()}.")
-    return InvalidParameterError(f"{msg}. {tail}")
 
 
 def tune_pid(
@@ -455,18 +166,18 @@ def _tune_pid(model: Plant, rule: str, controller: str, ms_target: float,
     design_model, design_cond = ((mirrored(model), mirrored_conditions(cond)) if reverse
                                  else (model, cond))
     try:
-        d = _design(design_model, rule, controller, ms_target, closed_loop_time, filter_ratio,
+        d = d_.design_gains(design_model, rule, controller, ms_target, closed_loop_time, filter_ratio,
                     design_cond)
     except InvalidParameterError as err:
         if not suggest:
             raise
-        raise _failure(rule, err, design_model, controller, ms_target, closed_loop_time,
+        raise d_.with_suggestions(rule, err, design_model, controller, ms_target, closed_loop_time,
                        filter_ratio, design_cond) from None
     if reverse:
-        d = _negated(d)
+        d = d_.negated(d)
         d = replace(d, notes=(*d.notes, ("reverse-acting process (the output falls as the input "
                                         "rises): designed on -G, gains negated")))
-    margins, metrics, u_noise, share = _predict(model, d, cond, evaluate)
+    margins, metrics, u_noise, share = d_.predict(model, d, cond, evaluate)
     if metrics is not None and metrics.saturated:
         d = replace(d, notes=(*d.notes, ("the predicted responses reach the output limits "
                                         f"{cond.output_limits} (anti-windup active)")))
@@ -476,7 +187,7 @@ def _tune_pid(model: Plant, rule: str, controller: str, ms_target: float,
             f"rule {d.rule!r} reached Ms = {margins.ms:.4g} on `model` {model.spec}, above the "
             f"{d.ms_target:g} target; raise `ms_target`."
         )
-    warns = _warnings(d, cond, margins, metrics, u_noise, share)
+    warns = d_.collect_warnings(d, cond, margins, metrics, u_noise, share)
     spec = d.design_model.spec
     if reverse:
         spec = mirrored(d.design_model).spec
@@ -535,12 +246,12 @@ def tune_from_ultimate(
     reason = (f"{RULES[rule]} (Ku = {g.parameters['ultimate_gain']:.4g}, "
               f"Pu = {g.parameters['ultimate_period']:.4g} s as given)")
     cond = LoopConditions()
-    d = _from_rule(g, rule, reason, plant if plant is not None else _NO_MODEL, controller, cond,
+    d = d_.from_rule(g, rule, reason, plant if plant is not None else d_.NO_MODEL, controller, cond,
                    filter_ratio, [], [], None)
     margins = metrics = None
     if plant is not None:
-        margins, metrics, _, _ = _predict(plant, d, cond, True)
-    warns = _warnings(d, cond, margins, metrics, math.nan, math.nan)
+        margins, metrics, _, _ = d_.predict(plant, d, cond, True)
+    warns = d_.collect_warnings(d, cond, margins, metrics, math.nan, math.nan)
     return Tuning(
         kp=d.kp, ki=d.ki, kd=d.kd, tf=d.tf, form=d.form, stated=d.stated,
         forms=convert_gains(d.kp, d.ki, d.kd), rule=rule, controller=controller, reason=reason,
