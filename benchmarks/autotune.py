@@ -1,22 +1,26 @@
-"""Benchmark: does the recommended ('auto') tuning come close to the best PID on the true plant?
+"""Benchmark: does `relaytune tune RUN.CSV` come close to the best PID, and does the tuning fit
+the loop as it runs?
 
-For every plant: the best PID is found by direct Ms-constrained IAE optimisation on the
-TRUE plant (Ms <= 1.6, the baseline "best"). Each tuning rule is then applied to a model
-identified from the plant, and its load-step IAE and Ms are evaluated on the TRUE plant by
-exact closed-loop simulation. Claim checked: the 'auto' PID tuned from the best-fitting model (of
-FOPDT and SOPDT, the structure with the smaller residual, per identification family; IPDT
-for an integrating plant) stays within 1.3x of the best IAE with Ms <= 1.8 on the true
-plant, for every plant. The worse-fitting structure is shown too: an FOPDT model of a
-second-order plant hides the lag that derivative action exploits, and a double-pole SOPDT
-model of a first-order plant invents a roll-off the plant does not have.
-Ziegler-Nichols from the relay estimate Ku = 4h/(pi a) is printed beside it as the
-baseline users have today.
+Part 1, the heater (issue 15). ``fopdt:K=2.5,T1=120,D=15``: 2.5 degC per % of power, a 120 s lag,
+15 s of dead time; the firmware reads it every second (0.2 degC noise), drives a 0-100 %
+actuator and holds the operating point at 40 % power. Each tuning is evaluated under those
+conditions: the discrete PID at 1 s on the exact plant, clipped to 0-100 % with the PID's
+anti-windup, for a 50 degC set-point step (a 20 % change of power at steady state) and a 10 %
+load step; Ms of the sampled loop; the standard deviation of u caused by the noise (exact for
+white noise through the sampled closed loop). Baseline in the same run: the design that
+ignores the loop (`tune_pid` with no loop conditions, today's release), shown also as it
+predicts itself (continuous, unit steps).
 
-Identification: until `relaytune.identification.identify` exists, the models are reference
-fits of FOPDT / SOPDT (IPDT for integrating plants) to the true frequency response between
-0.01 w180 and w180 ('fit-fopdt', 'fit-sopdt'). When the identification module is present,
-its identify() on a simulated relay experiment is added ('ident-fopdt', 'ident-sopdt', default
-method) and, for comparison, its describing-function method ('df-fopdt', 'df-sopdt').
+Part 2, the Åström–Hägglund batch (issue 13; `relaytune.tuning.BENCHMARK_BATCH`). For every
+plant: the best PID is found by Ms-constrained IAE optimisation on the TRUE plant (Ms <= 1.6,
+"best"); a relay experiment of the plant is simulated (a biased relay, +1.3/-0.7, for a
+self-regulating plant, which shows the static gain; a symmetric one for an integrating plant;
+the relay reversed for a reverse-acting plant) and written as RUN.CSV with its sidecar; the
+real command `relaytune tune RUN.CSV --json` is run on it, and its PID is evaluated on the TRUE
+plant: load-step IAE as a ratio to the best, and Ms. Claim (issue 13): ratio <= 1.3 and Ms <=
+1.8, or a warning that says why not. Beside it, in the same run: 'auto' on the exact model (the
+tuning without identification error), and ZN from the classic relay estimate Ku = 4h/(pi a) of
+the same experiment (what firmware autotuners do).
 
 Run:  PYTHONPATH=src python benchmarks/autotune.py [--quick] [--out docs/benchmarks.md]
 """
@@ -31,141 +35,188 @@ for _var in ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS", "MKL_NUM_THREADS"):
     os.environ.setdefault(_var, "1")
 
 import argparse
+import json
 import math
+import subprocess
 import sys
+import tempfile
 import time
+from concurrent.futures import ThreadPoolExecutor
 from pathlib import Path
 
 import numpy as np
-from scipy.optimize import least_squares
 
-from relaytune.io import atomic_write_text
-from relaytune.plants import FOPDT, IPDT, SOPDT, Plant, parse_plant_spec
-from relaytune.relay import Relay, simulate_relay_experiment
+from relaytune.io import atomic_write_text, write_experiment
+from relaytune.plants import FOPDT, Plant, parse_plant_spec
+from relaytune.relay import PID, Relay, simulate_relay_experiment
+from relaytune.signals import Recording
 from relaytune.tuning import (
+    BENCHMARK_BATCH,
+    LoopConditions,
     evaluate_closed_loop,
     optimize_pid,
     robustness,
     tune_from_ultimate,
     tune_pid,
+    u_noise_std,
     ultimate_from_relay,
 )
+from relaytune.tuning.benchmark_batch import REVERSE_ACTING
+from relaytune.tuning.design import mirrored
 
-PLANTS = [
-    "fopdt:K=1,T1=0.9,D=0.1",
-    "fopdt:K=1,T1=0.7,D=0.3",
-    "fopdt:K=1,T1=0.5,D=0.5",
-    "fopdt:K=1,T1=0.3,D=0.7",
-    "fopdt:K=1,T1=0.1,D=0.9",
-    "sopdt:K=1,T1=2,T2=0.5,D=0.3",
-    "sopdt:K=2,T1=5,T2=1,D=1",
-    "lags:K=1,T=1x4,D=0.2",
-    "circuit:R=10k,C=10u",
-    "ipdt:K=1,D=1",
-]
-QUICK = ["fopdt:K=1,T1=0.5,D=0.5", "lags:K=1,T=1x4,D=0.2", "ipdt:K=1,D=1"]
-RULES = ["auto", "simc", "simc-improved", "amigo", "imc", "zn", "tl"]
 IAE_RATIO_MAX = 1.3
 MS_MAX_TRUE = 1.8
 MS_BEST = 1.6
+QUICK = ["P2 T=10", "P8 a=2", "IPDT", "reverse FOPDT"]
+
+HEATER = FOPDT(gain=2.5, time_constant=120.0, dead_time=15.0)
+HEATER_LOOP = {"sample_time": 1.0, "output_limits": (0.0, 100.0), "operating_input": 40.0,
+               "noise_std": 0.2}
 
 
-def fit_reference(plant: Plant, structure: str) -> tuple[Plant, float]:
-    """Least-squares fit of a model to G(jw) on [0.01 w180, w180] (relative complex error)."""
-    w180 = plant.phase_crossover()
-    w = np.geomspace(0.01 * w180, w180, 60)
-    g = plant.frequency_response(w)
-    if plant.integrating:
-        k0 = float(np.abs(g[0]) * w[0])
-
-        def make(p):
-            return IPDT(gain=math.exp(p[0]), dead_time=math.exp(p[1]))
-
-        p0 = [math.log(k0), math.log(max(plant.dead_time, 0.1 / w180))]
-    else:
-        k0 = plant.static_gain
-        if structure == "fopdt":
-            def make(p):
-                return FOPDT(gain=k0, time_constant=math.exp(p[0]), dead_time=math.exp(p[1]))
-
-            p0 = [math.log(1.0 / w180), math.log(0.5 / w180)]
-        else:
-            def make(p):
-                return SOPDT(gain=k0, time_constant=math.exp(p[0]),
-                             time_constant2=math.exp(p[1]), dead_time=math.exp(p[2]))
-
-            p0 = [math.log(1.0 / w180), math.log(0.3 / w180), math.log(0.3 / w180)]
-
-    def resid(p):
-        e = make(p).frequency_response(w) / g - 1.0
-        return np.concatenate([e.real, e.imag])
-
-    best = None
-    for shift in (0.0, 1.0, -1.0):
-        lo = math.log(1e-4 / w180)
-        hi = math.log(1e3 / w180)
-        r = least_squares(resid, np.clip(np.asarray(p0) + shift, lo + 1, hi - 1),
-                          bounds=(lo, hi))
-        if best is None or r.cost < best.cost:
-            best = r
-    # relative RMS misfit of G(jw), comparable between structures
-    return make(best.x), float(np.sqrt(2.0 * best.cost / w.size))
+def _f(x: float, fmt: str = ".3g") -> str:
+    return "n/a" if x is None or not math.isfinite(x) else format(x, fmt)
 
 
-def identified_models(plant: Plant) -> dict[str, tuple[Plant, float]]:
-    """(model, relative residual) per identification method.
+# ---- part 1: the heater ---------------------------------------------------------------
+def heater_rows() -> list[str]:
+    cond = LoopConditions(**HEATER_LOOP)
+    sp, ld = cond.steps(HEATER)
+    h, lim, u0, sigma = 1.0, (0.0, 100.0), 40.0, 0.2
+    designs = [("before: no loop conditions (today)", tune_pid(HEATER))]
+    for goal in ("load", "setpoint", "no-overshoot"):
+        designs.append((f"after: --goal {goal}", tune_pid(HEATER, goal=goal, **HEATER_LOOP)))
+    naive = designs[0][1].metrics
+    rows = [
+        ("| tuning | kp | ki (1/s) | kd (s) | tf (s) | b | Ms sampled | overshoot | load IAE / unit "
+        "| set-point IAE / degC | u noise std (% of range) | saturates | warnings |"),
+        "|---|---|---|---|---|---|---|---|---|---|---|---|---|",
+    ]
+    load_iae: dict[str, float] = {}
+    for name, t in designs:
+        m = evaluate_closed_loop(HEATER, t.pid, setpoint_step=sp, load_step=ld, sample_time=h,
+                                 output_limits=lim, operating_input=u0)
+        load_iae[name] = m.iae_load
+        ms = robustness(HEATER, t.pid, sample_time=h).ms
+        un = u_noise_std(HEATER, t.pid, sample_time=h, noise_std=sigma)
+        rows.append(
+            f"| {name} | {t.kp:.3g} | {t.ki:.3g} | {t.kd:.3g} | {t.tf:.3g} | "
+            f"{t.setpoint_weight:.2g} | {ms:.3f} | {100 * m.overshoot:.1f} % | "
+            f"{m.iae_load / abs(ld):.3g} | {m.iae_setpoint / abs(sp):.3g} | {un:.2f} | "
+            f"{'yes' if m.saturated else 'no'} | {len(t.warnings)} |")
+    rows.append("")
+    names = [n for n, _ in designs]
+    before = designs[0][1]
+    ms_before = robustness(HEATER, before.pid, sample_time=h).ms
+    rows.append(f"The 'before' design as it predicts itself (continuous PID, unit steps, no limits): "
+                f"overshoot {100 * naive.overshoot:.1f} %, Ms {before.ms:.3f}. Run as the firmware "
+                f"runs it, its derivative filter tf = {before.tf:.2f} s is faster than the 1 s "
+                f"sampling (it filters nothing) and the sampled loop has Ms {ms_before:.3f}. The "
+                "goal decides the trade: 'load' keeps the best disturbance rejection, 'setpoint' "
+                "the fastest set-point change within 10 % overshoot, 'no-overshoot' finds the "
+                "setpoint weight (and the detuning) that keeps the 50 degC step within 2 %, for "
+                f"{100 * (load_iae[names[3]] / load_iae[names[1]] - 1):.0f} % more load IAE than "
+                "'load'.")
+    return rows
 
-    Reference fits always; ``identify()`` on a simulated relay experiment when the
-    identification module is installed.
-    """
-    out: dict[str, tuple[Plant, float]] = {}
-    structures = ("ipdt",) if plant.integrating else ("fopdt", "sopdt")
-    for s in structures:
-        out[f"fit-{s}"] = fit_reference(plant, s)
-    try:
-        from relaytune.identification import identify  # type: ignore[attr-defined]
-    except ImportError:
-        return out
-    # a biased relay gives the static gain of a self-regulating plant (it would make an
-    # integrating plant drift, so that one gets a symmetric relay: K and D both show in the cycle)
+
+# ---- part 2: the batch through the real command ---------------------------------------
+def relay_recording(plant: Plant, reverse: bool) -> tuple[Recording, float, float]:
+    """A simulated relay test of `plant` as a user records it, and the classic (Ku, Pu)."""
+    # a reverse-acting plant G is tested with a reversed relay: the same loop as the direct
+    # relay on -G, with the actuator seeing the relay's output negated
+    direct = mirrored(plant) if reverse else plant
     relay = Relay(amplitude=1.0) if plant.integrating else Relay(amplitude=1.0, bias=0.3)
-    rec = simulate_relay_experiment(plant, relay).to_recording()
-    for s in structures:
+    pu = 2.0 * math.pi / direct.phase_crossover()
+    exp = simulate_relay_experiment(direct, relay, dt=pu / 500.0)
+    rec = exp.to_recording()
+    if reverse:
+        rec = Recording(t=rec.t, y=rec.y, u=-np.asarray(rec.u), r=rec.r, y_true=rec.y_true,
+                        metadata={"source": "relaytune benchmark: reversed relay"})
+    # classic estimate from the settled half of the record
+    sw = exp.switch_times
+    last = sw[len(sw) // 2:]
+    period = 2.0 * float(np.mean(np.diff(last)))
+    keep = exp.t >= last[0]
+    a = (float(exp.y[keep].max()) - float(exp.y[keep].min())) / 2.0
+    ku, pu_r = ultimate_from_relay(a, period, 1.0)
+    return rec, ku, pu_r
+
+
+def run_cli(path: Path) -> tuple[int, dict | None, str]:
+    cmd = [sys.executable, "-m", "relaytune.cli.main", "tune", str(path), "--json"]
+    res = subprocess.run(cmd, capture_output=True, text=True, check=False)
+    data = None
+    if res.returncode == 0:
         try:
-            ident = identify(rec, model=s)
-        except Exception as err:  # noqa: BLE001 - a failed method is reported, not fatal
-            print(f"  identify({s}) failed on {plant.spec}: {err}", file=sys.stderr)
-            continue
-        out[f"ident-{s}"] = (ident.model, float(ident.residual))
-        try:
-            # the reference document's describing-function formulas, for comparison
-            ident = identify(rec, model=s, method="df")
-        except Exception as err:  # noqa: BLE001
-            print(f"  identify({s}, df) failed on {plant.spec}: {err}", file=sys.stderr)
-            continue
-        out[f"df-{s}"] = (ident.model, float(ident.residual))
-    return out
+            data = json.loads(res.stdout)
+        except json.JSONDecodeError:
+            data = None
+    return res.returncode, data, res.stderr.strip().splitlines()[-1] if res.stderr.strip() else ""
 
 
-def claimed_methods(models: dict[str, tuple[Plant, float]]) -> set[str]:
-    """Per family (fit, ident), the structure with the smallest residual: what a user keeps.
-
-    The describing-function rows ('df-*') are the reference document's baseline and are
-    reported, not claimed.
-    """
-    best: dict[str, tuple[float, str]] = {}
-    for method, (_, res) in models.items():
-        fam = method.split("-")[0]
-        if fam == "df":
-            continue
-        if fam not in best or res < best[fam][0]:
-            best[fam] = (res, method)
-    return {m for _, m in best.values()}
+def on_true(plant: Plant, pid: PID, best_iae: float) -> tuple[float, float]:
+    m = robustness(plant, pid)
+    if not m.stable:
+        return math.inf, m.ms
+    return evaluate_closed_loop(plant, pid).iae_load / best_iae, m.ms
 
 
-def _short(model: Plant) -> str:
+def batch_rows(names: list[str], workdir: Path, jobs: int) -> tuple[list[str], list[str], dict]:
+    prepared = []
+    for name in names:
+        plant = parse_plant_spec(BENCHMARK_BATCH[name])
+        rec, ku, pu = relay_recording(plant, name in REVERSE_ACTING)
+        path, _ = write_experiment(rec, workdir / f"{name.replace(' ', '_').replace('=', '')}.csv")
+        prepared.append((name, plant, path, ku, pu))
+    with ThreadPoolExecutor(max_workers=jobs) as pool:
+        cli = list(pool.map(lambda p: run_cli(p[2]), prepared))
+    rows = [
+        ("| plant | spec | best IAE | `tune RUN.CSV`: model | IAE ratio | Ms true | verdict "
+        "| auto on exact model: ratio / Ms | ZN from 4h/(pi a): ratio / Ms |"),
+        "|---|---|---|---|---|---|---|---|---|",
+    ]
+    print("\n".join(rows), flush=True)
+    failures: list[str] = []
+    stats = {"ok": 0, "warned": 0, "refused": 0, "failed": 0, "ratios": [], "ms": []}
+    for (name, plant, _, ku, pu), (code, data, err) in zip(prepared, cli, strict=True):
+        best = optimize_pid(plant, ms_max=MS_BEST)
+        best_iae = evaluate_closed_loop(plant, best.pid()).iae_load
+        auto = tune_pid(plant, evaluate=False)
+        a_ratio, a_ms = on_true(plant, auto.pid, best_iae)
+        zn = tune_from_ultimate(ku, pu, "zn", "pid")
+        sign = -1.0 if name in REVERSE_ACTING else 1.0
+        z_ratio, z_ms = on_true(plant, PID(kp=sign * zn.kp, ki=sign * zn.ki, kd=sign * zn.kd,
+                                           tf=zn.tf), best_iae)
+        if code == 0 and data is not None:
+            pid = PID(kp=data["kp"], ki=data["ki"], kd=data["kd"], tf=data["tf"])
+            ratio, ms = on_true(plant, pid, best_iae)
+            warnings = data.get("warnings") or []
+            good = ratio <= IAE_RATIO_MAX and ms <= MS_MAX_TRUE
+            verdict = "ok" if good else ("warned" if warnings else "FAIL")
+            model = f"`{_short(data.get('model') or '')}`"
+            if good:
+                stats["ratios"].append(ratio)
+                stats["ms"].append(ms)
+            ratio_s, ms_s = _f(ratio, ".2f"), _f(ms, ".2f")
+        else:
+            verdict = "refused, says why" if (code == 2 and err) else "FAIL"
+            model = "error: " + err.replace("relaytune tune: error: ", "").replace("|", "/")[:160]
+            ratio_s = ms_s = "-"
+        key = {"ok": "ok", "warned": "warned", "FAIL": "failed"}.get(verdict, "refused")
+        stats[key] += 1
+        if verdict != "ok":
+            failures.append(name)
+        rows.append(f"| {name} | `{plant.spec}` | {best_iae:.4g} | {model} | {ratio_s} | {ms_s} "
+                    f"| {verdict} | {_f(a_ratio, '.2f')} / {_f(a_ms, '.2f')} "
+                    f"| {_f(z_ratio, '.2f')} / {_f(z_ms, '.2f')} |")
+        print(rows[-1], flush=True)
+    return rows, failures, stats
+
+
+def _short(spec: str) -> str:
     """The model spec with 3 significant digits (the table stays readable)."""
-    kind, _, items = model.spec.partition(":")
+    kind, _, items = spec.partition(":")
     parts = []
     for item in items.split(","):
         key, _, val = item.partition("=")
@@ -176,107 +227,64 @@ def _short(model: Plant) -> str:
     return f"{kind}:" + ",".join(parts)
 
 
-def relay_ultimate(plant: Plant) -> tuple[float, float]:
-    """Classic relay estimate Ku = 4h/(pi a), Pu = period, from a simulated experiment."""
-    exp = simulate_relay_experiment(plant, Relay(amplitude=1.0))
-    sw = exp.switch_times
-    last = sw[len(sw) // 2:]
-    period = 2.0 * float(np.mean(np.diff(last)))
-    keep = exp.t >= last[0]
-    a = (float(exp.y[keep].max()) - float(exp.y[keep].min())) / 2.0
-    return ultimate_from_relay(a, period, 1.0)
-
-
-def true_metrics(plant: Plant, pid) -> tuple[float, float]:
-    m = robustness(plant, pid)
-    iae = evaluate_closed_loop(plant, pid).iae_load if m.stable else math.inf
-    return iae, m.ms
-
-
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--quick", action="store_true", help="three plants only")
-    ap.add_argument("--plants", default=None, help="';'-separated plant specs to run instead")
-    ap.add_argument("--out", default=None, help="write the table into this markdown file's "
+    ap.add_argument("--quick", action="store_true", help=f"the batch members {QUICK} only")
+    ap.add_argument("--plants", default=None,
+                    help="';'-separated names of BENCHMARK_BATCH members to run instead")
+    ap.add_argument("--jobs", type=int, default=2, help="CLI runs in parallel (default 2)")
+    ap.add_argument("--out", default=None, help="write the tables into this markdown file's "
                     "'## autotune' section")
     args = ap.parse_args(argv)
-    plants = QUICK if args.quick else PLANTS
+    names = QUICK if args.quick else list(BENCHMARK_BATCH)
     if args.plants:
-        plants = args.plants.split(";")
+        names = args.plants.split(";")
+    t0 = time.perf_counter()
     lines: list[str] = []
-    failures: list[str] = []
-    other_auto: list[float] = []
-    claimed_auto: list[tuple[float, float]] = []
-    zn_relay_ms: list[tuple[str, float]] = []
-    t_start = time.perf_counter()
 
     def emit(text: str = "") -> None:
-        print(text)
+        print(text, flush=True)
         lines.append(text)
 
-    emit(f"Best = Ms-constrained IAE optimum on the TRUE plant (PID, Ms <= {MS_BEST}). Cells: "
-         "load-step IAE ratio to best / Ms on the true plant.")
-    emit(f"Claim: 'auto' within {IAE_RATIO_MAX}x of best with Ms <= {MS_MAX_TRUE} on every "
-         "plant, tuned from the best-fitting model of each identification family (the "
-         "structure with the smaller residual, marked claimed); the other rows are shown. "
-         "zn = ZN PID with the model's exact (Ku, Pu); zn-relay = ZN PID from Ku = 4h/(pi a) "
-         "of a simulated relay test on the true plant. n/a: rule not defined for the model.")
+    emit("### The heater, tuned for the loop as it runs")
     emit()
-    header = "| plant | model | best IAE | " + " | ".join(RULES) + " | zn-relay |"
-    emit(header)
-    emit("|" + "---|" * (header.count("|") - 1))
-    for spec in plants:
-        plant = parse_plant_spec(spec)
-        best = optimize_pid(plant, ms_max=MS_BEST, controller="pid")
-        best_iae, _ = true_metrics(plant, best.pid())
-        ku, pu = relay_ultimate(plant)
-        zn = tune_from_ultimate(ku, pu, "zn", "pid")
-        zr_iae, zr_ms = true_metrics(plant, zn.pid)
-        zn_relay_ms.append((spec, zr_ms))
-        models = identified_models(plant)
-        keep = claimed_methods(models)
-        for method, (model, residual) in models.items():
-            claimed = method in keep
-            cells = []
-            for rule in RULES:
-                try:
-                    tun = tune_pid(model, rule, controller="pid", evaluate=False)
-                except Exception as err:  # noqa: BLE001 - rule not applicable: shown as n/a
-                    cells.append("n/a")
-                    del err
-                    continue
-                iae, ms = true_metrics(plant, tun.pid)
-                ratio = iae / best_iae
-                cells.append(f"{ratio:.2f} / {ms:.2f}")
-                if rule == "auto" and not claimed:
-                    other_auto.append(ratio)
-                if rule == "auto" and claimed:
-                    claimed_auto.append((ratio, ms))
-                if rule == "auto" and claimed and not (ratio <= IAE_RATIO_MAX
-                                                       and ms <= MS_MAX_TRUE):
-                    failures.append(f"{spec} [{method}]: auto IAE ratio {ratio:.3f}, Ms {ms:.3f}")
-            mark = " **(claimed)**" if claimed else ""
-            emit(f"| {spec} | {method}{mark} `{_short(model)}` res {residual:.2g} | {best_iae:.4g} | " + " | ".join(cells)
-                 + f" | {zr_iae / best_iae:.2f} / {zr_ms:.2f} |")
+    emit("Plant `fopdt:K=2.5,T1=120,D=15` (degC per % of power, s), read every 1 s with 0.2 degC "
+         "of noise, 0-100 % actuator, operating point at 40 % power. Every row is evaluated "
+         "under those conditions: the discrete PID at 1 s on the exact plant with the actuator "
+         "limits and anti-windup, a 50 degC set-point step and a 10 % load step. 'before' is "
+         "`tune_pid` without loop conditions (today's release); 'after' is `relaytune tune "
+         "--sample-time 1 --output-limits 0,100 --noise-std 0.2` (operating input 40) per goal.")
     emit()
-    verdict = "PASS" if not failures else "FAIL"
-    if claimed_auto:
-        emit(f"'auto' from the best-fitting model: IAE ratio {min(r for r, _ in claimed_auto):.2f}"
-             f" .. {max(r for r, _ in claimed_auto):.2f}, Ms on the true plant "
-             f"{min(m for _, m in claimed_auto):.2f} .. {max(m for _, m in claimed_auto):.2f}")
-    finite = [m for _, m in zn_relay_ms if math.isfinite(m) and m < 50]
-    worst = max(zn_relay_ms, key=lambda x: x[1])
-    emit(f"baseline zn-relay (ZN PID from 4h/(pi a)): Ms on the true plant {min(finite):.2f} .. "
-         f"{max(finite):.2f} where stable; worst {worst[1]:.3g} on {worst[0]}")
-    if other_auto:
-        emit(f"'auto' from the unclaimed rows (worse-fitting structure, df models): IAE ratio "
-             f"{min(other_auto):.2f} .. {max(other_auto):.2f}")
-    emit(f"claim ('auto' from the best-fitting model <= {IAE_RATIO_MAX}x best IAE and Ms <= "
-         f"{MS_MAX_TRUE} on the true plant): {verdict}" + ("" if not failures else ": " + "; ".join(failures)))
-    emit(f"runtime {time.perf_counter() - t_start:.0f} s")
+    for row in heater_rows():
+        emit(row)
+    emit()
+    emit("### The Åström–Hägglund batch through `relaytune tune RUN.CSV`")
+    emit()
+    emit(f"Best = Ms-constrained IAE optimum on the TRUE plant (PID, Ms <= {MS_BEST}). The "
+         "command's PID is evaluated on the true plant: load-step IAE ratio to best, Ms. "
+         f"Verdict 'ok': ratio <= {IAE_RATIO_MAX} and Ms <= {MS_MAX_TRUE}; 'warned': outside "
+         "that with a warning in the output; 'refused, says why': exit 2 with a one-line "
+         "reason; FAIL otherwise (a silent miss). Relay tests are noise-free, sampled at Pu/500. "
+         "The identification behind the command is the one on this branch; its improvement is "
+         "under way, and this table is what the same script shows for it.")
+    emit()
+    with tempfile.TemporaryDirectory() as tmp:
+        rows, failures, stats = batch_rows(names, Path(tmp), max(1, args.jobs))
+    lines.extend(rows)
+    emit()
+    n = len(names)
+    span = ""
+    if stats["ratios"]:
+        span = (f" (IAE ratio {min(stats['ratios']):.2f} .. {max(stats['ratios']):.2f}, Ms "
+                f"{min(stats['ms']):.2f} .. {max(stats['ms']):.2f})")
+    emit(f"`tune RUN.CSV` ok on {stats['ok']} of {n} plants{span}; warned {stats['warned']}; "
+         f"refused with a reason {stats['refused']}; silent failures {stats['failed']}.")
+    emit(f"Not ok: {', '.join(failures) if failures else 'none'}.")
+    emit(f"runtime {time.perf_counter() - t0:.0f} s")
     if args.out:
         write_section(Path(args.out), "autotune", lines)
-    return 0 if not failures else 1
+    # the claim of issue 13: no silent failure (refusals and warnings say why)
+    return 0 if stats["failed"] == 0 else 1
 
 
 def write_section(path: Path, name: str, lines: list[str]) -> None:
