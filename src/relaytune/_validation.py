@@ -22,6 +22,7 @@ __all__ = [
     "as_signal",
     "check_choice",
     "check_int",
+    "check_limits",
     "check_nonnegative",
     "check_positive",
 ]
@@ -53,6 +54,18 @@ def check_nonnegative(name: str, value: Any, *, unit: str = "") -> float:
     if out < 0.0:
         raise InvalidParameterError(f"`{name}` must be >= 0{_u(unit)}; got {out!r}.")
     return out
+
+
+def check_limits(name: str, value: Any) -> tuple[float, float]:
+    """Return `value` as a pair of finite floats ``low < high`` or raise `InvalidParameterError`."""
+    try:
+        lo, hi = value
+    except (TypeError, ValueError):
+        raise InvalidParameterError(f"`{name}` must be a pair (low, high); got {value!r}.") from None
+    lo, hi = as_float(f"{name}[0]", lo), as_float(f"{name}[1]", hi)
+    if not lo < hi:
+        raise InvalidParameterError(f"`{name}` must satisfy low < high; got ({lo}, {hi}).")
+    return lo, hi
 
 
 def check_int(name: str, value: Any, *, minimum: int | None = None) -> int:

@@ -165,6 +165,14 @@ def test_rule_errors_name_the_problem():
         m, "simc", evaluate=False).kp
     with pytest.raises(InvalidParameterError, match="`ms_target` must be > 1"):
         tune_pid(m, "optimal", ms_target=0.9)
-    with pytest.raises(InvalidParameterError, match="`ultimate_gain` must be > 0"):
-        tune_from_ultimate(-1.0, 2.0)
+    with pytest.raises(InvalidParameterError, match="`ultimate_gain` must be non-zero"):
+        tune_from_ultimate(0.0, 2.0)
+    # a negative Ku is a reverse-acting process: the mirror of the direct-acting gains,
+    # stable on the reverse plant whose ultimate point it is
+    direct = FOPDT(gain=1.0, time_constant=1.0, dead_time=1.0)
+    ku, pu = direct.ultimate_point()
+    a = tune_from_ultimate(ku, pu, "tl")
+    b = tune_from_ultimate(-ku, pu, "tl", model=FOPDT(gain=-1.0, time_constant=1.0, dead_time=1.0))
+    assert (b.kp, b.ki, b.kd) == (-a.kp, -a.ki, -a.kd)
+    assert b.margins.stable
     assert set(RULES) >= {"auto", "optimal", "simc", "amigo", "zn", "tl", "cohen-coon"}

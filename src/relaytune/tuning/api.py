@@ -216,7 +216,8 @@ def tune_from_ultimate(
     Parameters
     ----------
     ultimate_gain : float
-        ``Ku`` (> 0; for a reverse-acting plant negate the resulting gains).
+        ``Ku``, non-zero; negative for a reverse-acting process (the plant's gain sign
+        times the relay's magnitude ``4h/(pi a)``): the gains then come out negated.
     ultimate_period : float
         ``Pu`` in seconds.
     rule : {'zn', 'tl', 'pessen', 'some-overshoot', 'no-overshoot'}
@@ -237,17 +238,28 @@ def tune_from_ultimate(
     >>> t = tune_from_ultimate(2.0, 4.0, "zn", "pid")
     >>> t.kp, t.ki, t.kd
     (1.2, 0.6, 0.6)
+    >>> tune_from_ultimate(-2.0, 4.0, "zn", "pid").kp   # reverse acting
+    -1.2
     """
+    from relaytune._validation import as_float
     from relaytune.plants import as_plant
 
-    g = ultimate_rule_gains(rule, ultimate_gain, ultimate_period, controller)
+    ku = as_float("ultimate_gain", ultimate_gain)
+    if ku == 0.0:
+        raise InvalidParameterError(
+            "`ultimate_gain` must be non-zero (negative for a reverse-acting process); got 0."
+        )
+    reverse = ku < 0
+    g = ultimate_rule_gains(rule, abs(ku), ultimate_period, controller)
     filter_ratio = check_positive("filter_ratio", filter_ratio)
     plant = None if model is None else as_plant(model, name="model")
     reason = (f"{RULES[rule]} (Ku = {g.parameters['ultimate_gain']:.4g}, "
               f"Pu = {g.parameters['ultimate_period']:.4g} s as given)")
     cond = LoopConditions()
-    d = d_.from_rule(g, rule, reason, plant if plant is not None else d_.NO_MODEL, controller, cond,
-                   filter_ratio, [], [], None)
+    d = d_.from_rule(g, rule, reason, plant if plant is not None else d_.NO_MODEL, controller,
+                     cond, filter_ratio, [], [], None)
+    if reverse:
+        d = replace(d_.negated(d), notes=(*d.notes, "negative Ku: reverse-acting, gains negated"))
     margins = metrics = None
     if plant is not None:
         margins, metrics, _, _ = d_.predict(plant, d, cond, True)

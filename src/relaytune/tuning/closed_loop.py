@@ -16,7 +16,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
-from relaytune._validation import as_float, check_positive
+from relaytune._validation import as_float, check_limits, check_positive
 from relaytune.exceptions import InvalidParameterError, SimulationError
 from relaytune.plants import Plant
 from relaytune.relay import PID
@@ -301,7 +301,7 @@ def evaluate_closed_loop(
             )
     limits = output_limits if output_limits is not None else pid.output_limits
     if limits is not None:
-        lo, hi = (as_float("output_limits[0]", limits[0]), as_float("output_limits[1]", limits[1]))
+        lo, hi = check_limits("output_limits", limits)
         if not lo < u_op < hi:
             raise InvalidParameterError(
                 f"`operating_input` {u_op:g} must lie inside `output_limits` ({lo:g}, {hi:g})."

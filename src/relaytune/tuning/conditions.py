@@ -14,7 +14,13 @@ import math
 from dataclasses import dataclass
 from typing import Any
 
-from relaytune._validation import as_float, check_choice, check_nonnegative, check_positive
+from relaytune._validation import (
+    as_float,
+    check_choice,
+    check_limits,
+    check_nonnegative,
+    check_positive,
+)
 from relaytune.exceptions import InvalidParameterError
 from relaytune.plants import Plant
 
@@ -99,18 +105,8 @@ class LoopConditions:
             object.__setattr__(self, "sample_time",
                                check_positive("sample_time", self.sample_time, unit="seconds"))
         if self.output_limits is not None:
-            try:
-                lo, hi = self.output_limits
-            except (TypeError, ValueError):
-                raise InvalidParameterError(
-                    f"`output_limits` must be a pair (low, high); got {self.output_limits!r}."
-                ) from None
-            lo, hi = as_float("output_limits[0]", lo), as_float("output_limits[1]", hi)
-            if not lo < hi:
-                raise InvalidParameterError(
-                    f"`output_limits` must satisfy low < high; got ({lo}, {hi})."
-                )
-            object.__setattr__(self, "output_limits", (lo, hi))
+            object.__setattr__(self, "output_limits",
+                               check_limits("output_limits", self.output_limits))
         if self.operating_input is not None:
             u0 = as_float("operating_input", self.operating_input)
             lim = self.output_limits
