@@ -19,20 +19,24 @@ def _json(capsys, argv):
 
 
 def test_heater_loop_options_reach_the_design(capsys):
-    d = _json(capsys, ["tune", "--plant", HEATER, "--sample-time", "1", "--output-limits",
-                       "0,100", "--noise-std", "0.2", "--goal", "no-overshoot", "--json"])
-    ref = tune_pid(FOPDT(gain=2.5, time_constant=120.0, dead_time=15.0), sample_time=1.0,
-                   output_limits=(0.0, 100.0), noise_std=0.2, goal="no-overshoot")
+    # (the no-overshoot design is tested in tests/tuning; the rule keeps this one quick)
+    d = _json(capsys, ["tune", "--plant", HEATER, "--rule", "amigo", "--sample-time", "1",
+                       "--output-limits", "0,100", "--noise-std", "0.2", "--goal", "no-overshoot",
+                       "--json"])
+    ref = tune_pid(FOPDT(gain=2.5, time_constant=120.0, dead_time=15.0), "amigo",
+                   sample_time=1.0, output_limits=(0.0, 100.0), noise_std=0.2, goal="no-overshoot")
     assert d["schema_version"] == 2
     assert (d["kp"], d["ki"], d["kd"], d["tf"]) == pytest.approx((ref.kp, ref.ki, ref.kd, ref.tf))
-    assert d["tf"] >= 1.0
-    assert d["overshoot"] <= 0.02 + 1e-4
+    assert d["tf"] == 1.0                      # AMIGO's td/10 = 0.75 s, raised to the period
+    assert d["setpoint_weight"] == ref.setpoint_weight
+    assert d["overshoot"] == pytest.approx(ref.overshoot)
     assert d["u_noise"] == pytest.approx(ref.u_noise)
     assert d["conditions"] == {"sample_time": 1.0, "output_limits": [0.0, 100.0],
                                "operating_input": 50.0, "setpoint_weight": None,
                                "noise_std": 0.2, "goal": "no-overshoot", "max_overshoot": 0.02,
                                "noise_share": 0.1}
-    assert d["warnings"] == []
+    # AMIGO overshoots more than 2 % with any setpoint weight here: said, not hidden
+    assert any("no setpoint weight keeps the overshoot" in w for w in d["warnings"])
 
 
 def test_human_output_shows_loop_noise_and_warnings(capsys):

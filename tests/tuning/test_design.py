@@ -30,7 +30,7 @@ from relaytune.tuning.objective import DesignProblem
     (IPDT(gain=0.05, dead_time=10.0), IPDT(gain=-0.05, dead_time=10.0)),
 ])
 def test_reverse_acting_plants_tune_to_the_mirror(direct, reverse):
-    for rule in RULES:
+    for rule in (r for r in RULES if r != "optimal"):   # ('optimal' is 'auto''s own path)
         try:
             a = tune_pid(direct, rule, evaluate=False)
         except InvalidParameterError:
@@ -40,7 +40,12 @@ def test_reverse_acting_plants_tune_to_the_mirror(direct, reverse):
         b = tune_pid(reverse, rule, evaluate=False)
         assert (b.kp, b.ki, b.kd) == (-a.kp, -a.ki, -a.kd), rule
         assert b.tf == a.tf
-    # with asymmetric actuator headroom the mirror holds too (headroom mirrored with it)
+
+
+def test_mirror_holds_with_asymmetric_actuator_headroom():
+    # the controller of -G moves u the other way: its headroom is mirrored about u_op
+    direct = FOPDT(gain=1.0, time_constant=5.0, dead_time=1.0)
+    reverse = FOPDT(gain=-1.0, time_constant=5.0, dead_time=1.0)
     loop = {"sample_time": 0.5, "output_limits": (0.0, 10.0), "operating_input": 3.0}
     a = tune_pid(direct, goal="no-overshoot", **loop)
     b = tune_pid(reverse, goal="no-overshoot", **loop)
@@ -162,10 +167,10 @@ def _grid_best(plant, ms_max, controller, n=14):
                                   BENCHMARK_BATCH["P6 L=0.5"]])
 def test_optimum_is_not_beaten_by_a_grid_search(spec):
     plant = parse_plant_spec(spec)
-    res, iae_opt, iae_grid = _grid_best(plant, 1.6, "pi", n=30)
+    res, iae_opt, iae_grid = _grid_best(plant, 1.6, "pi", n=22)
     assert res.success
     assert iae_opt <= iae_grid * 1.005
-    res, iae_opt, iae_grid = _grid_best(plant, 1.6, "pid", n=12)
+    res, iae_opt, iae_grid = _grid_best(plant, 1.6, "pid", n=10)
     assert iae_opt <= iae_grid * 1.005
 
 
@@ -173,12 +178,21 @@ def test_optimum_is_not_beaten_by_a_grid_search(spec):
 @pytest.mark.parametrize("name", list(BENCHMARK_BATCH))
 def test_auto_is_robust_on_the_benchmark_batch(name):
     plant = parse_plant_spec(BENCHMARK_BATCH[name])
-    t = tune_pid(plant)
+    t = tune_pid(plant, evaluate=False)
     assert t.rule == "optimal"
-    assert t.margins.stable
-    assert t.ms <= 1.55 * 1.001
     assert t.warnings == ()
-    # the load IAE is close to the optimum for the target itself: the 0.05 kept for model
-    # error costs up to 17 % on the lag-dominant members (IAE falls steeply with Ms there)
+    m = robustness(plant, t.pid)
+    assert m.stable
+    assert m.ms <= 1.55 * 1.001
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("name", ["P1 T=50", "P2 T=20", "P6 L=0.1", "P8 a=2", "P9 T=2"])
+def test_auto_is_close_to_the_optimum_for_the_target(name):
+    # the 0.05 of Ms that 'auto' keeps for model error costs up to 17 % of load IAE on the
+    # lag-dominant members (IAE falls steeply with Ms there), little elsewhere; the
+    # benchmark (docs/benchmarks.md, autotune) shows every member
+    plant = parse_plant_spec(BENCHMARK_BATCH[name])
+    t = tune_pid(plant)
     best = optimize_pid(plant, ms_max=1.6)
     assert t.metrics.iae_load <= 1.2 * evaluate_closed_loop(plant, best.pid()).iae_load

@@ -41,6 +41,7 @@ TIME_PARAMETER_RULES = ("simc", "simc-improved", "imc", "lambda")
 
 
 def stated(g: RuleGains) -> dict[str, float]:
+    """The rule's gains in its own form."""
     return {"kc": g.kc, "ti": g.ti, "td": g.td}
 
 
@@ -67,6 +68,7 @@ class Design:
 
 
 def rule_gains(rule: str, design: Plant, controller: str, tau_c: float | None) -> RuleGains:
+    """Gains of a model-based or ultimate-point rule on `design`."""
     if rule in ULTIMATE_RULES:
         ku, pu = design.ultimate_point()
         return ultimate_rule_gains(rule, ku, pu, controller)
@@ -74,8 +76,12 @@ def rule_gains(rule: str, design: Plant, controller: str, tau_c: float | None) -
 
 
 def from_rule(g: RuleGains, rule: str, reason: str, design: Plant, controller: str,
-               cond: LoopConditions, filter_ratio: float, notes: list[str],
-               warnings: list[str], ms_target: float | None) -> Design:
+              cond: LoopConditions, filter_ratio: float, notes: list[str],
+              warnings: list[str], ms_target: float | None,
+              model: Plant | None = None) -> Design:
+    """A rule's gains as a :class:`Design`: ``tf`` raised to the sample time, and the
+    setpoint weight chosen on `model` (the plant as it is, not `design` with the hold's
+    delay added) when the goal asks for a bounded overshoot."""
     par = g.parallel()
     h = cond.sample_time
     tf = abs(convert_gains(par.kp, par.ki, par.kd).ideal.td) / filter_ratio if par.kd else 0.0
@@ -88,7 +94,7 @@ def from_rule(g: RuleGains, rule: str, reason: str, design: Plant, controller: s
         from relaytune.tuning.optimize import setpoint_weight_for
 
         pid = PID(kp=par.kp, ki=par.ki, kd=par.kd, tf=tf)
-        found = setpoint_weight_for(design, pid, cond, filter_ratio)
+        found = setpoint_weight_for(design if model is None else model, pid, cond, filter_ratio)
         if found is None:
             warnings.append(
                 f"goal {cond.goal!r}: no setpoint weight keeps the overshoot of rule {rule!r} "
@@ -202,7 +208,7 @@ def design_gains(model: Plant, rule: str, controller: str, ms_target: float,
     else:
         reason = RULES[rule]
     return from_rule(g, rule, reason, design, controller, cond, filter_ratio, notes,
-                      warnings, None)
+                     warnings, None, model)
 
 
 def negated(d: Design) -> Design:
