@@ -75,7 +75,9 @@ HEATER_LOOP = {"sample_time": 1.0, "output_limits": (0.0, 100.0), "operating_inp
 
 
 def _f(x: float, fmt: str = ".3g") -> str:
-    return "n/a" if x is None or not math.isfinite(x) else format(x, fmt)
+    if x is None or math.isnan(x):
+        return "n/a"
+    return "unstable" if math.isinf(x) else format(x, fmt)
 
 
 # ---- part 1: the heater ---------------------------------------------------------------
@@ -265,8 +267,9 @@ def main(argv: list[str] | None = None) -> int:
          f"Verdict 'ok': ratio <= {IAE_RATIO_MAX} and Ms <= {MS_MAX_TRUE}; 'warned': outside "
          "that with a warning in the output; 'refused, says why': exit 2 with a one-line "
          "reason; FAIL otherwise (a silent miss). Relay tests are noise-free, sampled at Pu/500. "
-         "The identification behind the command is the one on this branch; its improvement is "
-         "under way, and this table is what the same script shows for it.")
+         "The command identifies the model itself (FOPDT and SOPDT, the smaller residual kept); "
+         "'auto on exact model' is the same tuning without identification error, and the IAE "
+         "ratio 'unstable' means the PID does not stabilise the true plant.")
     emit()
     with tempfile.TemporaryDirectory() as tmp:
         rows, failures, stats = batch_rows(names, Path(tmp), max(1, args.jobs))
