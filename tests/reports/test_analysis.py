@@ -110,7 +110,7 @@ def test_frozen(small_analysis):
     ({"model": "xopdt"}, "model"),
     ({"controller": "p"}, "controller"),
     ({"ms_target": 0.9}, "ms_target"),
-    ({"gain": -1.0}, "gain"),
+    ({"gain": 0.0}, "gain"),
     ({"true_plant": "fopdt:K=1,T1=2,D=1"}, "true_plant"),
     ({"methods": ("magic",)}, "methods"),
     ({"methods": ()}, "methods"),

@@ -65,15 +65,16 @@ def add_recording_options(p: argparse.ArgumentParser) -> None:
 
 
 def add_identify_options(p: argparse.ArgumentParser, *, model_choices: tuple[str, ...],
-                         model_default: str, model_help: str) -> None:
-    """Structure, method, the relay and the operating point."""
+                         model_default: str, model_help: str, method: bool = True) -> None:
+    """Structure, method (unless `method` is False), the relay and the operating point."""
     from relaytune.identification import method_names
 
     g = p.add_argument_group("identification")
     g.add_argument("--model", choices=model_choices, default=model_default, help=model_help)
-    g.add_argument("--method", choices=method_names(), default="auto",
-                   help="identification method; default auto (the most accurate the data allow; "
-                   "the output says which and why)")
+    if method:
+        g.add_argument("--method", choices=method_names(), default="auto",
+                       help="identification method; default auto (the most accurate the data "
+                       "allow; the output says which and why)")
     g.add_argument("--gain", type=nonzero_float, default=None, metavar="K",
                    help="known static gain K from a steady-state test (negative for a "
                    "reverse-acting process, e.g. cooling)")
@@ -136,8 +137,9 @@ def identify_kwargs(args: argparse.Namespace) -> dict[str, Any]:
         raise InvalidParameterError(
             f"`--distinct-poles` applies to --model sopdt only; got --model {args.model}."
         )
+    method = getattr(args, "method", None)
     options = {"model_dir": args.ml_model} if args.ml_model is not None else None
-    if args.ml_model is not None and args.method != "ml":
+    if args.ml_model is not None and method not in ("ml", None):
         raise InvalidParameterError("`--ml-model` applies to --method ml only.")
     return {"gain": args.gain, "pid": _pid(args), "distinct_poles": args.distinct_poles,
-            "method": args.method, "method_options": options}
+            "method": method, "method_options": options}

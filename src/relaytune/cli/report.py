@@ -6,17 +6,25 @@ import argparse
 from pathlib import Path
 from typing import Any
 
-from relaytune.cli._common import emit_json, nonnegative_float, positive_float
+from relaytune.cli._common import emit_json, positive_float
+from relaytune.cli._identify_options import (
+    add_identify_options,
+    add_recording_options,
+    identify_kwargs,
+    measure_kwargs,
+    read_recording,
+)
 from relaytune.cli._registry import summary
 from relaytune.exceptions import InvalidParameterError
 
 __all__ = ["register", "run"]
 
-MODELS = ("fopdt", "sopdt", "ipdt", "ifopdt", "ufopdt")
 
 
 def register(sub: Any) -> argparse.ArgumentParser:
     """Add the ``report`` parser to the sub-command set."""
+    from relaytune.identification import STRUCTURES
+
     p = sub.add_parser(
         "report", help=summary("report"),
         description="Measure the limit cycle, identify a model by every method (ML included when "
@@ -35,13 +43,6 @@ def register(sub: Any) -> argparse.ArgumentParser:
                    help="units of the output and input for axes and tables, e.g. 'y=°C,u=%%' "
                    "(default: the sidecar's \"units\", else units in the column headers, else a.u.; "
                    "time is always s)")
-    p.add_argument("--model", choices=MODELS, default="fopdt", help="model structure; default fopdt")
-    p.add_argument("--gain", type=positive_float, default=None, metavar="K",
-                   help="known static gain K (from a steady-state test)")
-    p.add_argument("--relay-height", type=positive_float, default=None, metavar="H",
-                   help="relay height h (default: measured from u; needed when u was not recorded)")
-    p.add_argument("--hysteresis", type=nonnegative_float, default=None, metavar="EPS",
-                   help="relay hysteresis eps in output units (default: measured)")
     p.add_argument("--plant", default=None, metavar="SPEC",
                    help="the true plant when known (simulation), e.g. 'fopdt:K=1,T1=10,D=1': every "
                    "tuning is also checked on it")
@@ -52,10 +53,9 @@ def register(sub: Any) -> argparse.ArgumentParser:
                    help="identification methods; default df,exact,harmonic,fit,auto,ml")
     p.add_argument("--rules", default=None, metavar="R1,R2,...",
                    help="tuning rules (see 'relaytune tune --help'); default all; auto always included")
-    p.add_argument("--columns", default=None, metavar="t=COL,y=COL,u=COL",
-                   help="map file columns to signals, e.g. 't=time,y=out,u=relay'")
-    p.add_argument("--no-clip-check", action="store_true",
-                   help="accept a flat-topped y (strongly dead-time-dominant processes)")
+    add_recording_options(p)
+    add_identify_options(p, model_choices=tuple(STRUCTURES), model_default="fopdt",
+                         model_help="model structure; default fopdt", method=False)
     p.add_argument("--json", action="store_true",
                    help="print the analysis as one JSON object instead of the table "
                    "(schema: docs/report-json.md)")
@@ -67,8 +67,6 @@ def register(sub: Any) -> argparse.ArgumentParser:
 
 def run(args: argparse.Namespace) -> int:
     """Execute ``relaytune report``."""
-    from relaytune.cli._identify_options import columns as _columns
-    from relaytune.io import read_experiment
     from relaytune.plants import parse_plant_spec
     from relaytune.reports import ANALYSIS_METHODS, analyze_experiment, render_report
     from relaytune.reports.demo import format_summary
@@ -99,8 +97,7 @@ def run(args: argparse.Namespace) -> int:
     rules = None
     if args.rules:
         rules = tuple(r.strip() for r in args.rules.split(",") if r.strip())
-    rec = read_experiment(args.file, columns=_columns(args.columns),
-                          check_clipping=not args.no_clip_check)
+    rec = read_recording(args, args.file)
     if units:
         rec = with_units(rec, units)
     n_rules = len(RULES) if rules is None else len({"auto", *rules})
@@ -108,10 +105,17 @@ def run(args: argparse.Namespace) -> int:
                                      figures=len(figures)),
                       enabled=not args.no_progress, desc="relaytune report")
     try:
+        ident = identify_kwargs(args)
+        measure = measure_kwargs(args)
         analysis = analyze_experiment(rec, model=args.model, true_plant=plant, gain=args.gain,
                                       relay_height=args.relay_height, hysteresis=args.hysteresis,
                                       methods=methods, rules=rules, controller=args.controller,
-                                      ms_target=args.ms_target, progress=bar)
+                                      ms_target=args.ms_target, progress=bar,
+                                      operating_point=measure["operating_point"],
+                                      switching=measure["switching"],
+                                      settle_tolerance=measure["settle_tolerance"],
+                                      min_cycles=measure["min_cycles"], pid=ident["pid"],
+                                      distinct_poles=ident["distinct_poles"])
         page = render_report(analysis, figures=figures, progress=bar)
         path, pngs = page.write(out, png_dir=args.png_dir)
     finally:

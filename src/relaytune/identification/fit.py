@@ -106,12 +106,13 @@ def run_fit(p: Problem) -> Estimate:
     fixed = p.gain if not s.integrating else None
     steps = input_steps(p, u0)
 
-    def run(gain: float | None, begin: dict[str, float]):
+    def run(gain: float | None, begin: dict[str, float], others: tuple[dict[str, float], ...] = ()):
         return fit_response(s.name, t[idx], rec.y[idx], steps, begin, gain=gain, y0=y0,
                             free_state=free_state, distinct_poles=p.distinct_poles,
-                            correlation_lags=per_period, free_step_times=free_steps)
+                            correlation_lags=per_period, free_step_times=free_steps,
+                            other_starts=others)
 
-    fit = run(fixed, start)
+    fit = run(fixed, start, _grid_starts(p))
     unc = dict(fit.uncertainty)
     if fixed is not None and p.gain_source == "biased-relay" and p.gain_cycles is not None \
             and p.gain_cycles.size >= 2:
@@ -123,9 +124,67 @@ def run_fit(p: Problem) -> Estimate:
                 if name != "K":
                     unc[name] = float(np.hypot(unc[name], moved[name] - value))
             unc["K"] = sk
+    if p.at_rest:
+        _structure_check(p, s.name, t, rec.y, steps, fit.parameters, fixed, per_period, unc, notes)
     source = None if fixed is not None else "fit"
     return Estimate(fit.parameters, unc, residual=fit.residual, gain_source=source,
                     notes=tuple(notes))
+
+
+def _structure_check(p: Problem, structure: str, t: NDArray[np.float64], y: NDArray[np.float64],
+                     steps: InputSteps, params: dict[str, float], fixed: float | None,
+                     per_period: int, unc: dict[str, float], notes: list[str]) -> None:
+    """Fit the settled cycles alone; a structure that fits both ways gives the same parameters.
+
+    The start-up transient weighs the low frequencies, the cycles the oscillation's: a structure
+    that describes the process gives the same parameters from either (within their noise); one
+    that does not gives different ones, and no covariance shows that. The difference, when it
+    is significant, is added to the uncertainty, and said.
+    """
+    lc = p.cycle
+    t_from = max(float(lc.cycle_starts[0]), float(t[0]) + float(lc.period))
+    i0 = int(np.searchsorted(t, t_from))
+    stride = max(1, (t.size - i0) // MAX_EVAL_SAMPLES + 1)
+    idx = np.arange(i0, t.size, stride)
+    if idx.size < 10 or lc.cycles_used < 3:
+        return
+    try:
+        alt = fit_response(structure, t[idx], y[idx], steps, params, gain=fixed, y0=None,
+                           free_state=True, distinct_poles=p.distinct_poles,
+                           correlation_lags=per_period, max_evaluations=120)
+    except IdentificationError:
+        return
+    worst = 0.0
+    for name, value in params.items():
+        other = alt.parameters.get(name)
+        if other is None or not (np.isfinite(other) and value != 0):
+            continue
+        diff = abs(other - value)
+        both = float(np.hypot(unc.get(name, 0.0) if np.isfinite(unc.get(name, np.nan)) else 0.0,
+                              alt.uncertainty.get(name, 0.0)
+                              if np.isfinite(alt.uncertainty.get(name, np.nan)) else 0.0))
+        if diff > 2.0 * both and diff > 1e-3 * abs(value):
+            unc[name] = float(np.hypot(unc.get(name, 0.0) if np.isfinite(unc.get(name, np.nan)) else 0.0,
+                                       diff))
+            worst = max(worst, diff / abs(value))
+    if worst > 0.0:
+        notes.append(f"the {structure} model fitted to the start-up and to the settled cycles differs by up "
+                     f"to {100 * worst:.3g} %: the structure does not describe the process over both, so "
+                     "the uncertainty includes that difference; another structure (--model) may fit.")
+
+
+def _grid_starts(p: Problem) -> tuple[dict[str, float], ...]:
+    """A few lag/dead-time pairs spanning what a relay cycle of this period can come from."""
+    period = float(p.cycle.period)
+    d0 = float(p.cycle.time_to_peak) if np.isfinite(p.cycle.time_to_peak) else 0.25 * period
+    d0 = min(max(d0, 0.02 * period), 0.45 * period)
+    out = []
+    for ratio in (0.1, 0.4, 1.5, 6.0):
+        q = {"T1": ratio * period, "D": d0}
+        if p.distinct_poles:
+            q["T2"] = 0.2 * ratio * period
+        out.append(q)
+    return tuple(out)
 
 
 def lc_start(p: Problem) -> dict[str, float]:

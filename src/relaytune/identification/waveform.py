@@ -134,6 +134,7 @@ def fit_response(
     correlation_lags: int = 0,
     free_step_times: tuple[float, ...] = (),
     max_evaluations: int = 400,
+    other_starts: tuple[dict[str, float], ...] = (),
 ) -> WaveformFit:
     """Fit `structure` to samples ``y(t)`` driven by the input `steps`.
 
@@ -170,6 +171,9 @@ def fit_response(
         unknown rest input): each adds the unit step response there as a column.
     max_evaluations : int
         Residual evaluations the optimiser may use (a quick comparison needs fewer).
+    other_starts : tuple of dict
+        Further starting parameters: the optimiser starts from whichever of `start` and these
+        has the smallest residual (a start near a wrong local minimum is not fatal).
 
     Returns
     -------
@@ -245,6 +249,14 @@ def fit_response(
         return r if np.all(np.isfinite(r)) else np.full(r.size, 1e6)
 
     z0 = _pack(nonlin, p0, d_floor)
+    if other_starts:
+        def cost(z: NDArray[np.float64]) -> float:
+            r = resid(z)
+            return float(np.dot(r, r))
+
+        candidates = [z0] + [_pack(nonlin, {**p0, **{k: float(v) for k, v in o.items() if k in nonlin}},
+                                   d_floor) for o in other_starts]
+        z0 = min(candidates, key=cost)
     try:
         sol = least_squares(resid, z0, method="lm", xtol=1e-14, ftol=1e-14, gtol=1e-14,
                             max_nfev=max_evaluations)

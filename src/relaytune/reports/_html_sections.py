@@ -48,9 +48,14 @@ def section_summary(a: Analysis, groups: list[WarningGroup]) -> str:
     lc = a.limit_cycle
     yu = signal_units(a.recording)["y"]
     tu = a.tunings.get(a.recommended_rule)
-    gains = ("No tuning rule produced a controller." if not isinstance(tu, Tuning) else
-             f"Recommended controller: rule {e(tu.rule)}, kp = {fmt(tu.kp)}, ki = {fmt(tu.ki)}, "
-             f"kd = {fmt(tu.kd)}.")
+    if not a.reproduces_data:
+        gains = ("No controller is recommended: the model does not reproduce the recorded cycles "
+                 f"(misfit {fmt(100 * a.model_misfit)} %).")
+    elif not isinstance(tu, Tuning):
+        gains = "No tuning rule produced a controller."
+    else:
+        gains = (f"Recommended controller: rule {e(tu.rule)}, kp = {fmt(tu.kp)}, ki = {fmt(tu.ki)}, "
+                 f"kd = {fmt(tu.kd)}.")
     warn = (f' <a href="#warnings">{len(groups)} warning{"s" if len(groups) != 1 else ""}</a>.'
             if groups else " No warnings.")
     return (f"<p>Relay experiment <b>{e(record_name(a))}</b>: limit cycle of period {fmt(lc.period)} s and "
@@ -210,7 +215,7 @@ def section_tuning(a: Analysis, groups: list[WarningGroup]) -> str:
 def section_recommendation(a: Analysis, groups: list[WarningGroup]) -> str:
     tu = a.tunings.get(a.recommended_rule)
     out = f"<p class='box'>{e(a.recommendation)}</p>"
-    if isinstance(tu, Tuning):
+    if isinstance(tu, Tuning) and a.reproduces_data:
         kp_u, ki_u, kd_u = _gain_units(a)
         rows = [("controller", e(tu.controller.upper())), ("rule", e(tu.rule)),
                 (f"kp (parallel){kp_u}", fmt(tu.kp)), (f"ki (parallel){ki_u}", fmt(tu.ki)),

@@ -24,7 +24,7 @@ from typing import Any
 
 import numpy as np
 
-from relaytune._validation import check_choice, check_nonnegative, check_positive
+from relaytune._validation import as_float, check_choice, check_nonnegative, check_positive
 from relaytune.exceptions import (
     IdentificationError,
     InvalidParameterError,
@@ -39,6 +39,7 @@ from relaytune.identification import (
 )
 from relaytune.identification.methods import METHODS as BUILTIN_METHODS
 from relaytune.identification.methods import plugin_names
+from relaytune.identification.selection import MAX_MISFIT, waveform_misfit
 from relaytune.plants import Plant
 from relaytune.signals import LimitCycle, Recording
 from relaytune.tuning import (
@@ -142,6 +143,9 @@ class Analysis:
         Robustness target of the recommendation.
     gain : float or None
         The static gain given by the user (None: measured or assumed by each method).
+    model_misfit : float
+        How far the recommended model's exact response is from the recorded cycles
+        (relative RMS, noise removed; NaN where it cannot be judged).
     """
 
     recording: Recording
@@ -160,6 +164,12 @@ class Analysis:
     warnings: tuple[str, ...] = ()
     ms_target: float = 1.6
     gain: float | None = None
+    model_misfit: float = math.nan
+
+    @property
+    def reproduces_data(self) -> bool:
+        """The recommended model reproduces the recorded cycles, so its tunings are recommended."""
+        return not math.isfinite(self.model_misfit) or self.model_misfit <= MAX_MISFIT
 
     @property
     def identification(self) -> Identification:
@@ -206,6 +216,8 @@ class Analysis:
             "warnings": list(self.warnings),
             "ms_target": self.ms_target,
             "gain": self.gain,
+            "model_misfit": self.model_misfit,
+            "reproduces_data": self.reproduces_data,
         }
 
     def plot(self, kind: str = "nyquist") -> Any:
@@ -298,6 +310,22 @@ def _baseline(lc: LimitCycle, model: Plant, controller: str) -> Tuning:
     return tune_from_ultimate(ku, pu, "zn", ctrl, model=model)
 
 
+def _contradicts_sidecar(plant: Plant, stated: str | None) -> bool:
+    """The plant a sidecar names responds differently from `plant` (beyond rounding)."""
+    if stated is None:
+        return False
+    from relaytune.plants import parse_plant_spec
+
+    try:
+        other = parse_plant_spec(stated)
+        w0 = other.phase_crossover()
+    except RelayTuneError:
+        return True
+    w = w0 * np.array([0.1, 0.5, 1.0, 2.0])
+    a, b = plant.frequency_response(w), other.frequency_response(w)
+    return bool(np.max(np.abs(a - b) / np.maximum(np.abs(b), 1e-300)) > 1e-6)
+
+
 def _evaluate_true(plant: Plant, tuning: Tuning) -> TrueEvaluation:
     pid = tuning.pid
     margins = robustness(plant, pid)
@@ -332,6 +360,12 @@ def analyze_experiment(
     controller: str = "pid",
     ms_target: float = 1.6,
     progress: Callable[[str], None] | None = None,
+    operating_point: tuple[float, float] | None = None,
+    switching: str | None = None,
+    settle_tolerance: float = 0.02,
+    min_cycles: int = 3,
+    pid: Any = None,
+    distinct_poles: bool = False,
 ) -> Analysis:
     """Analyse a relay experiment: limit cycle, every identification, every tuning rule.
 
@@ -365,6 +399,10 @@ def analyze_experiment(
         Robustness target (maximum sensitivity, > 1) of the recommendation.
     progress : callable, optional
         Called with the name of each stage as it starts (e.g. to drive a progress bar).
+    operating_point, switching, settle_tolerance, min_cycles : optional
+        As for :func:`relaytune.identification.measure_experiment`.
+    pid, distinct_poles : optional
+        As for :func:`relaytune.identification.identify`.
 
     Returns
     -------
@@ -401,15 +439,19 @@ def analyze_experiment(
     if ms_target <= 1.0:
         raise InvalidParameterError(f"`ms_target` must be > 1 (every loop has Ms >= 1); got {ms_target}.")
     if gain is not None:
-        gain = check_positive("gain", gain)
+        gain = as_float("gain", gain)
+        if gain == 0.0:
+            raise InvalidParameterError("`gain` must be non-zero (negative for a reverse-acting process); got 0.")
     if true_plant is not None and not isinstance(true_plant, Plant):
         raise InvalidParameterError(
             f"`true_plant` must be a relaytune Plant (e.g. parse_plant_spec('fopdt:K=1,T1=5,D=1')); "
             f"got {type(true_plant).__name__}."
         )
-    relay: dict[str, float | None] = {
+    relay: dict[str, Any] = {
         "relay_height": None if relay_height is None else check_positive("relay_height", relay_height),
         "hysteresis": None if hysteresis is None else check_nonnegative("hysteresis", hysteresis),
+        "operating_point": operating_point, "switching": switching,
+        "settle_tolerance": settle_tolerance, "min_cycles": min_cycles,
     }
     methods_ = _methods(methods)
     rules_ = _rules(rules)
@@ -424,13 +466,17 @@ def analyze_experiment(
     lc = measured.cycle
     for w in measured.notes:
         col.add("limit cycle", w)
+    if true_plant is not None and _contradicts_sidecar(true_plant, rec.info.plant):
+        col.add("true plant", f"the true plant given ({true_plant.spec}) differs from the plant the "
+                f"recording's sidecar names ({rec.info.plant}); checking against the given one.")
 
     idents: dict[str, Identification | str] = {}
     for method in methods_:
         step(f"identify {method}")
         stage = f"identification {method}"
         try:
-            res = col.run(stage, lambda m=method: identify(measured, model=structure, method=m, gain=gain))
+            res = col.run(stage, lambda m=method: identify(measured, model=structure, method=m, gain=gain,
+                                                           pid=pid, distinct_poles=distinct_poles))
         except RelayTuneError as exc:
             idents[method] = _error(exc)
             col.add(stage, f"failed: {_error(exc)}")
@@ -452,6 +498,7 @@ def analyze_experiment(
     rec_rule = "auto" if isinstance(tunings.get("auto"), Tuning) else next(
         (k for k, v in tunings.items() if isinstance(v, Tuning)), "auto")
     best = tunings.get(rec_rule)
+    misfit = waveform_misfit(measured, chosen)
     if isinstance(best, Tuning):
         recommendation = (f"{best.controller.upper()} by rule '{best.rule}' on the {structure.upper()} "
                           f"model from method '{rec_method}': {best.reason}")
@@ -459,6 +506,14 @@ def analyze_experiment(
             recommendation = f"'auto' failed ({tunings.get('auto')}); showing {recommendation}"
     else:
         recommendation = f"no tuning rule produced a controller ({best})"
+    if math.isfinite(misfit) and misfit > MAX_MISFIT:
+        # a controller is recommended only from a model that reproduces the data
+        recommendation = (f"none: the {structure.upper()} model from method '{rec_method}' does not reproduce "
+                          f"the recorded cycles (misfit {100 * misfit:.3g} %), so every tuning below is a "
+                          "guess; record a longer, cleaner test (a relay hysteresis above the noise, a few "
+                          "hundred samples per period), check the operating point, or try another "
+                          "structure (--model).")
+        col.add("recommendation", recommendation)
 
     true: dict[str, TrueEvaluation | str] = {}
     if true_plant is not None:
@@ -476,7 +531,7 @@ def analyze_experiment(
         limit_cycle=lc, identifications=idents, recommended_method=rec_method,
         identification_reason=ident_reason, tunings=tunings, recommended_rule=rec_rule,
         recommendation=recommendation, true_plant=true_plant, true=true,
-        warnings=tuple(col.messages), ms_target=ms_target, gain=gain,
+        warnings=tuple(col.messages), ms_target=ms_target, gain=gain, model_misfit=misfit,
     )
 
 

@@ -22,6 +22,8 @@ from relaytune.signals.limit_cycle import (
 __all__ = ["measure"]
 
 _MAX_BINS = 20000
+#: fewer samples per period than this cannot locate the cycle's shape at all
+MIN_SAMPLES_PER_PERIOD = 8
 _NAN = float("nan")
 
 
@@ -269,6 +271,12 @@ def measure(
     # the fundamental of white noise over one cycle of n samples has an amplitude of about
     # sigma sqrt(4/n): a cycle must stand well above that to be an oscillation at all
     per_cycle = max(int(np.searchsorted(t, starts[-1]) - np.searchsorted(t, starts[0])), 1) / n_total
+    if per_cycle < MIN_SAMPLES_PER_PERIOD:
+        raise LimitCycleNotFoundError(
+            f"the record has only {per_cycle:.1f} samples per period (dt = {dt:.4g} s for a period of "
+            f"{float(np.median(periods)):.4g} s): too coarse to measure the limit cycle; record at "
+            f"least 20 samples per period (a shorter sample interval, --dt for a simulation)."
+        )
     noise_fund = sigma * math.sqrt(4.0 / per_cycle)
     if float(np.median(amp1)) < 5.0 * noise_fund:
         raise LimitCycleNotFoundError(
