@@ -109,8 +109,11 @@ def test_run_csv_identify_then_tune(tmp_path, capsys):
     assert ident["misfits"]["sopdt"] < 0.5 * ident["misfits"]["fopdt"]
     assert d["schema_version"] == 2
     assert isinstance(d["warnings"], list)
-    model = identify(read_experiment(data_path), model="sopdt").model
+    # two different lags: the comparison finds them (an overdamped quadratic) and identifies them
+    model = identify(read_experiment(data_path), model="sopdt", distinct_poles=True).model
     assert model.spec == ident["plant"]
+    assert (model.gain, model.time_constant, model.time_constant2, model.dead_time) == pytest.approx(
+        (2.0, 5.0, 1.0, 1.0), rel=0.02)
     ref = tune_pid(model, "simc")
     assert d["model"] == model.spec
     assert (d["kp"], d["ki"], d["kd"]) == pytest.approx((ref.kp, ref.ki, ref.kd), rel=1e-12)

@@ -180,7 +180,7 @@ def test_identify_bad_options(kwargs, match, small_recording):
 
 
 def test_identify_rejects_other_data_types():
-    with pytest.raises(InvalidParameterError, match="Recording or a LimitCycle"):
+    with pytest.raises(InvalidParameterError, match="Recording, a RelayExperiment, a pandas DataFrame or a LimitCycle"):
         identify([1, 2, 3])
 
 

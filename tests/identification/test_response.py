@@ -12,7 +12,7 @@ import numpy as np
 import pytest
 
 from relaytune.identification.response import InputSteps, free_response_basis, step_response_sum
-from relaytune.plants import FOPDT, IFOPDT, IPDT, SOPDT, simulate_response
+from relaytune.plants import FOPDT, IFOPDT, IPDT, SOPDT, UnderdampedSOPDT, ZeroSOPDT, simulate_response
 
 CASES = [
     ("fopdt", {"K": 2.0, "T1": 1.7, "D": 0.33}, FOPDT(2.0, 1.7, 0.33)),
@@ -20,6 +20,11 @@ CASES = [
     ("sopdt", {"K": 0.7, "T1": 2.0, "T2": 0.4, "D": 0.05}, SOPDT(0.7, 2.0, 0.05, time_constant2=0.4)),
     ("ipdt", {"K": 0.3, "D": 0.71}, IPDT(0.3, 0.71)),
     ("ifopdt", {"K": 0.9, "T1": 0.8, "D": 0.25}, IFOPDT(0.9, 0.8, 0.25)),
+    ("usopdt", {"K": 1.2, "T1": 0.8, "zeta": 0.3, "D": 0.25}, UnderdampedSOPDT(1.2, 0.8, 0.3, 0.25)),
+    ("usopdt", {"K": 0.5, "T1": 0.6, "zeta": 1.7, "D": 0.4}, UnderdampedSOPDT(0.5, 0.6, 1.7, 0.4)),
+    ("sopdtz", {"K": 1.0, "T1": 1.1, "T0": 0.6, "D": 0.2}, ZeroSOPDT(1.0, 1.1, 0.6, 0.2)),
+    ("sopdtz", {"K": 2.0, "T1": 1.5, "T2": 0.3, "T0": -0.4, "D": 0.05},
+     ZeroSOPDT(2.0, 1.5, -0.4, 0.05, time_constant2=0.3)),
 ]
 
 
@@ -55,6 +60,21 @@ def test_off_grid_steps_match_closed_forms(structure, params, plant):
         if t1 == t2:
             return k * (1 - (1 + tau / t1) * np.exp(-tau / t1))
         return k * (1 - (t1 * np.exp(-tau / t1) - t2 * np.exp(-tau / t2)) / (t1 - t2))
+
+    if structure in ("usopdt", "sopdtz"):
+        from scipy.linalg import expm
+
+        ss = plant.state_space()  # the step response from the realisation, by matrix exponential
+        n = ss.A.shape[0]
+        aug = np.zeros((n + 1, n + 1))
+        aug[:n, :n], aug[:n, n] = ss.A, ss.B
+
+        def s(tau):  # noqa: F811
+            out = []
+            for x in np.maximum(np.atleast_1d(tau), 0.0):
+                state = expm(aug * x)[:n, n]
+                out.append(float(ss.C @ state + ss.Dff) if x > 0 else 0.0)
+            return np.array(out)
 
     times = np.array([0.013, 1.377, 2.9041, 4.4])
     dv = np.array([1.0, -2.0, 2.0, -2.0])

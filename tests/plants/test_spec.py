@@ -13,7 +13,9 @@ from relaytune.plants import (
     LagCascade,
     ReferenceCircuit,
     TransferFunctionPlant,
+    UnderdampedSOPDT,
     UnstableFOPDT,
+    ZeroSOPDT,
     parse_plant_spec,
 )
 
@@ -32,6 +34,9 @@ W = np.logspace(-2, 2, 50)
         ("ipdt:K=0.5,D=1", IPDT(0.5, 1.0)),
         ("ufopdt:K=1,T1=5,D=1", UnstableFOPDT(1.0, 5.0, 1.0)),
         ("tf:num=2;1,den=1;3;1,D=0.5", TransferFunctionPlant([2.0, 1.0], [1.0, 3.0, 1.0], 0.5)),
+        ("usopdt:K=1,T1=2,zeta=0.3,D=0.5", TransferFunctionPlant([1.0], [4.0, 1.2, 1.0], 0.5)),
+        ("sopdtz:K=1,T1=3,T0=1,D=0.5", TransferFunctionPlant([-1.0, 1.0], [9.0, 6.0, 1.0], 0.5)),
+        ("sopdtz:K=2,T1=3,T2=1,T0=-0.5,D=0", TransferFunctionPlant([1.0, 2.0], [3.0, 4.0, 1.0], 0.0)),
     ],
 )
 def test_documented_forms_parse_to_the_plant(text, expected):
@@ -53,6 +58,9 @@ def test_documented_forms_parse_to_the_plant(text, expected):
         ("fopdt:K=0,T1=10,D=1", "K"),
         ("fopdt:K=1,T1=abc,D=1", "T1"),          # not a number
         ("fopdt:K=1,T1=nan,D=1", "T1"),
+        ("usopdt:K=1,T1=2,zeta=0,D=0.5", "zeta"),
+        ("usopdt:K=1,T1=2,D=0.5", "zeta"),
+        ("sopdtz:K=1,T1=3,T0=inf,D=0.5", "T0"),
         ("circuit:R=10q,C=10u", "R"),            # bad unit
         ("circuit:R=-10k,C=10u", "R"),
         ("circuit:R=10k*3,C=10u", "R"),          # wrong count: 3 resistors for 8 stages

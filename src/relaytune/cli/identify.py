@@ -95,7 +95,7 @@ def _fmt(x: Any) -> str:
 
 
 def _table(res: Any) -> str:
-    lines = [f"model      {res.structure}  ({res.model.spec})",
+    lines = [f"model      {res.structure}  ({res.model.label()})",
              f"method     {res.method}",
              f"gain from  {res.gain_source}",
              f"switching  {'at the samples' if res.switching == 'sample' else 'analog (between samples)'}",

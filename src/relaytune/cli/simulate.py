@@ -18,7 +18,8 @@ PLANT_HELP = """\
 plant spec, e.g. 'fopdt:K=1,T1=10,D=1', 'sopdt:K=2,T1=3,D=0.5' (double pole),
 'sopdt:K=1,T1=2,T2=0.5,D=0.3', 'lags:K=1,T=0.1x3+0.001x5,D=0.8', 'circuit:R=10k,C=10u',
 'circuit:R=10k*5+4.7k*3,C=10u*8', 'ipdt:K=0.5,D=1', 'ifopdt:K=1,T1=2,D=0.5', 'ufopdt:K=1,T1=5,D=1',
-'hopdt:K=1,T1=1,n=3,T0=0.2,D=0.5' (eq. 3.7) or 'tf:num=2;1,den=1;3;1,D=0.5' (coefficients in
+'usopdt:K=1,T1=2,zeta=0.3,D=0.5', 'sopdtz:K=1,T1=3,T0=1,D=0.5', 'hopdt:K=1,T1=1,n=3,T0=0.2,D=0.5'
+(eq. 3.7) or 'tf:num=2;1,den=1;3;1,D=0.5' (coefficients in
 descending powers of s). Times in seconds; R in ohms and C in farads with SI prefixes (k, M, u, n, p)."""
 
 

@@ -336,7 +336,9 @@ def _print_human(d: dict[str, Any]) -> None:
     if ident is not None:
         print(f"identified {ident['structure']} by '{ident['method']}' (residual {_fmt(ident['residual'])}, "
               f"K from {ident['gain_source']}): {ident['selection']}")
-    print(f"model      {d['model']}")
+    from relaytune.plants import parse_plant_spec
+
+    print(f"model      {parse_plant_spec(d['model']).label()}")
     print(f"rule       {d['rule']} ({d['controller'].upper()}): {d['source']}")
     print(f"reason     {d['reason']}")
     print(f"parallel   kp = {_fmt(d['kp'])}, ki = {_fmt(d['ki'])} 1/s, kd = {_fmt(d['kd'])} s, "

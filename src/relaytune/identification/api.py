@@ -23,7 +23,7 @@ from relaytune.identification.gain import biased_relay_gain
 from relaytune.identification.methods import get_method, method_names
 from relaytune.identification.problem import Estimate, Problem
 from relaytune.identification.result import Identification
-from relaytune.identification.structures import STRUCTURES, Structure, get_structure
+from relaytune.identification.structures import DOMAINS, STRUCTURES, Structure, get_structure
 from relaytune.identification.switching import resolve_switching
 from relaytune.identification.ultimate import ultimate_point
 from relaytune.relay import PID
@@ -244,13 +244,19 @@ def _cross_check(chosen: str, p: Problem, est: Estimate) -> tuple[Estimate, list
 def _check_plausible(structure: Structure, params: dict[str, float], period: float) -> None:
     """Refuse numbers no relay experiment can support (noise or a wrong structure fitted)."""
     for name, val in params.items():
-        bad = not math.isfinite(val) or (name != "K" and (val < 0 or val > 1e4 * period)) or \
-            (name == "K" and val == 0)
+        domain = DOMAINS.get(name, "positive")
+        if name == "K":
+            bad = not math.isfinite(val) or val == 0
+        elif name == "zeta":  # dimensionless: a damping beyond 1e4 is a pole at the origin
+            bad = not (math.isfinite(val) and 0 < val < 1e4)
+        else:  # a time: beyond 1e4 periods the test cannot have seen it
+            bad = not math.isfinite(val) or (domain != "real" and val < 0) or abs(val) > 1e4 * period
         if bad:
             hint = ""
             if name in ("T1", "T2") and structure.name in ("fopdt", "sopdt") and val > 1e4 * period:
-                hint = (" A lag this long means the process integrates over the test: identify it as "
-                        "--model ipdt (or ifopdt).")
+                hint = (" A lag this long means the process integrates over the test (--model ipdt or "
+                        "ifopdt), or the structure is wrong (a lightly damped process: --model usopdt); "
+                        "`relaytune tune RUN.CSV` compares the structures and says which fits.")
             raise IdentificationError(
                 f"the identified {name} = {val:.6g} is implausible for an oscillation of period "
                 f"{period:.6g} s; the data do not look like a relay limit cycle of a {structure.name} "

@@ -269,6 +269,8 @@ def measure_experiment(
     notes: list[str] = []
     if not isinstance(data, (Recording, LimitCycle)) and hasattr(data, "columns") and hasattr(data, "index"):
         data = Recording.from_frame(data)  # a pandas DataFrame with columns t (or time), y, u
+    elif not isinstance(data, (Recording, LimitCycle)) and callable(getattr(data, "to_recording", None)):
+        data = data.to_recording()  # a simulated RelayExperiment: what its rig would have logged
     if isinstance(data, Recording):
         rec, info = data, data.info
         lc = _measure(rec, relay_height, hysteresis, settle_tolerance, min_cycles, notes)
@@ -276,7 +278,8 @@ def measure_experiment(
         rec, info, lc = None, ExperimentInfo(), data
     else:
         raise InvalidParameterError(
-            f"`data` must be a Recording or a LimitCycle; got {type(data).__name__}."
+            f"`data` must be a Recording, a RelayExperiment, a pandas DataFrame or a LimitCycle; got "
+            f"{type(data).__name__}."
         )
     notes.extend(lc.warnings)
     h = relay_height if relay_height is not None else float(lc.relay_amplitude)

@@ -19,6 +19,7 @@ from relaytune.identification.inputs import input_steps
 from relaytune.identification.problem import Estimate, Problem
 from relaytune.identification.response import TIME_DOMAIN_STRUCTURES, InputSteps, step_response_sum
 from relaytune.identification.waveform import MAX_EVAL_SAMPLES, fit_response
+from relaytune.identification.structures import get_structure
 
 __all__ = ["run_fit", "simulate_model"]
 
@@ -183,7 +184,7 @@ def _grid_starts(p: Problem) -> tuple[dict[str, float], ...]:
         q = {"T1": ratio * period, "D": d0}
         if p.distinct_poles:
             q["T2"] = 0.2 * ratio * period
-        out.append(q)
+        out.extend(p.structure.starts(q))
     return tuple(out)
 
 
@@ -197,9 +198,10 @@ def lc_start(p: Problem) -> dict[str, float]:
         pass
     s, lc = p.structure, p.cycle
     k = p.gain or 1.0
-    form = s.df
+    form = s.df if s.df is not None else get_structure("sopdt").df
     assert form is not None
     q = form(p.relay_height, lc.amplitude, lc.period, k, min(p.hysteresis, 0.9 * lc.amplitude))
+    q = s.starts(q)[0]
     if p.distinct_poles:
         q = {**q, "T2": 0.5 * q["T1"], "T1": 1.5 * q["T1"]}
     return q

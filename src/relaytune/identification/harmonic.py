@@ -35,7 +35,7 @@ from relaytune.exceptions import IdentificationError, InvalidDataError
 from relaytune.identification.inputs import input_steps, is_two_level, square_wave
 from relaytune.identification.problem import Estimate, Problem
 from relaytune.identification.response import TIME_DOMAIN_STRUCTURES
-from relaytune.identification.structures import get_structure
+from relaytune.identification.structures import DOMAINS, from_free, get_structure, to_free
 from relaytune.identification.waveform import fit_response, harmonic_projector
 
 __all__ = [
@@ -208,6 +208,9 @@ def _initial(structure: str, w: float, g1: complex, g3: complex | None, gain: fl
         ph -= 2.0 * math.pi  # the relay oscillates near -180 deg: take the branch in (-2pi, 0]
     if structure == "ipdt":
         return {"K": mag * w, "D": max((-ph - math.pi / 2) / w, 0.0)}
+    if get_structure(structure).extra_starts:
+        # a family containing the repeated-pole SOPDT starts there (its `starts` add the rest)
+        return _initial("sopdt", w, g1, g3, gain)
     k = gain
     if k is None:
         if g3 is None or abs(g3) == 0:
@@ -255,7 +258,7 @@ def fit_harmonics(
     Parameters
     ----------
     structure : str
-        'fopdt', 'sopdt', 'ipdt', 'ifopdt' or 'ufopdt'.
+        A name of :data:`~relaytune.identification.structures.STRUCTURES`.
     omega : float
         Fundamental angular frequency (rad/s).
     Y, U : array_like of complex
@@ -285,8 +288,6 @@ def fit_harmonics(
     >>> round(p["T1"], 9), round(p["D"], 9)
     (5.0, 1.0)
     """
-    from scipy.optimize import least_squares
-
     Y = np.asarray(Y, dtype=np.complex128)
     U = np.asarray(U, dtype=np.complex128)
     wk = omega * np.asarray(ks, dtype=np.float64)
@@ -294,36 +295,60 @@ def fit_harmonics(
     if not np.all(np.isfinite(g)):
         raise IdentificationError("the relay input has no component at a requested harmonic.")
     g3 = complex(g[list(ks).index(3)]) if 3 in ks else None
-    p0 = dict(start) if start else _initial(structure, omega, complex(g[0]), g3, gain)
-    for name, val in list(p0.items()):
-        if not (math.isfinite(val) and val > 0):
-            p0[name] = 1.0 / omega if name != "K" else 1.0  # unusable start: a neutral one
-    if gain is not None and structure != "ipdt":
-        p0["K"] = gain
-    names = list(get_structure(structure).names(distinct_poles=distinct_poles))
-    if "T2" in names and "T2" not in p0:
-        p0["T2"] = p0["T1"] * 0.5
-        p0["T1"] = p0["T1"] * 1.5
-        p0["D"] = max(p0["D"] * 0.9, 1e-9)
+    st = get_structure(structure)
+    names = list(st.names(distinct_poles=distinct_poles))
     free = [n for n in names if not (n == "K" and gain is not None and structure != "ipdt")]
     if 2 * len(ks) < len(free):
         raise IdentificationError(
             f"{len(free)} parameters cannot be fitted to {len(ks)} harmonic(s); use more harmonics."
         )
+    starts = [dict(start)] if start else st.starts(_initial(structure, omega, complex(g[0]), g3, gain))
+    best: tuple[dict[str, float], float] | None = None
+    failure: IdentificationError | None = None
+    for p0 in starts:
+        try:
+            found = _solve_harmonics(structure, omega, Y, U, wk, p0, names, free, gain)
+        except IdentificationError as err:
+            failure = err
+            continue
+        if best is None or found[1] < best[1]:
+            best = found
+    if best is None:
+        assert failure is not None
+        raise failure
+    return best
+
+
+def _solve_harmonics(structure: str, omega: float, Y: NDArray[np.complex128], U: NDArray[np.complex128],
+                     wk: NDArray[np.float64], start: dict[str, float], names: list[str], free: list[str],
+                     gain: float | None) -> tuple[dict[str, float], float]:
+    """One Levenberg-Marquardt run of :func:`fit_harmonics` from `start`."""
+    from scipy.optimize import least_squares
+
+    p0 = dict(start)
+    for name, val in list(p0.items()):
+        if not math.isfinite(val) or (DOMAINS.get(name) != "real" and val <= 0):
+            p0[name] = {"K": 1.0, "zeta": 1.0, "T0": 0.0}.get(name, 1.0 / omega)  # unusable: a neutral start
+    if gain is not None and structure != "ipdt":
+        p0["K"] = gain
+    if "T2" in names and "T2" not in p0:
+        p0["T2"] = p0["T1"] * 0.5
+        p0["T1"] = p0["T1"] * 1.5
+        p0["D"] = max(p0["D"] * 0.9, 1e-9)
     scale = np.sqrt(np.sum(np.abs(Y) ** 2))
     d_floor = 1e-9 / omega
 
     def unpack(z: NDArray[np.float64]) -> dict[str, float]:
         p = dict(p0)
         for n, v in zip(free, z, strict=True):
-            p[n] = math.exp(min(v, 700.0)) if n != "D" else d_floor + v * v
+            p[n] = from_free(n, v, d_floor)
         return p
 
     def resid(z: NDArray[np.float64]) -> NDArray[np.float64]:
         r = (Y - model_response(structure, unpack(z), wk) * U) / scale
         return np.concatenate([r.real, r.imag])
 
-    z0 = np.array([math.log(p0[n]) if n != "D" else math.sqrt(max(p0[n] - d_floor, 0.0)) for n in free])
+    z0 = np.array([to_free(n, p0[n], d_floor) for n in free])
     try:
         with np.errstate(over="ignore", invalid="ignore"):
             sol = least_squares(resid, z0, method="lm", xtol=1e-15, ftol=1e-15, gtol=1e-15, max_nfev=4000)

@@ -32,6 +32,8 @@ from relaytune.identification.closed_form import run_df, run_df_thesis, run_exac
 from relaytune.identification.fit import run_fit
 from relaytune.identification.harmonic import run_harmonic
 from relaytune.identification.problem import Estimate, Problem
+from relaytune.identification.response import TIME_DOMAIN_STRUCTURES
+from relaytune.identification.structures import STRUCTURES
 
 __all__ = ["ENTRY_POINT_GROUP", "METHODS", "Method", "get_method", "method_names", "plugin_names"]
 
@@ -64,20 +66,23 @@ class Method:
     structures: tuple[str, ...] | None = None
 
 
+#: the structures with closed forms (the describing-function and exact relations)
+_CLOSED = tuple(name for name, s in STRUCTURES.items() if s.df is not None)
+
 #: the built-in methods, in the order of the command line's choices
 METHODS: dict[str, Method] = {
     m.name: m
     for m in (
         Method("df", "describing-function balance (reference eqs. 3.5-3.6 for FOPDT; consistent "
-               "forms otherwise).", False, run_df),
+               "forms otherwise).", False, run_df, _CLOSED),
         Method("df-thesis", "the reference's SOPDT eqs. 3.12-3.13 exactly as printed (not a valid "
                "inversion: see docs/reference-discrepancies.md).", False, run_df_thesis, ("sopdt",)),
         Method("exact", "exact limit-cycle relations of the relay loop (no describing-function "
-               "approximation).", False, run_exact),
+               "approximation).", False, run_exact, _CLOSED),
         Method("harmonic", "least-squares fit of the model to G(jkw) = Y_k/U_k measured over whole "
                "periods.", True, run_harmonic),
         Method("fit", "least-squares fit of the model's exact response to the whole recorded "
-               "waveform.", True, run_fit, ("fopdt", "sopdt", "ipdt", "ifopdt")),
+               "waveform.", True, run_fit, TIME_DOMAIN_STRUCTURES),
     )
 }
 

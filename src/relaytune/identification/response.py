@@ -24,8 +24,10 @@ which works on the periodic cycle, identifies it).
 
 from __future__ import annotations
 
+import cmath
 import math
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
@@ -35,7 +37,7 @@ from relaytune.exceptions import IdentificationError
 __all__ = ["TIME_DOMAIN_STRUCTURES", "InputSteps", "free_response_basis", "step_response_sum"]
 
 #: structures whose response this module computes (the unstable FOPDT is not among them)
-TIME_DOMAIN_STRUCTURES = ("fopdt", "sopdt", "ipdt", "ifopdt")
+TIME_DOMAIN_STRUCTURES = ("fopdt", "sopdt", "ipdt", "ifopdt", "usopdt", "sopdtz")
 #: relative separation of two lags below which they are treated as a double pole
 _DOUBLE_POLE = 1e-6
 
@@ -56,10 +58,11 @@ class InputSteps:
     steps: NDArray[np.float64]
 
 
-def _modes(structure: str, p: dict[str, float]) -> tuple[float, float, list[tuple[float, float, float]]]:
+def _modes(structure: str, p: dict[str, float]) -> tuple[float, float, list[tuple[complex, complex, complex]]]:
     """Unit-gain step response as ``(step, ramp, [(lambda, c0, c1), ...])``.
 
-    ``S(tau) = step + ramp tau + sum (c0 + c1 tau) e^{lambda tau}`` for ``tau >= 0``.
+    ``S(tau) = step + ramp tau + Re sum (c0 + c1 tau) e^{lambda tau}`` for ``tau >= 0``;
+    ``lambda`` is complex for an underdamped pair (one term stands for both poles).
     """
     if structure == "fopdt":
         return 1.0, 0.0, [(-1.0 / p["T1"], -1.0, 0.0)]
@@ -68,16 +71,41 @@ def _modes(structure: str, p: dict[str, float]) -> tuple[float, float, list[tupl
     if structure == "ifopdt":
         t1 = p["T1"]
         return -t1, 1.0, [(-1.0 / t1, t1, 0.0)]
-    if structure == "sopdt":
+    if structure in ("sopdt", "sopdtz"):
         t1 = p["T1"]
         t2 = p.get("T2", t1)
         if abs(t1 - t2) <= _DOUBLE_POLE * (t1 + t2):
             t = 0.5 * (t1 + t2)
+            modes = [(-1.0 / t, -1.0, -1.0 / t)]
+        else:
+            modes = [(-1.0 / t1, -t1 / (t1 - t2), 0.0), (-1.0 / t2, t2 / (t1 - t2), 0.0)]
+        if structure == "sopdtz":
+            modes = _with_zero(modes, p["T0"])
+        return 1.0, 0.0, modes
+    if structure == "usopdt":
+        t, z = p["T1"], p["zeta"]
+        if abs(z - 1.0) <= _DOUBLE_POLE:
             return 1.0, 0.0, [(-1.0 / t, -1.0, -1.0 / t)]
-        return 1.0, 0.0, [(-1.0 / t1, -t1 / (t1 - t2), 0.0), (-1.0 / t2, t2 / (t1 - t2), 0.0)]
+        if z > 1.0:  # overdamped: two real poles
+            r = math.sqrt(z * z - 1.0)
+            l1, l2 = (-z + r) / t, (-z - r) / t
+            return 1.0, 0.0, [(l1, l2 / (l1 - l2), 0.0), (l2, -l1 / (l1 - l2), 0.0)]
+        wd = math.sqrt(1.0 - z * z) / t
+        # S = 1 - e^{-z tau/T} (cos(wd tau) + z/sqrt(1-z^2) sin(wd tau)) = 1 + Re(c e^{lambda tau})
+        return 1.0, 0.0, [(complex(-z / t, wd), complex(-1.0, z / math.sqrt(1.0 - z * z)), 0.0)]
     raise IdentificationError(
         f"the time-domain response of model {structure!r} is not available; use the harmonic method."
     )
+
+
+def _with_zero(modes: list[tuple[complex, complex, complex]], t0: float
+               ) -> list[tuple[complex, complex, complex]]:
+    """Modes of ``(-T0 s + 1) G(s)``: the step response ``S - T0 S'`` (S(0) = 0, relative degree 2)."""
+    out = []
+    for lam, c0, c1 in modes:
+        # d/dtau (c0 + c1 tau) e^{lam tau} = (c1 + lam c0 + lam c1 tau) e^{lam tau}
+        out.append((lam, c0 - t0 * (c1 + lam * c0), c1 - t0 * lam * c1))
+    return out
 
 
 def _grid(t_eval: ArrayLike) -> tuple[NDArray[np.float64], float, float]:
@@ -94,8 +122,8 @@ def _grid(t_eval: ArrayLike) -> tuple[NDArray[np.float64], float, float]:
     return t, float(t[0]), dt
 
 
-def _mode_sums(lam: float, tau: NDArray[np.float64], first: NDArray[np.intp], dv: NDArray[np.float64],
-               n: int, dt: float, with_tau: bool) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+def _mode_sums(lam: complex, tau: NDArray[np.float64], first: NDArray[np.intp], dv: NDArray[np.float64],
+               n: int, dt: float, with_tau: bool) -> tuple[NDArray[np.complex128], NDArray[np.complex128]]:
     """``A_n = sum dv e^{lam (t_n - c)}`` and ``B_n = sum dv (t_n - c) e^{lam (t_n - c)}`` over c <= t_n.
 
     Between two grid indices where steps arrive, ``A`` and ``B`` only decay:
@@ -103,25 +131,28 @@ def _mode_sums(lam: float, tau: NDArray[np.float64], first: NDArray[np.intp], dv
     ``r = e^{lam dt}``, so the sums are computed at the (few) arrival indices and
     filled in between, never raising ``r`` to a negative power. A record whose
     input changes at every sample (a PID in parallel) uses a first-order filter.
+    Complex `lam` (an underdamped pair) gives complex sums.
     """
     e = np.exp(lam * tau)
-    pa = np.bincount(first, weights=dv * e, minlength=n)
-    pb = np.bincount(first, weights=dv * tau * e, minlength=n) if with_tau else None
+    dtype = np.complex128 if isinstance(lam, complex) else np.float64
+    pa = _scatter(first, dv * e, n)
+    pb = _scatter(first, dv * tau * e, n) if with_tau else None
     arrivals = np.flatnonzero(pa != 0.0) if pb is None else np.flatnonzero((pa != 0.0) | (pb != 0.0))
     if arrivals.size > n // 8:
         return _filtered(lam, dt, pa, pb)
-    a = np.zeros(n)
-    b = np.zeros(n) if with_tau else np.zeros(0)
+    a = np.zeros(n, dtype=dtype)
+    b = np.zeros(n, dtype=dtype) if with_tau else np.zeros(0, dtype=dtype)
     if arrivals.size == 0:
         return a, b
     # values right after each arrival: carry the previous one forward, add the new steps
-    va = np.empty(arrivals.size)
-    vb = np.empty(arrivals.size)
+    va = np.empty(arrivals.size, dtype=dtype)
+    vb = np.empty(arrivals.size, dtype=dtype)
     prev_a = prev_b = 0.0
     prev_i = int(arrivals[0])
+    step_decay = cmath.exp(lam * dt) if isinstance(lam, complex) else math.exp(lam * dt)
     for j, i in enumerate(arrivals.tolist()):
         k = i - prev_i
-        decay = math.exp(lam * dt * k)
+        decay = step_decay ** k
         cur_a = prev_a * decay + pa[i]
         cur_b = (prev_b + k * dt * prev_a) * decay + (pb[i] if pb is not None else 0.0)
         va[j], vb[j] = cur_a, cur_b
@@ -135,12 +166,20 @@ def _mode_sums(lam: float, tau: NDArray[np.float64], first: NDArray[np.intp], dv
     return a, b
 
 
+def _scatter(index: NDArray[np.intp], values: NDArray[Any], n: int) -> NDArray[Any]:
+    """``out[index] += values`` (real or complex) into an array of length `n`."""
+    if np.iscomplexobj(values):
+        return (np.bincount(index, weights=values.real, minlength=n)
+                + 1j * np.bincount(index, weights=values.imag, minlength=n))
+    return np.bincount(index, weights=values, minlength=n)
+
+
 def _filtered(lam: float, dt: float, pa: NDArray[np.float64], pb: NDArray[np.float64] | None
               ) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
     """The recursions ``A_n = r A_{n-1} + pa_n``, ``B_n = r B_{n-1} + dt r A_{n-1} + pb_n``."""
     from scipy.signal import lfilter
 
-    r = math.exp(lam * dt)
+    r = cmath.exp(lam * dt) if isinstance(lam, complex) else math.exp(lam * dt)
     a = lfilter([1.0], [1.0, -r], pa)
     if pb is None:
         return a, np.zeros(0)
@@ -199,9 +238,9 @@ def step_response_sum(structure: str, params: dict[str, float], inputs: InputSte
             y += ramp * (t * cum_dv - np.cumsum(np.bincount(first, weights=dv * c, minlength=n)))
     for lam, c0, c1 in modes:
         a, b = _mode_sums(lam, tau, first, dv, n, dt, with_tau=c1 != 0.0)
-        y += c0 * a
+        y += np.real(c0 * a)
         if c1:
-            y += c1 * b
+            y += np.real(c1 * b)
     return params["K"] * y
 
 
@@ -227,9 +266,10 @@ def free_response_basis(structure: str, params: dict[str, float], t_eval: ArrayL
     cols = [np.ones_like(t)]
     for lam, _c0, c1 in modes:
         e = np.exp(lam * tau)
-        cols.append(e)
+        parts = [e.real, e.imag] if isinstance(lam, complex) else [e]
         if c1:
             te = tau * e
             peak = float(np.max(np.abs(te))) or 1.0
-            cols.append(te / peak)
+            parts += [te.real / peak, te.imag / peak] if isinstance(lam, complex) else [te / peak]
+        cols.extend(parts)
     return np.stack(cols, axis=1)

@@ -31,16 +31,21 @@ from relaytune.identification.result import Identification
 from relaytune.identification.structures import get_structure
 from relaytune.identification.waveform import MAX_EVAL_SAMPLES
 
-__all__ = ["DEFAULT_STRUCTURES", "ModelComparison", "compare_models", "waveform_misfit"]
+__all__ = ["DEFAULT_STRUCTURES", "RICHER_STRUCTURES", "ModelComparison", "compare_models", "waveform_misfit"]
 
 #: the structures compared by default (an integrating one is added when the data call for it)
 DEFAULT_STRUCTURES = ("fopdt", "sopdt")
+#: tried as well when none of the compared structures reproduces the cycles to _RICHER_ABOVE
+RICHER_STRUCTURES = ("usopdt", "sopdtz")
+#: a misfit this small needs no richer structure (a lightly damped or non-minimum-phase process
+#: can leave a few per cent with a SOPDT whose gain is far off)
+_RICHER_ABOVE = 0.01
 #: a model whose misfit exceeds this (relative RMS over the cycles, noise removed) does not
 #: reproduce the data
 MAX_MISFIT = 0.1
 #: a lag this many periods long cannot be told from an integrator by a relay test
 _INTEGRATING_LAG = 20.0
-_COMPLEXITY = {"ipdt": 0, "fopdt": 1, "ifopdt": 2, "sopdt": 2, "ufopdt": 3}
+_COMPLEXITY = {"ipdt": 0, "fopdt": 1, "ifopdt": 2, "sopdt": 2, "ufopdt": 3, "usopdt": 3, "sopdtz": 3}
 
 
 def waveform_misfit(m: MeasuredExperiment, ident: Identification) -> float:
@@ -132,6 +137,7 @@ def compare_models(
     pid: Any = None,
     distinct_poles: bool = False,
     integrating: bool = True,
+    richer: bool = True,
     method_options: dict[str, Any] | None = None,
     **measure_options: Any,
 ) -> ModelComparison:
@@ -149,6 +155,9 @@ def compare_models(
         As for :func:`~relaytune.identification.identify` (``distinct_poles`` for SOPDT).
     integrating : bool
         Add IPDT when a lag is far longer than the test can resolve (default True).
+    richer : bool
+        Add :data:`RICHER_STRUCTURES` (underdamped SOPDT, SOPDT with a zero) when no
+        compared structure reproduces the cycles within 1 % (default True).
     method_options : dict, optional
         Options of the method (``{"model_dir": ...}`` for 'ml').
     **measure_options
@@ -176,7 +185,7 @@ def compare_models(
     m = measure_experiment(data, **measure_options)
     results: dict[str, Identification | str] = {}
     for name in dict.fromkeys(names):
-        results[name] = _one(m, name, method, gain, pid, distinct_poles and name == "sopdt", method_options)
+        results[name] = _one(m, name, method, gain, pid, distinct_poles and _has_t2(name), method_options)
     notes: list[str] = []
     if integrating and "ipdt" not in results and _looks_integrating(m, results):
         results["ipdt"] = _one(m, "ipdt", method, gain, pid, False, method_options)
@@ -184,7 +193,29 @@ def compare_models(
                      "process behaves as an integrator over the test, so IPDT was identified too.")
     misfits = {k: (waveform_misfit(m, v) if isinstance(v, Identification) else math.nan)
                for k, v in results.items()}
-    best, reason = _choose(results, misfits)
+    finite = [v for v in misfits.values() if math.isfinite(v)]
+    extra = [n for n in RICHER_STRUCTURES if n not in results]
+    passed_over = set()
+    if richer and extra and finite and min(finite) > _RICHER_ABOVE:
+        for name in extra:
+            results[name] = _one(m, name, method, gain, pid, distinct_poles and _has_t2(name), method_options)
+            v = results[name]
+            misfits[name] = waveform_misfit(m, v) if isinstance(v, Identification) else math.nan
+            if isinstance(v, Identification) and v.parameters.get("zeta", 0.0) >= 1.0 and not distinct_poles:
+                # an overdamped quadratic is a SOPDT with two lags: identify it as that, which every
+                # tuning rule for SOPDT takes
+                if _distinct_sopdt(m, method, gain, pid, method_options, results, misfits):
+                    notes.append("the quadratic found is overdamped (zeta >= 1): the process is a SOPDT "
+                                 "with two different lags, identified as such (--distinct-poles).")
+                passed_over.add(name)
+                continue
+            # a richer structure earns its place by explaining the cycles, not by fitting a little
+            # better: with the gain barely seen by a symmetric relay, a near miss is often far off
+            if not misfits[name] <= _RICHER_ABOVE:
+                passed_over.add(name)
+        notes.append(f"no compared structure reproduced the cycles closely (best misfit "
+                     f"{100 * min(finite):.3g} %), so {' and '.join(extra)} were identified too.")
+    best, reason = _choose({k: v for k, v in results.items() if k not in passed_over}, misfits)
     if best is not None:
         notes.extend(best.warnings)
         mis = misfits.get(best.structure, math.nan)
@@ -194,6 +225,23 @@ def compare_models(
                          "cleaner test, or give the structure (--model).")
     return ModelComparison(experiment=m, results=results, misfits=misfits, best=best, reason=reason,
                            warnings=tuple(dict.fromkeys(notes)))
+
+
+def _distinct_sopdt(m: MeasuredExperiment, method: str, gain: Any, pid: Any, options: dict[str, Any] | None,
+                    results: dict[str, Identification | str], misfits: dict[str, float]) -> bool:
+    """Replace the repeated-pole SOPDT by the distinct-pole one when that reproduces the data better."""
+    alt = _one(m, "sopdt", method, gain, pid, True, options)
+    if not isinstance(alt, Identification):
+        return False
+    mis = waveform_misfit(m, alt)
+    if misfits.get("sopdt", math.nan) <= mis:
+        return False
+    results["sopdt"], misfits["sopdt"] = alt, mis
+    return True
+
+
+def _has_t2(name: str) -> bool:
+    return "T2" in get_structure(name).optional
 
 
 def _one(m: MeasuredExperiment, name: str, method: str, gain: Any, pid: Any, distinct: bool,

@@ -33,6 +33,7 @@ from numpy.typing import NDArray
 
 from relaytune.exceptions import IdentificationError
 from relaytune.identification.response import InputSteps, free_response_basis, step_response_sum
+from relaytune.identification.structures import from_free, get_structure, to_free
 
 __all__ = ["MAX_EVAL_SAMPLES", "WaveformFit", "fit_response", "harmonic_projector"]
 
@@ -85,7 +86,7 @@ def _unpack_factory(names: list[str], d_floor: float) -> Callable[[NDArray[np.fl
     def unpack(z: NDArray[np.float64]) -> dict[str, float]:
         out = {}
         for n, v in zip(names, z, strict=True):
-            out[n] = float(d_floor + v * v) if n == "D" else math.exp(min(max(float(v), -700.0), 700.0))
+            out[n] = from_free(n, float(v), d_floor)
         return out
 
     return unpack
@@ -94,8 +95,7 @@ def _unpack_factory(names: list[str], d_floor: float) -> Callable[[NDArray[np.fl
 def _pack(names: list[str], start: dict[str, float], d_floor: float) -> NDArray[np.float64]:
     z = []
     for n in names:
-        v = float(start[n])
-        z.append(math.sqrt(max(v - d_floor, 0.0)) if n == "D" else math.log(max(v, 1e-300)))
+        z.append(to_free(n, float(start[n]), d_floor))
     return np.array(z)
 
 
@@ -193,9 +193,7 @@ def fit_response(
     """
     from scipy.optimize import least_squares
 
-    names_all = ["K", "D"] if structure == "ipdt" else ["K", "T1", "D"]
-    if distinct_poles:
-        names_all.insert(2, "T2")
+    names_all = list(get_structure(structure).names(distinct_poles=distinct_poles))
     nonlin = [n for n in names_all if n != "K"]
     dt = float(t[1] - t[0])
     d_floor = 1e-9 * dt
@@ -249,19 +247,31 @@ def fit_response(
         return r if np.all(np.isfinite(r)) else np.full(r.size, 1e6)
 
     z0 = _pack(nonlin, p0, d_floor)
+    candidates = [z0]
     if other_starts:
         def cost(z: NDArray[np.float64]) -> float:
             r = resid(z)
             return float(np.dot(r, r))
 
-        candidates = [z0] + [_pack(nonlin, {**p0, **{k: float(v) for k, v in o.items() if k in nonlin}},
-                                   d_floor) for o in other_starts]
-        z0 = min(candidates, key=cost)
-    try:
-        sol = least_squares(resid, z0, method="lm", xtol=1e-14, ftol=1e-14, gtol=1e-14,
-                            max_nfev=max_evaluations)
-    except (ValueError, np.linalg.LinAlgError) as err:
-        raise IdentificationError(f"the waveform fit of a {structure} model failed ({err}).") from None
+        candidates += [_pack(nonlin, {**p0, **{k: float(v) for k, v in o.items() if k in nonlin}}, d_floor)
+                       for o in other_starts]
+        candidates.sort(key=cost)
+    # a family with parameters beyond the lags (damping, zero) has more than one valley: descend
+    # from the best few starts, not the best one alone
+    tries = 3 if get_structure(structure).extra_starts else 1
+    sol = None
+    for z_start in candidates[:tries]:
+        try:
+            found = least_squares(resid, z_start, method="lm", xtol=1e-14, ftol=1e-14, gtol=1e-14,
+                                  max_nfev=max_evaluations)
+        except (ValueError, np.linalg.LinAlgError) as err:
+            if sol is None and z_start is candidates[min(tries, len(candidates)) - 1]:
+                raise IdentificationError(f"the waveform fit of a {structure} model failed ({err}).") from None
+            continue
+        if sol is None or found.cost < sol.cost:
+            sol = found
+    if sol is None:
+        raise IdentificationError(f"the waveform fit of a {structure} model failed from every start.")
     r, coef = solve(sol.x)
     params = unpack(sol.x)
     if gain is None:

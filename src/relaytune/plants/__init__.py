@@ -4,6 +4,8 @@
 :class:`FOPDT`             ``K e^{-Ds}/(T1 s+1)``
 :class:`SOPDT`             ``K e^{-Ds}/((T1 s+1)(T2 s+1))``, or a double pole
 :class:`HigherOrderPDT`    ``K(-T0 s+1)e^{-Ds}/(T1 s+1)^n`` (reference eq. 3.7)
+:class:`UnderdampedSOPDT`  ``K e^{-Ds}/(T^2 s^2 + 2 zeta T s + 1)`` (complex poles)
+:class:`ZeroSOPDT`         ``K(-T0 s+1)e^{-Ds}/((T1 s+1)(T2 s+1))`` (a zero)
 :class:`IPDT`              ``K e^{-Ds}/s``
 :class:`IFOPDT`            ``K e^{-Ds}/(s(T1 s+1))``
 :class:`UnstableFOPDT`     ``K e^{-Ds}/(T1 s-1)``
@@ -25,7 +27,7 @@ from relaytune.plants.integrating import IFOPDT, IPDT
 from relaytune.plants.lags import LagCascade, ReferenceCircuit
 from relaytune.plants.rational import TransferFunctionPlant
 from relaytune.plants.response import simulate_response, step_response
-from relaytune.plants.sopdt import SOPDT, HigherOrderPDT
+from relaytune.plants.sopdt import SOPDT, HigherOrderPDT, UnderdampedSOPDT, ZeroSOPDT
 from relaytune.plants.spec import SPEC_KINDS, parse_plant_spec
 
 __all__ = [
@@ -40,7 +42,9 @@ __all__ = [
     "ReferenceCircuit",
     "StateSpaceRealization",
     "TransferFunctionPlant",
+    "UnderdampedSOPDT",
     "UnstableFOPDT",
+    "ZeroSOPDT",
     "as_plant",
     "parse_plant_spec",
     "plant_from_control",

@@ -104,6 +104,24 @@ class Plant:
         items = ",".join(f"{k}={v}" for k, v in self._spec_items())
         return f"{self.kind}:{items}"
 
+    def label(self, digits: int = 4) -> str:
+        """The spec with every number to `digits` significant figures, for people.
+
+        Examples
+        --------
+        >>> from relaytune.plants import FOPDT
+        >>> FOPDT(gain=1.0000476420247886, time_constant=5.0, dead_time=0.123456).label()
+        'fopdt:K=1,T1=5,D=0.1235'
+        """
+        def short(value: str) -> str:
+            try:
+                return f"{float(value):.{digits}g}"
+            except ValueError:
+                return value
+
+        items = ",".join(f"{k}={';'.join(short(v) for v in str(v).split(';'))}" for k, v in self._spec_items())
+        return f"{self.kind}:{items}"
+
     def frequency_response(self, omega: ArrayLike) -> NDArray[np.complex128]:
         """Evaluate ``G(j w)`` with the dead time exact.
 

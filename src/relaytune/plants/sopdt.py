@@ -1,4 +1,5 @@
-"""Second-order plus dead time plants and the reference's general lag/zero model (eq. 3.7)."""
+"""Second-order plus dead time plants (real, complex poles, with a zero) and the reference's general
+lag/zero model (eq. 3.7)."""
 
 from __future__ import annotations
 
@@ -13,7 +14,7 @@ from relaytune.exceptions import InvalidParameterError
 from relaytune.plants import _common as c
 from relaytune.plants.base import Plant
 
-__all__ = ["SOPDT", "HigherOrderPDT"]
+__all__ = ["SOPDT", "HigherOrderPDT", "UnderdampedSOPDT", "ZeroSOPDT"]
 
 
 @dataclass(frozen=True, slots=True)
@@ -161,3 +162,141 @@ class HigherOrderPDT(Plant):
             ("T0", c.fmt(self.zero_time)),
             ("D", c.fmt(self.dead_time)),
         ]
+
+
+def _realize(num: NDArray[np.float64], den: NDArray[np.float64]) -> tuple[NDArray[np.float64], ...]:
+    """Controllable canonical realisation of ``num/den`` (``A, B, C, Dff``)."""
+    from scipy.signal import tf2ss
+
+    A, B, C, D = tf2ss(num, den)
+    return A, B.ravel(), C.ravel(), float(D.ravel()[0]) if D.size else 0.0
+
+
+@dataclass(frozen=True, slots=True)
+class UnderdampedSOPDT(Plant):
+    """Second-order plus dead time with complex poles: ``K e^{-D s} / (T^2 s^2 + 2 zeta T s + 1)``.
+
+    The oscillatory process of the Åström–Hägglund benchmark (and any resonant
+    mechanical or level loop); ``zeta >= 1`` is an overdamped double lag.
+
+    Parameters
+    ----------
+    gain : float
+        Static gain ``K``; non-zero.
+    time_constant : float
+        ``T = 1/w_n`` in seconds; > 0.
+    damping : float
+        Damping ratio ``zeta``; > 0.
+    dead_time : float
+        ``D`` in seconds; >= 0.
+
+    Examples
+    --------
+    >>> from relaytune.plants import UnderdampedSOPDT
+    >>> UnderdampedSOPDT(gain=1.0, time_constant=1.0, damping=0.3, dead_time=0.5).spec
+    'usopdt:K=1,T1=1,zeta=0.3,D=0.5'
+    """
+
+    gain: float = 1.0
+    time_constant: float = 1.0
+    damping: float = 0.5
+    dead_time: float = 0.0
+    kind: ClassVar[str] = "usopdt"
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "gain", c.nonzero_gain("gain", self.gain))
+        object.__setattr__(self, "time_constant", c.time_constant("time_constant", self.time_constant))
+        damping = as_float("damping", self.damping)
+        if not damping > 0.0:
+            raise InvalidParameterError(f"`damping` must be > 0; got {damping!r}.")
+        object.__setattr__(self, "damping", damping)
+        object.__setattr__(self, "dead_time", c.dead_time(self.dead_time))
+
+    def _delay_free(self, s: NDArray[np.complex128]) -> NDArray[np.complex128]:
+        t, z = self.time_constant, self.damping
+        return self.gain / (t * t * s * s + 2.0 * z * t * s + 1.0)
+
+    def _polynomials(self) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+        t, z = self.time_constant, self.damping
+        return np.array([self.gain]), np.array([t * t, 2.0 * z * t, 1.0])
+
+    def _realization(self) -> tuple[NDArray[np.float64], ...]:
+        return _realize(*self._polynomials())
+
+    def _time_constants(self) -> tuple[float, ...]:
+        return (self.time_constant, self.time_constant)
+
+    def _spec_items(self) -> list[tuple[str, str]]:
+        return [("K", c.fmt(self.gain)), ("T1", c.fmt(self.time_constant)),
+                ("zeta", c.fmt(self.damping)), ("D", c.fmt(self.dead_time))]
+
+
+@dataclass(frozen=True, slots=True)
+class ZeroSOPDT(Plant):
+    """SOPDT with a zero: ``K (-T0 s + 1) e^{-D s} / ((T1 s + 1)(T2 s + 1))``.
+
+    ``T0 > 0`` is a right-half-plane zero (an inverse response: a drum level, a
+    non-minimum-phase loop), ``T0 < 0`` a left-half-plane one (lead), as in
+    :class:`HigherOrderPDT`. Without ``time_constant2`` the poles coincide.
+
+    Parameters
+    ----------
+    gain : float
+        Static gain ``K``; non-zero.
+    time_constant : float
+        ``T1`` in seconds; > 0.
+    zero_time : float
+        ``T0`` in seconds.
+    dead_time : float
+        ``D`` in seconds; >= 0.
+    time_constant2 : float or None
+        ``T2`` in seconds (> 0), or None for a double pole.
+
+    Examples
+    --------
+    >>> from relaytune.plants import ZeroSOPDT
+    >>> ZeroSOPDT(gain=1.0, time_constant=1.0, zero_time=0.5, dead_time=0.1).spec
+    'sopdtz:K=1,T1=1,T0=0.5,D=0.1'
+    """
+
+    gain: float = 1.0
+    time_constant: float = 1.0
+    zero_time: float = 0.0
+    dead_time: float = 0.0
+    time_constant2: float | None = None
+    kind: ClassVar[str] = "sopdtz"
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "gain", c.nonzero_gain("gain", self.gain))
+        object.__setattr__(self, "time_constant", c.time_constant("time_constant", self.time_constant))
+        object.__setattr__(self, "zero_time", as_float("zero_time", self.zero_time, unit="seconds"))
+        object.__setattr__(self, "dead_time", c.dead_time(self.dead_time))
+        if self.time_constant2 is not None:
+            object.__setattr__(
+                self, "time_constant2", c.time_constant("time_constant2", self.time_constant2)
+            )
+
+    @property
+    def lags(self) -> tuple[float, float]:
+        """The two time constants in seconds."""
+        t2 = self.time_constant if self.time_constant2 is None else self.time_constant2
+        return (self.time_constant, t2)
+
+    def _delay_free(self, s: NDArray[np.complex128]) -> NDArray[np.complex128]:
+        return self.gain * (1.0 - self.zero_time * s) * c.lag_product(s, self.lags)
+
+    def _polynomials(self) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+        num = np.array([-self.gain * self.zero_time, self.gain]) if self.zero_time else np.array([self.gain])
+        return num, c.lag_polynomial(self.lags)
+
+    def _realization(self) -> tuple[NDArray[np.float64], ...]:
+        return _realize(*self._polynomials())
+
+    def _time_constants(self) -> tuple[float, ...]:
+        return (*self.lags, abs(self.zero_time)) if self.zero_time else self.lags
+
+    def _spec_items(self) -> list[tuple[str, str]]:
+        items = [("K", c.fmt(self.gain)), ("T1", c.fmt(self.time_constant))]
+        if self.time_constant2 is not None:
+            items.append(("T2", c.fmt(self.time_constant2)))
+        return [*items, ("T0", c.fmt(self.zero_time)), ("D", c.fmt(self.dead_time))]

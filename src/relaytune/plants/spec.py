@@ -35,7 +35,7 @@ from relaytune.plants.fopdt import FOPDT, UnstableFOPDT
 from relaytune.plants.integrating import IFOPDT, IPDT
 from relaytune.plants.lags import LagCascade, ReferenceCircuit
 from relaytune.plants.rational import TransferFunctionPlant
-from relaytune.plants.sopdt import SOPDT, HigherOrderPDT
+from relaytune.plants.sopdt import SOPDT, HigherOrderPDT, UnderdampedSOPDT, ZeroSOPDT
 
 __all__ = ["SPEC_KINDS", "format_si", "parse_plant_spec"]
 
@@ -49,6 +49,8 @@ _KEYS: dict[str, dict[str, str]] = {
     "ufopdt": {"K": "none", "T1": "time", "D": "time"},
     "sopdt": {"K": "none", "T1": "time", "T2": "time", "D": "time"},
     "hopdt": {"K": "none", "T1": "time", "n": "int", "T0": "time", "D": "time"},
+    "usopdt": {"K": "none", "T1": "time", "zeta": "none", "D": "time"},
+    "sopdtz": {"K": "none", "T1": "time", "T2": "time", "T0": "time", "D": "time"},
     "ipdt": {"K": "none", "D": "time"},
     "ifopdt": {"K": "none", "T1": "time", "D": "time"},
     "lags": {"K": "none", "T": "time-list", "D": "time"},
@@ -60,6 +62,8 @@ _REQUIRED = {
     "ufopdt": ("T1",),
     "sopdt": ("T1",),
     "hopdt": ("T1", "n"),
+    "usopdt": ("T1", "zeta"),
+    "sopdtz": ("T1", "T0"),
     "ipdt": (),
     "ifopdt": ("T1",),
     "lags": ("T",),
@@ -228,6 +232,10 @@ _BUILDERS: dict[str, Callable[[dict], Plant]] = {
         gain=p.get("K", 1.0), time_constant=p["T1"], order=p["n"], zero_time=p.get("T0", 0.0),
         dead_time=p.get("D", 0.0),
     ),
+    "usopdt": lambda p: UnderdampedSOPDT(gain=p.get("K", 1.0), time_constant=p["T1"],
+                                         damping=p["zeta"], dead_time=p.get("D", 0.0)),
+    "sopdtz": lambda p: ZeroSOPDT(gain=p.get("K", 1.0), time_constant=p["T1"], zero_time=p["T0"],
+                                  dead_time=p.get("D", 0.0), time_constant2=p.get("T2")),
     "ipdt": lambda p: IPDT(gain=p.get("K", 1.0), dead_time=p.get("D", 0.0)),
     "lags": lambda p: LagCascade(gain=p.get("K", 1.0), time_constants=p["T"], dead_time=p.get("D", 0.0)),
     "circuit": lambda p: ReferenceCircuit(

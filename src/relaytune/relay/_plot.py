@@ -42,7 +42,7 @@ def plot_experiment(exp: Any, *, ax: Any = None, units: Mapping[str, str] | None
     ax_u.plot(exp.t, exp.u, drawstyle="steps-post", color=MEASURED_COLOR, lw=0.9, label="u")
     ax_u.set_ylabel(axis_label("input u", uu))
     ax_u.set_xlabel(axis_label("time t", "s"))
-    ax_y.set_title(f"relay experiment on {exp.plant.spec}", fontsize="medium")
+    ax_y.set_title(f"relay experiment on {exp.plant.label()}", fontsize="medium")
     if ax is None:
         legend_below(fig)
     return fig

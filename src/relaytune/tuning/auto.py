@@ -119,7 +119,7 @@ def recommend_rule(model: Plant, *, controller: str = "pid", ms_target: float = 
         "balanced": f"balanced lag and dead time (tau = L/(T+L) = {tau:.2f})",
         "dead-time-dominant": f"dead-time-dominant process (tau = L/(T+L) = {tau:.2f} > 0.6)",
         "integrating": "integrating process",
-        "unknown": f"process {model.spec}",
+        "unknown": f"process {model.label()}",
     }[regime]
     advice = ""
     if regime == "dead-time-dominant" and controller == "pid":
