@@ -240,6 +240,12 @@ def _plot(analysis: Analysis, kind: str) -> Any:
             ax_u.tick_params(labelbottom=False)
     if first_y is not None:
         first_y.set_xlim(0.0, t_end)
+        # small multiples read by shape: a few ticks each (ticks are most of the drawing cost)
+        from matplotlib.ticker import MaxNLocator
+
+        first_y.xaxis.set_major_locator(MaxNLocator(nbins=4))
+        first_y.yaxis.set_major_locator(MaxNLocator(nbins=3))
+        first_u.yaxis.set_major_locator(MaxNLocator(nbins=2))  # type: ignore[union-attr]
     off_scale = _draw_limits(limits, u_peak)
     where = "true plant solid, model dashed" if analysis.true_plant is not None \
         else f"on the model ({method})"
