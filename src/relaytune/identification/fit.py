@@ -18,8 +18,8 @@ from relaytune.exceptions import IdentificationError
 from relaytune.identification.inputs import input_steps
 from relaytune.identification.problem import Estimate, Problem
 from relaytune.identification.response import TIME_DOMAIN_STRUCTURES, InputSteps, step_response_sum
-from relaytune.identification.waveform import MAX_EVAL_SAMPLES, fit_response
 from relaytune.identification.structures import get_structure
+from relaytune.identification.waveform import MAX_EVAL_SAMPLES, fit_response
 
 __all__ = ["run_fit", "simulate_model"]
 
