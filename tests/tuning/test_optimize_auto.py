@@ -81,17 +81,17 @@ def test_recommend_rule_regimes():
 
 
 def test_auto_falls_back_to_simc(monkeypatch):
-    from relaytune.tuning import api
+    from relaytune.tuning import _designer
 
     def fail(*args, **kwargs):
         raise InvalidParameterError("no feasible start")
 
-    monkeypatch.setattr(api, "optimize_pid", fail)
+    monkeypatch.setattr(_designer, "optimize_pid", fail)
     t = tune_pid(PLANT, controller="pi", evaluate=False)
     assert t.rule == "simc"
     assert "fallback" in t.reason
     assert (t.kp, t.ki) == pytest.approx((0.5, 0.5))
-    with pytest.raises(InvalidParameterError, match="no feasible controller"):
+    with pytest.raises(InvalidParameterError, match=r"'optimal' found no controller.*exists"):
         tune_pid(PLANT, "optimal", evaluate=False)
 
 

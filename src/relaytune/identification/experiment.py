@@ -213,9 +213,10 @@ def measure_experiment(
 
     Parameters
     ----------
-    data : Recording, LimitCycle or MeasuredExperiment
-        A recorded experiment (``t``, ``y`` and preferably ``u``), its measured
-        limit cycle, or an experiment measured before (returned unchanged).
+    data : Recording, DataFrame, LimitCycle or MeasuredExperiment
+        A recorded experiment (``t``, ``y`` and preferably ``u``; a pandas DataFrame
+        is read with :meth:`Recording.from_frame`), its measured limit cycle, or an
+        experiment measured before (returned unchanged).
     relay_height : float, optional
         Relay height ``h`` (input units); default measured from ``u``.
     hysteresis : float, optional
@@ -266,6 +267,10 @@ def measure_experiment(
         switching = check_choice("switching", switching, SWITCHING)
     op = None if operating_point is None else _pair("operating_point", operating_point)
     notes: list[str] = []
+    if not isinstance(data, (Recording, LimitCycle)) and hasattr(data, "columns") and hasattr(data, "index"):
+        data = Recording.from_frame(data)  # a pandas DataFrame with columns t (or time), y, u
+    elif not isinstance(data, (Recording, LimitCycle)) and callable(getattr(data, "to_recording", None)):
+        data = data.to_recording()  # a simulated RelayExperiment: what its rig would have logged
     if isinstance(data, Recording):
         rec, info = data, data.info
         lc = _measure(rec, relay_height, hysteresis, settle_tolerance, min_cycles, notes)
@@ -273,7 +278,8 @@ def measure_experiment(
         rec, info, lc = None, ExperimentInfo(), data
     else:
         raise InvalidParameterError(
-            f"`data` must be a Recording or a LimitCycle; got {type(data).__name__}."
+            f"`data` must be a Recording, a RelayExperiment, a pandas DataFrame or a LimitCycle; got "
+            f"{type(data).__name__}."
         )
     notes.extend(lc.warnings)
     h = relay_height if relay_height is not None else float(lc.relay_amplitude)
@@ -332,7 +338,10 @@ def measure_experiment(
 def _contradicts(setting: float, measured: float, lc: LimitCycle) -> bool:
     """The stated hysteresis is not what the switches show (beyond what noise explains)."""
     noise = lc.noise_std if math.isfinite(lc.noise_std) else 0.0
-    return abs(setting - measured) > 0.25 * max(setting, measured) + 3.0 * noise + 1e-9 * lc.amplitude
+    # the switching level is located between samples only to about what y moves in a sample
+    resolution = 2.0 * math.pi * lc.amplitude * lc.dt / lc.period if math.isfinite(lc.dt) else 0.0
+    tol = 0.25 * max(setting, measured) + 3.0 * noise + resolution + 1e-9 * lc.amplitude
+    return abs(setting - measured) > tol
 
 
 def with_notes(m: MeasuredExperiment, *notes: str) -> MeasuredExperiment:

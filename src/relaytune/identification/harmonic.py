@@ -30,20 +30,20 @@ from dataclasses import dataclass
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
-from scipy.optimize import least_squares
 
 from relaytune.exceptions import IdentificationError, InvalidDataError
 from relaytune.identification.inputs import input_steps, is_two_level, square_wave
 from relaytune.identification.problem import Estimate, Problem
 from relaytune.identification.response import TIME_DOMAIN_STRUCTURES
-from relaytune.identification.structures import get_structure
-from relaytune.identification.waveform import MAX_EVAL_SAMPLES, fit_response, harmonic_projector
+from relaytune.identification.structures import DOMAINS, from_free, get_structure, to_free
+from relaytune.identification.waveform import fit_response, harmonic_projector
 
 __all__ = [
     "HARMONICS",
     "CycleHarmonics",
     "cycle_harmonics",
     "fit_harmonics",
+    "harmonic_start",
     "model_response",
     "run_harmonic",
 ]
@@ -52,6 +52,9 @@ __all__ = [
 HARMONICS = (1, 2, 3, 5)
 #: below this many samples per period (or with a relay decided at the samples) the fit is exact
 EXACT_BELOW_SAMPLES_PER_PERIOD = 400
+#: samples the exact refinement evaluates the model at (both data and model use the same ones,
+#: so a subset is still exact; it only averages less noise than all of them)
+_REFINE_SAMPLES = 20_000
 
 
 @dataclass(frozen=True)
@@ -205,6 +208,9 @@ def _initial(structure: str, w: float, g1: complex, g3: complex | None, gain: fl
         ph -= 2.0 * math.pi  # the relay oscillates near -180 deg: take the branch in (-2pi, 0]
     if structure == "ipdt":
         return {"K": mag * w, "D": max((-ph - math.pi / 2) / w, 0.0)}
+    if get_structure(structure).extra_starts:
+        # a family containing the repeated-pole SOPDT starts there (its `starts` add the rest)
+        return _initial("sopdt", w, g1, g3, gain)
     k = gain
     if k is None:
         if g3 is None or abs(g3) == 0:
@@ -252,7 +258,7 @@ def fit_harmonics(
     Parameters
     ----------
     structure : str
-        'fopdt', 'sopdt', 'ipdt', 'ifopdt' or 'ufopdt'.
+        A name of :data:`~relaytune.identification.structures.STRUCTURES`.
     omega : float
         Fundamental angular frequency (rad/s).
     Y, U : array_like of complex
@@ -289,36 +295,60 @@ def fit_harmonics(
     if not np.all(np.isfinite(g)):
         raise IdentificationError("the relay input has no component at a requested harmonic.")
     g3 = complex(g[list(ks).index(3)]) if 3 in ks else None
-    p0 = dict(start) if start else _initial(structure, omega, complex(g[0]), g3, gain)
-    for name, val in list(p0.items()):
-        if not (math.isfinite(val) and val > 0):
-            p0[name] = 1.0 / omega if name != "K" else 1.0  # unusable start: a neutral one
-    if gain is not None and structure != "ipdt":
-        p0["K"] = gain
-    names = list(get_structure(structure).names(distinct_poles=distinct_poles))
-    if "T2" in names and "T2" not in p0:
-        p0["T2"] = p0["T1"] * 0.5
-        p0["T1"] = p0["T1"] * 1.5
-        p0["D"] = max(p0["D"] * 0.9, 1e-9)
+    st = get_structure(structure)
+    names = list(st.names(distinct_poles=distinct_poles))
     free = [n for n in names if not (n == "K" and gain is not None and structure != "ipdt")]
     if 2 * len(ks) < len(free):
         raise IdentificationError(
             f"{len(free)} parameters cannot be fitted to {len(ks)} harmonic(s); use more harmonics."
         )
+    starts = [dict(start)] if start else st.starts(_initial(structure, omega, complex(g[0]), g3, gain))
+    best: tuple[dict[str, float], float] | None = None
+    failure: IdentificationError | None = None
+    for p0 in starts:
+        try:
+            found = _solve_harmonics(structure, omega, Y, U, wk, p0, names, free, gain)
+        except IdentificationError as err:
+            failure = err
+            continue
+        if best is None or found[1] < best[1]:
+            best = found
+    if best is None:
+        assert failure is not None
+        raise failure
+    return best
+
+
+def _solve_harmonics(structure: str, omega: float, Y: NDArray[np.complex128], U: NDArray[np.complex128],
+                     wk: NDArray[np.float64], start: dict[str, float], names: list[str], free: list[str],
+                     gain: float | None) -> tuple[dict[str, float], float]:
+    """One Levenberg-Marquardt run of :func:`fit_harmonics` from `start`."""
+    from scipy.optimize import least_squares
+
+    p0 = dict(start)
+    for name, val in list(p0.items()):
+        if not math.isfinite(val) or (DOMAINS.get(name) != "real" and val <= 0):
+            p0[name] = {"K": 1.0, "zeta": 1.0, "T0": 0.0}.get(name, 1.0 / omega)  # unusable: a neutral start
+    if gain is not None and structure != "ipdt":
+        p0["K"] = gain
+    if "T2" in names and "T2" not in p0:
+        p0["T2"] = p0["T1"] * 0.5
+        p0["T1"] = p0["T1"] * 1.5
+        p0["D"] = max(p0["D"] * 0.9, 1e-9)
     scale = np.sqrt(np.sum(np.abs(Y) ** 2))
     d_floor = 1e-9 / omega
 
     def unpack(z: NDArray[np.float64]) -> dict[str, float]:
         p = dict(p0)
         for n, v in zip(free, z, strict=True):
-            p[n] = math.exp(min(v, 700.0)) if n != "D" else d_floor + v * v
+            p[n] = from_free(n, v, d_floor)
         return p
 
     def resid(z: NDArray[np.float64]) -> NDArray[np.float64]:
         r = (Y - model_response(structure, unpack(z), wk) * U) / scale
         return np.concatenate([r.real, r.imag])
 
-    z0 = np.array([math.log(p0[n]) if n != "D" else math.sqrt(max(p0[n] - d_floor, 0.0)) for n in free])
+    z0 = np.array([to_free(n, p0[n], d_floor) for n in free])
     try:
         with np.errstate(over="ignore", invalid="ignore"):
             sol = least_squares(resid, z0, method="lm", xtol=1e-15, ftol=1e-15, gtol=1e-15, max_nfev=4000)
@@ -336,10 +366,10 @@ def fit_harmonics(
     return {n: float(p[n]) for n in names}, res
 
 
-def _eval_grid(t: NDArray[np.float64], start: float, end: float) -> NDArray[np.intp]:
-    """Uniformly strided sample indices on ``[start, end]`` (at most MAX_EVAL_SAMPLES)."""
+def _eval_grid(t: NDArray[np.float64], start: float, end: float, most: int) -> NDArray[np.intp]:
+    """Uniformly strided sample indices on ``[start, end]`` (at most `most`)."""
     i0, i1 = np.searchsorted(t, [start, end])
-    stride = max(1, (int(i1) - int(i0)) // MAX_EVAL_SAMPLES + 1)
+    stride = max(1, (int(i1) - int(i0)) // most + 1)
     return np.arange(int(i0), int(i1), stride)
 
 
@@ -360,7 +390,7 @@ def _exact_refine(p: Problem, params: dict[str, float], ks: tuple[int, ...], noi
     s0, s1 = float(starts[0]), float(starts[-1])
     n_periods = starts.size - 1
     period = (s1 - s0) / n_periods
-    idx = _eval_grid(rec.t, s0, s1 + 0.5 * rec.dt)
+    idx = _eval_grid(rec.t, s0, s1 + 0.5 * rec.dt, _REFINE_SAMPLES)
     t, y = rec.t[idx], rec.y[idx]
     if t.size < 8:
         raise IdentificationError("too few samples in the settled cycles for the harmonic method.")
@@ -368,8 +398,24 @@ def _exact_refine(p: Problem, params: dict[str, float], ks: tuple[int, ...], noi
     proj = harmonic_projector(t, s0, period, n_periods, ks)
     fit = fit_response(p.structure.name, t, y, input_steps(p, u0), params, gain=p.gain,
                        y0=p.operating_point[1] if at_rest else None, free_state=not at_rest,
-                       distinct_poles=p.distinct_poles, projector=proj, noise_var=noise_var)
+                       distinct_poles=p.distinct_poles, projector=proj, noise_var=noise_var,
+                       max_evaluations=150)
     return fit.parameters, fit.residual, fit.chi2, fit.uncertainty
+
+
+def harmonic_start(p: Problem) -> dict[str, float]:
+    """The classic harmonic fit alone: a good start for the exact fits (no uncertainty, no refinement)."""
+    rec, lc, s = p.recording, p.cycle, p.structure
+    if not p.has_waveform or rec is None or rec.u is None:
+        raise IdentificationError("the harmonic start needs the recorded plant input `u`.")
+    sw = square_wave(p) if is_two_level(p) and p.pid is None else None
+    ch = cycle_harmonics(rec.t, rec.y, rec.u, lc.cycle_starts, HARMONICS, switches=sw)
+    w, Y, U = ch.pooled()
+    use = [i for i in range(len(HARMONICS)) if abs(U[i]) > 1e-6 * abs(U[0])]
+    fixed = p.gain if not s.integrating else None
+    params, _ = fit_harmonics(s.name, w, Y[use], U[use], tuple(HARMONICS[i] for i in use), gain=fixed,
+                              distinct_poles=p.distinct_poles)
+    return params
 
 
 def run_harmonic(p: Problem) -> Estimate:
@@ -471,22 +517,38 @@ def _misfit_sigma(structure: str, omega: float, Y: NDArray[np.complex128], U: ND
 
 def _per_cycle_spread(p: Problem, ch: CycleHarmonics, use: list[int], ks: tuple[int, ...],
                       params: dict[str, float], fixed: float | None) -> dict[str, float]:
-    """Standard error of the mean of the same fit on every cycle."""
-    per = []
+    """Standard error of the mean of the same fit on every cycle.
+
+    Each cycle's fit is one Gauss-Newton step from the pooled optimum (the cycles
+    differ from the pool by noise only, so the step is the fit to first order):
+    ``d theta_i = -(J_i^T J_i)^+ J_i^T r_i`` with the cycle's own frequency and input.
+    """
+    names = [n for n in get_structure(p.structure.name).names(distinct_poles=p.distinct_poles)
+             if not (n == "K" and fixed is not None)]
+    ks_arr = np.asarray(ks, dtype=np.float64)
+    steps = {n: 1e-7 * max(abs(params[n]), 1e-9) for n in names}
+    shifted = {n: {**params, n: params[n] + steps[n]} for n in names}
+    deltas = []
     for i in range(ch.n_cycles):
-        try:
-            q, _ = fit_harmonics(p.structure.name, float(ch.omega[i]), ch.Y[i, use], ch.U[i, use], ks,
-                                 gain=fixed, distinct_poles=p.distinct_poles, start=params)
-            per.append(q)
-        except IdentificationError:
-            continue
-    n = len(per)
-    unc = {}
-    for name in params:
-        vals = np.array([q[name] for q in per])
-        with np.errstate(over="ignore", invalid="ignore"):
-            sd = float(vals.std(ddof=1) / math.sqrt(n)) if n >= 2 else math.nan
-        unc[name] = sd if math.isfinite(sd) else math.nan
+        wk = float(ch.omega[i]) * ks_arr
+        yi, ui = ch.Y[i, use], ch.U[i, use]
+        g0 = model_response(p.structure.name, params, wk)
+        r0 = yi - g0 * ui
+        cols = [((model_response(p.structure.name, shifted[n], wk) - g0) / steps[n]) * ui for n in names]
+        j = np.stack([np.concatenate([c.real, c.imag]) for c in cols], axis=1)
+        rr = np.concatenate([r0.real, r0.imag])
+        with np.errstate(all="ignore"):
+            d, *_ = np.linalg.lstsq(j, rr, rcond=None)
+        if np.all(np.isfinite(d)):
+            deltas.append(d)
+    n = len(deltas)
+    unc = dict.fromkeys(params, math.nan)
+    if fixed is not None:
+        unc["K"] = math.nan
+    if n >= 2:
+        sd = np.std(np.stack(deltas), axis=0, ddof=1) / math.sqrt(n)
+        for name, v in zip(names, sd, strict=True):
+            unc[name] = float(v) if math.isfinite(v) else math.nan
     return unc
 
 

@@ -223,30 +223,39 @@ class Identification:
     def plot(self, ax: Any = None) -> Any:
         """Nyquist plot of the identified model with the measured frequency points.
 
-        Returns the matplotlib figure.
+        Returns the :class:`matplotlib.figure.Figure` (not registered with pyplot).
         """
         import numpy as np
-        from matplotlib.figure import Figure
 
-        if ax is None:
-            fig = Figure(figsize=(6.4, 4.8), dpi=150)
-            ax = fig.add_subplot()
-        else:
-            fig = ax.figure
+        from relaytune._style import (
+            DIMENSIONLESS,
+            HARMONIC_STYLE,
+            POINT_STYLE,
+            ZERO_STYLE,
+            axis_label,
+            figure_with_axes,
+            legend_below,
+            style_for,
+        )
+
+        fig, ax, made = figure_with_axes(ax, (6.0, 5.4))
         lc = self.limit_cycle
-        period = self.ultimate.pu_relay
-        w0 = 2.0 * np.pi / period
+        w0 = 2.0 * np.pi / self.ultimate.pu_relay
         w = np.geomspace(w0 / 20.0, w0 * 10.0, 800)
         g = self.model.frequency_response(w)
-        ax.plot(g.real, g.imag, label=f"{self.structure} ({self.method})")
+        ax.plot(g.real, g.imag, label=f"{self.structure.upper()} ({self.method})",
+                **style_for(self.method))
         harmonics = getattr(lc, "harmonics", None) or ()
-        pts = [h.G for h in harmonics if abs(getattr(h, "U", 1.0)) > 0]
+        pts = [h.G for h in harmonics if abs(getattr(h, "U", 1.0)) > 0 and np.isfinite(h.G)]
         if pts:
-            ax.plot([p.real for p in pts], [p.imag for p in pts], "o", label="measured G(jkw)")
-        ax.plot([-1.0 / self.ultimate.ku_relay], [0.0], "x", label="-1/Ku (relay, DF)")
-        ax.axhline(0.0, color="0.8", lw=0.5)
-        ax.axvline(0.0, color="0.8", lw=0.5)
-        ax.set_xlabel("Re G(jw)")
-        ax.set_ylabel("Im G(jw)")
-        ax.legend()
+            ax.plot([p.real for p in pts], [p.imag for p in pts], label="measured G(jkω)",
+                    **HARMONIC_STYLE)
+        ax.plot([-1.0 / self.ultimate.ku_relay], [0.0], label="−1/Ku (relay, describing function)",
+                **POINT_STYLE)
+        ax.axhline(0.0, **ZERO_STYLE)
+        ax.axvline(0.0, **ZERO_STYLE)
+        ax.set_xlabel(axis_label("Re G(jω)", DIMENSIONLESS))
+        ax.set_ylabel(axis_label("Im G(jω)", DIMENSIONLESS))
+        if made:
+            legend_below(fig)
         return fig

@@ -22,6 +22,8 @@ from relaytune.signals.limit_cycle import (
 __all__ = ["measure"]
 
 _MAX_BINS = 20000
+#: fewer samples per period than this cannot locate the cycle's shape at all
+MIN_SAMPLES_PER_PERIOD = 8
 _NAN = float("nan")
 
 
@@ -38,7 +40,8 @@ def _n_bins(n_samples: int, n_cycles: int, amplitude: float, sigma: float, floor
     return int(min(max(m, min(floor, n_samples)), _MAX_BINS))
 
 
-def _settled_from(periods: NDArray, amps: NDArray, means: NDArray, tol: float) -> int:
+def _settled_from(periods: NDArray, amps: NDArray, means: NDArray, tol: float,
+                  resolution: float = 0.0) -> int:
     """Index of the first settled cycle, or -1 if the final cycles still drift.
 
     See measure_limit_cycle, Notes 2. The reference is the median of the last
@@ -52,8 +55,10 @@ def _settled_from(periods: NDArray, amps: NDArray, means: NDArray, tol: float) -
     ref_a = float(np.median(amps[-h:]))
     # the mean (relative to the amplitude) is held 4x tighter: the static gain from a
     # biased relay, mean(y)/mean(u), needs the slow drift of the mean to have died out
-    for x, scale, tol_x in ((periods, float(np.median(periods[-h:])), tol), (amps, ref_a, tol),
-                            (means, ref_a, tol / 4.0)):
+    tol_q = max(tol, 2.5 * resolution)
+    tol_a = max(tol, 2.0 * math.pi * resolution)
+    for x, scale, tol_x in ((periods, float(np.median(periods[-h:])), tol_q), (amps, ref_a, tol_a),
+                            (means, ref_a, max(tol / 4.0, math.pi * resolution))):
         if not scale > 0:
             return -1
         tail = x[-h:]
@@ -113,6 +118,15 @@ def _cycle_summaries(t: NDArray, y: NDArray, starts: NDArray, periods: NDArray
         - 1j * np.bincount(cyc, weights=w * yd * np.sin(2 * np.pi * ph), minlength=n_total)
     amp1 = 2.0 * np.abs(c1) / periods
     return amp1, means_w
+
+
+def eps_ratio_note(eps: float, amplitude: float) -> str:
+    """A warning when the hysteresis band is nearly as wide as the oscillation ('' otherwise)."""
+    if amplitude > 0 and eps > 0.8 * amplitude:
+        return (f"the hysteresis ({eps:.4g}) is {100 * eps / amplitude:.0f} % of the amplitude "
+                f"({amplitude:.4g}): the relay barely switches, so the lags and dead time are poorly "
+                "determined; use a smaller hysteresis (2-3 noise std is enough).")
+    return ""
 
 
 def _cycle_amplitudes(cyc: NDArray, phase: NDArray, y: NDArray, n_cycles: int, n_bins: int
@@ -254,7 +268,24 @@ def measure(
             f"does not move with it (range {float(np.ptp(y)):.3g}). Check that `y` is the "
             "process output of this relay test."
         )
-    first = _settled_from(periods, amp1, means, settle_tolerance)
+    # the fundamental of white noise over one cycle of n samples has an amplitude of about
+    # sigma sqrt(4/n): a cycle must stand well above that to be an oscillation at all
+    per_cycle = max(int(np.searchsorted(t, starts[-1]) - np.searchsorted(t, starts[0])), 1) / n_total
+    if per_cycle < MIN_SAMPLES_PER_PERIOD:
+        raise LimitCycleNotFoundError(
+            f"the record has only {per_cycle:.1f} samples per period (dt = {dt:.4g} s for a period of "
+            f"{float(np.median(periods)):.4g} s): too coarse to measure the limit cycle; record at "
+            f"least 20 samples per period (a shorter sample interval, --dt for a simulation)."
+        )
+    noise_fund = sigma * math.sqrt(4.0 / per_cycle)
+    if float(np.median(amp1)) < 5.0 * noise_fund:
+        raise LimitCycleNotFoundError(
+            f"`y` does not oscillate with the relay beyond its noise: the fundamental over a cycle is "
+            f"{float(np.median(amp1)):.3g} against {noise_fund:.3g} from noise alone (noise std "
+            f"{sigma:.3g}). Check that `y` is this relay test's process output, raise the relay "
+            "height, or record with a finer sensor range."
+        )
+    first = _settled_from(periods, amp1, means, settle_tolerance, dt / float(np.median(periods)))
     used = n_total - first if first >= 0 else 0
     if used < min_cycles:
         raise LimitCycleNotFoundError(
@@ -348,8 +379,11 @@ def measure(
                      "off the samples are coarse (the closed-form methods inherit it; the harmonic and "
                      "fit methods are exact at any sampling).")
     if used < 5:
-        notes.append(f"only {used} settled cycles were used; record longer for a more "
-                     "accurate measurement.")
+        gain_pct = 100.0 * (1.0 - math.sqrt(used / (used + 1.0)))
+        notes.append(f"only {used} settled cycle{'s' if used > 1 else ''} used: one more would cut "
+                     f"the noise part of every uncertainty by {gain_pct:.0f} %; record longer if you can.")
+    if eps_ratio_note(eps, amplitude):
+        notes.append(eps_ratio_note(eps, amplitude))
     loud = []
     if noise_std > NOISY_FRACTION * amplitude:
         text = (f"the noise std ({noise_std:.3g}) is {100 * noise_std / amplitude:.0f} % of the "

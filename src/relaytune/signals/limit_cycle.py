@@ -289,13 +289,17 @@ class LimitCycle:
             reverse=not self.reverse, y=None if self.y is None else -self.y,
         )
 
-    def plot(self, ax: Any = None) -> Any:
-        """Plot ``y`` and ``u`` (used cycles shaded, switches marked) and the folded waveform.
+    def plot(self, ax: Any = None, *, units: Any = None) -> Any:
+        """Plot ``y`` and ``u`` (used cycles shaded, switches marked, the switching band) and
+        the folded waveform.
 
         Parameters
         ----------
-        ax : sequence of 3 matplotlib Axes, optional
-            Axes for ``y``, ``u`` and the folded waveform; a new figure otherwise.
+        ax : sequence of 3 or 4 matplotlib Axes, optional
+            Axes for ``y``, ``u``, the folded ``y`` (and the folded ``u``); a new figure
+            (not registered with pyplot) otherwise.
+        units : mapping, optional
+            Units of the axes, e.g. ``{'y': '°C', 'u': '%'}``.
 
         Returns
         -------
@@ -303,7 +307,7 @@ class LimitCycle:
         """
         from relaytune.signals._plot_limit_cycle import plot_limit_cycle
 
-        return plot_limit_cycle(self, ax=ax)
+        return plot_limit_cycle(self, ax=ax, units=units)
 
 
 def _num(x: float) -> float | None:
@@ -320,7 +324,11 @@ def _parse(data: Any, y: Any, u: Any
                 "pass either a Recording or arrays `t, y` (and `u`); got a Recording and "
                 "`y`/`u` as well. Drop the extra arrays or build a new Recording."
             )
-        return data.t, data.y, data.u, data.r
+        r = data.r
+        if r is None and data.info.setpoint is not None:
+            # the setpoint the metadata states: the relay's switching centre
+            r = np.full(data.t.size, data.info.setpoint)
+        return data.t, data.y, data.u, r
     if y is None:
         raise InvalidParameterError(
             "`y` is required when `data` is a time array; got None. Call "
