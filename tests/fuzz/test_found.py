@@ -131,3 +131,54 @@ def test_time_that_overflows_in_seconds_names_the_row(tmp_path):
     with pytest.raises(InvalidDataError, match=r"the time column 't' holds 1.7e\+308 min at row 1 \(line 2\), "
                        r"beyond the range of double precision in seconds"):
         read_experiment(p, time_unit="min")
+
+
+@pytest.mark.parametrize(("args", "expected"), [
+    (["--duration", "1e300", "--dt", "1e-300"], "asks for inf samples, more than the 5e+07"),
+    (["--dt", "1e-320"], "asks for inf samples, more than the 5e+07"),
+    (["--duration", "1e308"], "asks for inf samples, more than the 5e+07"),
+    (["--duration", "2e6", "--dt", "0.01"], "asks for 2e+08 samples, more than the 5e+07"),
+    (["--duration", "0.01", "--dt", "0.01"], "must span at least 2 steps of `dt`"),
+])
+def test_simulate_step_counts_are_checked_before_converting(tmp_path, args, expected):
+    argv = ["simulate", "--plant", "fopdt:K=1,T1=5,D=1", *args, "--out", str(tmp_path / "a.csv")]
+    status, _, err = run_cli(argv)
+    assert_clean_exit(status, err, "simulate", argv)
+    assert status == 2
+    assert expected in err
+    assert "(--dt)" in err  # the remedy in CLI terms
+    assert list(tmp_path.iterdir()) == []
+
+
+@pytest.mark.parametrize(("plant", "args", "expected"), [
+    ("fopdt:K=1,T1=5,D=1e308", [], "the default `dt` (the estimated period / 250)"),
+    ("fopdt:K=1,T1=5,D=1e308", ["--duration", "100", "--dt", "0.1"], "is inf steps of `dt` (0.1 s)"),
+])
+def test_simulate_dead_time_at_the_edge_of_double_precision(tmp_path, plant, args, expected):
+    argv = ["simulate", "--plant", plant, *args, "--out", str(tmp_path / "a.csv")]
+    status, _, err = run_cli(argv)
+    assert_clean_exit(status, err, "simulate", argv)
+    assert status == 2
+    assert expected in err
+    assert "overflow" not in err  # no numpy warning leaks out
+
+
+@pytest.mark.parametrize(("plant", "period"), [
+    ("circuit:R=10u,C=10u", 1.517e-09), ("circuit:R=10m,C=1p", 1.517e-13),
+    ("lags:K=1,T=1e-9x3", 3.628e-09), ("circuit:R=1,C=10u", 1.517e-04),
+])
+def test_simulate_plant_far_faster_than_dt_is_refused_not_run(tmp_path, plant, period):
+    """These ran for minutes (and ignored Ctrl-C) switching many times inside every step."""
+    import math
+
+    from relaytune.plants import parse_plant_spec
+
+    # the period named is the describing-function one, 2 pi / w180
+    p = 2 * math.pi / parse_plant_spec(plant).phase_crossover()
+    assert math.isclose(p, period, rel_tol=1e-3)
+    argv = ["simulate", "--plant", plant, "--duration", "20", "--dt", "0.01", "--out", str(tmp_path / "a.csv")]
+    status, _, err = run_cli(argv)
+    assert_clean_exit(status, err, "simulate", argv)
+    assert status == 2
+    assert f"with a period of about {p:.3g} s, less than a tenth of `dt` (0.01 s)" in err
+    assert f"of at most {p / 20:.3g} s" in err

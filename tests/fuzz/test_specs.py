@@ -5,7 +5,7 @@ from __future__ import annotations
 from hypothesis import given
 from hypothesis import strategies as st
 
-from fuzz_strategies import fuzz_settings, plant_specs
+from fuzz_strategies import WIDE_POSITIVE, fuzz_settings, plant_specs
 from relaytune.exceptions import InvalidParameterError
 from relaytune.plants import Plant, parse_plant_spec
 
@@ -35,3 +35,33 @@ def test_huge_repeat_counts_are_refused_before_allocating(kind, value, count):
     except InvalidParameterError:
         return
     raise AssertionError("accepted")  # pragma: no cover
+
+
+@fuzz_settings(150)
+@given(spec=plant_specs(), dt=st.one_of(st.none(), WIDE_POSITIVE), duration=st.one_of(st.none(), WIDE_POSITIVE))
+def test_simulation_sizes_are_checked_before_allocating(spec, dt, duration):
+    """Any plant with any --dt/--duration: a bounded job or one RelayTuneError (no kernel is run)."""
+    import warnings
+
+    from relaytune.exceptions import RelayTuneError
+    from relaytune.relay import Relay
+    from relaytune.relay.experiment import MAX_STEPS, prepare_job
+
+    try:
+        plant = parse_plant_spec(spec)
+    except InvalidParameterError:
+        return
+    message, job = "", None
+    try:
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore")  # a plant's own warnings are not the point here
+            job = prepare_job(plant, Relay(), dt=dt, duration=duration)
+    except RelayTuneError as err:
+        message = str(err)
+    assert "\n" not in message, message
+    if job is None:
+        return
+    assert 3 <= job.n_steps <= MAX_STEPS + 1
+    assert plant.dead_time / job.dt <= MAX_STEPS
+    if dt is not None:
+        assert job.dt == dt  # an explicit step is never replaced silently

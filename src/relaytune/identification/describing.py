@@ -146,7 +146,7 @@ def df_fopdt(
     if ratio <= 1.0:
         raise IdentificationError(
             f"the DF FOPDT formula needs 4hK/(pi a) > 1; got {ratio:.6g} (h={h}, K={gain}, "
-            f"a={a}): the amplitude is too large for this gain; check `gain` and `relay_height`."
+            f"a={a}): the amplitude is too large for this gain; check `gain` (--gain) and `relay_height` (--relay-height)."
         )
     t1 = math.sqrt(ratio * ratio - 1.0) / w
     d = (-phase - math.atan(w * t1)) / w
@@ -214,7 +214,7 @@ def df_thesis_sopdt(
     arg = 1.0 - pi * a / (2.0 * gain * h)
     if not -1.0 <= arg <= 1.0:
         raise IdentificationError(
-            f"eq. 3.12 needs |1 - pi a/(2Kh)| <= 1; got {arg:.6g}: check `gain` and `relay_height`."
+            f"eq. 3.12 needs |1 - pi a/(2Kh)| <= 1; got {arg:.6g}: check `gain` (--gain) and `relay_height` (--relay-height)."
         )
     d = period * math.asin(arg) / pi
     t1 = -period * math.tan((pi * d / period - pi) / 2.0) / pi

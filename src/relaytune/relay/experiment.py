@@ -18,7 +18,7 @@ from relaytune._validation import (
     check_positive,
     check_rng,
 )
-from relaytune.exceptions import InvalidParameterError, SimulationError
+from relaytune.exceptions import InvalidParameterError, RelayTuneError, SimulationError
 from relaytune.plants import Plant, StateSpaceRealization
 from relaytune.plants._discretize import Discretization, discretize
 from relaytune.relay.elements import Relay
@@ -37,6 +37,8 @@ __all__ = [
 SAMPLES_PER_PERIOD = 250
 #: largest number of samples a default experiment may have
 MAX_DEFAULT_STEPS = 2_000_000
+#: largest number of samples any experiment may have (its arrays take about 40 bytes a sample)
+MAX_STEPS = 50_000_000
 
 
 @dataclass(frozen=True, slots=True)
@@ -358,6 +360,23 @@ class _Job:
         return _noise(as_rng(self.rng), self.n_steps, self.noise_std, self.noise_tau, self.dt)
 
 
+def _check_resolved(plant: Plant, dt: float) -> None:
+    """Refuse a `dt` over ten relay periods: the record could not show the cycle, and the exact
+    simulation would switch at least twenty times inside every step (millions for a
+    nanosecond plant sampled at 10 ms: no end in sight, and no Ctrl-C inside the kernel)."""
+    try:
+        period = 2.0 * math.pi / plant.phase_crossover()
+    except (RelayTuneError, ArithmeticError):
+        return  # no phase crossover: the relay's own checks (or the record) say so
+    if math.isfinite(period) and 10.0 * period < dt:
+        raise InvalidParameterError(
+            f"`plant` {plant.spec} oscillates under a relay with a period of about {period:.3g} s, "
+            f"less than a tenth of `dt` ({dt:.6g} s): the record could not resolve the cycle; "
+            f"pass a `dt` (--dt) of at most {period / 20:.3g} s, or omit it (default: the period / "
+            f"{SAMPLES_PER_PERIOD})."
+        )
+
+
 def prepare_job(
     plant: Plant,
     relay: Relay | None = None,
@@ -384,20 +403,44 @@ def prepare_job(
         raise InvalidParameterError(f"`relay` must be a Relay; got {type(relay).__name__}.")
     if pid is not None and not isinstance(pid, PID):
         raise InvalidParameterError(f"`pid` must be a PID; got {type(pid).__name__}.")
-    dt = default_step(plant, relay) if dt is None else check_positive("dt", dt, unit="seconds")
-    if duration is None:
-        duration = default_duration(plant, relay)
-        if duration / dt > MAX_DEFAULT_STEPS:
-            dt = duration / MAX_DEFAULT_STEPS
+    given_dt = dt is not None
+    with np.errstate(all="ignore"):  # plants at floating-point edges: checked below, not warned
+        dt = default_step(plant, relay) if dt is None else check_positive("dt", dt, unit="seconds")
+        if not given_dt and not (math.isfinite(dt) and dt > 0.0):
+            raise InvalidParameterError(
+                f"the default `dt` (the estimated period / {SAMPLES_PER_PERIOD}) of `plant` {plant.spec} "
+                f"is {dt!r} s, outside double precision; pass `dt` (--dt) and `duration` (--duration)."
+            )
+        if given_dt and relay is not None and pid is None:
+            _check_resolved(plant, dt)
+        if duration is None:
+            duration = default_duration(plant, relay)
+            if not math.isfinite(duration):
+                raise InvalidParameterError(
+                    f"the default `duration` (30 estimated periods plus settling) of `plant` {plant.spec} "
+                    "is not finite; pass `duration` (--duration) in seconds."
+                )
+            if not given_dt and duration / dt > MAX_DEFAULT_STEPS:
+                dt = duration / MAX_DEFAULT_STEPS
     duration = check_positive("duration", duration, unit="seconds")
-    n_steps = int(round(duration / dt)) + 1
+    steps = duration / dt  # may overflow to inf: compared before any integer conversion
+    if not steps <= MAX_STEPS:
+        raise InvalidParameterError(
+            f"`duration`/`dt` ({duration:.6g} s / {dt:.6g} s) asks for {steps:.3g} samples, more than "
+            f"the {MAX_STEPS:.0e} a record may hold; increase `dt` (--dt) or shorten `duration` "
+            "(--duration)."
+        )
+    delay_steps = plant.dead_time / dt
+    if not delay_steps <= MAX_STEPS:
+        raise InvalidParameterError(
+            f"the dead time of `plant` {plant.spec} is {delay_steps:.3g} steps of `dt` ({dt:.6g} s), "
+            f"more than the {MAX_STEPS:.0e} the delay line may hold; increase `dt` (--dt) or check D."
+        )
+    n_steps = int(round(steps)) + 1
     if n_steps < 3:
         raise InvalidParameterError(
-            f"`duration` ({duration} s) must span at least 2 steps of `dt` ({dt} s)."
-        )
-    if n_steps > 50_000_000:
-        raise InvalidParameterError(
-            f"`duration`/`dt` asks for {n_steps} samples (> 5e7); increase `dt` or shorten `duration`."
+            f"`duration` ({duration} s) must span at least 2 steps of `dt` ({dt} s); lengthen "
+            "`duration` (--duration) or shorten `dt` (--dt)."
         )
     noise_std = check_nonnegative("noise_std", noise_std)
     noise_tau = check_nonnegative("noise_correlation_time", noise_correlation_time, unit="seconds")

@@ -259,7 +259,7 @@ def measure(
         raise LimitCycleNotFoundError(
             f"Too few relay cycles: found {n_total} complete cycle(s) ({n_switch} switches) in "
             f"{t[-1] - t[0]:.6g} s; need >= {min_cycles}. Record longer (several more periods "
-            f"of about {float(np.median(periods)):.6g} s) or lower `min_cycles`."
+            f"of about {float(np.median(periods)):.6g} s) or lower `min_cycles` (--min-cycles)."
         )
     level = float(np.max(np.abs(y))) + float(np.ptp(y))
     if not float(np.median(amp1)) > 1e-9 * level:
@@ -292,7 +292,7 @@ def measure(
             f"The oscillation has not settled: of {n_total} complete cycles only the last "
             f"{used} have period and amplitude within `settle_tolerance`={settle_tolerance} of "
             f"the final cycles (need >= {min_cycles}). Record longer so the transient dies out, "
-            "or raise `settle_tolerance`."
+            "or raise `settle_tolerance` (--settle-tolerance)."
         )
     s0, s1 = float(starts[first]), float(starts[-1])
     period = (s1 - s0) / used
