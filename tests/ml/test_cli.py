@@ -86,7 +86,7 @@ def test_spice_source_labels_each_rig_with_its_reference_model(tmp_path, capsys)
 
 
 @pytest.mark.parametrize(("name", "content", "match"), [
-    ("data.csv", b"\x00\x01\x02\xff" * 64, r"`path` 'data.csv' is binary \(NUL bytes\)"),
+    ("data.csv", b"\x00\x01\x02\xff" * 64, r"`DATA` 'data.csv' is binary \(NUL bytes\)"),
     ("data.parquet", b"\x89PNG\r\n\x1a\n" + b"\xff" * 64, (r"`DATA` 'data.parquet' is named .parquet but "
      r"is not a Parquet file; create it with `relaytune dataset`\.")),
     ("data.parquet", b"PAR1 truncated", r"`DATA` 'data.parquet' is not a readable Parquet file"),

@@ -83,7 +83,8 @@ def test_report_json_is_documented(run_csv, tmp_path, capsys):
 @pytest.mark.parametrize(("args", "needle"), [
     (["report", "no-such-file.csv", "--out", "r.html"], "does not exist"),
     (["report", "{csv}", "--plant", "bogus:K=1"], "plant"),
-    (["report", "{csv}", "--out", "{tmp}/missing/r.html"], "does not exist"),
+    (["report", "{csv}", "--out", "{tmp}/r.html", "--png-dir", "{csvdir}"], "holds files a report did not write"),
+    (["report", "{csv}", "--out", "{csv}.html", "--png-dir", "{csv}"], "is a file; choose another `png_dir` (--png-dir)"),
     (["report", "{csv}", "--out", "{tmp}/r.txt"], ".html"),
     (["report", "{csv}", "--methods", "magic", "--out", "{tmp}/r.html"], "methods"),
     (["report", "{csv}", "--rules", "best", "--out", "{tmp}/r.html"], "rules"),
@@ -93,8 +94,10 @@ def test_report_json_is_documented(run_csv, tmp_path, capsys):
     (["report", "{csv}", "--units", "y=<b>", "--out", "{tmp}/r.html"], "units"),
 ])
 def test_report_errors_exit_2_without_traceback(run_csv, tmp_path, capsys, args, needle):
-    argv = [a.format(csv=run_csv, tmp=tmp_path) for a in args]
+    before = {p: p.read_bytes() for p in run_csv.parent.iterdir()}
+    argv = [a.format(csv=run_csv, tmp=tmp_path, csvdir=run_csv.parent) for a in args]
     assert main(argv) == 2
+    assert {p: p.read_bytes() for p in run_csv.parent.iterdir()} == before  # nothing written or lost
     err = capsys.readouterr().err
     assert "Traceback" not in err
     assert err.startswith("relaytune report: error:")

@@ -137,8 +137,18 @@ def test_write_report_png_dir_and_errors(small_analysis, tmp_path):
     assert page.sections == list(SECTIONS)  # every section even with one figure
     with pytest.raises(InvalidParameterError, match="figures"):
         render_report(small_analysis, figures=("pie",))
+    # a missing folder is created, as by every other output; a folder of someone else's files is refused
+    nested = write_report(small_analysis, tmp_path / "new" / "sub" / "r.html", figures=("nyquist",))
+    assert sorted(p.name for p in nested.parent.iterdir()) == ["r.html", "r_figures"]
+    assert [p.name for p in (nested.parent / "r_figures").iterdir()] == ["nyquist.png"]
+    (tmp_path / "photos").mkdir()
+    (tmp_path / "photos" / "holiday.png").write_bytes(b"mine")
+    with pytest.raises(InvalidParameterError, match=r"holds files a report did not write \(holiday.png\)"):
+        write_report(small_analysis, tmp_path / "p.html", png_dir=tmp_path / "photos", figures=("nyquist",))
+    assert [p.name for p in (tmp_path / "photos").iterdir()] == ["holiday.png"]
+    assert not (tmp_path / "p.html").exists()
     with pytest.raises(InvalidParameterError, match="directory"):
-        write_report(small_analysis, tmp_path / "missing" / "r.html")
+        write_report(small_analysis, tmp_path / "photos")
     with pytest.raises(InvalidParameterError, match="Analysis"):
         render_report("not an analysis")
 

@@ -35,7 +35,8 @@ def register(sub: Any) -> argparse.ArgumentParser:
     p.add_argument("--out", default="report.html", metavar="HTML",
                    help="the HTML file to write; default report.html")
     p.add_argument("--png-dir", default=None, metavar="DIR",
-                   help="directory for the PNG figures; default <stem>_figures/ beside the HTML")
+                   help="directory for the PNG figures (created; a folder holding other files is refused, "
+                   "never written into); default <stem>_figures/ beside the HTML")
     p.add_argument("--figures", default=None, metavar="F1,F2,...",
                    help="figures to include: data, limit_cycle, waveforms, nyquist, bode, step, "
                    "closed_loop, closed_loop_load; default all")
@@ -67,10 +68,12 @@ def register(sub: Any) -> argparse.ArgumentParser:
 
 def run(args: argparse.Namespace) -> int:
     """Execute ``relaytune report``."""
+    from relaytune.io import check_output
     from relaytune.plants import parse_plant_spec
     from relaytune.reports import ANALYSIS_METHODS, analyze_experiment, render_report
     from relaytune.reports.demo import format_summary
     from relaytune.reports.figures import FIGURES
+    from relaytune.reports.html import check_figure_dir
     from relaytune.reports.progress import ProgressBar, analysis_steps
     from relaytune.reports.report_json import report_dict
     from relaytune.reports.units import parse_units, with_units
@@ -79,10 +82,8 @@ def run(args: argparse.Namespace) -> int:
     out = Path(args.out)
     if out.suffix.lower() not in (".html", ".htm"):
         raise InvalidParameterError(f"`--out` must name an .html file; got {args.out!r}.")
-    if not out.parent.is_dir():
-        raise InvalidParameterError(
-            f"the directory of `--out` does not exist: {out.parent}; create it or choose another path."
-        )
+    check_output(out, name="--out", inputs=[args.file])  # its folder is created, as by every command
+    check_figure_dir(Path(args.png_dir) if args.png_dir else out.with_name(f"{out.stem}_figures"))
     plant = parse_plant_spec(args.plant) if args.plant else None
     units = parse_units(args.units) if args.units else {}
     methods = ANALYSIS_METHODS

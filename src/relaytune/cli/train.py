@@ -81,7 +81,7 @@ def _read(path: Path, args_target: str) -> Any:
             f"`DATA` {path.name!r} is named .parquet but is not a Parquet file; create it with "
             "`relaytune dataset`."
         )
-    text = decode_text(path.read_bytes(), path.name)  # refuses binary, empty and mis-encoded files
+    text = decode_text(path.read_bytes(), path.name, param="DATA")  # refuses binary, empty and mis-encoded files
     import io
 
     try:

@@ -86,8 +86,9 @@ def read_text(path: Path, *, encoding: str | None = None) -> str:
     return decode_text(path.read_bytes(), path.name, encoding=encoding)
 
 
-def decode_text(data: bytes, name: str, *, encoding: str | None = None) -> str:
-    """Decode the bytes of a text file (see :func:`read_text`); `name` is for messages.
+def decode_text(data: bytes, name: str, *, encoding: str | None = None, param: str = "path") -> str:
+    """Decode the bytes of a text file (see :func:`read_text`); `name` and `param` (how the
+    caller's option is called, e.g. ``'DATA'``) are for messages.
 
     Without `encoding`: a byte-order mark decides (UTF-8/16/32), else UTF-8; a file that
     is not UTF-8 but has no NUL bytes is a Windows export: it is read as cp1252 (Latin-1
@@ -101,11 +102,11 @@ def decode_text(data: bytes, name: str, *, encoding: str | None = None) -> str:
     """
     if not data.strip():
         raise InvalidDataError(
-            f"`path` {name!r} is empty ({len(data)} bytes); export the data again."
+            f"`{param}` {name!r} is empty ({len(data)} bytes); export the data again."
         )
     if data.startswith(PARQUET_MAGIC):
         raise InvalidDataError(
-            f"`path` {name!r} is a Parquet file, not text; give it the suffix .parquet."
+            f"`{param}` {name!r} is a Parquet file, not text; give it the suffix .parquet."
         )
     if encoding is None:
         enc = "utf-8"
@@ -122,13 +123,13 @@ def decode_text(data: bytes, name: str, *, encoding: str | None = None) -> str:
     except UnicodeDecodeError as err:
         if b"\x00" in data[:4096]:
             raise InvalidDataError(
-                f"`path` {name!r} is binary (NUL bytes), not a CSV text file; export it as "
+                f"`{param}` {name!r} is binary (NUL bytes), not a CSV text file; export it as "
                 "CSV or, for Parquet, use the suffix .parquet."
             ) from None
         line = data[: err.start].count(b"\n") + 1
         if encoding is not None or enc != "utf-8":
             raise InvalidDataError(
-                f"`path` {name!r} is not valid {enc} text: byte 0x{data[err.start]:02x} at "
+                f"`{param}` {name!r} is not valid {enc} text: byte 0x{data[err.start]:02x} at "
                 f"offset {err.start} (line {line}). Re-save the file as UTF-8."
             ) from None
         try:
@@ -150,7 +151,7 @@ def decode_text(data: bytes, name: str, *, encoding: str | None = None) -> str:
     if m is not None:
         line = text.count("\n", 0, m.start()) + 1
         raise InvalidDataError(
-            f"`path` {name!r} holds binary data (control character "
+            f"`{param}` {name!r} holds binary data (control character "
             f"0x{ord(m.group()):02x} on line {line}), not CSV text; export the data as CSV."
         )
     return text.replace("\x1a", "")

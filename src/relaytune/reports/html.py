@@ -28,14 +28,14 @@ from relaytune import __version__
 from relaytune._style import DPI
 from relaytune._validation import check_choice, check_int
 from relaytune.exceptions import InvalidParameterError, RelayTuneError
-from relaytune.io import atomic_write_bytes, atomic_write_text
+from relaytune.io import atomic_paths, check_output
 from relaytune.reports._html_format import CSS, e, record_name
 from relaytune.reports._html_sections import SECTION_BUILDERS
 from relaytune.reports.analysis import Analysis
 from relaytune.reports.figures import FIGURES
 from relaytune.reports.warning_groups import WarningGroup, group_warnings
 
-__all__ = ["FIGURE_CAPTIONS", "SECTIONS", "RenderedReport", "render_report", "write_report"]
+__all__ = ["FIGURE_CAPTIONS", "SECTIONS", "RenderedReport", "check_figure_dir", "render_report", "write_report"]
 
 #: section id -> heading, in page order
 SECTIONS: dict[str, str] = {
@@ -96,30 +96,43 @@ class RenderedReport:
 
     def write(self, path: str | os.PathLike[str], *,
               png_dir: str | os.PathLike[str] | None = None) -> tuple[Path, tuple[Path, ...]]:
-        """Write the page and its PNGs atomically; return the page's path and the PNGs'.
+        """Write the page and its PNGs as one set; return the page's path and the PNGs'.
 
-        `png_dir` (created) defaults to ``<stem>_figures/`` beside the page.
+        `png_dir` (created, with any missing parent folders, like the page's folder)
+        defaults to ``<stem>_figures/`` beside the page. The PNGs and the page are written
+        to temporaries and renamed together, the page last; a folder holding files that
+        are not report figures (``<figure>.png``) is refused rather than written into.
         """
         path = _check_target(path)
         figdir = Path(png_dir) if png_dir is not None else path.with_name(f"{path.stem}_figures")
-        figdir.mkdir(parents=True, exist_ok=True)
-        pngs = []
-        for name, png in self.images.items():
-            pngs.append(figdir / f"{name}.png")
-            atomic_write_bytes(pngs[-1], png)
-        atomic_write_text(path, self.html)
+        check_figure_dir(figdir)
+        pngs = [figdir / f"{name}.png" for name in self.images]
+        with atomic_paths(*pngs, path) as temps:
+            for tmp, png in zip(temps[:-1], self.images.values(), strict=True):
+                tmp.write_bytes(png)
+            temps[-1].write_text(self.html, encoding="utf-8")
         return path, tuple(pngs)
 
 
 def _check_target(path: str | os.PathLike[str]) -> Path:
-    path = Path(path)
-    if path.is_dir():
+    if isinstance(path, (str, os.PathLike)) and Path(path).is_dir():
         raise InvalidParameterError(f"`path` must be a file name for the HTML report; got a directory {path}.")
-    if not path.parent.is_dir():
-        raise InvalidParameterError(
-            f"the directory of `path` does not exist: {path.parent}; create it or choose another path."
-        )
-    return path
+    return check_output(path, name="path")
+
+
+def check_figure_dir(figdir: Path) -> None:
+    """Refuse a figure folder that is a file or holds files a report did not write."""
+    own = {f"{name}.png" for name in FIGURES}
+    if figdir.exists() and not figdir.is_dir():
+        raise InvalidParameterError(f"the figure folder {figdir} is a file; choose another `png_dir` (--png-dir).")
+    if figdir.is_dir():
+        foreign = sorted(p.name for p in figdir.iterdir() if p.name not in own)
+        if foreign:
+            raise InvalidParameterError(
+                f"the figure folder {figdir} holds files a report did not write ({', '.join(foreign[:3])}"
+                f"{', ...' if len(foreign) > 3 else ''}); they are never overwritten or mixed with "
+                "figures: choose an empty or new `png_dir` (--png-dir)."
+            )
 
 
 def _figure_html(name: str, png: bytes) -> str:
