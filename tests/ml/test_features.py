@@ -6,8 +6,7 @@ import math
 
 import pytest
 
-from relaytune.ml._cycle import summarize_experiment
-from relaytune.ml.features import FEATURE_NAMES, closed_form_estimates, extract_features
+from relaytune.ml.features import FEATURE_NAMES, closed_form_estimates, experiment_features
 from relaytune.plants import FOPDT
 from relaytune.relay import Relay, simulate_relay_experiment
 
@@ -26,7 +25,7 @@ def test_features_of_a_simulated_fopdt_cycle():
     plant = FOPDT(gain=1.0, time_constant=3.0, dead_time=1.0)
     relay = Relay(8.0)
     exp = simulate_relay_experiment(plant, relay, dt=0.01, duration=120.0)
-    f = extract_features(summarize_experiment(exp), relay, gain=1.0)
+    f = experiment_features(exp.to_recording(), gain=1.0)
     assert set(FEATURE_NAMES) <= set(f)
     # for an FOPDT the peak comes exactly D after the switch, and G(jw) gives the plant back
     assert f["peak_time_ratio"] * f["T"] == pytest.approx(1.0, abs=0.011)

@@ -9,7 +9,6 @@ import pytest
 
 from closed_forms import fopdt_asymmetric, fopdt_hysteresis, fopdt_ideal
 from relaytune.exceptions import InvalidParameterError
-from relaytune.ml._cycle import summarize_experiment
 from relaytune.plants import (
     FOPDT,
     SOPDT,
@@ -20,6 +19,7 @@ from relaytune.plants import (
 )
 from relaytune.relay import Relay, simulate_limit_cycles, simulate_relay_experiment
 from relaytune.relay.summary import interval_extremes
+from relaytune.signals import measure_limit_cycle
 
 
 @pytest.mark.parametrize("ratio", [0.1, 1.0, 10.0, 50.0])
@@ -89,20 +89,26 @@ def test_batch_summary_equals_the_summary_of_single_runs(noise):
         assert (res.y_max[i], res.y_min[i]) == (ymax, ymin)
 
 
-def test_noise_free_summary_equals_the_dataset_cycle_summary():
-    # the ML dataset's summary measures the same cycle from the full signals
-    # the biproper transfer function (feed-through) takes the path through full signals
+def test_noise_free_summary_agrees_with_the_measured_limit_cycle():
+    # measure_limit_cycle (what identify and the ML datasets use) finds the same cycle from
+    # the recorded signals; the biproper transfer function (feed-through) takes the batch's
+    # path through full signals
     biproper = parse_plant_spec("tf:num=0.5;1;0.2,den=1;3;1,D=0.5")
     for plant, relay in [(SOPDT(1.0, 2.0, 0.5), Relay(hysteresis=0.05)),
                          (ReferenceCircuit(), Relay(switching="sample")),
                          (biproper, Relay(hysteresis=0.05))]:
         exp = simulate_relay_experiment(plant, relay, dt=0.001, duration=40.0)
-        ref = summarize_experiment(exp)
+        ref = measure_limit_cycle(exp.to_recording(),
+                                  switching="sample" if relay.switching == "sample" else "analog")
         res = simulate_limit_cycles([plant], relay, dt=0.001, duration=40.0)
-        assert res.period[0] == ref.period
-        assert res.amplitude[0] == ref.amplitude
-        assert res.half_period_high[0] == ref.half_period_high
-        assert res.cycles[0] == ref.cycles_used
+        assert res.period[0] == pytest.approx(ref.period, rel=1e-4)
+        # sampled extremes against the measured cycle's refined extremes; with a feed-through
+        # y jumps at each switch and its extremum sits on that jump, which the two resolve
+        # to within a few samples' change
+        tol = 1e-2 if plant is biproper else 5e-4
+        assert res.amplitude[0] == pytest.approx(ref.amplitude, rel=tol)
+        assert res.half_period_high[0] == pytest.approx(ref.half_period_high, rel=1e-3)
+        assert res.cycles[0] >= 3
 
 
 def test_no_cycle_divergence_and_full_buffers_give_nan_not_errors():

@@ -9,7 +9,6 @@ from __future__ import annotations
 
 import math
 import warnings
-from dataclasses import replace
 from importlib import resources
 from pathlib import Path
 from typing import Any
@@ -19,7 +18,7 @@ import pandas as pd
 from relaytune._validation import check_choice
 from relaytune.exceptions import IdentificationError, ModelFileError, OutOfDomainWarning
 from relaytune.identification import Estimate, Identification, Method, Problem, identify
-from relaytune.ml.features import extract_features
+from relaytune.ml.features import experiment_features
 from relaytune.ml.persistence import load_models, read_manifest
 
 __all__ = ["ML_METHOD", "default_model_dir", "identify_ml", "predict_from_features", "run_ml"]
@@ -96,8 +95,7 @@ def run_ml(p: Problem) -> Estimate:
             f"static gain K={k:.4g} comes from method {name!r} ({source}); the learned model was "
             "trained with K known, so T1 and D inherit any error in K: pass gain= (--gain) or use a "
             "biased relay.")
-    cycle = replace(p.cycle, relay_amplitude=p.relay_height, hysteresis=p.hysteresis)
-    feats = extract_features(cycle, None, gain=k)
+    feats = experiment_features(p, gain=k)
     with warnings.catch_warnings(record=True) as caught:
         warnings.simplefilter("always", OutOfDomainWarning)
         t1, d = est.predict(pd.DataFrame([feats]))[0]

@@ -27,8 +27,7 @@ import pandas as pd
 
 from relaytune._validation import as_rng, check_int
 from relaytune.exceptions import DataWarning, InvalidParameterError, RelayTuneError
-from relaytune.ml._cycle import summarize_experiment
-from relaytune.ml.features import extract_features
+from relaytune.ml.features import experiment_features
 from relaytune.ml.reference import reference_targets
 from relaytune.plants import FOPDT, SOPDT, HigherOrderPDT, LagCascade, Plant, ReferenceCircuit
 from relaytune.relay import Relay, simulate_relay_experiment
@@ -148,6 +147,16 @@ def _settings(draws: np.ndarray, ku: float, pu: float) -> tuple[Relay, float, fl
     return relay, float(dt), float(PERIODS * pu * stretch), float(noise), int(draws[9])
 
 
+def _measure(rec: Any) -> Any:
+    """The experiment measured as ``identify`` measures it (one segmentation for train and serve)."""
+    from relaytune.identification.experiment import measure_experiment
+
+    with warnings.catch_warnings():
+        # a loosened settling test is said to the user by identify; a row only needs the cycle
+        warnings.simplefilter("ignore")
+        return measure_experiment(rec)
+
+
 def _run_tasks(tasks: Sequence[_Task]) -> list[dict[str, Any]]:
     """Simulate, summarise and label a chunk of plants (runs in a worker)."""
     from threadpoolctl import threadpool_limits
@@ -171,8 +180,8 @@ def _run_tasks_serial(tasks: Sequence[_Task]) -> list[dict[str, Any]]:
                 exp = simulate_relay_experiment(
                     task.plant, relay, dt=dt, duration=duration, noise_std=noise, rng=seed
                 )
-                cycle = summarize_experiment(exp)
-                feats = extract_features(cycle, relay, gain=targets["K"])
+                measured = _measure(exp.to_recording())
+                feats = experiment_features(measured, gain=targets["K"])
             except RelayTuneError:
                 continue
             row: dict[str, Any] = {
@@ -187,7 +196,7 @@ def _run_tasks_serial(tasks: Sequence[_Task]) -> list[dict[str, Any]]:
                 "duration": duration,
                 "noise_std": noise,
                 "seed": seed,
-                "cycles": cycle.cycles_used,
+                "cycles": measured.cycle.cycles_used,
             }
             row.update(feats)
             row.update(targets)
@@ -388,7 +397,6 @@ def generate_spice_dataset(
     :func:`~relaytune.ml.reference.reference_targets` of the circuit's transfer
     function. Needs ngspice; about a second per run.
     """
-    from relaytune.signals.limit_cycle import measure_limit_cycle
     from relaytune.spice import run_spice_batch, sweep_circuits
 
     n = check_int("n", n, minimum=1)
@@ -402,8 +410,7 @@ def generate_spice_dataset(
         try:
             plant = parse_plant_spec(str(rec.metadata["plant"]))
             targets = reference_targets(plant)
-            cycle = measure_limit_cycle(rec)
-            feats = extract_features(cycle, None, gain=targets["K"])
+            feats = experiment_features(_measure(rec), gain=targets["K"])
         except (RelayTuneError, KeyError):
             continue
         row: dict[str, Any] = {"plant_id": i, "family": "spice", "plant": plant.spec}

@@ -18,6 +18,7 @@ learn a correction to a formula that is already right for FOPDT plants.
 from __future__ import annotations
 
 import math
+from dataclasses import replace
 from typing import Any
 
 import numpy as np
@@ -30,6 +31,7 @@ __all__ = [
     "FEATURE_NAMES",
     "THESIS_FEATURES",
     "closed_form_estimates",
+    "experiment_features",
     "extract_features",
 ]
 
@@ -275,3 +277,43 @@ def extract_features(limit_cycle: Any, relay: Any = None, *, gain: float = 1.0) 
     feats["K"] = float(gain)
     feats.update(est)
     return feats
+
+
+def experiment_features(experiment: Any, *, gain: float) -> dict[str, float]:
+    """Features of a relay experiment, measured exactly as ``identify`` measures it.
+
+    Training rows and a served prediction go through this one function, so a
+    learned model sees the same segmentation, settling test and relay estimate
+    (height and hysteresis resolved from ``u`` and the sidecar) that it is
+    later asked about; there is no second, faster summary to drift from it.
+
+    Parameters
+    ----------
+    experiment : Recording or MeasuredExperiment or Problem
+        A recorded experiment (measured here with
+        :func:`relaytune.identification.measure_experiment`), or an object
+        already measured that has ``cycle``, ``relay_height`` and ``hysteresis``.
+    gain : float
+        Static gain ``K`` the closed-form features use.
+
+    Returns
+    -------
+    dict
+        As :func:`extract_features`.
+
+    Examples
+    --------
+    >>> from relaytune.plants import FOPDT
+    >>> from relaytune.relay import Relay, simulate_relay_experiment
+    >>> exp = simulate_relay_experiment(FOPDT(1.0, 3.0, 1.0), Relay(), dt=0.01, duration=60.0)
+    >>> f = experiment_features(exp.to_recording(), gain=1.0)
+    >>> round(f["fopdt_harmonic_T1"], 2), round(f["fopdt_harmonic_D"], 2)
+    (3.0, 1.0)
+    """
+    if not hasattr(experiment, "cycle"):
+        from relaytune.identification.experiment import measure_experiment
+
+        experiment = measure_experiment(experiment)
+    cycle = replace(experiment.cycle, relay_amplitude=experiment.relay_height,
+                    hysteresis=experiment.hysteresis)
+    return extract_features(cycle, None, gain=gain)
