@@ -28,6 +28,7 @@ __all__ = [
     "InvalidParameterError",
     "LimitCycleNotFoundError",
     "ModelFileError",
+    "NoCrossoverError",
     "NoisySignalWarning",
     "NotFittedError",
     "OutOfDomainWarning",
@@ -43,6 +44,14 @@ class RelayTuneError(Exception):
 
 class InvalidParameterError(RelayTuneError, ValueError, TypeError):
     """A parameter or option has a wrong type or a value outside its domain."""
+
+
+class NoCrossoverError(InvalidParameterError):
+    """The plant's phase never reaches -180 degrees: it has no ultimate point.
+
+    Code that treats such a plant differently catches this, not the general
+    :class:`InvalidParameterError` (which would also hide a wrong argument).
+    """
 
 
 class InvalidDataError(RelayTuneError, ValueError):

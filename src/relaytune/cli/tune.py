@@ -25,7 +25,12 @@ from relaytune.cli._identify_options import (
     read_recording,
 )
 from relaytune.cli._registry import summary
-from relaytune.exceptions import IdentificationError, InvalidDataError, InvalidParameterError
+from relaytune.exceptions import (
+    IdentificationError,
+    InvalidDataError,
+    InvalidParameterError,
+    NoCrossoverError,
+)
 
 __all__ = ["SCHEMA_VERSION", "register", "run"]
 
@@ -301,7 +306,7 @@ def run(args: argparse.Namespace) -> int:
     try:
         ku, pu = model.ultimate_point()
         out["ultimate_model"] = {"ku": ku, "pu": pu}
-    except InvalidParameterError:
+    except NoCrossoverError:
         out["ultimate_model"] = None
     out["recorded_plant"] = _recorded_plant_check(rec, tuning)
     out["warnings"] = list(dict.fromkeys([*notes, *out.get("warnings", [])]))

@@ -22,7 +22,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
-from relaytune.exceptions import IdentificationError, InvalidParameterError
+from relaytune.exceptions import IdentificationError, InvalidParameterError, NoCrossoverError
 from relaytune.plants import Plant
 from relaytune.relay import Relay
 
@@ -222,7 +222,7 @@ def _periodic_state(model: _Model, t_low: float, period: float, low: float, high
 def _guess_half_period(plant: Plant) -> float:
     try:
         return math.pi / plant.phase_crossover()
-    except InvalidParameterError:
+    except NoCrossoverError:
         raise IdentificationError(
             f"`plant` {plant.spec} has no phase crossover, so a relay cannot sustain a limit cycle."
         ) from None

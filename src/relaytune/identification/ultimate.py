@@ -13,7 +13,7 @@ import math
 from dataclasses import asdict, dataclass
 
 from relaytune._validation import check_positive
-from relaytune.exceptions import InvalidParameterError
+from relaytune.exceptions import InvalidParameterError, NoCrossoverError
 from relaytune.plants import Plant
 
 __all__ = ["UltimatePoint", "relay_ultimate", "ultimate_point"]
@@ -73,6 +73,6 @@ def ultimate_point(model: Plant, h: float, a: float, period: float) -> UltimateP
     ku_relay, pu_relay = relay_ultimate(h, a, period)
     try:
         ku, pu = model.ultimate_point()
-    except InvalidParameterError:
+    except NoCrossoverError:
         ku, pu = math.nan, math.nan
     return UltimatePoint(ku_model=float(ku), pu_model=float(pu), ku_relay=ku_relay, pu_relay=pu_relay)

@@ -14,7 +14,7 @@ from typing import TYPE_CHECKING, ClassVar
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from relaytune.exceptions import InvalidParameterError
+from relaytune.exceptions import InvalidParameterError, NoCrossoverError
 
 if TYPE_CHECKING:
     import control
@@ -170,7 +170,7 @@ class Plant:
 
         Raises
         ------
-        InvalidParameterError
+        NoCrossoverError
             If the phase never reaches ``-pi`` (e.g. a first-order plant without dead time).
         """
         from scipy.optimize import brentq
@@ -180,7 +180,7 @@ class Plant:
         ph = self.phase(w) + np.pi
         idx = np.flatnonzero(ph <= 0)
         if idx.size == 0:
-            raise InvalidParameterError(
+            raise NoCrossoverError(
                 f"`plant` {self.spec} has no phase crossover: its phase never reaches -180 deg, "
                 "so an ideal relay cannot make it oscillate."
             )

@@ -28,7 +28,7 @@ from relaytune._style import (
     new_figure,
     style_for,
 )
-from relaytune.exceptions import InvalidParameterError
+from relaytune.exceptions import NoCrossoverError
 from relaytune.identification import describing_function
 from relaytune.plants import Plant
 from relaytune.reports._figure_common import (
@@ -273,7 +273,7 @@ def _phase_limits(phases: list[NDArray[np.float64]]) -> tuple[float, float]:
 def _crossover(plant: Plant) -> float | None:
     try:
         w = float(plant.phase_crossover())
-    except InvalidParameterError:
+    except NoCrossoverError:
         return None
     return w if math.isfinite(w) and w > 0 else None
 

@@ -17,7 +17,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from relaytune._validation import as_float, check_limits, check_positive
-from relaytune.exceptions import InvalidParameterError, SimulationError
+from relaytune.exceptions import InvalidParameterError, NoCrossoverError, SimulationError
 from relaytune.plants import Plant
 from relaytune.relay import PID
 from relaytune.tuning._fastsim import StepSimulator
@@ -154,7 +154,7 @@ def loop_horizon(plant: Plant, pid: PID) -> float:
     ti = abs(pid.kp / pid.ki) if pid.ki else 0.0
     try:
         pu = 2.0 * math.pi / plant.phase_crossover()
-    except InvalidParameterError:
+    except NoCrossoverError:
         pu = 0.0
     return float(max(30.0 * (plant.dead_time + lags), 15.0 * ti, 10.0 * pu, 1e-9))
 

@@ -26,7 +26,7 @@ import dataclasses
 import math
 from dataclasses import replace
 
-from relaytune.exceptions import InvalidParameterError
+from relaytune.exceptions import InvalidParameterError, NoCrossoverError
 from relaytune.plants import Plant, TransferFunctionPlant
 from relaytune.tuning.conditions import LoopConditions
 
@@ -96,7 +96,7 @@ def mirrored_conditions(cond: LoopConditions) -> LoopConditions:
 def _has_phase_crossover(plant: Plant) -> bool:
     try:
         plant.phase_crossover()
-    except InvalidParameterError:
+    except NoCrossoverError:
         return False
     return True
 

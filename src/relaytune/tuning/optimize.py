@@ -24,7 +24,7 @@ from dataclasses import dataclass, replace
 import numpy as np
 
 from relaytune._validation import check_choice, check_positive
-from relaytune.exceptions import InvalidParameterError
+from relaytune.exceptions import InvalidParameterError, NoCrossoverError
 from relaytune.plants import Plant, UnstableFOPDT
 from relaytune.relay import PID
 from relaytune.tuning.closed_loop import loop_horizon
@@ -423,7 +423,7 @@ def _initial_gains(plant: Plant, controller: str) -> tuple[float, float, float]:
         return kc, kc / ti, (kc * L / 3.0 if controller == "pid" else 0.0)
     try:
         ku, pu = plant.ultimate_point()
-    except InvalidParameterError:
+    except NoCrossoverError:
         raise InvalidParameterError(
             f"`plant` {plant.spec} has no phase crossover and no standard model form; pass "
             "`initial=(kp, ki, kd)`."

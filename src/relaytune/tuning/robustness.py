@@ -21,7 +21,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from relaytune._validation import check_positive
-from relaytune.exceptions import InvalidParameterError
+from relaytune.exceptions import InvalidParameterError, NoCrossoverError
 from relaytune.plants import Plant
 from relaytune.relay import PID
 
@@ -94,7 +94,7 @@ def frequency_scale(plant: Plant) -> float:
     """A characteristic frequency of `plant` in rad/s (its phase crossover, if any)."""
     try:
         return float(plant.phase_crossover())
-    except InvalidParameterError:
+    except NoCrossoverError:
         return 1.0 / plant._slowest_time()
 
 
