@@ -15,22 +15,20 @@ linking to it. :func:`render_report` builds the page in memory (pure);
 from __future__ import annotations
 
 import base64
-import io
 import os
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 from datetime import UTC, datetime
 from pathlib import Path
 
-import numpy as np
-
 from relaytune import __version__
 from relaytune._style import DPI
 from relaytune._validation import check_choice, check_int
-from relaytune.exceptions import InvalidParameterError, RelayTuneError
+from relaytune.exceptions import InvalidParameterError
 from relaytune.io import atomic_write_bytes, atomic_write_text
 from relaytune.reports._html_format import CSS, e, record_name
 from relaytune.reports._html_sections import SECTION_BUILDERS
+from relaytune.reports._render import render_figures
 from relaytune.reports.analysis import Analysis
 from relaytune.reports.figures import FIGURES
 from relaytune.reports.warning_groups import WarningGroup, group_warnings
@@ -143,28 +141,9 @@ def _figure_names(figures: Sequence[str] | None) -> tuple[str, ...]:
     return tuple(check_choice("figures", f, FIGURES) for f in figures)
 
 
-def _render_images(analysis: Analysis, names: tuple[str, ...], dpi: int,
-                   step: Callable[[str], None]) -> tuple[dict[str, bytes], dict[str, str]]:
-    images: dict[str, bytes] = {}
-    failed: dict[str, str] = {}
-    for name in names:
-        step(f"figure {name}")
-        fn = FIGURES[name]
-        try:
-            fig = fn(analysis)
-            buf = io.BytesIO()
-            fig.savefig(buf, format="png", dpi=dpi)
-            images[name] = buf.getvalue()
-        # a figure must never cost the user the whole report
-        except (RelayTuneError, ValueError, ArithmeticError, RuntimeError, LookupError, TypeError,
-                np.linalg.LinAlgError) as exc:
-            failed[name] = f"{type(exc).__name__}: {exc}"
-    return images, failed
-
-
-
 def render_report(analysis: Analysis, *, figures: Sequence[str] | None = None, dpi: int = DPI,
-                  progress: Callable[[str], None] | None = None) -> RenderedReport:
+                  progress: Callable[[str], None] | None = None,
+                  jobs: int | None = None) -> RenderedReport:
     """Build the HTML page and its PNG figures in memory.
 
     Parameters
@@ -178,7 +157,10 @@ def render_report(analysis: Analysis, *, figures: Sequence[str] | None = None, d
     dpi : int
         Resolution of the figures; default 150 (8 in = 1200 px, the page's width).
     progress : callable, optional
-        Called with ``'figure <name>'`` before each figure is drawn.
+        Called with ``'figure <name>'`` as each figure is done.
+    jobs : int, optional
+        Processes that draw the figures: 1 draws them here; default 2 on Linux with two
+        CPUs (a forked child draws half; the PNGs are the same bytes).
 
     Returns
     -------
@@ -201,7 +183,8 @@ def render_report(analysis: Analysis, *, figures: Sequence[str] | None = None, d
         )
     dpi = check_int("dpi", dpi, minimum=20)
     names = _figure_names(figures)
-    images, failed = _render_images(analysis, names, dpi, progress or (lambda _name: None))
+    images, failed = render_figures(analysis, names, dpi, progress or (lambda _name: None),
+                                    jobs=jobs)
     groups = group_warnings(analysis, [(f"figure {k}", f"could not be drawn: {v}")
                                        for k, v in failed.items()])
     figs: dict[str, list[str]] = {}
@@ -229,7 +212,8 @@ def render_report(analysis: Analysis, *, figures: Sequence[str] | None = None, d
 def write_report(analysis: Analysis, path: str | os.PathLike[str], *,
                  png_dir: str | os.PathLike[str] | None = None,
                  figures: Sequence[str] | None = None, dpi: int = DPI,
-                 progress: Callable[[str], None] | None = None) -> Path:
+                 progress: Callable[[str], None] | None = None,
+                 jobs: int | None = None) -> Path:
     """Write the self-contained HTML report and its figures as PNG files (atomically).
 
     Parameters
@@ -244,7 +228,7 @@ def write_report(analysis: Analysis, path: str | os.PathLike[str], *,
         Figures to include (default all), as for :func:`render_report`.
     dpi : int
         Resolution of the figures; default 150.
-    progress : callable, optional
+    progress, jobs
         As for :func:`render_report`.
 
     Returns
@@ -265,5 +249,5 @@ def write_report(analysis: Analysis, path: str | os.PathLike[str], *,
     ('report.html', True)
     """
     _check_target(path)  # before the work, not after
-    page = render_report(analysis, figures=figures, dpi=dpi, progress=progress)
+    page = render_report(analysis, figures=figures, dpi=dpi, progress=progress, jobs=jobs)
     return page.write(path, png_dir=png_dir)[0]
