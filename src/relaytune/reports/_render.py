@@ -17,6 +17,8 @@ import io
 import multiprocessing
 import os
 import sys
+import threading
+import warnings
 from collections.abc import Callable, Sequence
 from typing import Any
 
@@ -32,7 +34,7 @@ __all__ = ["render_figures"]
 COST: dict[str, float] = {"data": 1.2, "limit_cycle": 0.85, "waveforms": 0.6, "nyquist": 0.7,
                           "bode": 1.1, "step": 0.5, "closed_loop": 2.8, "closed_loop_load": 2.0}
 #: seconds without news from the child before the parent draws its figures itself
-CHILD_TIMEOUT = 300.0
+CHILD_TIMEOUT = 60.0
 
 #: errors a figure may raise from odd data; they cost that figure, never the report
 FIGURE_ERRORS = (RelayTuneError, ValueError, ArithmeticError, RuntimeError, LookupError, TypeError,
@@ -114,7 +116,9 @@ def render_figures(analysis: Any, names: Sequence[str], dpi: int,
     (['nyquist', 'step'], {})
     """
     results: dict[str, tuple[bytes | None, str | None]] = {}
-    forks = sys.platform.startswith("linux") and "fork" in multiprocessing.get_all_start_methods()
+    # a fork copies locks held by other Python threads: fork only a single-threaded caller
+    forks = (sys.platform.startswith("linux") and threading.active_count() == 1
+             and "fork" in multiprocessing.get_all_start_methods())
     if _workers(jobs) > 1 and len(names) > 1 and forks:
         _render_two(analysis, names, dpi, step, results)
     for name in names:  # serial, or what the child did not deliver
@@ -134,7 +138,11 @@ def _render_two(analysis: Any, names: Sequence[str], dpi: int, step: Callable[[s
     receive, send = ctx.Pipe(duplex=False)
     proc = ctx.Process(target=_child, args=(send, analysis, theirs, dpi), daemon=True)
     try:
-        proc.start()
+        with warnings.catch_warnings():
+            # Python >= 3.12 warns about forking beside native threads (BLAS pools): the
+            # child only draws, and a child that hangs is replaced by drawing here
+            warnings.simplefilter("ignore", DeprecationWarning)
+            proc.start()
     except OSError:  # no fork (memory, limits): draw everything here
         receive.close()
         send.close()
