@@ -12,7 +12,15 @@ import numpy as np
 import pytest
 
 from relaytune.identification.response import InputSteps, free_response_basis, step_response_sum
-from relaytune.plants import FOPDT, IFOPDT, IPDT, SOPDT, UnderdampedSOPDT, ZeroSOPDT, simulate_response
+from relaytune.plants import (
+    FOPDT,
+    IFOPDT,
+    IPDT,
+    SOPDT,
+    UnderdampedSOPDT,
+    ZeroSOPDT,
+    simulate_response,
+)
 
 CASES = [
     ("fopdt", {"K": 2.0, "T1": 1.7, "D": 0.33}, FOPDT(2.0, 1.7, 0.33)),
@@ -69,7 +77,7 @@ def test_off_grid_steps_match_closed_forms(structure, params, plant):
         aug = np.zeros((n + 1, n + 1))
         aug[:n, :n], aug[:n, n] = ss.A, ss.B
 
-        def s(tau):  # noqa: F811
+        def s(tau):
             out = []
             for x in np.maximum(np.atleast_1d(tau), 0.0):
                 state = expm(aug * x)[:n, n]

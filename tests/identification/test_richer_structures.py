@@ -83,4 +83,5 @@ def test_a_first_order_process_needs_no_richer_structure():
 
     cmp = compare_models(simulate_relay_experiment(FOPDT(1.0, 5.0, 1.0), Relay()).to_recording())
     assert cmp.best.structure == "fopdt"
-    assert "usopdt" not in cmp.results and "sopdtz" not in cmp.results
+    assert "usopdt" not in cmp.results
+    assert "sopdtz" not in cmp.results

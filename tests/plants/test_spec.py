@@ -13,9 +13,7 @@ from relaytune.plants import (
     LagCascade,
     ReferenceCircuit,
     TransferFunctionPlant,
-    UnderdampedSOPDT,
     UnstableFOPDT,
-    ZeroSOPDT,
     parse_plant_spec,
 )
 
