@@ -1,6 +1,6 @@
 # Two commands on a fresh machine with python3 and make:
 #   make demo   creates .venv, installs relaytune, runs the demo on built-in defaults
-#   make test   same set-up with the dev extras, then lint, import layers and the full test suite
+#   make test   same set-up with the dev extras, then lint, import layers, types and the full test suite
 PYTHON ?= python3
 VENV   := .venv
 BIN    := $(VENV)/bin
@@ -27,6 +27,7 @@ demo: $(VENV)/.installed-demo
 lint: $(VENV)/.installed-dev
 	$(BIN)/ruff check src tests benchmarks scripts examples
 	$(BIN)/lint-imports
+	$(BIN)/mypy
 
 # Two pytest workers on two cores: one BLAS thread each, or the workers' BLAS threads
 # spin against each other (scipy's expm becomes ~20x slower on small matrices).
@@ -37,4 +38,4 @@ benchmarks: $(VENV)/.installed-dev
 	for b in benchmarks/*.py; do $(BIN)/python $$b || exit 1; done
 
 clean:
-	rm -rf $(VENV) build dist src/*.egg-info .pytest_cache .ruff_cache
+	rm -rf $(VENV) build dist src/*.egg-info .pytest_cache .ruff_cache .mypy_cache

@@ -93,6 +93,12 @@ def build_parser(command: str | None = None) -> argparse.ArgumentParser:
     return parser
 
 
+def _subcommand_parser(parser: argparse.ArgumentParser, name: str) -> argparse.ArgumentParser:
+    """The parser of sub-command `name` (argparse keeps the sub-parsers in a private action)."""
+    action = next(a for a in parser._actions if isinstance(a, argparse._SubParsersAction))
+    return action.choices[name]
+
+
 def _format_warning(message: warnings.WarningMessage) -> str:
     return f"relaytune: warning: {message.message}"
 
@@ -129,8 +135,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     try:
         args, extra = parser.parse_known_args(argv)
         if extra:  # name the sub-command whose options these are not
-            sub = parser._subparsers._group_actions[0].choices[args.command]  # type: ignore[union-attr]
-            sub.error(f"unrecognized arguments: {' '.join(extra)}")
+            _subcommand_parser(parser, args.command).error(f"unrecognized arguments: {' '.join(extra)}")
     except SystemExit as exc:  # --help, --version and usage errors
         return int(exc.code or 0) if isinstance(exc.code, int) else EXIT_ERROR
     name = f"relaytune {args.command}"

@@ -278,7 +278,8 @@ def run(args: argparse.Namespace) -> int:
             "give exactly one model source: RUN.CSV, `--plant SPEC` or `--from-json IDENT.JSON`; "
             f"got {len(sources)}."
         )
-    ident, ident_part, notes, rec = None, None, [], None
+    ident, ident_part, rec = None, None, None
+    notes: list[str] = []
     if args.plant is not None:
         model = parse_plant_spec(args.plant)
     elif args.from_json is not None:

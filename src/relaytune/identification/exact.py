@@ -22,6 +22,7 @@ the exact forward model :func:`relaytune.identification.forward.predict_limit_cy
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
 
 import numpy as np
 
@@ -49,7 +50,7 @@ def _need(cond: bool, what: str) -> None:
         raise IdentificationError(what)
 
 
-def _root(f, lo: float, hi: float, what: str, xtol: float = 1e-15) -> float:
+def _root(f: Callable[[float], float], lo: float, hi: float, what: str, xtol: float = 1e-15) -> float:
     """``brentq`` on ``[lo, hi]``, or an IdentificationError naming `what` if there is no sign change."""
     from scipy.optimize import brentq
 

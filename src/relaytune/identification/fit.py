@@ -18,8 +18,8 @@ from relaytune.exceptions import IdentificationError
 from relaytune.identification.inputs import input_steps
 from relaytune.identification.problem import Estimate, Problem
 from relaytune.identification.response import TIME_DOMAIN_STRUCTURES, InputSteps, step_response_sum
-from relaytune.identification.waveform import MAX_EVAL_SAMPLES, fit_response
 from relaytune.identification.structures import get_structure
+from relaytune.identification.waveform import MAX_EVAL_SAMPLES, WaveformFit, fit_response
 
 __all__ = ["run_fit", "simulate_model"]
 
@@ -80,6 +80,7 @@ def run_fit(p: Problem) -> Estimate:
     notes: list[str] = []
     start = dict(lc_start(p))
     free_steps: tuple[float, ...] = ()
+    y0: float | None
     if p.at_rest:
         # from rest: the transient is data too (K even from a symmetric relay)
         t_from = float(t[0])
@@ -107,7 +108,8 @@ def run_fit(p: Problem) -> Estimate:
     fixed = p.gain if not s.integrating else None
     steps = input_steps(p, u0)
 
-    def run(gain: float | None, begin: dict[str, float], others: tuple[dict[str, float], ...] = ()):
+    def run(gain: float | None, begin: dict[str, float], others: tuple[dict[str, float], ...] = ()
+            ) -> WaveformFit:
         return fit_response(s.name, t[idx], rec.y[idx], steps, begin, gain=gain, y0=y0,
                             free_state=free_state, distinct_poles=p.distinct_poles,
                             correlation_lags=per_period, free_step_times=free_steps,

@@ -131,7 +131,7 @@ class _Model:
             self._cache[tau] = out
         return out
 
-    def trajectory(self, x0: NDArray[np.float64], segs: list, times: NDArray[np.float64]) -> NDArray[np.float64]:
+    def trajectory(self, x0: NDArray[np.floating[Any]], segs: list, times: NDArray[np.float64]) -> NDArray[np.float64]:
         """Output at increasing `times`, propagated step by step (uniform steps hit the cache)."""
         out = np.empty(times.size)
         x, t_now, j = x0.copy(), 0.0, 0
@@ -171,7 +171,7 @@ class _Model:
             x = phi @ x + gam * lev
         return x
 
-    def state(self, x0: NDArray[np.float64], segs: list, tau: float) -> NDArray[np.float64]:
+    def state(self, x0: NDArray[np.floating[Any]], segs: list, tau: float) -> NDArray[np.floating[Any]]:
         x = x0.copy()
         for a, b, lev in segs:
             if a >= tau:
@@ -180,7 +180,7 @@ class _Model:
             x = phi @ x + gam * lev
         return x
 
-    def output(self, x0, segs, tau: float) -> float:
+    def output(self, x0: NDArray[np.floating[Any]], segs: list[tuple[float, float, float]], tau: float) -> float:
         x = self.state(x0, segs, tau)
         lev = segs[-1][2]
         for a, b, level in segs:
@@ -190,7 +190,8 @@ class _Model:
         return float(self.C @ x + self.Dff * lev)
 
 
-def _symmetric_state(model: _Model, ph: float, h: float) -> tuple[NDArray[np.float64], list]:
+def _symmetric_state(model: _Model, ph: float, h: float
+                     ) -> tuple[NDArray[np.floating[Any]], list[tuple[float, float, float]]]:
     """Anti-periodic initial state for a symmetric relay with half period `ph`."""
     segs = model.segments(ph, 2.0 * ph, -h, h)
     half = [s for s in segs if s[0] < ph]
@@ -204,7 +205,8 @@ def _symmetric_state(model: _Model, ph: float, h: float) -> tuple[NDArray[np.flo
     return x0, segs
 
 
-def _periodic_state(model: _Model, t_low: float, period: float, low: float, high: float):
+def _periodic_state(model: _Model, t_low: float, period: float, low: float, high: float
+                    ) -> tuple[NDArray[np.floating[Any]], list[tuple[float, float, float]]]:
     segs = model.segments(t_low, period, low, high)
     phi, _ = model.phi_gamma(period)
     rhs = model.forced(segs, period)

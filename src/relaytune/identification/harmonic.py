@@ -90,14 +90,14 @@ class CycleHarmonics:
         return float(self.omega.mean()), self.Y.sum(axis=0), self.U.sum(axis=0)
 
 
-def _window(t, x, a: float, b: float) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+def _window(t: NDArray[np.float64], x: NDArray[np.float64], a: float, b: float) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
     i0, i1 = np.searchsorted(t, [a, b])
     tt = np.concatenate([[a], t[i0:i1], [b]])
     xx = np.concatenate([[np.interp(a, t, x)], x[i0:i1], [np.interp(b, t, x)]])
     return tt, xx
 
 
-def _square_wave(times, levels, initial, a: float, b: float, k: int, w: float) -> complex:
+def _square_wave(times: NDArray[np.float64], levels: NDArray[np.float64], initial: float, a: float, b: float, k: int, w: float) -> complex:
     """Exact ``int_a^b u e^{-j k w (t-a)} dt`` of a piecewise-constant signal (k = 0: plain integral)."""
     i0, i1 = np.searchsorted(times, [a, b])
     level0 = levels[i0 - 1] if i0 > 0 else initial
@@ -379,7 +379,8 @@ def _exact_refine(p: Problem, params: dict[str, float], ks: tuple[int, ...], noi
     rec, lc = p.recording, p.cycle
     assert rec is not None
     starts = lc.cycle_starts
-    at_rest = p.at_rest and p.operating_point is not None
+    rest = p.operating_point if p.at_rest else None  # a known rest point, (u0, y0)
+    at_rest = rest is not None
     if not at_rest:
         # whole cycles that start a period after the record: before that, inputs from before
         # the record (unknown) still arrive through the dead time
@@ -397,7 +398,7 @@ def _exact_refine(p: Problem, params: dict[str, float], ks: tuple[int, ...], noi
     u0 = p.operating_point[0] if p.operating_point is not None else float(lc.relay_bias)
     proj = harmonic_projector(t, s0, period, n_periods, ks)
     fit = fit_response(p.structure.name, t, y, input_steps(p, u0), params, gain=p.gain,
-                       y0=p.operating_point[1] if at_rest else None, free_state=not at_rest,
+                       y0=rest[1] if rest is not None else None, free_state=not at_rest,
                        distinct_poles=p.distinct_poles, projector=proj, noise_var=noise_var,
                        max_evaluations=150)
     return fit.parameters, fit.residual, fit.chi2, fit.uncertainty

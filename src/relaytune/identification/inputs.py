@@ -49,7 +49,12 @@ def square_wave(p: Problem) -> tuple[NDArray[np.float64], NDArray[np.float64], f
     assert sw is not None
     hi, lo = float(p.cycle.u_high), float(p.cycle.u_low)
     levels = np.where(sw.direction > 0, hi, lo)
-    initial = (lo if sw.direction[0] > 0 else hi) if sw.direction.size else float(p.recording.u[0])  # type: ignore[union-attr]
+    if sw.direction.size:
+        initial = lo if sw.direction[0] > 0 else hi
+    else:  # no switch seen: the level the recording starts at
+        assert p.recording is not None
+        assert p.recording.u is not None
+        initial = float(p.recording.u[0])
     return switch_times(p), levels, initial
 
 

@@ -11,6 +11,7 @@ from __future__ import annotations
 import math
 
 import numpy as np
+from numpy.typing import NDArray
 
 from relaytune.exceptions import IdentificationError
 from relaytune.identification.forward import predict_limit_cycle
@@ -54,13 +55,13 @@ def invert_limit_cycle(
         p0["K"] = float(gain)
     targets = [period, amplitude] + ([half_period_low] if half_period_low and not relay.symmetric else [])
 
-    def unpack(z):
+    def unpack(z: NDArray[np.float64]) -> dict[str, float]:
         p = dict(p0)
         for n, v in zip(free, z, strict=True):
             p[n] = math.exp(v)
         return p
 
-    def resid(z):
+    def resid(z: NDArray[np.float64]) -> NDArray[np.float64]:
         try:
             lc = predict_limit_cycle(get_structure(structure).build(unpack(z)), relay, n_grid=96, period_guess=period)
         except IdentificationError:

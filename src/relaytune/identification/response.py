@@ -74,6 +74,7 @@ def _modes(structure: str, p: dict[str, float]) -> tuple[float, float, list[tupl
     if structure in ("sopdt", "sopdtz"):
         t1 = p["T1"]
         t2 = p.get("T2", t1)
+        modes: list[tuple[complex, complex, complex]]
         if abs(t1 - t2) <= _DOUBLE_POLE * (t1 + t2):
             t = 0.5 * (t1 + t2)
             modes = [(-1.0 / t, -1.0, -1.0 / t)]
@@ -123,7 +124,8 @@ def _grid(t_eval: ArrayLike) -> tuple[NDArray[np.float64], float, float]:
 
 
 def _mode_sums(lam: complex, tau: NDArray[np.float64], first: NDArray[np.intp], dv: NDArray[np.float64],
-               n: int, dt: float, with_tau: bool) -> tuple[NDArray[np.complex128], NDArray[np.complex128]]:
+               n: int, dt: float, with_tau: bool
+               ) -> tuple[NDArray[np.inexact[Any]], NDArray[np.inexact[Any]]]:
     """``A_n = sum dv e^{lam (t_n - c)}`` and ``B_n = sum dv (t_n - c) e^{lam (t_n - c)}`` over c <= t_n.
 
     Between two grid indices where steps arrive, ``A`` and ``B`` only decay:
@@ -147,7 +149,8 @@ def _mode_sums(lam: complex, tau: NDArray[np.float64], first: NDArray[np.intp], 
     # values right after each arrival: carry the previous one forward, add the new steps
     va = np.empty(arrivals.size, dtype=dtype)
     vb = np.empty(arrivals.size, dtype=dtype)
-    prev_a = prev_b = 0.0
+    prev_a: complex = 0.0
+    prev_b: complex = 0.0
     prev_i = int(arrivals[0])
     step_decay = cmath.exp(lam * dt) if isinstance(lam, complex) else math.exp(lam * dt)
     for j, i in enumerate(arrivals.tolist()):
@@ -158,11 +161,11 @@ def _mode_sums(lam: complex, tau: NDArray[np.float64], first: NDArray[np.intp], 
         va[j], vb[j] = cur_a, cur_b
         prev_a, prev_b, prev_i = cur_a, cur_b, i
     seg = np.repeat(np.arange(arrivals.size), np.diff(np.append(arrivals, n)))
-    k = np.arange(int(arrivals[0]), n) - arrivals[seg]
-    decay = np.exp(lam * dt * k)
-    a[arrivals[0]:] = va[seg] * decay
+    since = np.arange(int(arrivals[0]), n) - arrivals[seg]
+    decay_n = np.exp(lam * dt * since)
+    a[arrivals[0]:] = va[seg] * decay_n
     if with_tau:
-        b[arrivals[0]:] = (vb[seg] + k * dt * va[seg]) * decay
+        b[arrivals[0]:] = (vb[seg] + since * dt * va[seg]) * decay_n
     return a, b
 
 
@@ -174,8 +177,8 @@ def _scatter(index: NDArray[np.intp], values: NDArray[Any], n: int) -> NDArray[A
     return np.bincount(index, weights=values, minlength=n)
 
 
-def _filtered(lam: float, dt: float, pa: NDArray[np.float64], pb: NDArray[np.float64] | None
-              ) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+def _filtered(lam: complex, dt: float, pa: NDArray[np.inexact[Any]], pb: NDArray[np.inexact[Any]] | None
+              ) -> tuple[NDArray[np.inexact[Any]], NDArray[np.inexact[Any]]]:
     """The recursions ``A_n = r A_{n-1} + pa_n``, ``B_n = r B_{n-1} + dt r A_{n-1} + pb_n``."""
     from scipy.signal import lfilter
 

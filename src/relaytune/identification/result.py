@@ -136,8 +136,9 @@ class Identification:
 
         def num(obj: Any, key: str) -> float | None:
             v = obj.get(key) if isinstance(obj, dict) else None
-            ok = isinstance(v, (int, float)) and not isinstance(v, bool) and math.isfinite(v)
-            return float(v) if ok else None
+            if isinstance(v, (int, float)) and not isinstance(v, bool) and math.isfinite(v):
+                return float(v)
+            return None
 
         lc_d = data.get("limit_cycle") if isinstance(data.get("limit_cycle"), dict) else {}
         relay = data.get("relay") if isinstance(data.get("relay"), dict) else {}
@@ -204,7 +205,8 @@ class Identification:
                 f"`model` in {source} must be one of {', '.join(STRUCTURES)}; got {kind!r}."
             )
         structure = get_structure(kind)
-        params = data.get("parameters") if isinstance(data.get("parameters"), dict) else data
+        given = data.get("parameters")
+        params = given if isinstance(given, dict) else data
         values: dict[str, float] = {}
         missing = []
         for name in (*structure.parameters, *structure.optional):

@@ -65,7 +65,9 @@ def waveform_misfit(m: MeasuredExperiment, ident: Identification) -> float:
     t0 = max(float(lc.cycle_starts[0]), float(rec.t[0]) + float(lc.period))
     i0 = int(np.searchsorted(rec.t, t0))
     stride = max(1, (rec.n - i0) // MAX_EVAL_SAMPLES + 1)
-    t, y = rec.t[i0::stride], p.recording.y[i0::stride]  # type: ignore[union-attr]
+    direct = p.recording  # the recording as the problem sees it (y negated if reverse-acting)
+    assert direct is not None
+    t, y = rec.t[i0::stride], direct.y[i0::stride]
     if t.size < 8:
         return math.nan
     u0 = p.operating_point[0] if p.operating_point is not None else float(lc.relay_bias)

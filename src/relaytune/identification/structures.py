@@ -162,7 +162,7 @@ class Structure:
 
 
 #: parameter symbol -> plant keyword (one mapping for every structure)
-_KEYWORDS = {"K": "gain", "T1": "time_constant", "T2": "time_constant2", "D": "dead_time",
+_KEYWORDS: dict[str, str] = {"K": "gain", "T1": "time_constant", "T2": "time_constant2", "D": "dead_time",
              "zeta": "damping", "T0": "zero_time"}
 #: the domain of each parameter: how the optimisers keep it there
 DOMAINS = {"K": "positive", "T1": "positive", "T2": "positive", "zeta": "positive", "D": "nonnegative",

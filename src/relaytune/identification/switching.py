@@ -21,6 +21,7 @@ from relaytune.identification.experiment import MeasuredExperiment
 from relaytune.identification.inputs import input_steps, is_two_level
 from relaytune.identification.structures import Structure, get_structure
 from relaytune.identification.waveform import fit_response
+from relaytune.relay import PID
 
 __all__ = ["resolve_switching"]
 
@@ -49,7 +50,7 @@ def _residual(m: MeasuredExperiment, structure: Structure, switching: str, start
     return fit.residual
 
 
-def resolve_switching(m: MeasuredExperiment, structure: Structure, *, pid=None) -> tuple[str, list[str]]:
+def resolve_switching(m: MeasuredExperiment, structure: Structure, *, pid: PID | None = None) -> tuple[str, list[str]]:
     """The switching to use for `structure`, and what the user should know about the choice."""
     if m.switching_source in ("given", "metadata") or m.from_values or m.recording is None:
         return m.switching, []
@@ -62,10 +63,11 @@ def resolve_switching(m: MeasuredExperiment, structure: Structure, *, pid=None) 
     if not is_two_level(probe) or pid is not None or not probe.has_waveform:
         out = ("analog", [])
     else:
-        out = m.cache.get("switching")
-        if out is None:
-            out = _detect(m, per_period)
-            m.cache["switching"] = out
+        cached = m.cache.get("switching")
+        if cached is None:
+            cached = _detect(m, per_period)
+            m.cache["switching"] = cached
+        out = cached
     m.cache[("switching", structure.name)] = out
     return out
 

@@ -27,6 +27,7 @@ from __future__ import annotations
 import math
 from collections.abc import Callable
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 from numpy.typing import NDArray
@@ -99,7 +100,7 @@ def _pack(names: list[str], start: dict[str, float], d_floor: float) -> NDArray[
     return np.array(z)
 
 
-def _autocorrelation_factor(r: NDArray[np.float64], lags: int) -> float:
+def _autocorrelation_factor(r: NDArray[np.floating[Any]], lags: int) -> float:
     """``1 + 2 sum_k (1 - k/(L+1)) rho_k`` (Bartlett window): effective samples per independent one."""
     n = r.size
     if n < 8 or lags < 1:
@@ -226,7 +227,7 @@ def fit_response(
         """The linear system ``b ~ A c`` of the linear parameters at nonlinear parameters `z`."""
         q = unpack(z)
         forced, cols = columns(q)
-        if proj is not None:
+        if proj is not None and tproj is not None:  # both or neither
             rhs_p = tproj - (gain * (proj @ forced) if gain is not None else 0.0)
             mats = [proj @ c for c in cols]
             a = np.stack([np.concatenate([m.real, m.imag]) for m in mats], axis=1) if mats else None
@@ -234,14 +235,14 @@ def fit_response(
         rhs = target - (gain * forced if gain is not None else 0.0)
         return (np.stack(cols, axis=1) if cols else None), rhs
 
-    def solve(z: NDArray[np.float64]) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+    def solve(z: NDArray[np.float64]) -> tuple[NDArray[np.floating[Any]], NDArray[np.floating[Any]]]:
         a, b = system(z)
         if a is None:
             return b / scale, np.zeros(0)
         coef, *_ = np.linalg.lstsq(a, b, rcond=None)
         return (b - a @ coef) / scale, coef
 
-    def resid(z: NDArray[np.float64]) -> NDArray[np.float64]:
+    def resid(z: NDArray[np.float64]) -> NDArray[np.floating[Any]]:
         with np.errstate(over="ignore", invalid="ignore", divide="ignore"):
             r, _ = solve(z)
         return r if np.all(np.isfinite(r)) else np.full(r.size, 1e6)
@@ -291,7 +292,7 @@ def fit_response(
     if distinct_poles and params["T2"] > params["T1"]:
         params["T1"], params["T2"] = params["T2"], params["T1"]
         unc["T1"], unc["T2"] = unc["T2"], unc["T1"]
-    denom = float(np.sqrt(np.mean(np.abs(tproj) ** 2))) if proj is not None else scale
+    denom = float(np.sqrt(np.mean(np.abs(tproj) ** 2))) if tproj is not None else scale
     rel = float(np.sqrt(np.mean(r ** 2)) * scale / denom) if denom > 0 else math.nan
     chi2 = math.nan
     if noise_var is not None and noise_var > 0:
@@ -301,7 +302,12 @@ def fit_response(
                        chi2=chi2)
 
 
-def _uncertainty(z, r, params, nonlin, gain_free, coef, scale, noise_var, lags, projected, system):
+def _uncertainty(
+    z: NDArray[np.float64], r: NDArray[np.floating[Any]], params: dict[str, float], nonlin: list[str],
+    gain_free: bool, coef: NDArray[np.floating[Any]], scale: float, noise_var: float | None, lags: int,
+    projected: bool,
+    system: Callable[[NDArray[np.float64]], tuple[NDArray[np.float64] | None, NDArray[np.float64]]],
+) -> dict[str, float]:
     """One-sigma from the Jacobian of every parameter (nonlinear and linear) at the optimum."""
     a0, _ = system(z)
     ncoef = coef.size

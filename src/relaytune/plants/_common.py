@@ -35,9 +35,11 @@ def dead_time(value: object) -> float:
     return check_nonnegative("dead_time", value, unit="seconds")
 
 
-def series_lags(
-    gain: float, lags: Sequence[float], *, integrators: int = 0
-) -> tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.float64], float]:
+# A delay-free state-space realisation ``(A, B, C, Dff)``: matrices and the direct feed-through.
+Realization = tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.float64], float]
+
+
+def series_lags(gain: float, lags: Sequence[float], *, integrators: int = 0) -> Realization:
     """Series realisation ``K/((T1 s + 1)...(Tn s + 1) s^m)``: lower-bidiagonal A.
 
     The input enters the first state with the gain; each following state is

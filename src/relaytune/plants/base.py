@@ -9,7 +9,7 @@ dead time. The dead time is always kept exact: frequency responses use
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import TYPE_CHECKING, ClassVar
+from typing import TYPE_CHECKING, Any, ClassVar
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
@@ -17,7 +17,11 @@ from numpy.typing import ArrayLike, NDArray
 from relaytune.exceptions import InvalidParameterError
 
 if TYPE_CHECKING:
+    import dataclasses
+
     import control
+
+    from relaytune.plants._common import Realization
 
 __all__ = ["Plant", "StateSpaceRealization"]
 
@@ -56,14 +60,21 @@ class Plant:
 
     __slots__ = ()
     kind: ClassVar[str] = "plant"
-    dead_time: float
+    if TYPE_CHECKING:
+        # every concrete plant is a dataclass: `dataclasses.replace` takes a Plant
+        __dataclass_fields__: ClassVar[dict[str, dataclasses.Field[Any]]]
+
+        # a field of most plants, a constant property of others (the RC circuit's is 0)
+        @property
+        def dead_time(self) -> float:
+            """Pure dead time ``D`` in seconds."""
 
     # ---- hooks for subclasses -------------------------------------------------------
     def _delay_free(self, s: NDArray[np.complex128]) -> NDArray[np.complex128]:
         num, den = self._polynomials()
         return np.polyval(num, s) / np.polyval(den, s)
 
-    def _realization(self) -> tuple[NDArray[np.float64], ...]:
+    def _realization(self) -> Realization:
         raise NotImplementedError
 
     def _polynomials(self) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
@@ -144,7 +155,7 @@ class Plant:
         (0.5-0.5j)
         """
         w = np.asarray(omega, dtype=np.float64)
-        s = 1j * w
+        s = np.complex128(1j) * w
         return self._delay_free(s) * np.exp(-s * self.dead_time)
 
     def phase(self, omega: ArrayLike) -> NDArray[np.float64]:
@@ -202,18 +213,18 @@ class Plant:
         first-order lags, which stays accurate for widely spread time constants
         where a companion form of the expanded polynomial would not.
         """
-        A, B, C, Dff = self._realization()
+        A, B, C, feed = self._realization()
         B = np.asarray(B, dtype=np.float64).ravel()
-        if isinstance(Dff, float):  # the common case, cheap (a batch's set-up makes thousands)
-            Dff = float(Dff)
+        if isinstance(feed, float):  # the common case, cheap (a batch's set-up makes thousands)
+            dff = float(feed)
         else:
-            d = np.asarray(Dff, dtype=np.float64).ravel()
-            Dff = float(d[0]) if d.shape[0] else 0.0
+            d = np.asarray(feed, dtype=np.float64).ravel()
+            dff = float(d[0]) if d.shape[0] else 0.0
         return StateSpaceRealization(
             A=np.asarray(A, dtype=np.float64).reshape(B.shape[0], B.shape[0]),
             B=B,
             C=np.asarray(C, dtype=np.float64).ravel(),
-            Dff=Dff,
+            Dff=dff,
             dead_time=float(self.dead_time),
         )
 

@@ -67,7 +67,7 @@ def _coefficients(sys: Any) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
     return num, den
 
 
-def _real_lags(poles: NDArray[np.complex128]) -> list[float] | None:
+def _real_lags(poles: NDArray[np.inexact[Any]]) -> list[float] | None:
     """Time constants ``-1/p`` of stable real poles (near-double complex pairs included)."""
     lags = []
     for p in poles:

@@ -50,7 +50,7 @@ class FOPDT(Plant):
     def _polynomials(self) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
         return np.array([self.gain]), np.array([self.time_constant, 1.0])
 
-    def _realization(self) -> tuple[NDArray[np.float64], ...]:
+    def _realization(self) -> c.Realization:
         return c.series_lags(self.gain, [self.time_constant])
 
     def _time_constants(self) -> tuple[float, ...]:
@@ -98,7 +98,7 @@ class UnstableFOPDT(Plant):
     def _polynomials(self) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
         return np.array([self.gain]), np.array([self.time_constant, -1.0])
 
-    def _realization(self) -> tuple[NDArray[np.float64], ...]:
+    def _realization(self) -> c.Realization:
         t = self.time_constant
         return np.array([[1.0 / t]]), np.array([self.gain / t]), np.array([1.0]), 0.0
 

@@ -46,7 +46,7 @@ class IPDT(Plant):
     def _polynomials(self) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
         return np.array([self.gain]), np.array([1.0, 0.0])
 
-    def _realization(self) -> tuple[NDArray[np.float64], ...]:
+    def _realization(self) -> c.Realization:
         return c.series_lags(self.gain, [], integrators=1)
 
     def _time_constants(self) -> tuple[float, ...]:
@@ -92,7 +92,7 @@ class IFOPDT(Plant):
     def _polynomials(self) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
         return np.array([self.gain]), np.array([self.time_constant, 1.0, 0.0])
 
-    def _realization(self) -> tuple[NDArray[np.float64], ...]:
+    def _realization(self) -> c.Realization:
         return c.series_lags(self.gain, [self.time_constant], integrators=1)
 
     def _time_constants(self) -> tuple[float, ...]:

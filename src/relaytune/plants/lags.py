@@ -75,7 +75,7 @@ class LagCascade(Plant):
     def _polynomials(self) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
         return np.array([self.gain]), c.lag_polynomial(self.time_constants)
 
-    def _realization(self) -> tuple[NDArray[np.float64], ...]:
+    def _realization(self) -> c.Realization:
         return c.series_lags(self.gain, self.time_constants)
 
     def _time_constants(self) -> tuple[float, ...]:
@@ -134,7 +134,7 @@ class ReferenceCircuit(Plant):
             object.__setattr__(self, name, vals)
 
     @property
-    def dead_time(self) -> float:  # type: ignore[override]
+    def dead_time(self) -> float:
         """The circuit has no pure dead time (0 s); its delay stages are lags."""
         return 0.0
 
@@ -158,7 +158,7 @@ class ReferenceCircuit(Plant):
     def _polynomials(self) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
         return np.array([1.0]), c.lag_polynomial(self.time_constants)
 
-    def _realization(self) -> tuple[NDArray[np.float64], ...]:
+    def _realization(self) -> c.Realization:
         return c.series_lags(1.0, self.time_constants)
 
     def _time_constants(self) -> tuple[float, ...]:

@@ -62,10 +62,13 @@ class TransferFunctionPlant(Plant):
         object.__setattr__(self, "dead_time", c.dead_time(self.dead_time))
 
     @staticmethod
-    def _coeffs(name: str, values: Sequence[float]) -> tuple[float, ...]:
-        if np.isscalar(values):
-            values = [values]  # type: ignore[list-item]
-        out = [as_float(f"{name}[{i}]", v) for i, v in enumerate(values)]
+    def _coeffs(name: str, values: Sequence[float] | float) -> tuple[float, ...]:
+        seq: Sequence[object]
+        if isinstance(values, float) or np.isscalar(values):  # a number, or a string as_float rejects
+            seq = [values]
+        else:
+            seq = values
+        out = [as_float(f"{name}[{i}]", v) for i, v in enumerate(seq)]
         while out and out[0] == 0.0:
             out.pop(0)
         if not out:
@@ -75,7 +78,7 @@ class TransferFunctionPlant(Plant):
     def _polynomials(self) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
         return np.array(self.num), np.array(self.den)
 
-    def _realization(self) -> tuple[NDArray[np.float64], ...]:
+    def _realization(self) -> c.Realization:
         from scipy.signal import tf2ss
 
         A, B, C, D = tf2ss(self.num, self.den)

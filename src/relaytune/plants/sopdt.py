@@ -76,7 +76,7 @@ class SOPDT(Plant):
     def _polynomials(self) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
         return np.array([self.gain]), c.lag_polynomial(self.lags)
 
-    def _realization(self) -> tuple[NDArray[np.float64], ...]:
+    def _realization(self) -> c.Realization:
         return c.series_lags(self.gain, self.lags)
 
     def _time_constants(self) -> tuple[float, ...]:
@@ -138,7 +138,7 @@ class HigherOrderPDT(Plant):
         num = np.array([-self.gain * self.zero_time, self.gain]) if self.zero_time else np.array([self.gain])
         return num, c.lag_polynomial([self.time_constant] * self.order)
 
-    def _realization(self) -> tuple[NDArray[np.float64], ...]:
+    def _realization(self) -> c.Realization:
         A, B, C, _ = c.series_lags(self.gain, [self.time_constant] * self.order)
         if self.zero_time:
             # y = x_p - T0 x_p' with x_p' = (x_{p-1} - x_p)/T1 (x_0 = K u for p = 1)
@@ -164,7 +164,7 @@ class HigherOrderPDT(Plant):
         ]
 
 
-def _realize(num: NDArray[np.float64], den: NDArray[np.float64]) -> tuple[NDArray[np.float64], ...]:
+def _realize(num: NDArray[np.float64], den: NDArray[np.float64]) -> c.Realization:
     """Controllable canonical realisation of ``num/den`` (``A, B, C, Dff``)."""
     from scipy.signal import tf2ss
 
@@ -220,7 +220,7 @@ class UnderdampedSOPDT(Plant):
         t, z = self.time_constant, self.damping
         return np.array([self.gain]), np.array([t * t, 2.0 * z * t, 1.0])
 
-    def _realization(self) -> tuple[NDArray[np.float64], ...]:
+    def _realization(self) -> c.Realization:
         return _realize(*self._polynomials())
 
     def _time_constants(self) -> tuple[float, ...]:
@@ -289,7 +289,7 @@ class ZeroSOPDT(Plant):
         num = np.array([-self.gain * self.zero_time, self.gain]) if self.zero_time else np.array([self.gain])
         return num, c.lag_polynomial(self.lags)
 
-    def _realization(self) -> tuple[NDArray[np.float64], ...]:
+    def _realization(self) -> c.Realization:
         return _realize(*self._polynomials())
 
     def _time_constants(self) -> tuple[float, ...]:

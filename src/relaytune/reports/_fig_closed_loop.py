@@ -38,13 +38,16 @@ COLUMNS = 4
 
 def _operating_input(analysis: Analysis) -> float:
     meta = dict(analysis.recording.metadata)
-    settings = meta.get("settings") if isinstance(meta.get("settings"), dict) else {}
+    given = meta.get("settings")
+    settings: dict[str, Any] = given if isinstance(given, dict) else {}
     op = settings.get("operating_point", meta.get("operating_point"))
-    try:
-        return float(op[0])
-    except (TypeError, ValueError, IndexError):
-        u_mean = analysis.limit_cycle.u_mean
-        return float(u_mean) if math.isfinite(u_mean) else 0.0
+    if op is not None:
+        try:
+            return float(op[0])
+        except (TypeError, ValueError, IndexError):  # not a (u0, y0) pair: fall back on the cycle
+            pass
+    u_mean = analysis.limit_cycle.u_mean
+    return float(u_mean) if math.isfinite(u_mean) else 0.0
 
 
 def actuator_range(analysis: Analysis, tuning: Tuning | None = None
@@ -222,7 +225,9 @@ def _plot(analysis: Analysis, kind: str) -> Any:
             if resp is not None:
                 shown = resp.t <= t_end
                 u_peak = max(u_peak, float(np.max(np.abs(resp.u[shown]), initial=0.0)))
-        limits.append((ax_u, rule, actuator_range(analysis, analysis.tunings[rule])))  # type: ignore[arg-type]
+        tuned = analysis.tunings[rule]
+        assert isinstance(tuned, Tuning)  # _rules lists the rules that produced a controller
+        limits.append((ax_u, rule, actuator_range(analysis, tuned)))
         ax_y.set_title(_title(analysis, rule), fontsize="small", pad=3)
         for a in (ax_y, ax_u):
             a.tick_params(labelsize=7)

@@ -20,6 +20,7 @@ import os
 import warnings
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
+from functools import partial
 from typing import Any
 
 import numpy as np
@@ -27,6 +28,7 @@ import numpy as np
 from relaytune._validation import as_float, check_choice, check_nonnegative, check_positive
 from relaytune.exceptions import (
     IdentificationError,
+    InvalidDataError,
     InvalidParameterError,
     RelayTuneError,
 )
@@ -174,7 +176,9 @@ class Analysis:
     @property
     def identification(self) -> Identification:
         """The recommended identification."""
-        return self.identifications[self.recommended_method]  # type: ignore[return-value]
+        chosen = self.identifications[self.recommended_method]
+        assert isinstance(chosen, Identification)  # only a method that produced a model is recommended
+        return chosen
 
     @property
     def model(self) -> Plant:
@@ -183,8 +187,17 @@ class Analysis:
 
     @property
     def tuning(self) -> Tuning:
-        """The recommended tuning."""
-        return self.tunings[self.recommended_rule]  # type: ignore[return-value]
+        """The recommended tuning.
+
+        Raises
+        ------
+        InvalidDataError
+            If no tuning rule produced a controller (the reasons are in :attr:`tunings`).
+        """
+        tuned = self.tunings.get(self.recommended_rule)
+        if not isinstance(tuned, Tuning):
+            raise InvalidDataError(f"no tuning rule produced a controller ({tuned}); see `tunings`.")
+        return tuned
 
     def successful_identifications(self) -> dict[str, Identification]:
         """The methods that produced a model, in analysis order."""
@@ -340,8 +353,8 @@ def _tune_all(model: Plant, rules: tuple[str, ...], controller: str, ms_target: 
     for rule in rules:
         step(f"tuning {rule}")
         try:
-            out[rule] = col.run(f"tuning {rule}", lambda r=rule: tune_pid(
-                model, r, controller=controller, ms_target=ms_target))
+            out[rule] = col.run(f"tuning {rule}", partial(
+                tune_pid, model, rule, controller=controller, ms_target=ms_target))
         except RelayTuneError as exc:
             out[rule] = _error(exc)
     return out
@@ -475,8 +488,8 @@ def analyze_experiment(
         step(f"identify {method}")
         stage = f"identification {method}"
         try:
-            res = col.run(stage, lambda m=method: identify(measured, model=structure, method=m, gain=gain,
-                                                           pid=pid, distinct_poles=distinct_poles))
+            res = col.run(stage, partial(identify, measured, model=structure, method=method, gain=gain,
+                                         pid=pid, distinct_poles=distinct_poles))
         except RelayTuneError as exc:
             idents[method] = _error(exc)
             col.add(stage, f"failed: {_error(exc)}")
@@ -522,7 +535,7 @@ def analyze_experiment(
                 continue
             step(f"true plant {rule}")
             try:
-                true[rule] = col.run(f"true plant {rule}", lambda t=tu: _evaluate_true(true_plant, t))
+                true[rule] = col.run(f"true plant {rule}", partial(_evaluate_true, true_plant, tu))
             except RelayTuneError as exc:
                 true[rule] = _error(exc)
     step("done")

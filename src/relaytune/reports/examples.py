@@ -159,7 +159,7 @@ def _pair(t1: float, d: float) -> dict[str, float]:
 
 def _ml(ex: ThesisExample, cycle_period: float) -> dict[str, float] | str:
     try:
-        from relaytune.ml import identify_ml  # type: ignore[attr-defined]
+        from relaytune.ml import identify_ml
     except ImportError as exc:
         return (f"not available: relaytune.ml.identify_ml cannot be imported ({type(exc).__name__}); "
                 "install the [ml] extra and a trained model")

@@ -92,7 +92,8 @@ def signal_units(recording: Recording, overrides: Mapping[str, str] | None = Non
                  ) -> dict[str, str | None]:
     """``{'t': 's', 'y': unit or None, 'u': unit or None}`` of `recording` (see the module notes)."""
     meta = dict(recording.metadata)
-    stored = meta.get("units") if isinstance(meta.get("units"), Mapping) else {}
+    given = meta.get("units")
+    stored = given if isinstance(given, Mapping) else {}
     out: dict[str, str | None] = {"t": "s"}
     headers = _header_units(meta)
     for name in UNIT_SIGNALS:

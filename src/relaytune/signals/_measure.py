@@ -192,8 +192,8 @@ def _fourier(
     elif u is not None:
         tu, uu = _hm.span(t, u, s0, s1)
         uc = _hm.fourier_samples(tu, uu, omega, HARMONIC_ORDERS)
-        k = np.searchsorted(t, ev.raw_times) if ev.raw_times.size else np.zeros(0, int)
-        jumps = np.abs(u[np.minimum(k, t.size - 1)] - u[np.maximum(k - 1, 0)])
+        at = np.searchsorted(t, ev.raw_times) if ev.raw_times.size else np.zeros(0, int)
+        jumps = np.abs(u[np.minimum(at, t.size - 1)] - u[np.maximum(at - 1, 0)])
         jump = float(np.median(jumps)) if jumps.size else _NAN
         centre_u = float(uc[0].real)
         u_high, u_low = centre_u + jump / 2, centre_u - jump / 2

@@ -63,7 +63,7 @@ def _switch_directions(lc: Any) -> np.ndarray:
     return np.sign(lc.u[idx] - level)
 
 
-def _axes(ax: Any) -> tuple[Any, Any, Any, Any | None, Any]:
+def _axes(ax: Any) -> tuple[Any, Any, Any, Any, Any | None]:
     if ax is None:
         fig = new_figure("tall")
         return (fig, *record_axes(fig))

@@ -117,7 +117,7 @@ def cluster_levels(u: NDArray[np.float64]) -> RelayLevels | None:
     if not hi > lo:
         return None
     dist = np.minimum(np.abs(u - lo), np.abs(u - hi))
-    two_level = np.count_nonzero(dist > 0.02 * (hi - lo)) <= 0.005 * u.size
+    two_level = bool(np.count_nonzero(dist > 0.02 * (hi - lo)) <= 0.005 * u.size)
     return RelayLevels(high=hi, low=lo, two_level=two_level)
 
 

@@ -224,7 +224,7 @@ class CircuitParameters:
                 f"the RC ladder's poles must be real and negative; got {roots!r}."
             )
         taus = sorted((-1.0 / roots.real).tolist(), reverse=True)
-        return LagCascade(gain=1.0, time_constants=[*taus, *self.time_constants[N_PROCESS:]])
+        return LagCascade(gain=1.0, time_constants=(*taus, *self.time_constants[N_PROCESS:]))
 
     @property
     def ideal(self) -> bool:
@@ -427,5 +427,6 @@ def stage_values_from_text(name: str, text: str) -> tuple[float, ...]:
     if key is None:
         raise InvalidParameterError(f"`name` must be 'R' or 'C'; got {name!r}.")
     circuit = parse_plant_spec(f"circuit:{key}={text}")
+    assert isinstance(circuit, ReferenceCircuit)  # a 'circuit:' spec always builds one
     return circuit.resistances if key == "R" else circuit.capacitances
 

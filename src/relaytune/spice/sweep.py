@@ -257,7 +257,7 @@ def thesis_labels(h: float, a: float, period: float) -> dict[str, float]:
     >>> {k: round(v, 2) for k, v in thesis_labels(6.0, 0.0655, 2.5988).items()}  # Tables 5.1/5.2 row 0
     {'T_1': 48.24, 'D': 0.65, 'T_1_sopdt': 1.0, 'D_sopdt': 1.15}
     """
-    out = {}
+    out: dict[str, float] = {}
     for names, fn in ((("T_1", "D"), df_fopdt), (("T_1_sopdt", "D_sopdt"), df_thesis_sopdt)):
         try:
             values = fn(h, a, period)
@@ -350,5 +350,5 @@ def compare_table_statistics(df: pd.DataFrame, *, table: str = "5.3") -> pd.Data
         cols[(key, "ours")] = ours
         cols[(key, "ratio")] = ours / ref
     out = pd.DataFrame(cols, index=list(_STATS))
-    out.columns = pd.MultiIndex.from_tuples(out.columns, names=["column", "value"])
+    out.columns = pd.MultiIndex.from_tuples(list(cols), names=["column", "value"])
     return out

@@ -31,7 +31,7 @@ class StepSimulator:
 
     def time(self) -> NDArray[np.float64]:
         """Sample times in seconds."""
-        return np.arange(self.n_steps) * self.dt
+        return np.arange(self.n_steps, dtype=np.float64) * self.dt
 
     def run(self, pid: PID, *, setpoint_step: float = 0.0,
             load_step: float = 0.0) -> tuple[NDArray[np.float64], NDArray[np.float64]]:

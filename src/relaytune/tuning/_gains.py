@@ -28,9 +28,11 @@ class RuleGains:
         return ideal_to_parallel(self.kc, self.ti, self.td)
 
 
-def pi_only(kc: float, ti: float, source: str, **kw: object) -> RuleGains:
+def pi_only(kc: float, ti: float, source: str, *, notes: tuple[str, ...] = (),
+            parameters: dict[str, float] | None = None) -> RuleGains:
     """A PI rule result in ideal form (series and ideal coincide without derivative)."""
-    return RuleGains(kc=kc, ti=ti, td=0.0, form="ideal", source=source, **kw)  # type: ignore[arg-type]
+    return RuleGains(kc=kc, ti=ti, td=0.0, form="ideal", source=source, notes=notes,
+                     parameters={} if parameters is None else parameters)
 
 
 INF = math.inf

@@ -56,8 +56,9 @@ def mirrored(plant: Plant) -> Plant:
     >>> mirrored(FOPDT(gain=-2.0, time_constant=5.0, dead_time=1.0)).spec
     'fopdt:K=2,T1=5,D=1'
     """
-    if "gain" in _fields(plant):
-        return replace(plant, gain=-plant.gain)  # type: ignore[call-arg]
+    gain = getattr(plant, "gain", None) if "gain" in _fields(plant) else None
+    if gain is not None:
+        return replace(plant, gain=-gain)
     if isinstance(plant, TransferFunctionPlant):
         return replace(plant, num=tuple(-v for v in plant.num))
     return _as_rational(plant, negate=True)
@@ -73,7 +74,7 @@ def with_dead_time(plant: Plant, dead_time: float) -> Plant:
     'sopdt:K=1,T1=2,D=0.5'
     """
     if "dead_time" in _fields(plant):
-        return replace(plant, dead_time=dead_time)  # type: ignore[call-arg]
+        return replace(plant, dead_time=dead_time)
     return _as_rational(plant, dead_time=dead_time)
 
 

@@ -137,8 +137,8 @@ def _search(prob: DesignProblem, x0: np.ndarray) -> tuple[np.ndarray, bool]:
     n = prob.n_gains
     bounds = [(v - 8.0, v + 8.0) for v in x0[:n]] + ([(0.0, 1.0)] if prob.free_b else [])
     kicks = [np.zeros(prob.nvar)]
-    for kick in ([0.5, 0.7, 0.3], [0.3, 0.2, -1.0]):
-        kicks.append(np.array(kick[:n] + ([0.0] if prob.free_b else [])))
+    for step in ([0.5, 0.7, 0.3], [0.3, 0.2, -1.0]):
+        kicks.append(np.array(step[:n] + ([0.0] if prob.free_b else [])))
     cons = [{"type": "ineq", "fun": prob.constraints}]
     best: tuple[float, np.ndarray] | None = None
     if prob.feasible(x0):

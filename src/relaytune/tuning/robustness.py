@@ -279,9 +279,9 @@ class LoopAnalysis:
             gm, w_pc = float(1.0 / abs(loop[-1])), float(w[-1])
         pm, w_gc = math.inf, math.nan
         mag = np.abs(loop) - 1.0
-        for i in np.flatnonzero(np.sign(mag[:-1]) != np.sign(mag[1:])):
-            wc = brentq(lambda x: float(abs(loop_at(x))) - 1.0, w[i], w[i + 1],
-                        xtol=1e-14 * w[i])
+        for k in np.flatnonzero(np.sign(mag[:-1]) != np.sign(mag[1:])):
+            wc = brentq(lambda x: float(abs(loop_at(x))) - 1.0, w[k], w[k + 1],
+                        xtol=1e-14 * w[k])
             p = math.degrees(float(np.angle(loop_at(wc)))) + 180.0
             p = (p + 180.0) % 360.0 - 180.0
             if p < pm:

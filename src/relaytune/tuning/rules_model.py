@@ -209,8 +209,8 @@ def lambda_tuning(m: ProcessModel, controller: str, tau_c: float | None = None) 
         lam = _tau_c(tau_c, 3.0 * L)
         kc, ti = (2 * lam + L) / (m.K * (lam + L) ** 2), 2 * lam + L
         td = m.T2 if controller == "pid" else 0.0
-        notes = ("second lag folded in by the half rule",) if (m.T2 and controller == "pi") else ()
-        return RuleGains(kc=kc, ti=ti, td=td, form="series", source=src, notes=notes,
+        folded = ("second lag folded in by the half rule",) if (m.T2 and controller == "pi") else ()
+        return RuleGains(kc=kc, ti=ti, td=td, form="series", source=src, notes=folded,
                          parameters={"lambda": lam})
     notes: list[str] = []
     if controller == "pid" and m.T2 > 0.0:

@@ -233,4 +233,4 @@ def u_noise_std(plant: Plant, pid: PID, *, sample_time: float, noise_std: float)
 
 def noise_grid(sample_time: float, n: int = NOISE_POINTS) -> NDArray[np.float64]:
     """``n`` midpoints of a uniform grid on ``(0, pi/h)`` in rad/s (the noise integral's)."""
-    return (np.arange(n) + 0.5) * (math.pi / (n * sample_time))
+    return (np.arange(n, dtype=np.float64) + 0.5) * (math.pi / (n * sample_time))
