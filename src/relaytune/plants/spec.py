@@ -99,7 +99,7 @@ def parse_plant_spec(text: str) -> Plant:
     FOPDT(gain=1.0, time_constant=10.0, dead_time=1.0)
     >>> parse_plant_spec("lags:K=1,T=0.1x3+0.001x5,D=0.8").time_constants[2:4]
     (0.1, 0.001)
-    >>> parse_plant_spec("circuit:R=10k*5+4.7k*3,C=10u*8").time_constants[-1]
+    >>> round(parse_plant_spec("circuit:R=10k*5+4.7k*3,C=10u*8").time_constants[-1], 9)
     0.047
     """
     if not isinstance(text, str):

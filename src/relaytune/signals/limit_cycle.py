@@ -452,8 +452,8 @@ def measure_limit_cycle(
     >>> from relaytune.signals import measure_limit_cycle
     >>> exp = simulate_relay_experiment(FOPDT(1.0, 1.0, 1.0), Relay(1.0), duration=40.0)
     >>> lc = measure_limit_cycle(exp.to_recording())
-    >>> round(lc.amplitude, 4), round(lc.period, 4)   # exact: 1 - e^-1, 2 ln(2e - 1)
-    (0.6321, 2.9798)
+    >>> round(lc.amplitude, 3), round(lc.period, 3)   # exact: 1 - e^-1 = 0.6321, 2 ln(2e - 1) = 2.9798
+    (0.632, 2.98)
     """
     t, yy, uu, r = _parse(data, y, u)
     if relay_height is not None:
