@@ -8,8 +8,6 @@ from typing import Any
 
 from relaytune.cli._common import emit_json
 from relaytune.cli._registry import summary
-from relaytune.io import write_experiment
-from relaytune.io.scope import STYLES, read_scope
 
 __all__ = ["register", "run"]
 
@@ -26,6 +24,8 @@ def _scale(text: str) -> float:
 
 def register(sub: Any) -> argparse.ArgumentParser:
     """Add the ``import-scope`` parser to the sub-command set."""
+    from relaytune.io.scope import STYLES  # numpy: only when this command runs
+
     p = sub.add_parser(
         "import-scope", help=summary("import-scope"),
         description="Read a two-channel oscilloscope export (relay output and process output) "
@@ -63,6 +63,9 @@ def register(sub: Any) -> argparse.ArgumentParser:
 
 def run(args: argparse.Namespace) -> int:
     """Execute ``relaytune import-scope``."""
+    from relaytune.io import write_experiment
+    from relaytune.io.scope import read_scope
+
     u = None if args.u.strip().lower() in ("none", "") else args.u
     rec = read_scope(
         args.scope if len(args.scope) > 1 else args.scope[0], style=args.style,

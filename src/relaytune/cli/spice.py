@@ -3,22 +3,22 @@
 from __future__ import annotations
 
 import argparse
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 from relaytune.cli._common import emit_json, nonnegative_float, positive_float
 from relaytune.cli._registry import summary
 from relaytune.exceptions import InvalidParameterError
-from relaytune.io import write_experiment
-from relaytune.signals import measure_limit_cycle
-from relaytune.spice import CircuitParameters, run_spice, write_netlist
-from relaytune.spice.netlist import COMPARATOR_PRESETS, stage_values_from_text
-from relaytune.spice.run import default_spice_settings
+
+if TYPE_CHECKING:
+    from relaytune.spice import CircuitParameters
 
 __all__ = ["register", "run"]
 
 
 def register(sub: Any) -> argparse.ArgumentParser:
     """Add the ``spice`` parser to the sub-command set."""
+    from relaytune.spice.netlist import COMPARATOR_PRESETS  # numpy: only when this command runs
+
     p = sub.add_parser(
         "spice", help=summary("spice"),
         description="Simulate the reference hardware (op-amp comparator relay, 5 RC process stages, "
@@ -59,6 +59,8 @@ def register(sub: Any) -> argparse.ArgumentParser:
 
 
 def _stages(flag: str, text: str) -> tuple[float, ...]:
+    from relaytune.spice.netlist import stage_values_from_text
+
     try:
         return stage_values_from_text(flag[-1], text)
     except InvalidParameterError as err:
@@ -70,6 +72,8 @@ def _stages(flag: str, text: str) -> tuple[float, ...]:
 
 def build_parameters(args: argparse.Namespace) -> CircuitParameters:
     """The circuit described by the command-line options."""
+    from relaytune.spice import CircuitParameters
+
     fields: dict[str, Any] = {
         "vsat": args.vsat,
         "resistances": _stages("--R", args.resistances),
@@ -85,6 +89,11 @@ def build_parameters(args: argparse.Namespace) -> CircuitParameters:
 
 def run(args: argparse.Namespace) -> int:
     """Execute ``relaytune spice``."""
+    from relaytune.io import write_experiment
+    from relaytune.signals import measure_limit_cycle
+    from relaytune.spice import run_spice, write_netlist
+    from relaytune.spice.run import default_spice_settings
+
     params = build_parameters(args)
     if args.netlist_only:
         duration, step = default_spice_settings(params)

@@ -17,7 +17,7 @@ from __future__ import annotations
 import itertools
 import math
 from dataclasses import dataclass
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 from numpy.typing import NDArray
@@ -25,6 +25,9 @@ from numpy.typing import NDArray
 from relaytune.exceptions import IdentificationError, InvalidParameterError
 from relaytune.plants import Plant
 from relaytune.relay import Relay
+
+if TYPE_CHECKING:
+    from matplotlib.figure import Figure
 
 __all__ = ["PredictedLimitCycle", "predict_limit_cycle"]
 
@@ -65,7 +68,7 @@ class PredictedLimitCycle:
     other_periods: tuple[float, ...] = ()
     note: str = ""
 
-    def plot(self, ax: Any = None) -> Any:
+    def plot(self, ax: Any = None) -> Figure:
         """Plot one period of ``y`` and ``u``; returns the :class:`matplotlib.figure.Figure`."""
         from relaytune._style import (
             MEASURED_COLOR,

@@ -4,12 +4,15 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 from relaytune.exceptions import InvalidDataError
 from relaytune.identification.structures import STRUCTURES, get_structure
 from relaytune.identification.ultimate import UltimatePoint
 from relaytune.plants import Plant, parse_plant_spec
+
+if TYPE_CHECKING:
+    from matplotlib.figure import Figure
 
 __all__ = ["GAIN_SOURCES", "SCHEMA_VERSION", "Identification"]
 
@@ -222,7 +225,7 @@ class Identification:
             raise InvalidDataError(f"{source} lacks {', '.join(missing)} for a {kind} model.")
         return structure.build(values)
 
-    def plot(self, ax: Any = None) -> Any:
+    def plot(self, ax: Any = None) -> Figure:
         """Nyquist plot of the identified model with the measured frequency points.
 
         Returns the :class:`matplotlib.figure.Figure` (not registered with pyplot).

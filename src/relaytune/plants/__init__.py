@@ -26,7 +26,7 @@ from relaytune.plants.fopdt import FOPDT, UnstableFOPDT
 from relaytune.plants.integrating import IFOPDT, IPDT
 from relaytune.plants.lags import LagCascade, ReferenceCircuit
 from relaytune.plants.rational import TransferFunctionPlant
-from relaytune.plants.response import simulate_response, step_response
+from relaytune.plants.response import StepResponse, simulate_response, step_response
 from relaytune.plants.sopdt import SOPDT, HigherOrderPDT, UnderdampedSOPDT, ZeroSOPDT
 from relaytune.plants.spec import SPEC_KINDS, parse_plant_spec
 
@@ -41,6 +41,7 @@ __all__ = [
     "Plant",
     "ReferenceCircuit",
     "StateSpaceRealization",
+    "StepResponse",
     "TransferFunctionPlant",
     "UnderdampedSOPDT",
     "UnstableFOPDT",

@@ -21,6 +21,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from relaytune import _kernel
+from relaytune.exceptions import InvalidParameterError
 from relaytune.plants.base import StateSpaceRealization
 
 __all__ = ["Discretization", "discretize", "discretize_batch", "discretize_stack", "split_delay"]
@@ -92,7 +93,9 @@ def discretize_stack(realizations: list[StateSpaceRealization],
     """
     n = realizations[0].A.shape[0]
     if any(ss.A.shape[0] != n for ss in realizations):
-        raise ValueError("discretize_batch needs realisations of one state dimension")
+        raise InvalidParameterError(
+            f"discretize_batch needs realisations of one state dimension; got {sorted({ss.A.shape[0] for ss in realizations})}."
+        )
     N = len(realizations)
     dts = np.asarray(dts, dtype=float)
     A = np.ascontiguousarray(np.stack([ss.A for ss in realizations]).reshape(N, n, n))

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+from typing import NamedTuple
+
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
@@ -11,7 +13,14 @@ from relaytune.exceptions import InvalidParameterError
 from relaytune.plants._discretize import discretize
 from relaytune.plants.base import Plant
 
-__all__ = ["simulate_response", "step_response"]
+__all__ = ["StepResponse", "simulate_response", "step_response"]
+
+
+class StepResponse(NamedTuple):
+    """A step response: sample times ``t`` (seconds) and the output ``y`` (plant units)."""
+
+    t: NDArray[np.float64]
+    y: NDArray[np.float64]
 
 
 def simulate_response(plant: Plant, t: ArrayLike, u: ArrayLike) -> NDArray[np.float64]:
@@ -67,11 +76,16 @@ def simulate_response(plant: Plant, t: ArrayLike, u: ArrayLike) -> NDArray[np.fl
 
 
 def step_response(plant: Plant, duration: float | None = None, *, n: int = 2001,
-                  amplitude: float = 1.0) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+                  amplitude: float = 1.0) -> StepResponse:
     """Unit (or `amplitude`) step response on ``n`` samples over `duration` seconds.
 
     The default duration covers the dead time plus eight of the slowest time
     constants (or 10 dead times for integrating plants).
+
+    Returns
+    -------
+    StepResponse
+        ``(t, y)``, a named tuple: it unpacks as a pair.
 
     Examples
     --------
@@ -85,4 +99,4 @@ def step_response(plant: Plant, duration: float | None = None, *, n: int = 2001,
         duration = plant.dead_time + 8.0 * slow if plant.stable else 10.0 * max(plant.dead_time, slow)
     duration = check_positive("duration", duration, unit="seconds")
     t = np.linspace(0.0, duration, int(n))
-    return t, simulate_response(plant, t, np.full(t.size, float(amplitude)))
+    return StepResponse(t, simulate_response(plant, t, np.full(t.size, float(amplitude))))

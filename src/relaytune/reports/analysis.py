@@ -21,7 +21,7 @@ import warnings
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 from functools import partial
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
@@ -56,6 +56,9 @@ from relaytune.tuning import (
     tune_pid,
     ultimate_from_relay,
 )
+
+if TYPE_CHECKING:
+    from matplotlib.figure import Figure
 
 __all__ = [
     "ANALYSIS_METHODS",
@@ -233,7 +236,7 @@ class Analysis:
             "reproduces_data": self.reproduces_data,
         }
 
-    def plot(self, kind: str = "nyquist") -> Any:
+    def plot(self, kind: str = "nyquist") -> Figure:
         """One of the report's figures (a key of :data:`relaytune.reports.figures.FIGURES`:
         'data', 'limit_cycle', 'waveforms', 'nyquist', 'bode', 'step', 'closed_loop',
         'closed_loop_load'); returns a :class:`matplotlib.figure.Figure`, not registered

@@ -5,7 +5,7 @@ from __future__ import annotations
 import math
 import warnings
 from dataclasses import dataclass, field, replace
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
@@ -25,6 +25,9 @@ from relaytune.exceptions import (
 )
 from relaytune.signals.info import SWITCHING
 from relaytune.signals.recording import Recording, check_time
+
+if TYPE_CHECKING:
+    from matplotlib.figure import Figure
 
 __all__ = ["HARMONIC_ORDERS", "FoldedWaveform", "Harmonic", "LimitCycle", "RelaySwitches",
            "measure_limit_cycle"]
@@ -289,7 +292,7 @@ class LimitCycle:
             reverse=not self.reverse, y=None if self.y is None else -self.y,
         )
 
-    def plot(self, ax: Any = None, *, units: Any = None) -> Any:
+    def plot(self, ax: Any = None, *, units: Any = None) -> Figure:
         """Plot ``y`` and ``u`` (used cycles shaded, switches marked, the switching band) and
         the folded waveform.
 

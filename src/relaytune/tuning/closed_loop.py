@@ -11,7 +11,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, replace
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 from numpy.typing import NDArray
@@ -21,6 +21,9 @@ from relaytune.exceptions import InvalidParameterError, SimulationError
 from relaytune.plants import Plant
 from relaytune.relay import PID
 from relaytune.tuning._fastsim import StepSimulator
+
+if TYPE_CHECKING:
+    from matplotlib.figure import Figure
 
 __all__ = ["ClosedLoopMetrics", "ClosedLoopResponse", "evaluate_closed_loop", "loop_horizon"]
 
@@ -62,7 +65,7 @@ class ClosedLoopResponse:
     u_limits: tuple[float, float] | None = None
     sample_time: float | None = None
 
-    def plot(self, ax: Any = None) -> Any:
+    def plot(self, ax: Any = None) -> Figure:
         """Plot output and input against time; returns the figure."""
         from relaytune.tuning._plot import plot_response
 
@@ -130,7 +133,7 @@ class ClosedLoopMetrics:
                 "peak_control_load", "stable", "saturated", "setpoint_step", "load_step")
         return {k: getattr(self, k) for k in keys}
 
-    def plot(self, ax: Any = None) -> Any:
+    def plot(self, ax: Any = None) -> Figure:
         """Setpoint and load responses side by side; returns the figure."""
         from relaytune.tuning._plot import plot_metrics
 

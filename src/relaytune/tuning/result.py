@@ -4,13 +4,16 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 from relaytune.relay import PID
 from relaytune.tuning.closed_loop import ClosedLoopMetrics
 from relaytune.tuning.conditions import LoopConditions
 from relaytune.tuning.forms import ControllerForms
 from relaytune.tuning.robustness import Margins
+
+if TYPE_CHECKING:
+    from matplotlib.figure import Figure
 
 __all__ = ["SCHEMA_VERSION", "Tuning"]
 
@@ -149,7 +152,7 @@ class Tuning:
             "metrics": None if self.metrics is None else self.metrics.to_dict(),
         }
 
-    def plot(self, ax: Any = None) -> Any:
+    def plot(self, ax: Any = None) -> Figure:
         """Predicted setpoint and load responses on the model; returns the figure."""
         from relaytune.tuning._plot import plot_metrics
 

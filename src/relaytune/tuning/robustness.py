@@ -15,7 +15,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 from numpy.typing import NDArray
@@ -24,6 +24,9 @@ from relaytune._validation import check_positive
 from relaytune.exceptions import InvalidParameterError
 from relaytune.plants import Plant
 from relaytune.relay import PID
+
+if TYPE_CHECKING:
+    from matplotlib.figure import Figure
 
 __all__ = ["LoopAnalysis", "Margins", "frequency_grid", "robustness"]
 
@@ -83,7 +86,7 @@ class Margins:
             "stable": self.stable,
         }
 
-    def plot(self, plant: Plant, pid: PID, *, ax: Any = None) -> Any:
+    def plot(self, plant: Plant, pid: PID, *, ax: Any = None) -> Figure:
         """Nyquist plot of ``L`` with the ``1/ms`` circle around -1; returns the figure."""
         from relaytune.tuning._plot import plot_nyquist
 
