@@ -202,6 +202,27 @@ def tuple_returns(functions: dict[str, types.FunctionType], allowed: dict[str, s
     return out
 
 
+def undocumented_parameters(functions: dict[str, types.FunctionType]) -> list[str]:
+    """Functions whose numpydoc Parameters section and signature name different parameters.
+
+    A function without a Parameters section is not checked here (a summary-only docstring is
+    allowed for a function whose arguments its summary names).
+    """
+    from numpydoc.docscrape import FunctionDoc
+
+    out = []
+    for n, f in sorted(functions.items()):
+        section = FunctionDoc(f)["Parameters"]
+        if not section:
+            continue
+        documented = {name.strip().lstrip("*") for entry in section for name in entry.name.split(",")}
+        actual = set(inspect.signature(f).parameters)
+        if documented != actual:
+            out.append(f"{f.__module__}.{n}: undocumented {sorted(actual - documented)}, "
+                       f"documented but absent {sorted(documented - actual)}")
+    return out
+
+
 _HEAVY = ("numpy", "scipy", "pandas", "numba", "sklearn", "matplotlib", "xgboost", "control",
           "skops", "serial", "dask", "distributed")
 
@@ -271,6 +292,10 @@ def test_public_functions_are_verb_noun():
     assert non_verb_functions(_all_public_functions(), NOUN_FUNCTIONS) == []
 
 
+def test_documented_parameters_match_signatures():
+    assert undocumented_parameters(_all_public_functions()) == []
+
+
 def test_no_public_function_returns_a_bare_tuple():
     assert tuple_returns(_all_public_functions(), TUPLE_RETURNS) == []
 
@@ -310,6 +335,9 @@ BAD = {
     "tuple": ("sample_api.py", ("__all__ = ['measure_pair']\n"
                                "def measure_pair(x) -> tuple[float, float]:\n    return x, x\n")),
     "cli": ("sample_cmd.py", "import argparse\nimport numpy\n\ndef run(args):\n    return 0\n"),
+    "parameters": ("sample_api.py", ("__all__ = ['measure_gap']\n"
+                                    "def measure_gap(x, y):\n    \"\"\"Gap.\n\n    Parameters\n    ----------\n"
+                                    "    x : float\n        First.\n    \"\"\"\n    return x - y\n")),
 }
 
 GOOD = {
@@ -324,6 +352,10 @@ GOOD = {
     "tuple": ("sample_api.py", ("__all__ = ['measure_all']\n"
                                "def measure_all(x) -> tuple[float, ...]:\n    return x, x\n")),
     "cli": ("sample_cmd.py", "import argparse\n\ndef run(args):\n    import numpy\n    return 0\n"),
+    "parameters": ("sample_api.py", ("__all__ = ['measure_gap']\n"
+                                    "def measure_gap(x, y):\n    \"\"\"Gap.\n\n    Parameters\n    ----------\n"
+                                    "    x, y : float\n        The two values.\n    \"\"\"\n"
+                                    "    return x - y\n")),
 }
 
 
@@ -345,6 +377,8 @@ def _check(rule: str, root: Path, name: str) -> list[str]:
         sys.path.remove(str(root))
         sys.modules.pop(Path(name).stem, None)
     funcs = public_functions(module)
+    if rule == "parameters":
+        return undocumented_parameters(funcs)
     return non_verb_functions(funcs, {}) if rule == "verb" else tuple_returns(funcs, {})
 
 
