@@ -24,7 +24,7 @@ def _scale(text: str) -> float:
 
 def register(sub: Any) -> argparse.ArgumentParser:
     """Add the ``import-scope`` parser to the sub-command set."""
-    from relaytune.io.scope import STYLES
+    from relaytune.io.scope import STYLES  # numpy: only when this command runs
 
     p = sub.add_parser(
         "import-scope", help=summary("import-scope"),

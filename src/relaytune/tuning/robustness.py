@@ -15,7 +15,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 from numpy.typing import NDArray
@@ -24,6 +24,9 @@ from relaytune._validation import check_positive
 from relaytune.exceptions import InvalidParameterError, NoCrossoverError
 from relaytune.plants import Plant
 from relaytune.relay import PID
+
+if TYPE_CHECKING:
+    from matplotlib.figure import Figure
 
 __all__ = ["LoopAnalysis", "Margins", "frequency_grid", "robustness"]
 
@@ -83,7 +86,7 @@ class Margins:
             "stable": self.stable,
         }
 
-    def plot(self, plant: Plant, pid: PID, *, ax: Any = None) -> Any:
+    def plot(self, plant: Plant, pid: PID, *, ax: Any = None) -> Figure:
         """Nyquist plot of ``L`` with the ``1/ms`` circle around -1; returns the figure."""
         from relaytune.tuning._plot import plot_nyquist
 
@@ -279,9 +282,9 @@ class LoopAnalysis:
             gm, w_pc = float(1.0 / abs(loop[-1])), float(w[-1])
         pm, w_gc = math.inf, math.nan
         mag = np.abs(loop) - 1.0
-        for i in np.flatnonzero(np.sign(mag[:-1]) != np.sign(mag[1:])):
-            wc = brentq(lambda x: float(abs(loop_at(x))) - 1.0, w[i], w[i + 1],
-                        xtol=1e-14 * w[i])
+        for k in np.flatnonzero(np.sign(mag[:-1]) != np.sign(mag[1:])):
+            wc = brentq(lambda x: float(abs(loop_at(x))) - 1.0, w[k], w[k + 1],
+                        xtol=1e-14 * w[k])
             p = math.degrees(float(np.angle(loop_at(wc)))) + 180.0
             p = (p + 180.0) % 360.0 - 180.0
             if p < pm:
