@@ -621,6 +621,9 @@ def _report(table, scenarios, big, examples, seconds, args) -> str:
         ident = f"{a[0]:.1f}" + ("" if a[2] == 0 else f" ({a[2]})")
         lines.append(f"| {n:,} | {size:.0f} | {run} | {ident} | {a[1]:.0f} | {b[0]:.1f} | {b[1]:.0f} | "
                      f"{a[0] / b[0]:.1f}x | {a[1] / b[1]:.1f}x |")
+    if any(a[2] != 0 for *_, a, _ in big):
+        lines += ["", ("A run marked stopped had not finished at the limit: its time ratio is a lower bound and "
+                  "its peak memory the peak until then. Target: 5 M rows in at most 15 s and 1 GB.")]
     return "\n".join(lines)
 
 

@@ -25,7 +25,7 @@ def test_simulate_writes_csv_and_sidecar(tmp_path, capsys):
     assert list(frame.columns) == ["t", "u", "y", "y_true", "r"]
     assert summary["samples"] == len(frame)
     assert set(np.unique(frame["u"])) == {-2.0, 2.0}
-    side = json.loads((tmp_path / "run.json").read_text())
+    side = json.loads(sidecar_path(out).read_text())
     assert side["plant"] == "fopdt:K=1,T1=2,D=1"
     assert side["relay"]["hysteresis"] == 0.05
     assert side["settings"]["seed"] == 3
