@@ -58,7 +58,8 @@ NOUN_FUNCTIONS = {
     **dict.fromkeys(["ideal_to_parallel", "ideal_to_series", "parallel_to_ideal", "series_to_ideal",
                      "as_plant", "plant_from_control", "ultimate_from_relay"], "a conversion"),
     # context managers read as ``with atomic_write(path)`` (tempfile.NamedTemporaryFile does the same)
-    **dict.fromkeys(["atomic_path", "atomic_write", "atomic_write_bytes", "atomic_write_text"],
+    **dict.fromkeys(["atomic_directory", "atomic_path", "atomic_paths", "atomic_write", "atomic_write_bytes",
+                     "atomic_write_text"],
                     "a context manager"),
     # quantities of the field, named as python-control names step_response and stability_margins
     **dict.fromkeys(["step_response", "sampled_frequency_response", "robustness", "relay_ultimate",

@@ -71,16 +71,18 @@ def invert_limit_cycle(
 
     with np.errstate(divide="ignore", invalid="ignore"):
         z0 = np.log([p0[n] for n in free])
-    try:
-        if not np.all(np.isfinite(z0)):
-            raise ValueError("start outside the floating-point range")
-        sol = least_squares(resid, z0, method="trf", xtol=1e-12, ftol=1e-12, gtol=1e-12,
-                            max_nfev=200, diff_step=1e-7)
-    except ValueError:  # an infinite start or Jacobian: the values exceed double precision
+    sol = None
+    if np.all(np.isfinite(z0)):
+        try:
+            sol = least_squares(resid, z0, method="trf", xtol=1e-12, ftol=1e-12, gtol=1e-12,
+                                max_nfev=200, diff_step=1e-7)
+        except ValueError:  # scipy refuses an infinite residual or Jacobian
+            sol = None
+    if sol is None:  # an infinite start or Jacobian: the values exceed double precision
         raise IdentificationError(
             f"no {structure} model can be fitted to period={period!r}, amplitude={amplitude!r}: the "
             "values exceed the range of double precision; check their units."
-        ) from None
+        )
     if np.max(np.abs(sol.fun)) > 1e-6:
         raise IdentificationError(
             f"no {structure} model reproduces the measured limit cycle (misfit {np.max(np.abs(sol.fun)):.2g}); "

@@ -246,7 +246,8 @@ def save_models(
 
 
 def _no_constants(name: str) -> Any:
-    raise ValueError(f"{name} is not a JSON number")
+    # a ModelFileError is a ValueError too: json.loads passes it up, read_manifest adds the path
+    raise ModelFileError(f"{name} is not a JSON number")
 
 
 def read_manifest(directory: str | Path) -> dict[str, Any]:
