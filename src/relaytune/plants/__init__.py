@@ -14,6 +14,7 @@
 :func:`plant_from_control` from a python-control ``TransferFunction``
 :func:`simulate_response`  exact open-loop response to a piecewise-constant input
 :func:`step_response`      step response on a default horizon
+:class:`PlantStepper`      advance a plant exactly one sample at a time (emulated rigs)
 =========================  ======================================================
 """
 
@@ -26,6 +27,7 @@ from relaytune.plants.rational import TransferFunctionPlant
 from relaytune.plants.response import simulate_response, step_response
 from relaytune.plants.sopdt import SOPDT, HigherOrderPDT
 from relaytune.plants.spec import SPEC_KINDS, parse_plant_spec
+from relaytune.plants.stepper import PlantStepper
 
 __all__ = [
     "FOPDT",
@@ -36,6 +38,7 @@ __all__ = [
     "HigherOrderPDT",
     "LagCascade",
     "Plant",
+    "PlantStepper",
     "ReferenceCircuit",
     "StateSpaceRealization",
     "TransferFunctionPlant",
