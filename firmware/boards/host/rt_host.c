@@ -35,8 +35,11 @@ void rth_init(void *mem, const char *name, uint16_t y_max, uint16_t u_adc_max, u
               uint8_t features, const float *cal)
 {
     rt_host_t *h = (rt_host_t *)mem;
+    size_t i;
     memset(h, 0, sizeof *h);
-    strncpy(h->board.name, name, RT_BOARD_NAME_LEN);
+    for (i = 0; i < RT_BOARD_NAME_LEN && name[i] != '\0'; i++) {
+        h->board.name[i] = name[i]; /* NUL-padded by the memset, unterminated at 12 */
+    }
     h->board.y_max = y_max;
     h->board.u_adc_max = u_adc_max;
     h->board.out_max = out_max;

@@ -31,6 +31,8 @@ COMMANDS: dict[str, str] = {
     "report": "relaytune.cli.report",
     "demo": "relaytune.cli.demo",
     "examples": "relaytune.cli.examples",
+    "acquire": "relaytune.cli.acquire",
+    "emulate": "relaytune.cli.emulate",
 }
 
 #: exit status for bad input or a failed analysis (argparse uses 2 for usage errors too)

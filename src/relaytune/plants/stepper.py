@@ -158,6 +158,31 @@ class PlantStepper:
         self.k += 1
         return self.output
 
+    def retime(self, dt: float) -> None:
+        """Continue with intervals of `dt` seconds from the current instant (state kept).
+
+        Input changes on their way through the dead time keep their arrival instants; the
+        interval count restarts at 0. Changes scheduled in the current interval must be
+        stepped first.
+        """
+        dt = check_positive("dt", dt, unit="seconds")
+        if self._pending:
+            raise InvalidParameterError(
+                "retime() needs the scheduled input changes to be stepped first; call step().")
+        old = self.dt
+        offsets = [((kk - self.k) + frac) * old for kk, frac, _ in self._arrivals]
+        values = [v for _, _, v in self._arrivals]
+        self.dt = dt
+        ss_dead = (self._m + self._f) * old
+        self._m, self._f = split_delay(ss_dead, dt)
+        self._arrivals.clear()
+        for off, v in zip(offsets, values, strict=True):
+            q = off / dt
+            whole = math.floor(q + 1e-9)
+            self._arrivals.append((whole, max(q - whole, 0.0), v))
+        self._cache.clear()
+        self.k = 0
+
     # ---- internals ------------------------------------------------------------------------
     def _changes_in_interval(self) -> list[tuple[float, float]]:
         """Input changes reaching the plant inside the current interval, (fraction, deviation)."""

@@ -1,0 +1,224 @@
+"""``relaytune acquire``: run a relay test on a real rig (or the emulator) and record it."""
+
+from __future__ import annotations
+
+import argparse
+import math
+import sys
+from typing import Any
+
+from relaytune.cli._common import emit_json, nonnegative_float, parse_floats, positive_float
+
+__all__ = ["register", "run"]
+
+#: exit status when the run did not end converged (limit, lost link, error, no convergence)
+EXIT_NOT_CONVERGED = 2
+EXIT_INTERRUPTED = 130
+SCHEMA_VERSION = 1
+
+
+def register(sub: Any) -> argparse.ArgumentParser:
+    """Add the ``acquire`` parser to the sub-command set."""
+    p = sub.add_parser(
+        "acquire", help="run a relay test on a rig over a serial port and record it",
+        description="Run a relay-feedback test on a board with the relaytune firmware (or the "
+        "emulator: 'relaytune emulate') and record t,u,y to FILE as the samples arrive, with a "
+        "live view on stderr. Stops when the limit cycle has converged (--cycles settled "
+        "cycles), when a limit trips, at --max-time, on Ctrl-C or when the link is lost, and "
+        "always leaves the rig in its safe state; the file and its sidecar are complete after "
+        "any stop. Exit status 0 when converged, 2 otherwise, 130 on Ctrl-C. Levels and limits "
+        "are in process units: the board's value (volts on the ATmega328P) calibrated by "
+        "--y-calibration and --u-calibration.",
+    )
+    p.add_argument("--port", required=True, metavar="PORT",
+                   help="serial device, e.g. /dev/ttyACM0, COM3, or the pty 'relaytune emulate' prints")
+    p.add_argument("--baud", type=int, default=500_000, metavar="BAUD",
+                   help="link rate; default 500000 (the firmware's)")
+    p.add_argument("--out", required=True, metavar="FILE",
+                   help=".csv or .parquet; streams to FILE's .partial.csv until the run ends")
+    p.add_argument("--mode", choices=("relay", "online", "logger"), default="relay",
+                   help="relay: the board runs the relay; online: relay plus a PID (--pid); "
+                   "logger: an external relay drives the process, the board samples u and y; "
+                   "default relay")
+    p.add_argument("--sample-period", type=positive_float, default=0.01, metavar="S",
+                   help="seconds between samples (the relay decides at each); default 0.01")
+    p.add_argument("--relay-height", type=positive_float, default=None, metavar="H",
+                   help="relay amplitude h: outputs bias +/- h; default half the output range")
+    p.add_argument("--bias", type=float, default=None, metavar="B",
+                   help="centre of the two relay outputs (absolute plant input); default the "
+                   "middle of the output range")
+    p.add_argument("--hysteresis", type=nonnegative_float, default=0.0, metavar="EPS",
+                   help="relay hysteresis half-width in process units; default 0")
+    p.add_argument("--setpoint", type=float, default=None, metavar="R",
+                   help="relay setpoint; default the process value at the first relay sample")
+    p.add_argument("--reverse", action="store_true",
+                   help="reverse-acting process (more input lowers y): relay on above the setpoint")
+    p.add_argument("--pid", default=None, metavar="KP,KI,KD",
+                   help="parallel PID gains for --mode online (process units, seconds)")
+    p.add_argument("--pid-tf", type=nonnegative_float, default=None, metavar="TF",
+                   help="derivative filter time constant, s; default kd/kp/10")
+    p.add_argument("--cycles", type=int, default=10, metavar="N",
+                   help="settled cycles that end the test (0: run to --max-time); default 10")
+    p.add_argument("--max-time", type=positive_float, default=600.0, metavar="S",
+                   help="longest test in seconds, enforced by the board; default 600")
+    p.add_argument("--rest", type=nonnegative_float, default=0.0, metavar="S",
+                   help="seconds at the safe output before the relay starts (records the "
+                   "operating point); default 0")
+    p.add_argument("--output-limits", default=None, metavar="LO,HI",
+                   help="bounds of the plant input (relay levels and PID); default the board's range")
+    p.add_argument("--safe-output", type=float, default=None, metavar="U",
+                   help="output of the safe state; default the board's (0 on the ATmega328P)")
+    p.add_argument("--pv-limits", default=None, metavar="LO,HI",
+                   help="the test stops at once when y leaves this range")
+    p.add_argument("--watchdog", type=nonnegative_float, default=2.0, metavar="S",
+                   help="the board goes safe when it hears nothing from the host this long; "
+                   "default 2 (0: off)")
+    p.add_argument("--watch", default=None, metavar="PERIOD,DELTA",
+                   help="after every switch y must move the commanded way by DELTA within "
+                   "PERIOD seconds, else the test stops as stuck or runaway; default off")
+    p.add_argument("--cycle-timeout", type=positive_float, default=None, metavar="S",
+                   help="stop when the relay has not switched for S seconds; default off")
+    p.add_argument("--saturation", type=positive_float, default=0.5, metavar="S",
+                   help="stop when y sits at the end of the sensor range for S seconds; default 0.5")
+    p.add_argument("--y-calibration", default="1,0", metavar="SCALE,OFFSET",
+                   help="process value = OFFSET + SCALE * the board's reading; default 1,0")
+    p.add_argument("--u-calibration", default="1,0", metavar="SCALE,OFFSET",
+                   help="plant input = OFFSET + SCALE * the board's output; default 1,0")
+    p.add_argument("--connect-timeout", type=positive_float, default=3.0, metavar="S",
+                   help="seconds to wait for the board's handshake; default 3")
+    p.add_argument("--identify", action="store_true", help="then run 'relaytune identify FILE'")
+    p.add_argument("--tune", action="store_true", help="then run 'relaytune tune FILE'")
+    p.add_argument("--report", action="store_true",
+                   help="then run 'relaytune report FILE' (writes FILE's stem + .html)")
+    p.add_argument("--model", choices=("fopdt", "sopdt"), default=None,
+                   help="model structure for --identify/--tune/--report")
+    p.add_argument("--gain", type=positive_float, default=None, metavar="K",
+                   help="known static gain, passed to --identify/--tune/--report")
+    p.add_argument("--no-progress", action="store_true", help="no live view on stderr")
+    p.add_argument("--json", action="store_true",
+                   help="print the acquisition summary as one JSON object (docs/hardware.md)")
+    p.set_defaults(func=run)
+    return p
+
+
+def _config(args: argparse.Namespace, info: Any) -> Any:
+    from relaytune.exceptions import InvalidParameterError
+    from relaytune.hardware import Limits, RigConfig
+    from relaytune.relay import PID, Relay
+
+    lo, hi = info.output_range
+    if args.output_limits is not None:
+        lo, hi = parse_floats("--output-limits", args.output_limits, 2)
+    h = args.relay_height if args.relay_height is not None else (hi - lo) / 2
+    bias = args.bias if args.bias is not None else (lo + hi) / 2
+    pid = None
+    if args.mode == "online":
+        if args.pid is None:
+            raise InvalidParameterError("`--mode online` needs `--pid KP,KI,KD`.")
+        kp, ki, kd = parse_floats("--pid", args.pid, 3)
+        pid = PID(kp=kp, ki=ki, kd=kd, tf=args.pid_tf)
+    elif args.pid is not None:
+        raise InvalidParameterError("`--pid` applies to `--mode online` only.")
+    limits = Limits(
+        output=parse_floats("--output-limits", args.output_limits, 2) if args.output_limits else None,
+        safe_output=args.safe_output,
+        process_value=parse_floats("--pv-limits", args.pv_limits, 2) if args.pv_limits else None,
+        max_time=args.max_time, watchdog=args.watchdog,
+        watch=parse_floats("--watch", args.watch, 2) if args.watch else None,
+        cycle_timeout=args.cycle_timeout, saturation=args.saturation,
+    )
+    return RigConfig(mode=args.mode, sample_period=args.sample_period,
+                     relay=Relay(amplitude=h, hysteresis=args.hysteresis, bias=bias),
+                     setpoint=args.setpoint, reverse=args.reverse, pid=pid, limits=limits,
+                     rest=args.rest)
+
+
+class _Progress:
+    """The live one-line view: rewritten in place on a terminal, a line every 5 s otherwise."""
+
+    def __init__(self, enabled: bool) -> None:
+        self.enabled = enabled
+        self.tty = sys.stderr.isatty()
+        self.last = -math.inf
+        self.width = 0
+
+    def __call__(self, status: Any) -> None:
+        if not self.enabled:
+            return
+        import time
+
+        text = status.line()
+        if self.tty:
+            sys.stderr.write("\r" + text.ljust(self.width))
+            self.width = len(text)
+            sys.stderr.flush()
+        elif time.monotonic() - self.last >= 5.0:
+            self.last = time.monotonic()
+            print(text, file=sys.stderr, flush=True)
+
+    def close(self) -> None:
+        if self.enabled and self.tty and self.width:
+            sys.stderr.write("\n")
+
+
+def run(args: argparse.Namespace) -> int:
+    """Execute ``relaytune acquire``."""
+    from relaytune.exceptions import InvalidParameterError
+    from relaytune.hardware import SerialBackend, acquire
+
+    if args.cycles < 0:
+        raise InvalidParameterError(f"`--cycles` must be >= 0; got {args.cycles}.")
+    if args.baud <= 0:
+        raise InvalidParameterError(f"`--baud` must be > 0; got {args.baud}.")
+    backend = SerialBackend(
+        args.port, baudrate=args.baud,
+        y_calibration=parse_floats("--y-calibration", args.y_calibration, 2),
+        u_calibration=parse_floats("--u-calibration", args.u_calibration, 2),
+        connect_timeout=args.connect_timeout)
+    progress = _Progress(not args.no_progress and not args.json)
+    try:
+        acq = acquire(backend, lambda info: _config(args, info), args.out, cycles=args.cycles,
+                      on_status=progress)
+    finally:
+        progress.close()
+    summary = {"schema_version": SCHEMA_VERSION, **acq.to_dict(),
+               "rig": {"board": acq.info.board, "firmware_version": acq.info.firmware_version,
+                       "protocol_version": acq.info.protocol_version, "port": args.port}}
+    if args.json:
+        emit_json(summary)
+    else:
+        print(f"wrote {acq.path} ({acq.samples} samples, {acq.duration:.6g} s) and {acq.sidecar}")
+        print(f"stopped: {acq.message}; safe state {acq.safe_state}")
+        if acq.status.settled:
+            s = acq.status
+            print(f"limit cycle: period {s.period:.6g} ± {s.period_std:.2g} s, amplitude "
+                  f"{s.amplitude:.6g} ± {s.amplitude_std:.2g}, {s.settled} settled cycles")
+    status = 0 if acq.ok else (EXIT_INTERRUPTED if acq.stop_reason == "interrupted" else EXIT_NOT_CONVERGED)
+    if status:
+        print(f"relaytune acquire: stopped before convergence: {acq.message} "
+              f"(the file {acq.path} is complete)", file=sys.stderr)
+        return status
+    return _then(args, acq)
+
+
+def _then(args: argparse.Namespace, acq: Any) -> int:
+    """--identify, --tune, --report: the same commands, run on the new file."""
+    from relaytune.cli.main import main
+
+    common: list[str] = []
+    if args.gain is not None:
+        common += ["--gain", repr(args.gain)]
+    status = 0
+    if args.identify:
+        extra = ["--model", args.model] if args.model else []
+        if args.mode == "online" and args.pid:
+            extra += ["--pid", args.pid]
+        status = max(status, main(["identify", str(acq.path), *extra, *common]))
+    if args.tune:
+        extra = ["--model", args.model] if args.model else []
+        status = max(status, main(["tune", str(acq.path), *extra]))
+    if args.report:
+        html = acq.path.with_suffix(".html")
+        extra = ["--model", args.model] if args.model else []
+        status = max(status, main(["report", str(acq.path), "--out", str(html), *extra, *common]))
+    return status
