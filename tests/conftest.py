@@ -34,6 +34,7 @@ EXTERNAL_TOOLS: dict[str, tuple[tuple[str, ...], str]] = {
     "browser": (("chromium",), "apt-get install chromium"),
     "avr": (("avr-gcc", "avr-size"), "apt-get install gcc-avr avr-libc"),
     "simavr": (("simavr", "avr-gcc"), "apt-get install simavr gcc-avr avr-libc"),
+    "cc": (("cc",), "apt-get install gcc"),
 }
 
 

@@ -233,6 +233,7 @@ class Emulator:
         self._high = external_relay is not None and self.setpoint - y0 >= 0.0
         self.time = 0.0
         self.ticks = 0
+        self.run_started: float | None = None
         self.plant_input = self.u0
         self.bytes_to_host = 0
         self.bytes_to_board = 0
@@ -316,6 +317,8 @@ class Emulator:
         self._link_in(period)
         y_code = self._sense(t)
         u_code = self._u.code(self.plant_input)
+        if self.core.state == 2 and self.core.samples == 0:
+            self.run_started = t  # this tick makes sample 0 of a run
         out = self.core.tick(y_code, u_code)
         if self.external_relay is not None:
             self._analog_interval(t)
