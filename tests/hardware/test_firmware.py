@@ -9,12 +9,12 @@ import numpy as np
 import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
-from rig_helpers import FIRMWARE
 
 from relaytune.hardware import HostRelay, Limits
 from relaytune.hardware import protocol as P
 from relaytune.hardware.firmware import FirmwareCore, build_firmware_library, firmware_dir
 from relaytune.relay import Relay
+from rig_helpers import FIRMWARE
 
 pytestmark = pytest.mark.cc
 

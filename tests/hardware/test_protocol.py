@@ -8,10 +8,10 @@ import random
 import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
-from rig_helpers import VECTORS
 
 from relaytune.exceptions import HardwareError
 from relaytune.hardware import protocol as P
+from rig_helpers import VECTORS
 
 
 def test_crc_check_value():
