@@ -11,6 +11,7 @@ void rt__control_start(rt_core_t *c)
     c->since_switch = 0;
     c->watch_dir = 0;
     c->sat_count = 0;
+    c->frozen_count = 0;
     c->batch_n = 0;
     c->tx_dropped = 0;
     c->pid.i_term = 0.0f;
@@ -159,6 +160,14 @@ static uint8_t check_limits(rt_core_t *c, uint16_t y)
         c->sat_count = (y == 0 || y >= c->board->y_max) ? (uint16_t)(c->sat_count + 1u) : 0;
         if (c->sat_count >= k->saturation) {
             return RT_REASON_SATURATED;
+        }
+    }
+    if (k->frozen != 0) {
+        /* a live sensor's last bit moves; a hung digital one repeats its last reading */
+        c->frozen_count = (c->seq > 0 && y == c->prev_y) ? (uint16_t)(c->frozen_count + 1u) : 0;
+        c->prev_y = y;
+        if (c->frozen_count >= k->frozen) {
+            return RT_REASON_FROZEN;
         }
     }
     if (k->cycle_timeout != 0 && c->since_switch >= k->cycle_timeout) {

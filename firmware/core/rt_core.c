@@ -184,6 +184,7 @@ static uint8_t configure(rt_core_t *c, const uint8_t *p, size_t n, uint8_t *fiel
     k.saturation = rt_get16(p + RT_CFG_SATURATION);
     k.u_mid = rt_get16(p + RT_CFG_U_MID);
     k.samples_per_frame = p[RT_CFG_SAMPLES_PER_FRAME];
+    k.frozen = rt_get16(p + RT_CFG_FROZEN);
 
     *field = RT_CFG_MODE;
     if (k.mode > RT_MODE_HOST ||

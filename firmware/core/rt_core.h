@@ -57,7 +57,7 @@ typedef struct {
     int32_t setpoint_q8, hysteresis_q8;
     uint16_t out_high, out_low, out_min, out_max, safe, pv_min, pv_max;
     uint32_t max_samples, rest, host_timeout, watch, cycle_timeout;
-    uint16_t watch_delta, saturation, u_mid;
+    uint16_t watch_delta, saturation, u_mid, frozen;
 } rt_config_t;
 
 typedef struct {
@@ -81,7 +81,7 @@ typedef struct rt_core {
     uint32_t since_switch;   /* samples since the last switch                      */
     uint32_t watch_start;
     int32_t limit_value;
-    uint16_t watch_ref, watch_worst, sat_count;
+    uint16_t watch_ref, watch_worst, sat_count, frozen_count, prev_y;
     int8_t watch_dir;        /* expected direction of y after the switch, 0 = idle */
     uint8_t batch_n;
     uint32_t batch_seq;

@@ -62,7 +62,8 @@ enum {
     RT_CFG_SATURATION = 52,    /* u16 samples of y at 0 or full scale, 0 = off        */
     RT_CFG_U_MID = 54,         /* u16 level separating low/high u (logger, host)      */
     RT_CFG_SAMPLES_PER_FRAME = 56, /* u8 1..RT_MAX_BATCH                              */
-    RT_CFG_LEN = 57
+    RT_CFG_FROZEN = 57,        /* u16 samples of an unchanged y code, 0 = off         */
+    RT_CFG_LEN = 59
 };
 
 enum { RT_MODE_RELAY = 0, RT_MODE_ONLINE = 1, RT_MODE_LOGGER = 2, RT_MODE_HOST = 3 };
@@ -82,7 +83,8 @@ enum {
     RT_REASON_RUNAWAY = 7,
     RT_REASON_SATURATED = 8,
     RT_REASON_NO_SWITCH = 9,
-    RT_REASON_OVERRUN = 10
+    RT_REASON_OVERRUN = 10,
+    RT_REASON_FROZEN = 11
 };
 
 enum { RT_EVENT_STARTED = 1, RT_EVENT_SWITCH = 2, RT_EVENT_LIMIT = 3, RT_EVENT_DONE = 4 };

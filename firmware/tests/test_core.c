@@ -79,7 +79,7 @@ typedef struct {
     uint8_t mode, flags, spf;
     uint32_t period, rest, max_samples, host_timeout, watch, cycle_timeout;
     int32_t setpoint_q8, hyst_q8;
-    uint16_t high, low, omin, omax, safe, pvmin, pvmax, watch_delta, saturation, u_mid;
+    uint16_t high, low, omin, omax, safe, pvmin, pvmax, watch_delta, saturation, u_mid, frozen;
 } cfg_t;
 
 static cfg_t default_cfg(void)
@@ -123,6 +123,7 @@ static size_t cfg_payload(const cfg_t *k, uint8_t tag, uint8_t *p)
     rt_put16(p + RT_CFG_SATURATION, k->saturation);
     rt_put16(p + RT_CFG_U_MID, k->u_mid);
     p[RT_CFG_SAMPLES_PER_FRAME] = k->spf;
+    rt_put16(p + RT_CFG_FROZEN, k->frozen);
     return RT_CFG_LEN;
 }
 
@@ -432,6 +433,13 @@ static void limits(void)
     k = default_cfg();
     k.cycle_timeout = 30;
     CHECK_EQ(run_until_done(&k, y_flat, 100, 1, &out, &f), RT_REASON_NO_SWITCH);
+
+    /* a reading that repeats exactly for 12 samples: a frozen sensor (samples 0..12) */
+    k = default_cfg();
+    k.frozen = 12;
+    CHECK_EQ(run_until_done(&k, y_flat, 100, 1, &out, &f), RT_REASON_FROZEN);
+    CHECK_EQ(rt_samples(&core), 13);
+    CHECK_EQ(run_until_done(&k, y_hot, 50, 1, &out, &f), RT_REASON_NONE);
 
     /* lost host: no frame for 15 samples */
     k = default_cfg();

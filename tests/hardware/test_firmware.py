@@ -71,7 +71,8 @@ def _configure(core, **over):
     fields = {"mode": 0, "flags": 0, "period_us": 1000, "setpoint_q8": 500 * 256, "hysteresis_q8": 0,
               "out_high": 200, "out_low": 20, "out_min": 0, "out_max": 255, "safe": 3, "pv_min": 0,
               "pv_max": 65535, "max_samples": 0, "rest": 0, "host_timeout": 0, "watch": 0,
-              "watch_delta": 0, "cycle_timeout": 0, "saturation": 0, "u_mid": 0, "samples_per_frame": 8}
+              "watch_delta": 0, "cycle_timeout": 0, "saturation": 0, "u_mid": 0, "samples_per_frame": 8,
+              "frozen": 0}
     fields.update(over)
     core.receive(P.encode_frame(P.Configure(tag=1, **fields).payload()))
     core.receive(P.encode_frame(P.SimpleCommand(P.T_START, 2).payload()))
@@ -79,7 +80,8 @@ def _configure(core, **over):
     assert [type(m) for m in msgs] == [P.Ack, P.Ack], msgs
 
 
-@pytest.mark.parametrize("case", ["relay", "hysteresis", "pv", "watch", "no_switch", "reverse"])
+@pytest.mark.parametrize("case", ["relay", "hysteresis", "pv", "watch", "no_switch", "reverse",
+                                  "frozen"])
 def test_host_relay_decides_as_the_firmware(firmware_lib, case):
     """HostRelay (Python, for DAQs) and the C core give the same outputs and the same trip."""
     rng = np.random.default_rng(7)
@@ -109,6 +111,10 @@ def test_host_relay_decides_as_the_firmware(firmware_lib, case):
         lim["cycle_timeout"] = 0.250
     elif case == "reverse":
         cfg["flags"] = P.FLAG_REVERSE
+    elif case == "frozen":
+        ys[2100:] = ys[2100]  # a hung sensor repeats its reading
+        cfg["frozen"] = 120
+        lim["frozen"] = 0.120
     core = FirmwareCore(firmware_lib, y_max=1023, out_max=255)
     _configure(core, **cfg)
     host = HostRelay(relay, setpoint=500.0, reverse=case == "reverse",
@@ -121,7 +127,7 @@ def test_host_relay_decides_as_the_firmware(firmware_lib, case):
         if not host.running:
             break
     want = {"relay": None, "hysteresis": None, "reverse": None, "pv": "pv_high", "watch": "runaway",
-            "no_switch": "no_switch"}[case]
+            "no_switch": "no_switch", "frozen": "frozen"}[case]
     assert host.reason == want
     assert P.REASONS[core.reason][0] == (want or "none")
 

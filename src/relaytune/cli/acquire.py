@@ -80,6 +80,9 @@ def register(sub: Any) -> argparse.ArgumentParser:
                    help="stop when the relay has not switched for S seconds; default off")
     p.add_argument("--saturation", type=positive_float, default=0.5, metavar="S",
                    help="stop when y sits at the end of the sensor range for S seconds; default 0.5")
+    p.add_argument("--frozen", type=positive_float, default=None, metavar="S",
+                   help="stop when the reading repeats exactly for S seconds (a hung sensor); "
+                   "default off")
     p.add_argument("--y-calibration", default="1,0", metavar="SCALE,OFFSET",
                    help="process value = OFFSET + SCALE * the board's reading; default 1,0")
     p.add_argument("--u-calibration", default="1,0", metavar="SCALE,OFFSET",
@@ -125,7 +128,7 @@ def _config(args: argparse.Namespace, info: Any) -> Any:
         process_value=parse_floats("--pv-limits", args.pv_limits, 2) if args.pv_limits else None,
         max_time=args.max_time, watchdog=args.watchdog,
         watch=parse_floats("--watch", args.watch, 2) if args.watch else None,
-        cycle_timeout=args.cycle_timeout, saturation=args.saturation,
+        cycle_timeout=args.cycle_timeout, saturation=args.saturation, frozen=args.frozen,
     )
     return RigConfig(mode=args.mode, sample_period=args.sample_period,
                      relay=Relay(amplitude=h, hysteresis=args.hysteresis, bias=bias),

@@ -75,6 +75,9 @@ class Limits:
         The run ends when the relay has not switched for this long, seconds.
     saturation : float, optional
         The run ends when y sits at the end of the sensor's range this long, seconds.
+    frozen : float, optional
+        The run ends when the reading repeats exactly this long, seconds (a hung digital
+        sensor; choose it above the longest time the process can stay within one ADC step).
     """
 
     output: tuple[float, float] | None = None
@@ -85,6 +88,7 @@ class Limits:
     watch: tuple[float, float] | None = None
     cycle_timeout: float | None = None
     saturation: float | None = 0.5
+    frozen: float | None = None
 
     def __post_init__(self) -> None:
         object.__setattr__(self, "output", _opt_pair("output", self.output))
@@ -101,7 +105,7 @@ class Limits:
                     f"`watch` must be a pair (period_s, delta) or None; got {self.watch!r}.") from None
             object.__setattr__(self, "watch", (check_positive("watch[0]", period, unit="seconds"),
                                                check_positive("watch[1]", delta)))
-        for name in ("cycle_timeout", "saturation"):
+        for name in ("cycle_timeout", "saturation", "frozen"):
             v = getattr(self, name)
             if v is not None:
                 object.__setattr__(self, name, check_positive(name, v, unit="seconds"))
@@ -110,7 +114,8 @@ class Limits:
         return {"output": _l(self.output), "safe_output": self.safe_output,
                 "process_value": _l(self.process_value), "max_time": self.max_time,
                 "watchdog": self.watchdog, "watch": _l(self.watch),
-                "cycle_timeout": self.cycle_timeout, "saturation": self.saturation}
+                "cycle_timeout": self.cycle_timeout, "saturation": self.saturation,
+                "frozen": self.frozen}
 
 
 def _l(v: tuple[float, float] | None) -> list[float] | None:
@@ -229,6 +234,9 @@ class RigSetup:
         Every limit as applied, in seconds and process units.
     wire : dict
         What the backend sent (counts, samples), for the record.
+    u_threshold : float
+        The input level between "low" and "high" the rig counts switches at (modes 'logger'
+        and 'host'), as applied.
     """
 
     config: RigConfig
@@ -241,6 +249,7 @@ class RigSetup:
     switching: str
     limits: dict[str, Any]
     wire: dict[str, Any] = field(default_factory=dict)
+    u_threshold: float = math.nan
 
     @property
     def amplitude(self) -> float:

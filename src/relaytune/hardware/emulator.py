@@ -475,6 +475,11 @@ class Emulator:
         return self.u0
 
     @property
+    def board_output(self) -> float:
+        """The board's output now, in plant units (what the DAC makes of its code)."""
+        return self._u.value(self.core.output)
+
+    @property
     def board_state(self) -> str:
         """'idle', 'ready', 'running' or 'done'."""
         return ("idle", "ready", "running", "done")[self.core.state]

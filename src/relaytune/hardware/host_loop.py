@@ -58,7 +58,7 @@ class HostRelay:
     running : bool
     reason : str or None
         Why the run ended ('max_time', 'pv_high', 'pv_low', 'stuck', 'runaway',
-        'no_switch', 'host_stop').
+        'no_switch', 'frozen', 'host_stop').
     switches : list of (int, float)
         Sample index and time of every switch.
 
@@ -102,8 +102,9 @@ class HostRelay:
         self._watch_dir = 0
         self._watch_start = 0
         self._watch_ref = self._watch_worst = 0.0
-        self._since_switch = 0
         self._last_switch_t = 0.0
+        self._prev_y: float | None = None
+        self._frozen_since = 0.0
 
     def __call__(self, y: float, t: float | None = None) -> float:
         """The output for this sample, given the process value `y` (at time `t`, seconds)."""
@@ -185,6 +186,12 @@ class HostRelay:
                 return "pv_high"
             if y < lim.process_value[0]:
                 return "pv_low"
+        if lim.frozen is not None:
+            if self._prev_y is None or y != self._prev_y:
+                self._frozen_since = elapsed
+            self._prev_y = y
+            if elapsed - self._frozen_since >= lim.frozen - 1e-12:
+                return "frozen"
         if (lim.cycle_timeout is not None and self._started
                 and elapsed - self._last_switch_t >= lim.cycle_timeout - 1e-12):
             return "no_switch"
@@ -277,7 +284,7 @@ class HostRelayBackend:
         self._setup = RigSetup(config=config, high=config.relay.high, low=config.relay.low,
                                hysteresis=config.relay.hysteresis, setpoint=config.setpoint,
                                safe_output=safe, output=tuple(out), switching="sample",
-                               limits=applied)
+                               limits=applied, u_threshold=(config.relay.high + config.relay.low) / 2)
         return self._setup
 
     def start(self) -> None:
@@ -287,7 +294,8 @@ class HostRelayBackend:
                                 limits=Limits(output=lim.output, safe_output=self._setup.safe_output,
                                               process_value=lim.process_value, max_time=lim.max_time,
                                               watchdog=0.0, watch=lim.watch,
-                                              cycle_timeout=lim.cycle_timeout, saturation=None),
+                                              cycle_timeout=lim.cycle_timeout, saturation=None,
+                                              frozen=lim.frozen),
                                 rest=c.rest, safe_output=self._setup.safe_output)
         self._t0 = self._clock()
         self._k = 0

@@ -83,6 +83,8 @@ REASONS: dict[int, tuple[str, str]] = {
     9: ("no_switch", ("the relay did not switch for longer than the cycle timeout (the process "
                      "cannot reach the setpoint with these relay levels)")),
     10: ("overrun", "the board missed a sample tick (sample period too short for the board)"),
+    11: ("frozen", ("the sensor reading did not change at all for longer than the frozen limit "
+                   "(a hung or disconnected digital sensor)")),
 }
 #: event kind code -> name
 EVENTS: dict[int, str] = {1: "started", 2: "switch", 3: "limit", 4: "done"}
@@ -281,6 +283,7 @@ CONFIG_FIELDS: tuple[tuple[str, str], ...] = (
     ("out_max", "H"), ("safe", "H"), ("pv_min", "H"), ("pv_max", "H"), ("max_samples", "I"),
     ("rest", "I"), ("host_timeout", "I"), ("watch", "I"), ("watch_delta", "H"),
     ("cycle_timeout", "I"), ("saturation", "H"), ("u_mid", "H"), ("samples_per_frame", "B"),
+    ("frozen", "H"),
 )
 _CONFIG_FORMAT = "<BB" + "".join(code for _, code in CONFIG_FIELDS)
 
@@ -321,6 +324,7 @@ class Configure:
     saturation: int
     u_mid: int
     samples_per_frame: int
+    frozen: int = 0
     type: ClassVar[int] = T_CONFIGURE
 
     def payload(self) -> bytes:

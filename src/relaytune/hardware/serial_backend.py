@@ -182,7 +182,9 @@ class SerialBackend:
         setup = self._need_setup()
         period = setup.config.sample_period
         now = self._clock()
-        if (self._next - self._status_at_sample) * period >= _KEEPALIVE or now - self._status_at >= _KEEPALIVE:
+        # keep-alive on the board's clock: the newest sample seen, not the oldest still missing
+        seen = self._highest + 1
+        if (seen - self._status_at_sample) * period >= _KEEPALIVE or now - self._status_at >= _KEEPALIVE:
             self._request_status()
         self._pump(timeout)
         self._request_missing()
@@ -323,7 +325,7 @@ class SerialBackend:
             "watch_delta": watch_delta,
             "cycle_timeout": ceil_samples(lim.cycle_timeout, period, cap=cap32),
             "saturation": ceil_samples(lim.saturation, period, cap=65535), "u_mid": u_mid,
-            "samples_per_frame": spf,
+            "samples_per_frame": spf, "frozen": ceil_samples(lim.frozen, period, cap=65535),
         }
         applied = {
             **lim.to_dict(), "output": sorted((oa + ob * omin, oa + ob * omax)),
@@ -337,7 +339,7 @@ class SerialBackend:
             setpoint=None if c.setpoint is None else ya + yb * sp_q8 / 256, safe_output=oa + ob * safe,
             output=tuple(sorted((oa + ob * omin, oa + ob * omax))),
             switching="exact" if mode == "logger" else "sample", limits=applied,
-            wire=dict(wire),
+            wire=dict(wire), u_threshold=ua + ub * u_mid,
         )
         return wire, setup
 
@@ -429,7 +431,7 @@ class SerialBackend:
             value = ya + yb * m.a / 256
         elif kind in ("limit", "done"):
             reason = REASONS.get(m.a, (f"reason{m.a}",))[0]
-            if reason in ("pv_high", "pv_low", "saturated", "stuck", "runaway"):
+            if reason in ("pv_high", "pv_low", "saturated", "stuck", "runaway", "frozen"):
                 value = ya + yb * m.b
             if kind == "done":
                 self._final, self._reason = m.sample, reason
@@ -446,7 +448,7 @@ class SerialBackend:
         self._stag = (self._stag + 1) & 0xFF
         self._send(SimpleCommand(T_STATUS, self._stag).payload())
         self._status_at = self._clock()
-        self._status_at_sample = self._next
+        self._status_at_sample = self._highest + 1
 
     def _request_missing(self) -> None:
         """Ask the board again for a gap in the stream; give up on what it no longer has."""

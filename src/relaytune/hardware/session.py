@@ -293,7 +293,15 @@ class _Run:
         self.setpoint = setup.setpoint
         self.rest_n = math.ceil(setup.config.rest / setup.config.sample_period - 1e-9)
         self.rest: list[tuple[float, float]] = []
-        self.converged_at: float | None = None
+        c = setup.config
+        # the level between the two relay outputs (None: online mode, whose u also has the PID)
+        if c.mode == "relay":
+            self.level: float | None = setup.bias
+        elif c.mode in ("logger", "host"):
+            self.level = setup.u_threshold
+        else:
+            self.level = None
+        self.was_high: bool | None = None
 
     def loop(self, on_status, interval: float, should_stop) -> None:
         period = self.setup.config.sample_period
@@ -338,8 +346,16 @@ class _Run:
             self.samples += r.t.size
             self.last_t = float(r.t[-1])
         self.lost = r.lost
+        if self.level is not None and r.u.size:
+            # switches from the data: the rig's events can be lost with a damaged frame
+            high = r.u > self.level
+            before = high[:-1] if self.was_high is None else np.concatenate(([self.was_high], high[:-1]))
+            after = high[1:] if self.was_high is None else high
+            changed = np.flatnonzero(after != before) + (1 if self.was_high is None else 0)
+            self.switch_samples += r.index[changed].tolist()
+            self.was_high = bool(high[-1])
         for ev in r.events:
-            if ev.kind == "switch":
+            if ev.kind == "switch" and self.level is None:
                 self.switch_samples.append(ev.sample)
             elif ev.kind == "started" and self.setpoint is None and ev.value is not None:
                 self.setpoint = ev.value
