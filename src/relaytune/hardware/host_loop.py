@@ -314,6 +314,8 @@ class HostRelayBackend:
             now = self._clock()
             if now < due:
                 if due > end:
+                    if end > now:
+                        self._sleep(end - now)  # the caller's timeout passes in the rig's time
                     break
                 self._sleep(due - now)
                 continue
