@@ -6,12 +6,12 @@ import signal
 import time
 
 import pytest
-from rig_helpers import cli_process, sidecar
 
 from relaytune.hardware.protocol import REASONS
 from relaytune.hardware.recorder import partial_path
 from relaytune.io import read_experiment, sidecar_path
 from relaytune.plants import FOPDT
+from rig_helpers import cli_process, sidecar
 
 pytestmark = pytest.mark.cc
 
