@@ -14,9 +14,9 @@ import re
 import subprocess
 
 import pytest
-from rig_helpers import FIRMWARE
 
 from relaytune.hardware import protocol as P
+from rig_helpers import FIRMWARE
 
 
 def _build(tmp_path):
