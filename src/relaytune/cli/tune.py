@@ -55,6 +55,14 @@ def register(sub: Any) -> argparse.ArgumentParser:
                    help="tau_c of SIMC or lambda of IMC/lambda tuning, seconds; default per rule")
     p.add_argument("--json", action="store_true",
                    help="print the tuning as one JSON object (schema in docs/tune-json.md)")
+    p.add_argument("--export", choices=("marlin", "klipper", "esphome", "arduino-pid", "json"),
+                   default=None, help="also print the gains as that controller takes them, at "
+                   "--export-period (docs/export.md)")
+    p.add_argument("--export-period", type=positive_float, default=None, metavar="S",
+                   help="the controller's sample period for --export; default its usual one")
+    p.add_argument("--export-output-range", default="0,1", metavar="LO,HI",
+                   help="plant inputs of the controller's zero and full output, in the model's "
+                   "units (0,100 for percent); default 0,1")
     p.set_defaults(func=run)
     return p
 
@@ -197,10 +205,19 @@ def run(args: argparse.Namespace) -> int:
         out["ultimate_model"] = None
     if isinstance(data.get("structure_choice"), dict):
         out["structure_residuals"] = data["structure_choice"]
+    if args.export is not None:
+        from relaytune.tuning.export import export_gains
+
+        out["export"] = export_gains(tuning, args.export, sample_period=args.export_period,
+                                     output_range=args.export_output_range, model=model).to_dict()
     if args.json:
         emit_json(out)
         return 0
     _print_human(out)
+    if args.export is not None:
+        print(out["export"]["text"])
+        for note in out["export"]["notes"]:
+            print(f"# {note}")
     return 0
 
 
