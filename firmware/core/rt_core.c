@@ -299,32 +299,31 @@ static uint8_t start(rt_core_t *c, uint8_t *field)
     return 0;
 }
 
-/* Samples still in the history, from `first`, in frames; 0 when none is left. */
+/* Samples again from the history, in frames. Samples of the batch being filled are not sent
+ * yet and come by themselves; only a range wholly older than the history is gone. */
 static uint8_t resend(rt_core_t *c, const uint8_t *p, size_t n)
 {
-    uint32_t first, count, oldest, end, s;
+    uint32_t first, last, oldest, end, s;
     uint16_t buf[RT_MAX_BATCH][2];
     uint8_t k, per = c->cfg.samples_per_frame;
     if (n != 8) {
         return RT_ERR_LENGTH;
     }
     first = rt_get32(p + 2);
-    count = rt_get16(p + 6);
-    /* samples of the batch being filled are not sent yet: they come by themselves */
+    last = first + rt_get16(p + 6); /* one past the last sample asked for */
     end = c->batch_n ? c->batch_seq : c->seq;
-    oldest = end > RT_HISTORY ? end - RT_HISTORY : 0;
-    if (first < oldest) {
-        count = first + count > oldest ? first + count - oldest : 0;
-        first = oldest;
-    }
-    if (first + count > end) {
-        count = first < end ? end - first : 0;
-    }
-    if (count == 0) {
+    oldest = c->seq > RT_HISTORY ? c->seq - RT_HISTORY : 0;
+    if (last <= oldest && last > first) {
         return RT_ERR_GONE;
     }
-    for (s = first; s < first + count; s += k) {
-        for (k = 0; k < per && s + k < first + count; k++) {
+    if (first < oldest) {
+        first = oldest;
+    }
+    if (last > end) {
+        last = end;
+    }
+    for (s = first; s < last; s += k) {
+        for (k = 0; k < per && s + k < last; k++) {
             buf[k][0] = c->history[(s + k) & (RT_HISTORY - 1u)][0];
             buf[k][1] = c->history[(s + k) & (RT_HISTORY - 1u)][1];
         }

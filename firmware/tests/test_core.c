@@ -555,9 +555,21 @@ static void duplicates_and_resend(void)
     }
     CHECK_EQ(got, 5);
     CHECK_EQ(f.p[f.n - 1][0], RT_MSG_ACK);
-    /* nothing left of a range older than the history, or not yet sent */
+    /* samples still in the batch are not sent again (they come by themselves): just ACK */
     rt_put32(p + 2, 8);
     rt_put16(p + 6, 2);
+    p[1] = tag++;
+    send(&core, p, 8);
+    drain(&core, &f);
+    CHECK_EQ(f.n, 1);
+    CHECK_EQ(f.p[0][0], RT_MSG_ACK);
+    /* a range wholly older than the history is gone */
+    for (i = 0; i < (int)RT_HISTORY + 20; i++) {
+        rt_tick(&core, 400, 0);
+        drain(&core, &f);
+    }
+    rt_put32(p + 2, 3);
+    rt_put16(p + 6, 5);
     p[1] = tag++;
     send(&core, p, 8);
     drain(&core, &f);

@@ -441,8 +441,6 @@ class SerialBackend:
         if STATES.get(st.state) == "done" and self._running and self._final is None:
             self._final = st.samples
             self._reason = REASONS.get(st.reason, (f"reason{st.reason}",))[0]
-        if self._running and self._final is None and st.samples > self._highest + 1:
-            self._highest = st.samples - 1  # samples the board made that have not come yet
 
     def _request_status(self) -> None:
         self._stag = (self._stag + 1) & 0xFF
