@@ -111,10 +111,11 @@ def run_baseline(port: str, seconds: float) -> dict:
             if isinstance(m, P.HelloAck):
                 board = m
     # the CONFIGURE the session sends for _config() on this emulator (y, u in -2..2 on 16 bits)
-    wire = dict(mode=0, flags=0, period_us=1000, setpoint_q8=32767 * 256 + 128, hysteresis_q8=0,
-                out_high=49151, out_low=16384, out_min=0, out_max=65535, safe=32768, pv_min=0,
-                pv_max=65535, max_samples=round(seconds / PERIOD), rest=0, host_timeout=2000,
-                watch=0, watch_delta=0, cycle_timeout=0, saturation=0, u_mid=0, samples_per_frame=8)
+    wire = {"mode": 0, "flags": 0, "period_us": 1000, "setpoint_q8": 32767 * 256 + 128,
+            "hysteresis_q8": 0, "out_high": 49151, "out_low": 16384, "out_min": 0, "out_max": 65535,
+            "safe": 32768, "pv_min": 0, "pv_max": 65535, "max_samples": round(seconds / PERIOD),
+            "rest": 0, "host_timeout": 2000, "watch": 0, "watch_delta": 0, "cycle_timeout": 0,
+            "saturation": 0, "u_mid": 0, "samples_per_frame": 8}
     send(P.Configure(tag=2, **wire))
     send(P.SimpleCommand(P.T_START, 3))
     rss0 = _rss_mb()
