@@ -3,7 +3,8 @@
 #   make test        build and run the core's unit tests on this machine (needs cc)
 #   make host-lib    the core as a shared library for the emulator (relaytune emulate)
 #   make avr         the ATmega328P firmware (needs gcc-avr, avr-libc); prints its sizes
-#   make flash PORT=/dev/ttyACM0   write it with avrdude (Arduino bootloader, 115200 baud)
+#   make flash PORT=/dev/ttyACM0   write it with avrdude (Optiboot at 115200; FLASH_BAUD=57600
+#                                  for an old Nano bootloader)
 #   make clean
 #
 # BUILD_DIR moves every output (the emulator builds into a cache of its own);
@@ -17,6 +18,7 @@ AVR_OBJCOPY ?= avr-objcopy
 AVR_SIZE ?= avr-size
 AVRDUDE ?= avrdude
 PORT ?= /dev/ttyACM0
+FLASH_BAUD ?= 115200
 F_CPU ?= 16000000UL
 
 CORE_SRC := core/rt_frame.c core/rt_core.c core/rt_control.c
@@ -71,7 +73,7 @@ $(AVR_HEX): $(AVR_ELF)
 	$(AVR_OBJCOPY) -O ihex -j .text -j .data $< $@
 
 flash: $(AVR_HEX)
-	$(AVRDUDE) -p m328p -c arduino -P $(PORT) -b 115200 -U flash:w:$(AVR_HEX):i
+	$(AVRDUDE) -p m328p -c arduino -P $(PORT) -b $(FLASH_BAUD) -U flash:w:$(AVR_HEX):i
 
 clean:
 	rm -rf $(BUILD_DIR)
