@@ -510,11 +510,23 @@ static void configure_errors(void)
     }
 }
 
+/* RESEND first..first+count-1 with `tag`; the replies in `f` */
+static void resend_request(rt_core_t *c, uint8_t tag, uint32_t first, uint16_t count, frames_t *f)
+{
+    uint8_t p[8];
+    p[0] = RT_MSG_RESEND;
+    p[1] = tag;
+    rt_put32(p + 2, first);
+    rt_put16(p + 6, count);
+    send(c, p, 8);
+    drain(c, f);
+}
+
 static void duplicates_and_resend(void)
 {
     rt_board_t b = test_board();
     cfg_t k = default_cfg();
-    uint8_t tag = 1, p[8];
+    uint8_t tag = 1;
     frames_t f;
     int i, got = 0;
     k.spf = 4;
@@ -536,12 +548,7 @@ static void duplicates_and_resend(void)
     CHECK_EQ(f.p[0][0], RT_MSG_NAK);
     CHECK_EQ(f.p[0][3], RT_ERR_BUSY);
     /* samples 2..6 again: frames [2..5] and [6], then the ACK; 8, 9 are still in the batch */
-    p[0] = RT_MSG_RESEND;
-    p[1] = tag++;
-    rt_put32(p + 2, 2);
-    rt_put16(p + 6, 5);
-    send(&core, p, 8);
-    drain(&core, &f);
+    resend_request(&core, tag++, 2, 5, &f);
     CHECK_EQ(f.n, 3);
     for (i = 0; i < f.n; i++) {
         if (f.p[i][0] == RT_MSG_SAMPLES) {
@@ -556,11 +563,7 @@ static void duplicates_and_resend(void)
     CHECK_EQ(got, 5);
     CHECK_EQ(f.p[f.n - 1][0], RT_MSG_ACK);
     /* samples still in the batch are not sent again (they come by themselves): just ACK */
-    rt_put32(p + 2, 8);
-    rt_put16(p + 6, 2);
-    p[1] = tag++;
-    send(&core, p, 8);
-    drain(&core, &f);
+    resend_request(&core, tag++, 8, 2, &f);
     CHECK_EQ(f.n, 1);
     CHECK_EQ(f.p[0][0], RT_MSG_ACK);
     /* a range wholly older than the history is gone */
@@ -568,11 +571,7 @@ static void duplicates_and_resend(void)
         rt_tick(&core, 400, 0);
         drain(&core, &f);
     }
-    rt_put32(p + 2, 3);
-    rt_put16(p + 6, 5);
-    p[1] = tag++;
-    send(&core, p, 8);
-    drain(&core, &f);
+    resend_request(&core, tag++, 3, 5, &f);
     CHECK_EQ(f.n, 1);
     CHECK_EQ(f.p[0][0], RT_MSG_NAK);
     CHECK_EQ(f.p[0][3], RT_ERR_GONE);

@@ -35,17 +35,20 @@ MODES: dict[str, str] = {
 }
 
 
-def _opt_pair(name: str, value: Any) -> tuple[float, float] | None:
-    if value is None:
-        return None
+def check_pair(name: str, value: Any, *, ordered: bool = True) -> tuple[float, float]:
+    """`value` as a pair of finite floats (``low < high`` when `ordered`)."""
     try:
         lo, hi = value
     except (TypeError, ValueError):
-        raise InvalidParameterError(f"`{name}` must be a pair (low, high) or None; got {value!r}.") from None
+        raise InvalidParameterError(f"`{name}` must be a pair of numbers; got {value!r}.") from None
     lo, hi = as_float(f"{name}[0]", lo), as_float(f"{name}[1]", hi)
-    if not lo < hi:
+    if ordered and not lo < hi:
         raise InvalidParameterError(f"`{name}` must satisfy low < high; got ({lo}, {hi}).")
     return lo, hi
+
+
+def _opt_pair(name: str, value: Any) -> tuple[float, float] | None:
+    return None if value is None else check_pair(name, value)
 
 
 @dataclass(frozen=True, slots=True)

@@ -36,6 +36,7 @@ from scipy.optimize import brentq
 
 from relaytune._validation import as_float, as_rng, check_choice, check_nonnegative, check_positive
 from relaytune.exceptions import InvalidParameterError
+from relaytune.hardware.backend import check_pair
 from relaytune.hardware.firmware import FirmwareCore, FirmwareLibrary
 from relaytune.plants import Plant, PlantStepper
 from relaytune.relay import Relay
@@ -202,8 +203,8 @@ class Emulator:
             raise InvalidParameterError("`external_relay` must be a relaytune Relay or None.")
         if isinstance(adc_bits, bool) or not isinstance(adc_bits, int) or not 1 <= adc_bits <= 16:
             raise InvalidParameterError(f"`adc_bits` must be an integer in 1..16; got {adc_bits!r}.")
-        ylo, yhi = _pair("y_range", y_range)
-        ulo, uhi = _pair("u_range", u_range)
+        ylo, yhi = check_pair("y_range", y_range)
+        ulo, uhi = check_pair("u_range", u_range)
         self.speed = math.inf if speed == math.inf else check_positive("speed", speed)
         self.baud = int(check_positive("baud", baud))
         self.noise_std = check_nonnegative("noise_std", noise_std)
@@ -214,7 +215,7 @@ class Emulator:
         full = (1 << adc_bits) - 1
         self._y = _Channel(ylo, yhi, full)
         self._u = _Channel(ulo, uhi, full)
-        u0, y0 = _pair("operating_point", operating_point, ordered=False)
+        u0, y0 = check_pair("operating_point", operating_point, ordered=False)
         self._safe_code = self._u.code(u0)
         self.u0 = self._u.value(self._safe_code)  # the rest input the DAC can really make
         self.y0 = y0
@@ -497,14 +498,3 @@ class Emulator:
                 return True
             self._sleep(0.01)
         return condition(self)
-
-
-def _pair(name: str, value: Any, *, ordered: bool = True) -> tuple[float, float]:
-    try:
-        a, b = value
-    except (TypeError, ValueError):
-        raise InvalidParameterError(f"`{name}` must be a pair of numbers; got {value!r}.") from None
-    a, b = as_float(f"{name}[0]", a), as_float(f"{name}[1]", b)
-    if ordered and not a < b:
-        raise InvalidParameterError(f"`{name}` must satisfy low < high; got ({a}, {b}).")
-    return a, b
