@@ -78,6 +78,14 @@ def run(args: argparse.Namespace) -> int:
 
     if args.baud <= 0:
         raise InvalidParameterError(f"`--baud` must be > 0; got {args.baud}.")
+    if not 1 <= args.adc_bits <= 16:
+        raise InvalidParameterError(f"`--adc-bits` must be 1..16; got {args.adc_bits}.")
+    faults = []
+    for text in args.fault:
+        try:
+            faults.append(Fault.parse(text))
+        except InvalidParameterError as err:
+            raise InvalidParameterError(f"`--fault {text}`: {err}") from None
     plant = parse_plant_spec(args.plant)
     relay = None
     if args.external_relay is not None:
@@ -94,7 +102,7 @@ def run(args: argparse.Namespace) -> int:
         u_range=parse_floats("--u-range", args.u_range, 2), adc_bits=args.adc_bits,
         noise_std=args.noise, operating_point=parse_floats("--operating-point", args.operating_point, 2),
         external_relay=relay, setpoint=args.setpoint, baud=args.baud, speed=args.speed,
-        faults=[Fault.parse(f) for f in args.fault], rng=args.seed, library=library, link=args.link,
+        faults=faults, rng=args.seed, library=library, link=args.link,
     )
     where = f" (link {args.link})" if args.link else ""
     print(f"port {emu.port}{where}", flush=True)

@@ -233,6 +233,8 @@ def acquire(backend: Backend, config: RigConfig | Callable[[RigInfo], RigConfig]
     window = check_int("window", window, minimum=1000)
     if not isinstance(config, RigConfig) and not callable(config):
         raise InvalidParameterError(f"`config` must be a RigConfig; got {type(config).__name__}.")
+    if Path(out).suffix.lower() not in (".csv", ".parquet"):
+        raise InvalidParameterError(f"`out` must end in .csv or .parquet; got {Path(out).name!r}.")
     info = backend.open()
     try:
         if not isinstance(config, RigConfig):
