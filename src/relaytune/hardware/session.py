@@ -158,9 +158,10 @@ class _Window:
 
     def __init__(self, capacity: int) -> None:
         self.cap = capacity
-        self.t = np.empty(capacity)
-        self.u = np.empty(capacity)
-        self.y = np.empty(capacity)
+        # written once now, so the memory is taken at the start and not page by page later
+        self.t = np.full(capacity, np.nan)
+        self.u = np.full(capacity, np.nan)
+        self.y = np.full(capacity, np.nan)
         self.n = 0  # samples ever appended
 
     def append(self, t: np.ndarray, u: np.ndarray, y: np.ndarray) -> None:
