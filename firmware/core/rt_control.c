@@ -47,33 +47,43 @@ static void arm_watch(rt_core_t *c, int8_t dir, uint16_t y)
         return;
     }
     c->watch_dir = dir;
+    c->watch_ok = 0;
     c->watch_start = c->seq;
     c->watch_ref = y;
     c->watch_worst = y;
 }
 
 /* Marlin's sense of a runaway: after a commanded change y must move the commanded way by
- * watch_delta (from the furthest it went the other way) within `watch` samples. Returns the
- * trip reason, or 0. */
+ * watch_delta (from the furthest it went the other way) within `watch` samples; once it has,
+ * it must not turn back against the output by watch_delta before the next switch. Returns
+ * the trip reason, or 0. */
 static uint8_t check_watch(rt_core_t *c, uint16_t y)
 {
-    int32_t gain, against;
-    if (c->watch_dir == 0) {
+    int32_t gain, against, delta = (int32_t)c->cfg.watch_delta;
+    int8_t d = c->watch_dir;
+    if (d == 0) {
         return 0;
     }
-    if (c->watch_dir > 0 ? y < c->watch_worst : y > c->watch_worst) {
+    if (c->watch_ok) {
+        if (d > 0 ? y > c->watch_best : y < c->watch_best) {
+            c->watch_best = y;
+        }
+        return d * ((int32_t)c->watch_best - (int32_t)y) >= delta ? RT_REASON_RUNAWAY : 0;
+    }
+    if (d > 0 ? y < c->watch_worst : y > c->watch_worst) {
         c->watch_worst = y;
     }
-    gain = c->watch_dir * ((int32_t)y - (int32_t)c->watch_worst);
-    if (gain >= (int32_t)c->cfg.watch_delta) {
-        c->watch_dir = 0; /* responded: nothing to watch until the next switch */
+    gain = d * ((int32_t)y - (int32_t)c->watch_worst);
+    if (gain >= delta) {
+        c->watch_ok = 1; /* responded: from now on y must keep the commanded way */
+        c->watch_best = y;
         return 0;
     }
     if (c->seq - c->watch_start < c->cfg.watch) {
         return 0;
     }
-    against = c->watch_dir * ((int32_t)c->watch_ref - (int32_t)c->watch_worst);
-    return against >= (int32_t)c->cfg.watch_delta ? RT_REASON_RUNAWAY : RT_REASON_STUCK;
+    against = d * ((int32_t)c->watch_ref - (int32_t)c->watch_worst);
+    return against >= delta ? RT_REASON_RUNAWAY : RT_REASON_STUCK;
 }
 
 static int8_t direction(const rt_core_t *c, uint8_t high)

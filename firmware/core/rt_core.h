@@ -81,7 +81,8 @@ typedef struct rt_core {
     uint32_t since_switch;   /* samples since the last switch                      */
     uint32_t watch_start;
     int32_t limit_value;
-    uint16_t watch_ref, watch_worst, sat_count, frozen_count, prev_y;
+    uint16_t watch_ref, watch_worst, watch_best, sat_count, frozen_count, prev_y;
+    uint8_t watch_ok;        /* y has responded to the last switch                 */
     int8_t watch_dir;        /* expected direction of y after the switch, 0 = idle */
     uint8_t batch_n;
     uint32_t batch_seq;

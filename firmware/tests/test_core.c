@@ -383,6 +383,12 @@ static uint16_t y_flat(int i, uint16_t out) { (void)i; (void)out; return 450; }
 static uint16_t y_full(int i, uint16_t out) { (void)out; return i < 5 ? 480 : 1023; }
 static uint16_t y_away(int i, uint16_t out) { (void)out; return (uint16_t)(480 - 2 * i); }
 static uint16_t y_follows(int i, uint16_t out) { (void)i; return (uint16_t)(out > 100 ? 490 : 470); }
+/* rises with the relay on (a response), then turns back down while still on */
+static uint16_t y_turns(int i, uint16_t out)
+{
+    (void)out;
+    return (uint16_t)(i < 10 ? 450 + 3 * i : 477 - 3 * (i - 9));
+}
 
 static void limits(void)
 {
@@ -424,6 +430,9 @@ static void limits(void)
     CHECK_EQ(rt_samples(&core), 21);
     /* on, but y keeps falling by 2 a sample -> runaway */
     CHECK_EQ(run_until_done(&k, y_away, 100, 1, &out, &f), RT_REASON_RUNAWAY);
+    /* responded (rose 5 by sample 2), then turned back down 6 while still on: runaway at 11 */
+    CHECK_EQ(run_until_done(&k, y_turns, 100, 1, &out, &f), RT_REASON_RUNAWAY);
+    CHECK_EQ(rt_samples(&core), 12);
     /* a process that follows the relay at once never trips the watch */
     k.max_samples = 60;
     CHECK_EQ(run_until_done(&k, y_follows, 100, 1, &out, &f), RT_REASON_MAX_TIME);

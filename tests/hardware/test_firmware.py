@@ -80,8 +80,8 @@ def _configure(core, **over):
     assert [type(m) for m in msgs] == [P.Ack, P.Ack], msgs
 
 
-@pytest.mark.parametrize("case", ["relay", "hysteresis", "pv", "watch", "no_switch", "reverse",
-                                  "frozen"])
+@pytest.mark.parametrize("case", ["relay", "hysteresis", "pv", "watch", "turn-back", "no_switch",
+                                  "reverse", "frozen"])
 def test_host_relay_decides_as_the_firmware(firmware_lib, case):
     """HostRelay (Python, for DAQs) and the C core give the same outputs and the same trip."""
     rng = np.random.default_rng(7)
@@ -105,6 +105,12 @@ def test_host_relay_decides_as_the_firmware(firmware_lib, case):
         ys[k0:] = ys[k0]
         cfg.update(watch=40, watch_delta=30)
         lim["watch"] = (0.040, 30.0)
+    elif case == "turn-back":
+        # an actuator stuck on while the relay is off: y turns and rises with the relay off
+        k0 = 1500 + int(np.argmax(ys[1500:] < 470))
+        ys[k0:] = np.clip(ys[k0] + 0.5 * np.arange(ys.size - k0), 0, 1023)
+        cfg.update(watch=40, watch_delta=30)
+        lim["watch"] = (0.040, 30.0)
     elif case == "no_switch":
         ys[900:] = 300  # the process never reaches the setpoint again
         cfg["cycle_timeout"] = 250
@@ -126,7 +132,7 @@ def test_host_relay_decides_as_the_firmware(firmware_lib, case):
         core.transmit(4096)
         if not host.running:
             break
-    want = {"relay": None, "hysteresis": None, "reverse": None, "pv": "pv_high", "watch": "runaway",
+    want = {"relay": None, "hysteresis": None, "reverse": None, "pv": "pv_high", "watch": "runaway", "turn-back": "runaway",
             "no_switch": "no_switch", "frozen": "frozen"}[case]
     assert host.reason == want
     assert P.REASONS[core.reason][0] == (want or "none")

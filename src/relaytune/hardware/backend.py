@@ -71,9 +71,10 @@ class Limits:
         (0: off; a host-decided loop has none).
     watch : (float, float), optional
         ``(period, delta)``: after every switch y must move the commanded way by `delta`
-        within `period` seconds, else the run ends as 'stuck' or 'runaway' (Marlin's thermal
-        runaway check). Off by default: choose a period above the dead time plus the rise
-        time and a delta above the noise.
+        within `period` seconds, else the run ends as 'stuck' or 'runaway', and once it has
+        it must not turn back against the output by `delta` before the next switch
+        ('runaway': Marlin's thermal runaway check). Off by default: choose a period above
+        the dead time plus the rise time and a delta above the noise.
     cycle_timeout : float, optional
         The run ends when the relay has not switched for this long, seconds.
     saturation : float, optional

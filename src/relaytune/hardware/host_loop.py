@@ -101,7 +101,8 @@ class HostRelay:
         self._y: list[float] = []
         self._watch_dir = 0
         self._watch_start = 0
-        self._watch_ref = self._watch_worst = 0.0
+        self._watch_ref = self._watch_worst = self._watch_best = 0.0
+        self._watch_ok = False
         self._last_switch_t = 0.0
         self._prev_y: float | None = None
         self._frozen_since = 0.0
@@ -176,6 +177,7 @@ class HostRelay:
             return
         d = 1 if high else -1
         self._watch_dir = -d if self.reverse else d
+        self._watch_ok = False
         self._watch_start = elapsed
         self._watch_ref = self._watch_worst = y
 
@@ -199,10 +201,15 @@ class HostRelay:
             return None
         period, delta = lim.watch
         d = self._watch_dir
+        if self._watch_ok:
+            # responded: turning back against the output by delta is a runaway
+            if (y > self._watch_best) if d > 0 else (y < self._watch_best):
+                self._watch_best = y
+            return "runaway" if d * (self._watch_best - y) >= delta else None
         if (y < self._watch_worst) if d > 0 else (y > self._watch_worst):
             self._watch_worst = y
         if d * (y - self._watch_worst) >= delta:
-            self._watch_dir = 0
+            self._watch_ok, self._watch_best = True, y
             return None
         if elapsed - self._watch_start < period - 1e-12:
             return None
