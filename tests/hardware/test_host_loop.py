@@ -60,6 +60,9 @@ def test_oven_at_10_hz_identified_within_one_percent(tmp_path):
     rec = read_experiment(acq.path, check_clipping=False)
     assert rec.metadata["settings"]["operating_point"] == pytest.approx([0.0, 25.0], abs=0.01)
     assert rec.metadata["relay"]["switching"] == "sample"
+    fig = acq.plot()
+    assert len(fig.axes) == 2
+    assert "converged" in fig.axes[0].get_title()
     res = identify(rec, model="fopdt")
     assert res.gain_source == "biased-relay"
     assert res.parameters["K"] == pytest.approx(0.8, rel=0.01)

@@ -292,6 +292,7 @@ class Emulator:
                 wall0 = self._clock() - self.time / speed  # re-base the clock on a change of pace
                 was_fast = fast
             if fast:
+                self._flush()
                 if self._unread() > _MAX_UNREAD:
                     self._sleep(0.0005)  # the host is behind: let it read
                     continue
@@ -419,14 +420,18 @@ class Emulator:
         if data:
             self.bytes_to_host += len(data)
             self._wbuf += self._faulty(data, "to-host")
-        if self._wbuf:
+        self._flush()
+        if len(self._wbuf) > 1 << 16:
+            del self._wbuf[:-(1 << 16)]  # a host that reads nothing: the UART drops bytes
+
+    def _flush(self) -> None:
+        """Hand what is waiting for the host to the pty, as much as it takes."""
+        if self._wbuf and self.connected:
             try:
                 n = os.write(self._master, self._wbuf)
                 del self._wbuf[:n]
             except BlockingIOError:
                 pass
-            if len(self._wbuf) > 1 << 16:
-                del self._wbuf[:-(1 << 16)]  # a host that reads nothing: the UART drops bytes
 
     def _faulty(self, data: bytes, direction: str) -> bytes:
         t = self.time
