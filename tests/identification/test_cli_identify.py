@@ -64,7 +64,9 @@ def test_identify_from_values_reproduces_table_5_1_to_printed_precision(capsys):
                             "--gain", "1", "--model", "fopdt", "--method", "df", "--json"])
     assert out["T1"] == pytest.approx(48.241712, rel=1e-4)  # math.pi: 5.9e-5 off the printed 3.1415 value
     assert out["D"] == pytest.approx(0.653227, rel=1e-4)
-    assert out["limit_cycle"] == {"amplitude": 0.0655, "period": 2.5988, "cycles": None}
+    lc = out["limit_cycle"]
+    assert {k: lc[k] for k in ("amplitude", "period", "cycles")} == {"amplitude": 0.0655, "period": 2.5988,
+                                                                     "cycles": None}
 
 
 def test_identify_columns_mapping(tmp_path, capsys):
@@ -114,9 +116,7 @@ def test_method_ml_dispatches_or_explains(run_csv, capsys):
 
 
 def test_usage_errors_exit_2(capsys):
-    with pytest.raises(SystemExit) as exc:
-        main(["identify", "--amplitude", "-1", "--period", "2", "--relay-height", "1"])
-    assert exc.value.code == 2
+    assert main(["identify", "--amplitude", "-1", "--period", "2", "--relay-height", "1"]) == 2
 
 
 numbers = st.one_of(st.floats(allow_nan=True, allow_infinity=True), st.integers(-10, 10).map(float))
@@ -129,10 +129,7 @@ numbers = st.one_of(st.floats(allow_nan=True, allow_infinity=True), st.integers(
 def test_values_path_never_crashes(a, p, h, k, model, method, capsys):
     argv = ["identify", f"--amplitude={a!r}", f"--period={p!r}", f"--relay-height={h!r}", f"--gain={k!r}",
             "--model", model, "--method", method, "--json"]
-    try:
-        status = main(argv)
-    except SystemExit as exc:  # argparse rejects non-positive / non-finite numbers
-        status = exc.code
+    status = main(argv)  # argparse's rejections of non-finite numbers are exit 2 too
     out = capsys.readouterr()
     assert status in (0, 2)
     assert "Traceback" not in out.err

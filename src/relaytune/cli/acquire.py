@@ -8,6 +8,7 @@ import sys
 from typing import Any
 
 from relaytune.cli._common import emit_json, nonnegative_float, parse_floats, positive_float
+from relaytune.cli._registry import summary
 
 __all__ = ["register", "run"]
 
@@ -20,7 +21,7 @@ SCHEMA_VERSION = 1
 def register(sub: Any) -> argparse.ArgumentParser:
     """Add the ``acquire`` parser to the sub-command set."""
     p = sub.add_parser(
-        "acquire", help="run a relay test on a rig over a serial port and record it",
+        "acquire", help=summary("acquire"),
         description="Run a relay-feedback test on a board with the relaytune firmware (or the "
         "emulator: 'relaytune emulate') and record t,u,y to FILE as the samples arrive, with a "
         "live view on stderr. Stops when the limit cycle has converged (--cycles settled "

@@ -9,6 +9,7 @@ import sys
 from typing import Any
 
 from relaytune.cli._common import nonnegative_float, parse_floats, positive_float
+from relaytune.cli._registry import summary
 
 __all__ = ["register", "run"]
 
@@ -22,7 +23,7 @@ def _speed(text: str) -> float:
 def register(sub: Any) -> argparse.ArgumentParser:
     """Add the ``emulate`` parser to the sub-command set."""
     p = sub.add_parser(
-        "emulate", help="emulate a rig on a pseudo-terminal (no hardware needed)",
+        "emulate", help=summary("emulate"),
         description="Run the relaytune firmware core (compiled for this computer; needs make and "
         "a C compiler) on a pseudo-terminal, driving a simulated plant through an emulated ADC "
         "and DAC at the configured sample period, paced to the baud rate. Prints the port for "

@@ -24,16 +24,24 @@ from typing import Any
 
 import numpy as np
 
-from relaytune._validation import check_choice, check_nonnegative, check_positive
+from relaytune._validation import as_float, check_choice, check_nonnegative, check_positive
 from relaytune.exceptions import (
     IdentificationError,
     InvalidParameterError,
-    LimitCycleNotFoundError,
     RelayTuneError,
 )
-from relaytune.identification import METHODS, STRUCTURES, Identification, identify
+from relaytune.identification import (
+    STRUCTURES,
+    Identification,
+    identify,
+    measure_experiment,
+    method_names,
+)
+from relaytune.identification.methods import METHODS as BUILTIN_METHODS
+from relaytune.identification.methods import plugin_names
+from relaytune.identification.selection import MAX_MISFIT, waveform_misfit
 from relaytune.plants import Plant
-from relaytune.signals import LimitCycle, Recording, measure_limit_cycle
+from relaytune.signals import LimitCycle, Recording
 from relaytune.tuning import (
     CONTROLLERS,
     RULES,
@@ -57,8 +65,10 @@ __all__ = [
     "operating_output",
 ]
 
-#: identification methods of a full analysis ('ml' needs the [ml] extra and a trained model)
-ANALYSIS_METHODS: tuple[str, ...] = ("df", "exact", "harmonic", "fit", "auto", "ml")
+#: identification methods of a full analysis: every registered one but the reference's
+#: invalid SOPDT formula ('ml' needs the [ml] extra and a trained model)
+ANALYSIS_METHODS: tuple[str, ...] = (*(m for m in BUILTIN_METHODS if m != "df-thesis"), "auto",
+                                     *plugin_names())
 #: name of the Ziegler–Nichols baseline from the classic relay estimate
 BASELINE = "zn-relay"
 #: when 'auto' fails, the first method in this order that worked is recommended
@@ -133,6 +143,9 @@ class Analysis:
         Robustness target of the recommendation.
     gain : float or None
         The static gain given by the user (None: measured or assumed by each method).
+    model_misfit : float
+        How far the recommended model's exact response is from the recorded cycles
+        (relative RMS, noise removed; NaN where it cannot be judged).
     """
 
     recording: Recording
@@ -151,6 +164,12 @@ class Analysis:
     warnings: tuple[str, ...] = ()
     ms_target: float = 1.6
     gain: float | None = None
+    model_misfit: float = math.nan
+
+    @property
+    def reproduces_data(self) -> bool:
+        """The recommended model reproduces the recorded cycles, so its tunings are recommended."""
+        return not math.isfinite(self.model_misfit) or self.model_misfit <= MAX_MISFIT
 
     @property
     def identification(self) -> Identification:
@@ -197,11 +216,15 @@ class Analysis:
             "warnings": list(self.warnings),
             "ms_target": self.ms_target,
             "gain": self.gain,
+            "model_misfit": self.model_misfit,
+            "reproduces_data": self.reproduces_data,
         }
 
     def plot(self, kind: str = "nyquist") -> Any:
-        """One of the report's figures: 'data', 'limit_cycle', 'waveforms', 'nyquist', 'bode',
-        'step' or 'closed_loop'; returns the matplotlib figure."""
+        """One of the report's figures (a key of :data:`relaytune.reports.figures.FIGURES`:
+        'data', 'limit_cycle', 'waveforms', 'nyquist', 'bode', 'step', 'closed_loop',
+        'closed_loop_load'); returns a :class:`matplotlib.figure.Figure`, not registered
+        with pyplot."""
         from relaytune.reports.figures import FIGURES
 
         kind = check_choice("kind", kind, FIGURES)
@@ -229,37 +252,14 @@ class _Collector:
             self.messages.append(text)
 
 
-#: what a failing method may raise: our errors, and the numerical ones of a lower layer's bug
-#: (recorded with their type so that one method cannot cost the user the whole analysis)
-_METHOD_ERRORS = (RelayTuneError, ImportError, ValueError, IndexError, ArithmeticError,
-                  np.linalg.LinAlgError)
-
-
 def _error(exc: BaseException) -> str:
     return f"{type(exc).__name__}: {exc}"
 
 
-def _identify_ml(recording: Recording, structure: str, gain: float | None,
-                 relay: dict[str, float | None]) -> Identification:
-    try:
-        from relaytune.ml import identify_ml  # type: ignore[attr-defined]
-    except ImportError as exc:
-        raise _Unavailable(
-            f"not available: relaytune.ml.identify_ml cannot be imported ({type(exc).__name__}); "
-            "install the [ml] extra and a trained model"
-        ) from None
-    return identify_ml(recording, model=structure, model_dir=None, gain=gain, **relay)
-
-
-class _Unavailable(Exception):
-    """An optional method that is not installed."""
-
-
 def _as_recording(recording: Any) -> tuple[Recording, str]:
     if isinstance(recording, Recording):
-        meta = dict(recording.metadata)
-        src = meta.get("path") or meta.get("source") or "in-memory recording"
-        return recording, str(src)
+        info = recording.info
+        return recording, info.file or info.source or "in-memory recording"
     if isinstance(recording, (str, os.PathLike)):
         from relaytune.io import read_experiment
 
@@ -273,8 +273,7 @@ def _as_recording(recording: Any) -> tuple[Recording, str]:
 def _methods(methods: Sequence[str]) -> tuple[str, ...]:
     if isinstance(methods, str):
         methods = (methods,)
-    allowed = (*METHODS, "ml")
-    out = tuple(check_choice("methods", m, allowed) for m in methods)
+    out = tuple(check_choice("methods", m, method_names()) for m in methods)
     if not out:
         raise InvalidParameterError("`methods` must name at least one identification method; got none.")
     return tuple(dict.fromkeys(out))
@@ -311,19 +310,20 @@ def _baseline(lc: LimitCycle, model: Plant, controller: str) -> Tuning:
     return tune_from_ultimate(ku, pu, "zn", ctrl, model=model)
 
 
-def _measure(rec: Recording, col: _Collector, relay: dict[str, float | None]) -> LimitCycle:
-    # noisy cycles scatter: loosen the settling test like identify() does, and say so
-    for tol in (0.02, 0.05, 0.1):
-        try:
-            lc = measure_limit_cycle(rec, settle_tolerance=tol, **relay)
-        except LimitCycleNotFoundError:
-            if tol == 0.1:
-                raise
-            continue
-        if tol != 0.02:
-            col.add("limit cycle", f"cycles settled only within {tol:g} (not 0.02); noisy or drifting data")
-        return lc
-    raise AssertionError("unreachable")  # pragma: no cover
+def _contradicts_sidecar(plant: Plant, stated: str | None) -> bool:
+    """The plant a sidecar names responds differently from `plant` (beyond rounding)."""
+    if stated is None:
+        return False
+    from relaytune.plants import parse_plant_spec
+
+    try:
+        other = parse_plant_spec(stated)
+        w0 = other.phase_crossover()
+    except RelayTuneError:
+        return True
+    w = w0 * np.array([0.1, 0.5, 1.0, 2.0])
+    a, b = plant.frequency_response(w), other.frequency_response(w)
+    return bool(np.max(np.abs(a - b) / np.maximum(np.abs(b), 1e-300)) > 1e-6)
 
 
 def _evaluate_true(plant: Plant, tuning: Tuning) -> TrueEvaluation:
@@ -342,7 +342,7 @@ def _tune_all(model: Plant, rules: tuple[str, ...], controller: str, ms_target: 
         try:
             out[rule] = col.run(f"tuning {rule}", lambda r=rule: tune_pid(
                 model, r, controller=controller, ms_target=ms_target))
-        except _METHOD_ERRORS as exc:
+        except RelayTuneError as exc:
             out[rule] = _error(exc)
     return out
 
@@ -360,6 +360,12 @@ def analyze_experiment(
     controller: str = "pid",
     ms_target: float = 1.6,
     progress: Callable[[str], None] | None = None,
+    operating_point: tuple[float, float] | None = None,
+    switching: str | None = None,
+    settle_tolerance: float = 0.02,
+    min_cycles: int = 3,
+    pid: Any = None,
+    distinct_poles: bool = False,
 ) -> Analysis:
     """Analyse a relay experiment: limit cycle, every identification, every tuning rule.
 
@@ -393,6 +399,10 @@ def analyze_experiment(
         Robustness target (maximum sensitivity, > 1) of the recommendation.
     progress : callable, optional
         Called with the name of each stage as it starts (e.g. to drive a progress bar).
+    operating_point, switching, settle_tolerance, min_cycles : optional
+        As for :func:`relaytune.identification.measure_experiment`.
+    pid, distinct_poles : optional
+        As for :func:`relaytune.identification.identify`.
 
     Returns
     -------
@@ -429,15 +439,19 @@ def analyze_experiment(
     if ms_target <= 1.0:
         raise InvalidParameterError(f"`ms_target` must be > 1 (every loop has Ms >= 1); got {ms_target}.")
     if gain is not None:
-        gain = check_positive("gain", gain)
+        gain = as_float("gain", gain)
+        if gain == 0.0:
+            raise InvalidParameterError("`gain` must be non-zero (negative for a reverse-acting process); got 0.")
     if true_plant is not None and not isinstance(true_plant, Plant):
         raise InvalidParameterError(
             f"`true_plant` must be a relaytune Plant (e.g. parse_plant_spec('fopdt:K=1,T1=5,D=1')); "
             f"got {type(true_plant).__name__}."
         )
-    relay: dict[str, float | None] = {
+    relay: dict[str, Any] = {
         "relay_height": None if relay_height is None else check_positive("relay_height", relay_height),
         "hysteresis": None if hysteresis is None else check_nonnegative("hysteresis", hysteresis),
+        "operating_point": operating_point, "switching": switching,
+        "settle_tolerance": settle_tolerance, "min_cycles": min_cycles,
     }
     methods_ = _methods(methods)
     rules_ = _rules(rules)
@@ -448,31 +462,29 @@ def analyze_experiment(
 
     col = _Collector()
     step("limit cycle")
-    lc = col.run("limit cycle", lambda: _measure(rec, col, relay))
-    for w in lc.warnings:
+    measured = col.run("limit cycle", lambda: measure_experiment(rec, **relay))
+    lc = measured.cycle
+    for w in measured.notes:
         col.add("limit cycle", w)
+    if true_plant is not None and _contradicts_sidecar(true_plant, rec.info.plant):
+        col.add("true plant", f"the true plant given ({true_plant.spec}) differs from the plant the "
+                f"recording's sidecar names ({rec.info.plant}); checking against the given one.")
 
     idents: dict[str, Identification | str] = {}
     for method in methods_:
         step(f"identify {method}")
         stage = f"identification {method}"
         try:
-            if method == "ml":
-                res = col.run(stage, lambda: _identify_ml(rec, structure, gain, relay))
-            else:
-                res = col.run(stage, lambda m=method: identify(rec, model=structure, method=m, gain=gain,
-                                                           **relay))
-        except _Unavailable as exc:
-            idents[method] = str(exc)
-            col.add(stage, str(exc))
-            continue
-        except _METHOD_ERRORS as exc:
+            res = col.run(stage, lambda m=method: identify(measured, model=structure, method=m, gain=gain,
+                                                           pid=pid, distinct_poles=distinct_poles))
+        except RelayTuneError as exc:
             idents[method] = _error(exc)
             col.add(stage, f"failed: {_error(exc)}")
             continue
         idents[method] = res
         for w in res.warnings:
-            col.add(stage, w)
+            if w not in measured.notes:
+                col.add(stage, w)
     rec_method, ident_reason = _recommend_identification(idents)
     chosen = idents[rec_method]
     assert isinstance(chosen, Identification)
@@ -481,11 +493,12 @@ def analyze_experiment(
     step(f"tuning {BASELINE}")
     try:
         tunings[BASELINE] = col.run(f"tuning {BASELINE}", lambda: _baseline(lc, chosen.model, controller))
-    except _METHOD_ERRORS as exc:
+    except RelayTuneError as exc:
         tunings[BASELINE] = _error(exc)
     rec_rule = "auto" if isinstance(tunings.get("auto"), Tuning) else next(
         (k for k, v in tunings.items() if isinstance(v, Tuning)), "auto")
     best = tunings.get(rec_rule)
+    misfit = waveform_misfit(measured, chosen)
     if isinstance(best, Tuning):
         recommendation = (f"{best.controller.upper()} by rule '{best.rule}' on the {structure.upper()} "
                           f"model from method '{rec_method}': {best.reason}")
@@ -493,6 +506,14 @@ def analyze_experiment(
             recommendation = f"'auto' failed ({tunings.get('auto')}); showing {recommendation}"
     else:
         recommendation = f"no tuning rule produced a controller ({best})"
+    if math.isfinite(misfit) and misfit > MAX_MISFIT:
+        # a controller is recommended only from a model that reproduces the data
+        recommendation = (f"none: the {structure.upper()} model from method '{rec_method}' does not reproduce "
+                          f"the recorded cycles (misfit {100 * misfit:.3g} %), so every tuning below is a "
+                          "guess; record a longer, cleaner test (a relay hysteresis above the noise, a few "
+                          "hundred samples per period), check the operating point, or try another "
+                          "structure (--model).")
+        col.add("recommendation", recommendation)
 
     true: dict[str, TrueEvaluation | str] = {}
     if true_plant is not None:
@@ -502,7 +523,7 @@ def analyze_experiment(
             step(f"true plant {rule}")
             try:
                 true[rule] = col.run(f"true plant {rule}", lambda t=tu: _evaluate_true(true_plant, t))
-            except _METHOD_ERRORS as exc:
+            except RelayTuneError as exc:
                 true[rule] = _error(exc)
     step("done")
     return Analysis(
@@ -510,7 +531,7 @@ def analyze_experiment(
         limit_cycle=lc, identifications=idents, recommended_method=rec_method,
         identification_reason=ident_reason, tunings=tunings, recommended_rule=rec_rule,
         recommendation=recommendation, true_plant=true_plant, true=true,
-        warnings=tuple(col.messages), ms_target=ms_target, gain=gain,
+        warnings=tuple(col.messages), ms_target=ms_target, gain=gain, model_misfit=misfit,
     )
 
 
@@ -521,13 +542,9 @@ def operating_output(analysis_or_recording: Any) -> float:
     """
     rec = getattr(analysis_or_recording, "recording", analysis_or_recording)
     lc = getattr(analysis_or_recording, "limit_cycle", None)
-    meta = dict(rec.metadata)
-    settings = meta.get("settings") if isinstance(meta.get("settings"), dict) else {}
-    op = settings.get("operating_point", meta.get("operating_point"))
-    try:
-        return float(op[1])
-    except (TypeError, ValueError, IndexError):
-        pass
+    op = rec.info.operating_point
+    if op is not None:
+        return op[1]
     if lc is not None and math.isfinite(lc.y_mean):
         return float(lc.y_mean)
     return float(np.mean(rec.y))
