@@ -55,6 +55,9 @@ def register(sub: Any) -> argparse.ArgumentParser:
     p.add_argument("--fault", action="append", default=[], metavar="KIND[@T][:k=v,...]",
                    help="inject a fault at emulated time T: drop, corrupt (rate=P, direction=to-host|"
                    "to-board), disconnect, host-silent, stuck, saturate, runaway; repeatable")
+    p.add_argument("--fault-origin", choices=("emulator", "run"), default="emulator",
+                   help="what a fault's @T counts from: the emulator's start (default) or the start "
+                   "of the test (sample 0; faults wait for a test)")
     p.add_argument("--link", default=None, metavar="PATH",
                    help="also reach the port as this symbolic link (e.g. rig.pty)")
     p.add_argument("--once", action="store_true", help="exit about a second after one test ends")
@@ -103,7 +106,7 @@ def run(args: argparse.Namespace) -> int:
         u_range=parse_floats("--u-range", args.u_range, 2), adc_bits=args.adc_bits,
         noise_std=args.noise, operating_point=parse_floats("--operating-point", args.operating_point, 2),
         external_relay=relay, setpoint=args.setpoint, baud=args.baud, speed=args.speed,
-        faults=faults, rng=args.seed, library=library, link=args.link,
+        faults=faults, fault_origin=args.fault_origin, rng=args.seed, library=library, link=args.link,
     )
     where = f" (link {args.link})" if args.link else ""
     print(f"port {emu.port}{where}", flush=True)

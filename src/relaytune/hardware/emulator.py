@@ -10,8 +10,8 @@ A pty ignores the baud rate, so the emulator paces the bytes itself: a tick carr
 ``baud / 10 * period`` bytes each way.
 
 ``speed`` sets emulated seconds per wall second; ``math.inf`` runs as fast as the host reads
-(the emulator advances only while the host has read what was sent, so timing seen by the
-board's watchdog stays true), for tests. With ``external_relay`` the plant is driven by an
+(the emulator advances only while the host has read what was sent and has spoken within the
+last 0.4 emulated seconds, so timing seen by the board's watchdog stays true), for tests. With ``external_relay`` the plant is driven by an
 analog comparator switching at the exact crossing instant, like the reference rig, and the
 board (in logger mode) only samples u and y. Faults (:class:`Fault`) break the link, the sensor
 or the actuator at a chosen emulated time.
@@ -58,6 +58,10 @@ _DIRECTIONS = ("both", "to-host", "to-board")
 _IDLE_PERIOD = 0.01
 #: bytes the host may leave unread before a fast emulator waits for it
 _MAX_UNREAD = 256
+#: emulated seconds a fast emulator runs on without a byte from the host; past it, it keeps
+#: real time until the host speaks (the pty's own buffers can hide from FIONREAD what the host
+#: has not read yet, and a busy machine would let the board's watchdog outrun a live host)
+_HOST_LEAD = 0.4
 
 
 @dataclass(frozen=True, slots=True)
@@ -168,6 +172,10 @@ class Emulator:
     speed : float
         Emulated seconds per wall second; ``math.inf``: as fast as the host reads.
     faults : sequence of Fault
+    fault_origin : {'emulator', 'run'}
+        Where the faults' times count from: the emulator's start (default), or sample 0 of
+        the current test ('run': a fault waits for a test to start, however long the host
+        takes to connect).
     rng : None, int, SeedSequence or Generator
         Source of the noise and of the link faults.
     library : FirmwareLibrary, optional
@@ -193,7 +201,7 @@ class Emulator:
                  noise_std: float = 0.0, operating_point: tuple[float, float] = (0.0, 0.0),
                  external_relay: Relay | None = None, setpoint: float = 0.0,
                  baud: int = 500_000, speed: float = 1.0, faults: Sequence[Fault] = (),
-                 rng: Any = None, library: FirmwareLibrary | None = None,
+                 fault_origin: str = "emulator", rng: Any = None, library: FirmwareLibrary | None = None,
                  link: str | os.PathLike[str] | None = None, name: str = "emulator",
                  clock: Callable[[], float] = time.monotonic,
                  sleep: Callable[[float], None] = time.sleep) -> None:
@@ -212,6 +220,7 @@ class Emulator:
             if not isinstance(f, Fault):
                 raise InvalidParameterError(f"`faults` must hold Fault objects; got {f!r}.")
         self.faults = tuple(faults)
+        self.fault_origin = check_choice("fault_origin", fault_origin, ("emulator", "run"))
         full = (1 << adc_bits) - 1
         self._y = _Channel(ylo, yhi, full)
         self._u = _Channel(ulo, uhi, full)
@@ -235,6 +244,7 @@ class Emulator:
         self.time = 0.0
         self.ticks = 0
         self.run_started: float | None = None
+        self._heard_at = 0.0  # emulated time of the newest byte from the host
         self.plant_input = self.u0
         self.bytes_to_host = 0
         self.bytes_to_board = 0
@@ -286,7 +296,8 @@ class Emulator:
         ended_at: float | None = None
         while not self._stop.is_set():
             running = self.core.state == 2
-            fast = math.isinf(self.speed) and running and self.connected
+            fast = (math.isinf(self.speed) and running and self.connected
+                    and self.time - self._heard_at < _HOST_LEAD)
             speed = 1.0 if math.isinf(self.speed) else self.speed
             if fast != was_fast:
                 wall0 = self._clock() - self.time / speed  # re-base the clock on a change of pace
@@ -326,7 +337,7 @@ class Emulator:
             self._analog_interval(t)
         else:
             u = self._u.value(out)
-            if self._active("runaway", t):
+            if self._active("runaway"):
                 u = self._u.value(self._u.full)
             self.plant_input = u
             self._stepper.step(u)
@@ -339,9 +350,9 @@ class Emulator:
         if self.noise_std > 0.0:
             y += self.noise_std * float(self._rng.standard_normal())
         code = self._y.code(y)
-        if self._active("saturate", t):
+        if self._active("saturate"):
             return self._y.full
-        if self._active("stuck", t):
+        if self._active("stuck"):
             if self._frozen_code is None:
                 self._frozen_code = code
             return self._frozen_code
@@ -353,7 +364,7 @@ class Emulator:
         s = self._stepper
         r, eps = self.setpoint, relay.hysteresis
         level = (lambda high: self.u0 + (relay.high if high else relay.low))
-        if self._active("runaway", t):
+        if self._active("runaway"):
             s.step(self._u.value(self._u.full))
             self.plant_input = self._u.value(self._u.full)
             return
@@ -381,7 +392,14 @@ class Emulator:
         self.plant_input = level(self._high)
         s.step()
 
-    def _active(self, kind: str, t: float) -> Fault | None:
+    def _fault_time(self) -> float:
+        """The time the faults' `start` and `end` are compared with (-inf: none is due)."""
+        if self.fault_origin == "emulator":
+            return self.time
+        return -math.inf if self.run_started is None else self.time - self.run_started
+
+    def _active(self, kind: str) -> Fault | None:
+        t = self._fault_time()
         for f in self.faults:
             if f.kind == kind and f.start <= t < f.end:
                 return f
@@ -392,7 +410,7 @@ class Emulator:
         self._budget = min(self._budget + self.baud / 10.0 * period, 4096.0)
         if not self.connected:
             return
-        if self._active("disconnect", self.time):
+        if self._active("disconnect"):
             self._disconnect()
             return
         try:
@@ -405,11 +423,12 @@ class Emulator:
             data = b""
         if data:
             self._rx += data
+            self._heard_at = self.time
         n = min(len(self._rx), int(self._budget))
         if n:
             chunk = self._faulty(bytes(self._rx[:n]), "to-board")
             del self._rx[:n]
-            if not self._active("host-silent", self.time):
+            if not self._active("host-silent"):
                 self.core.receive(chunk)
                 self.bytes_to_board += len(chunk)
 
@@ -434,7 +453,7 @@ class Emulator:
                 pass
 
     def _faulty(self, data: bytes, direction: str) -> bytes:
-        t = self.time
+        t = self._fault_time()
         out = data
         for f in self.faults:
             if f.kind not in ("drop", "corrupt") or not f.start <= t < f.end:
