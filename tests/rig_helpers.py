@@ -33,3 +33,35 @@ def sidecar(path: Path) -> dict:
     from relaytune.io import sidecar_path
 
     return json.loads(sidecar_path(path).read_text())
+
+
+def run_cli_on_a_terminal(*args: str, timeout: float = 180.0) -> tuple[int, str, str]:
+    """`relaytune ARGS` with stderr on a pseudo-terminal (as in a user's shell): (status,
+    stdout, what the terminal received)."""
+    import pty
+    import threading
+
+    master, slave = pty.openpty()
+    proc = subprocess.Popen([sys.executable, "-m", "relaytune.cli.main", *args], stdout=subprocess.PIPE,
+                            stderr=slave, text=True, env=cli_env())
+    os.close(slave)
+    chunks: list[bytes] = []
+
+    def drain() -> None:
+        while True:
+            try:
+                data = os.read(master, 65536)
+            except OSError:  # EIO: the last writer has gone
+                return
+            if not data:
+                return
+            chunks.append(data)
+
+    reader = threading.Thread(target=drain, daemon=True)
+    reader.start()
+    try:
+        out, _ = proc.communicate(timeout=timeout)
+    finally:
+        reader.join(timeout=10)
+        os.close(master)
+    return proc.returncode, out, b"".join(chunks).decode("utf-8", "replace")

@@ -8,6 +8,7 @@ import importlib
 import pytest
 
 MODULES = ["relaytune.hardware.protocol", "relaytune.hardware.recorder", "relaytune.hardware.host_loop",
+           "relaytune.hardware.session",
            "relaytune.hardware.emulator", "relaytune.hardware.firmware", "relaytune.plants.stepper",
            "relaytune.tuning.export"]
 

@@ -90,7 +90,7 @@ def register(sub: Any) -> argparse.ArgumentParser:
                    help="plant input = OFFSET + SCALE * the board's output; default 1,0")
     p.add_argument("--connect-timeout", type=positive_float, default=3.0, metavar="S",
                    help="seconds to wait for the board's handshake; default 3")
-    p.add_argument("--identify", action="store_true", help="then run 'relaytune identify FILE'")
+    p.add_argument("--identify", action="store_true", help="after a converged test, run 'relaytune identify FILE'")
     p.add_argument("--tune", action="store_true", help="then run 'relaytune tune FILE'")
     p.add_argument("--report", action="store_true",
                    help="then run 'relaytune report FILE' (writes FILE's stem + .html)")
@@ -138,13 +138,15 @@ def _config(args: argparse.Namespace, info: Any) -> Any:
 
 
 class _Progress:
-    """The live one-line view: rewritten in place on a terminal, a line every 5 s otherwise."""
+    """The live view on stderr: one line rewritten in place on a terminal; elsewhere (a log
+    file, a pipe) a line every 5 s, and the last view when the run ends."""
 
     def __init__(self, enabled: bool) -> None:
         self.enabled = enabled
         self.tty = sys.stderr.isatty()
         self.last = -math.inf
         self.width = 0
+        self.pending = ""
 
     def __call__(self, status: Any) -> None:
         if not self.enabled:
@@ -158,11 +160,24 @@ class _Progress:
             sys.stderr.flush()
         elif time.monotonic() - self.last >= 5.0:
             self.last = time.monotonic()
+            self.pending = ""
             print(text, file=sys.stderr, flush=True)
+        else:
+            self.pending = text
 
-    def close(self) -> None:
-        if self.enabled and self.tty and self.width:
+    def close(self, status: Any = None) -> None:
+        """End the view with `status` (the final one) when it was not shown yet."""
+        if not self.enabled:
+            return
+        if status is not None and self.tty:
+            self(status)
+        elif status is not None:
+            print(status.line(), file=sys.stderr)
+        elif self.pending:
+            print(self.pending, file=sys.stderr)
+        if self.tty and self.width:
             sys.stderr.write("\n")
+        sys.stderr.flush()
 
 
 def run(args: argparse.Namespace) -> int:
@@ -180,11 +195,12 @@ def run(args: argparse.Namespace) -> int:
         u_calibration=parse_floats("--u-calibration", args.u_calibration, 2),
         connect_timeout=args.connect_timeout)
     progress = _Progress(not args.no_progress and not args.json)
+    acq = None
     try:
         acq = acquire(backend, lambda info: _config(args, info), args.out, cycles=args.cycles,
                       on_status=progress)
     finally:
-        progress.close()
+        progress.close(None if acq is None else acq.status)
     summary = {"schema_version": SCHEMA_VERSION, **acq.to_dict(),
                "rig": {"board": acq.info.board, "firmware_version": acq.info.firmware_version,
                        "protocol_version": acq.info.protocol_version, "port": args.port}}
@@ -206,23 +222,27 @@ def run(args: argparse.Namespace) -> int:
 
 
 def _then(args: argparse.Namespace, acq: Any) -> int:
-    """--identify, --tune, --report: the same commands, run on the new file."""
+    """--identify, --tune, --report: the same commands, run on the new file in this order.
+
+    Each gets the model structure, the known gain and (online mode) the PID that ran, so
+    that it separates the relay's part of u from the controller's; the exit status is the
+    worst of theirs.
+    """
     from relaytune.cli.main import main
 
     common: list[str] = []
+    if args.model is not None:
+        common += ["--model", args.model]
     if args.gain is not None:
         common += ["--gain", repr(args.gain)]
+    if args.mode == "online" and args.pid:
+        common += ["--pid", args.pid]
     status = 0
     if args.identify:
-        extra = ["--model", args.model] if args.model else []
-        if args.mode == "online" and args.pid:
-            extra += ["--pid", args.pid]
-        status = max(status, main(["identify", str(acq.path), *extra, *common]))
+        status = max(status, main(["identify", str(acq.path), *common]))
     if args.tune:
-        extra = ["--model", args.model] if args.model else []
-        status = max(status, main(["tune", str(acq.path), *extra]))
+        status = max(status, main(["tune", str(acq.path), *common]))
     if args.report:
         html = acq.path.with_suffix(".html")
-        extra = ["--model", args.model] if args.model else []
-        status = max(status, main(["report", str(acq.path), "--out", str(html), *extra, *common]))
+        status = max(status, main(["report", str(acq.path), "--out", str(html), *common]))
     return status

@@ -60,6 +60,8 @@ class AcquisitionStatus:
     converged : bool
     lost : int
         Samples the link lost for good.
+    target : int
+        Settled cycles that end the test (0: it runs to the maximum time).
     """
 
     elapsed: float = 0.0
@@ -74,17 +76,33 @@ class AcquisitionStatus:
     progress: float = 0.0
     converged: bool = False
     lost: int = 0
+    target: int = 0
 
     def line(self) -> str:
-        """One line for a terminal."""
+        """One line for a terminal: cycles seen, the limit cycle with its spread, convergence.
+
+        Examples
+        --------
+        >>> print(AcquisitionStatus(elapsed=30.0, samples=6000, switches=17, cycles=7, settled=6,
+        ...                         period=3.6663, period_std=0.0012, amplitude=0.18127,
+        ...                         amplitude_std=2e-5, progress=0.75, target=8).line())
+        t    30.00 s  6000 samples  17 switches  7 cycles (6 settled)  period 3.6663 ± 0.0012 s,
+        amplitude 0.18127 ± 2e-05  converging 6/8 [ 75 %]
+        """
         if math.isfinite(self.period):
             cyc = (f"period {self.period:.5g} ± {self.period_std:.2g} s, amplitude "
                    f"{self.amplitude:.5g} ± {self.amplitude_std:.2g}")
         else:
-            cyc = "waiting for settled cycles"
+            cyc = "waiting for two cycles"
         lost = f", {self.lost} lost" if self.lost else ""
+        if self.converged:
+            goal = f"converged {self.settled}/{self.target} [100 %]"
+        elif self.target:
+            goal = f"converging {self.settled}/{self.target} [{100 * self.progress:3.0f} %]"
+        else:
+            goal = "until the maximum time (--cycles 0)"
         return (f"t {self.elapsed:8.2f} s  {self.samples} samples{lost}  {self.switches} switches  "
-                f"cycles {self.settled}/{self.cycles}  {cyc}  [{100 * self.progress:3.0f} %]")
+                f"{self.cycles} cycles ({self.settled} settled)  {cyc}  {goal}")
 
     def to_dict(self) -> dict[str, Any]:
         return {k: getattr(self, k) for k in self.__slots__}
@@ -282,7 +300,7 @@ class _Run:
         self.backend, self.setup, self.stream = backend, setup, stream
         self.cycles, self.tol, self.clock = cycles, tol, clock
         self.win = _Window(window)
-        self.status = AcquisitionStatus()
+        self.status = AcquisitionStatus(target=cycles)
         self.switch_samples: list[int] = []
         self.samples = 0
         self.last_t = 0.0
@@ -309,7 +327,7 @@ class _Run:
     def loop(self, on_status, interval: float, should_stop) -> None:
         period = self.setup.config.sample_period
         max_time = self.setup.config.limits.max_time
-        last_status = -math.inf
+        last_status = last_measure = -math.inf
         measured_at = -1
         while True:
             r = self.backend.read(0.05)
@@ -318,18 +336,19 @@ class _Run:
                 self.rig_ended(r)
                 return
             now = self.clock()
-            if self.cycles and len(self.switch_samples) >= 2 * self.cycles + 2 and \
-                    len(self.switch_samples) != measured_at and now - last_status >= interval / 2:
-                measured_at = len(self.switch_samples)
+            # the limit cycle is measured from two cycles on (the live view's period and
+            # amplitude), at most once per new switch and twice per status interval
+            if len(self.switch_samples) >= 4 and len(self.switch_samples) != measured_at and \
+                    now - last_measure >= interval / 2:
+                measured_at, last_measure = len(self.switch_samples), now
                 self.measure()
                 if self.status.converged:
                     self.end("converged", f"converged: {self.status.settled} settled cycles")
                     return
             if on_status is not None and now - last_status >= interval:
                 last_status = now
-                if not self.cycles or len(self.switch_samples) < 2 * self.cycles + 2:
-                    self.status = replace(self.status, elapsed=self.last_t, samples=self.samples,
-                                          switches=len(self.switch_samples), lost=self.lost)
+                self.status = replace(self.status, elapsed=self.last_t, samples=self.samples,
+                                      switches=len(self.switch_samples), lost=self.lost)
                 on_status(self.status)
             if should_stop is not None and should_stop():
                 self.end("stopped", "stopped by the caller")
@@ -385,7 +404,7 @@ class _Run:
             settled=used, period=float(lc.period), period_std=float(lc.period_std),
             amplitude=float(lc.amplitude), amplitude_std=float(lc.amplitude_std),
             progress=min(used / self.cycles, 1.0) if self.cycles else 0.0,
-            converged=bool(self.cycles) and used >= self.cycles, lost=self.lost)
+            converged=bool(self.cycles) and used >= self.cycles, lost=self.lost, target=self.cycles)
 
     def rig_ended(self, r: RigRead) -> None:
         self.done = True
@@ -435,8 +454,10 @@ class _Run:
                         self.rig_ended(r)
                     break
         _quietly(self.backend.close)
-        if self.cycles and not self.status.converged and self.samples > 0:
+        if not self.status.converged and self.samples > 0:
             self.measure()
+        self.status = replace(self.status, elapsed=self.last_t, samples=self.samples,
+                              switches=len(self.switch_samples), lost=self.lost)
         if self.reason == "max_time" and self.status.converged:
             self.reason = "converged"
         final = dict(meta)
