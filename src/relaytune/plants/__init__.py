@@ -17,6 +17,7 @@
 :func:`as_plant`           a Plant, a spec string or a python-control system -> Plant
 :func:`simulate_response`  exact open-loop response to a piecewise-constant input
 :func:`step_response`      step response on a default horizon
+:class:`PlantStepper`      advance a plant exactly one sample at a time (emulated rigs)
 =========================  ======================================================
 """
 
@@ -29,6 +30,7 @@ from relaytune.plants.rational import TransferFunctionPlant
 from relaytune.plants.response import StepResponse, simulate_response, step_response
 from relaytune.plants.sopdt import SOPDT, HigherOrderPDT, UnderdampedSOPDT, ZeroSOPDT
 from relaytune.plants.spec import SPEC_KINDS, parse_plant_spec
+from relaytune.plants.stepper import PlantStepper
 
 __all__ = [
     "FOPDT",
@@ -39,6 +41,7 @@ __all__ = [
     "HigherOrderPDT",
     "LagCascade",
     "Plant",
+    "PlantStepper",
     "ReferenceCircuit",
     "StateSpaceRealization",
     "StepResponse",
