@@ -102,9 +102,9 @@ def run(args: argparse.Namespace) -> int:
                       bias=vals[2] if len(vals) > 2 else 0.0)
     library = FirmwareLibrary.load(build_firmware_library(args.firmware))
     emu = Emulator(
-        plant, y_range=parse_floats("--y-range", args.y_range, 2),
-        u_range=parse_floats("--u-range", args.u_range, 2), adc_bits=args.adc_bits,
-        noise_std=args.noise, operating_point=parse_floats("--operating-point", args.operating_point, 2),
+        plant, y_range=_pair("--y-range", args.y_range),
+        u_range=_pair("--u-range", args.u_range), adc_bits=args.adc_bits,
+        noise_std=args.noise, operating_point=_pair("--operating-point", args.operating_point),
         external_relay=relay, setpoint=args.setpoint, baud=args.baud, speed=args.speed,
         faults=faults, fault_origin=args.fault_origin, rng=args.seed, library=library, link=args.link,
     )
@@ -143,7 +143,8 @@ def _background() -> int:
             return 2
     os.unlink(log.name)
     pid = proc.pid
-    proc.stdout.close()
+    if proc.stdout is not None:
+        proc.stdout.close()
     with warnings.catch_warnings():
         # the child is meant to outlive this process: not a leaked subprocess
         warnings.simplefilter("ignore", ResourceWarning)
@@ -152,3 +153,8 @@ def _background() -> int:
     print(f"relaytune emulate: running in the background (pid {pid}); stop it with: kill {pid}",
           file=sys.stderr)
     return 0
+
+
+def _pair(name: str, text: str) -> tuple[float, float]:
+    a, b = parse_floats(name, text, 2)
+    return a, b

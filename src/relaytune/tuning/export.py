@@ -197,16 +197,18 @@ def export_gains(gains: Any, format: str, *, sample_period: float | None = None,
                      "only; Arduino PID_v1 wants the magnitudes with REVERSE")
     ms0 = _ms(model, kp, ki, kd, tf, 0.0)
     tf_run = tf
+    # every controller format has a sample period of its own (json has none: no conversion)
+    period = math.nan if dt is None else dt
     if fmt == "marlin":
         s = 255.0 / span
         g = {"P": kp * s, "I": ki * s, "D": kd * s}
         text = f"M301 P{_fmt(g['P'])} I{_fmt(g['I'])} D{_fmt(g['D'])}"
-        tf_run = dt * MARLIN_PID_K1 / (1.0 - MARLIN_PID_K1)
+        tf_run = period * MARLIN_PID_K1 / (1.0 - MARLIN_PID_K1)
         notes.append(f"M301 takes per-second gains on 0..255 (PID_MAX) and scales them by PID_dT = "
-                     f"{dt:g} s itself; its derivative filter (PID_K1 {MARLIN_PID_K1}) has a time "
+                     f"{period:g} s itself; its derivative filter (PID_K1 {MARLIN_PID_K1}) has a time "
                      f"constant of {tf_run:.3g} s")
         if kd and tf > 0:
-            k1 = tf / (tf + dt)
+            k1 = tf / (tf + period)
             notes.append(f"for the filter these gains were tuned with (tf {tf:.3g} s) set "
                          f"#define PID_K1 {k1:.3f}")
         notes.append("then M500 to save; M304 with the same numbers for the bed")
@@ -225,9 +227,9 @@ def export_gains(gains: Any, format: str, *, sample_period: float | None = None,
     elif fmt == "esphome":
         s = 1.0 / span
         g = {"kp": kp * s, "ki": ki * s, "kd": kd * s}
-        n = max(1, round(1 + 2 * tf / dt)) if kd else 1
+        n = max(1, round(1 + 2 * tf / period)) if kd else 1
         g["derivative_averaging_samples"] = n
-        tf_run = n * dt / 2
+        tf_run = n * period / 2
         body = [f"      kp: {_fmt(g['kp'])}", f"      ki: {_fmt(g['ki'])}", f"      kd: {_fmt(g['kd'])}"]
         if n > 1:
             body.append(f"      derivative_averaging_samples: {n}")
@@ -237,14 +239,14 @@ def export_gains(gains: Any, format: str, *, sample_period: float | None = None,
                           "    sensor: temperature_sensor", target, "    heat_output: heater_output",
                           "    control_parameters:", *body])
         notes.append(f"ESPHome's output is 0..1 for full heat; gains per second at the sensor's "
-                     f"update_interval ({dt:g} s assumed); min_integral/max_integral default -1..1")
+                     f"update_interval ({period:g} s assumed); min_integral/max_integral default -1..1")
     elif fmt == "arduino-pid":
         g = {"Kp": kp * (255.0 / span), "Ki": ki * (255.0 / span), "Kd": kd * (255.0 / span),
-             "SampleTime_ms": round(dt * 1000)}
-        if abs(g["SampleTime_ms"] / 1000 - dt) > 1e-9:
+             "SampleTime_ms": round(period * 1000)}
+        if abs(g["SampleTime_ms"] / 1000 - period) > 1e-9:
             raise InvalidParameterError(
-                f"`sample_period` must be whole milliseconds for PID_v1's SetSampleTime; got {dt!r} s.")
-        tf_run = dt / 2  # an unfiltered difference quotient
+                f"`sample_period` must be whole milliseconds for PID_v1's SetSampleTime; got {period!r} s.")
+        tf_run = period / 2  # an unfiltered difference quotient
         text = "\n".join([
             f"double Kp = {_fmt(abs(g['Kp']))}, Ki = {_fmt(abs(g['Ki']))}, Kd = {_fmt(abs(g['Kd']))};",
             f"PID myPID(&Input, &Output, &Setpoint, Kp, Ki, Kd, {'REVERSE' if kp < 0 else 'DIRECT'});",
