@@ -80,7 +80,7 @@ class ExperimentStream:
     ['t,u,y', '0.0,1.0,0.0', '0.1,1.0,0.05']
     >>> paths = s.finish({"rig": "doc"})
     >>> sorted(p.name for p in d.iterdir())
-    ['run.csv', 'run.json']
+    ['run.csv', 'run.csv.json']
     """
 
     def __init__(self, out: str | os.PathLike[str], metadata: dict[str, Any], *,
