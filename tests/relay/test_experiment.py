@@ -6,12 +6,12 @@ import control
 import numpy as np
 import pytest
 
-from relaytune import _kernel
+from relaytune._engine.propagate import state_at, state_at1
 from relaytune.exceptions import InvalidParameterError, SimulationError
 from relaytune.plants import FOPDT, SOPDT, ReferenceCircuit, UnstableFOPDT
 from relaytune.plants._discretize import discretize
 from relaytune.relay import PID, Relay, simulate_relay_batch, simulate_relay_experiment
-from relaytune.relay.experiment import _run_single
+from relaytune.relay._runner import run_single
 
 
 def test_same_seed_same_experiment_and_noise_statistics():
@@ -81,16 +81,12 @@ def test_relay_kernel_agrees_with_general_loop(plant, relay, rng):
     dt, n = 0.002, 8000
     disc = discretize(plant.state_space(), dt)
     noise = rng.normal(0.0, 0.01, n)
-    fast = _run_single(disc, n, relay, None, 0.0, 0.0, 0.0, None, None, noise, 0.0, 4000)
-    y, yt, u, sw = np.empty(n), np.empty(n), np.empty(n), np.empty(4000)
-    status, n_sw = _kernel.run_loop(
-        disc.A, disc.B, disc.C, disc.Dff, disc.Phi, disc.G1, disc.G2, disc.m, disc.f, dt,
-        disc.norm_a, n, True, relay.switching == "exact", relay.high, relay.low, relay.hysteresis,
-        True, False, 0.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0, -np.inf, np.inf, 0.0, 0.0, 0.0, n + 1, 0.0,
-        np.zeros(0), np.zeros(0), np.zeros(0), noise, 0.0, y, yt, u, sw)
-    assert status == 0
-    np.testing.assert_array_equal(fast[3], sw[:n_sw])
-    np.testing.assert_array_equal(fast[0], y)
+    fast = run_single(disc, n, relay, None, 0.0, 0.0, 0.0, None, None, noise, 0.0, 4000)
+    general = run_single(disc, n, relay, None, 0.0, 0.0, 0.0, None, None, noise, 0.0, 4000,
+                         force_general=True)
+    assert general[4] == 0
+    np.testing.assert_array_equal(fast[3], general[3])
+    np.testing.assert_array_equal(fast[0], general[0])
 
 
 def test_batch_equals_single_runs():
@@ -152,7 +148,6 @@ def test_scalar_event_propagation_equals_the_array_propagator(rng):
         ev_d = rng.normal(size=4)
         x0, tau, fdt = rng.normal(), rng.uniform(0.0, 0.01), rng.choice([0.0, rng.uniform(0, 0.01)])
         g_b, g_a, level = rng.normal(size=3)
-        _kernel._state_at(A, B, 0.7, np.array([x0]), tau, fdt, g_b, g_a, level, ev_off, ev_d, n_ev,
-                          out, work)
-        got = _kernel._state_at1(-0.7, 1.3, x0, tau, fdt, g_b, g_a, level, ev_off, ev_d, n_ev)
+        state_at(A, B, 0.7, np.array([x0]), tau, fdt, g_b, g_a, level, ev_off, ev_d, n_ev, out, work)
+        got = state_at1(-0.7, 1.3, x0, tau, fdt, g_b, g_a, level, ev_off, ev_d, n_ev)
         assert got == out[0]

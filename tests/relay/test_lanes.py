@@ -5,9 +5,10 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from relaytune import _lane_kernel, _relay_kernel
-from relaytune._kernel import DIVERGED
-from relaytune._lean_kernels import LANES, lanes4
+from relaytune._engine import lanes, runs
+from relaytune._engine import layout as slots
+from relaytune._engine._lean import LANES, lanes4
+from relaytune._engine.layout import DIVERGED
 from relaytune.plants import FOPDT, IPDT, UnstableFOPDT
 from relaytune.relay import Relay, simulate_limit_cycles
 from relaytune.relay.batch import kernel_inputs, prepare_jobs
@@ -22,26 +23,21 @@ def _jobs(plants, relays, duration, setpoint=0.0):
 
 
 def _pooled_and_single(jobs, max_sw=4096):
-    args = kernel_inputs(jobs)
+    mats, ipar, fpar, noise = kernel_inputs(jobs)
     N = len(jobs)
     sw, hi, lo = (np.full((N, max_sw), -7.0) for _ in range(3))
-    st = np.zeros(N, dtype=np.int64)
-    ns = np.zeros(N, dtype=np.int64)
-    high = np.zeros(N, dtype=np.bool_)
-    none = np.zeros((N, 0))
-    _lane_kernel.run_relay_batch(*args, none, none, none, sw, hi, lo, st, ns, high)
-    (A, B, C, Phi, G1, G2, m, f, dts, norm_a, n_steps, exact, h, lw, eps, init_high, umin, umax,
-     u0, y0, r0, _noise, quant) = args
+    ist = runs.run_batch(mats, ipar, fpar, noise=noise, sig=None, sw=(sw, hi, lo))
+    st, ns, high = ist[:, slots.STATUS], ist[:, slots.N_SW], ist[:, slots.HIGH] != 0
     singles = []
     e = np.zeros(0)
     for j in range(N):
         s1, h1, l1 = (np.full(max_sw, -7.0) for _ in range(3))
-        out = _relay_kernel.run_relay(
-            A[j], B[j], C[j], Phi[j], G1[j], G2[j], m[j], f[j], dts[j], norm_a[j], n_steps, exact,
-            h[j], lw[j], eps[j], init_high[j], umin[j], umax[j], u0[j], y0[j], r0[j], e, quant[j],
-            e, e, e, s1, h1, l1)
-        singles.append((out, s1, h1, l1))
-    return (sw, hi, lo, st, ns, high), singles, m
+        # a single run storing no signals: the kernel variant a limit-cycle sweep runs alone
+        run = runs.Run(tuple(a[j] for a in mats), ipar[j], fpar[j], general=False,
+                       max_switches=max_sw, sw=(s1, h1, l1))
+        run.advance(int(ipar[j, slots.N_STEPS]), noise=e, sig=None)
+        singles.append(((run.status, run.n_switches, run.high), s1, h1, l1))
+    return (sw, hi, lo, st, ns, high), singles, ipar[:, slots.M]
 
 
 def _assert_same(pooled, singles):
@@ -145,14 +141,14 @@ def test_generated_lanes_equal_a_plain_loop(seed):
 
 
 def test_line_change_memory_overflow_sends_the_lane_alone():
-    si = np.zeros((1, _lane_kernel._N_SI), dtype=np.int64)
-    si[0, _lane_kernel._CH_LAST] = -1
-    chg = np.zeros((1, _lane_kernel.CHG), dtype=np.int64)
-    for idx in range(_lane_kernel.CHG):
-        _lane_kernel._record_change(0, 10 + idx, si, chg)
-        _lane_kernel._record_change(0, 10 + idx, si, chg)  # a repeat is recorded once
-    assert si[0, _lane_kernel._CH_LEN] == _lane_kernel.CHG
-    assert si[0, _lane_kernel._ALONE] == 0
-    assert chg[0].tolist() == list(range(10, 10 + _lane_kernel.CHG))
-    _lane_kernel._record_change(0, 99, si, chg)
-    assert si[0, _lane_kernel._ALONE] == 1
+    ist = np.zeros((1, slots.N_IST), dtype=np.int64)
+    ist[0, slots.CH_LAST] = -1
+    chg = np.zeros((1, lanes.CHG), dtype=np.int64)
+    for idx in range(lanes.CHG):
+        lanes.record_change(0, 10 + idx, ist, chg)
+        lanes.record_change(0, 10 + idx, ist, chg)  # a repeat is recorded once
+    assert ist[0, slots.CH_LEN] == lanes.CHG
+    assert ist[0, slots.ALONE] == 0
+    assert chg[0].tolist() == list(range(10, 10 + lanes.CHG))
+    lanes.record_change(0, 99, ist, chg)
+    assert ist[0, slots.ALONE] == 1

@@ -20,10 +20,14 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
-from relaytune import _kernel
+from relaytune._engine import runs
+from relaytune.exceptions import InvalidParameterError
 from relaytune.plants.base import StateSpaceRealization
 
 __all__ = ["Discretization", "discretize", "discretize_batch", "discretize_stack", "split_delay"]
+
+#: longest dead time, in samples (beyond any record the simulator accepts)
+MAX_DELAY_SAMPLES = 2.0**53
 
 
 @dataclass(frozen=True, slots=True)
@@ -48,8 +52,24 @@ def split_delay(dead_time: float, dt: float) -> tuple[int, float]:
 
     Values within 1e-9 of a whole number of samples snap to it, so that a dead
     time given as a multiple of ``dt`` is treated as exactly that multiple.
+
+    Raises
+    ------
+    InvalidParameterError
+        If the dead time is ``2^53`` samples or more (or not a number).
+
+    Examples
+    --------
+    >>> split_delay(0.35, 0.1)[0]
+    3
     """
     q = dead_time / dt
+    if not q < MAX_DELAY_SAMPLES:  # also NaN; math.floor of inf would raise OverflowError
+        raise InvalidParameterError(
+            f"the dead time `D` ({dead_time:g} s) is {q:.3g} samples of `dt` ({dt:g} s), more "
+            f"than the {MAX_DELAY_SAMPLES:.0e} a record can hold; give a shorter `D` or a "
+            "larger `dt`."
+        )
     m = math.floor(q + 1e-9)
     f = q - m
     if f < 1e-9:
@@ -102,9 +122,6 @@ def discretize_stack(realizations: list[StateSpaceRealization],
     m = np.array([sp[0] for sp in splits], dtype=np.int64)
     f = np.array([sp[1] for sp in splits])
     norm_a = np.abs(A).sum(axis=2).max(axis=1) if n else np.zeros(N)
-    Phi = np.empty((N, n, n))
-    G1 = np.empty((N, n))
-    G2 = np.empty((N, n))
-    _kernel.zoh_batch(A, B, norm_a, dts, f, Phi, G1, G2)
+    Phi, G1, G2 = runs.zoh(A, B, norm_a, dts, f)
     return {"A": A, "B": B, "C": C, "Phi": Phi, "G1": G1, "G2": G2, "m": m, "f": f, "dt": dts,
             "norm_a": norm_a}

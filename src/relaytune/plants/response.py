@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from relaytune import _kernel
+from relaytune._engine import runs
 from relaytune._validation import as_signal, check_positive
 from relaytune.exceptions import InvalidParameterError
 from relaytune.plants._discretize import discretize
@@ -53,16 +53,13 @@ def simulate_response(plant: Plant, t: ArrayLike, u: ArrayLike) -> NDArray[np.fl
         )
     disc = discretize(plant.state_space(), dt)
     n = t.size
-    y = np.empty(n)
-    y_true = np.empty(n)
-    u_out = np.empty(n)
+    ipar, fpar = runs.loop_params(m=disc.m, f=disc.f, dt=disc.dt, norm_a=disc.norm_a, n_steps=n,
+                                  dff=disc.Dff)
     empty = np.zeros(0)
-    _kernel.run_loop(
-        disc.A, disc.B, disc.C, disc.Dff, disc.Phi, disc.G1, disc.G2, disc.m, disc.f, disc.dt,
-        disc.norm_a, n, False, False, 0.0, 0.0, 0.0, True, False, 0.0, 0.0, 0.0, 0.0, 1.0,
-        0.0, 0.0, -np.inf, np.inf, 0.0, 0.0, 0.0, n + 1, 0.0, np.ascontiguousarray(u), empty,
-        empty, empty, 0.0, y, y_true, u_out, np.zeros(0),
-    )
+    run = runs.Run(runs.as_mats((disc.A, disc.B, disc.C, disc.Phi, disc.G1, disc.G2)), ipar, fpar,
+                   general=True, max_switches=0, ext=(np.ascontiguousarray(u, dtype=np.float64), empty, empty))
+    y_true = np.empty(n)
+    run.advance(n, noise=empty, sig=(np.empty(n), y_true, np.empty(n)))
     return y_true
 
 

@@ -8,6 +8,7 @@
 :func:`simulate_limit_cycles`       many experiments, only their limit cycles kept (fast)
 :func:`default_step`                default sample interval for a plant
 :func:`default_duration`            default record length for a plant
+:class:`ClosedLoopSimulator`        PID step tests of one plant, discretised once
 ==================================  ==================================================
 """
 
@@ -21,15 +22,18 @@ from relaytune.relay.experiment import (
     simulate_relay_experiment,
 )
 from relaytune.relay.pid import PID
+from relaytune.relay.step import ClosedLoopSimulator, StepTest
 from relaytune.relay.summary import LimitCycleBatch, simulate_limit_cycles
 
 __all__ = [
     "PID",
     "SWITCHING_MODES",
+    "ClosedLoopSimulator",
     "ExperimentSettings",
     "LimitCycleBatch",
     "Relay",
     "RelayExperiment",
+    "StepTest",
     "default_duration",
     "default_step",
     "simulate_limit_cycles",

@@ -9,17 +9,17 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
-from relaytune import _lane_kernel
+from relaytune._engine import layout as slots
+from relaytune._engine import runs
 from relaytune._validation import check_int, check_rng
 from relaytune.exceptions import InvalidParameterError
 from relaytune.plants import Plant
 from relaytune.plants._discretize import discretize_stack
+from relaytune.relay._runner import limits, run_single
 from relaytune.relay.elements import Relay
 from relaytune.relay.experiment import (
     RelayExperiment,
     _Job,
-    _limits,
-    _run_single,
     assemble_experiment,
     prepare_job,
     time_setpoint,
@@ -190,7 +190,11 @@ def simulate_relay_batch(
                     progress(1)
             continue
         n_steps = key[1]
-        per_chunk = max(8, CHUNK_BYTES // (24 * n_steps)) if reduce else len(idx)
+        # kernel calls of bounded work (Ctrl-C is honoured between them) and, when the
+        # results are reduced, of bounded memory
+        per_chunk = runs.batch_size(key[0], n_steps)
+        if reduce:
+            per_chunk = min(per_chunk, max(8, CHUNK_BYTES // (24 * n_steps)))
         for c0 in range(0, len(idx), per_chunk):
             chunk = idx[c0: c0 + per_chunk]
             exps = _run_group([jobs[i] for i in chunk], exact=key[2])
@@ -209,29 +213,31 @@ def _single(job: _Job) -> RelayExperiment:
     from relaytune.plants._discretize import discretize
 
     disc = discretize(job.ss, job.dt)
-    out = _run_single(disc, job.n_steps, job.relay, None, job.u0, job.y0, job.setpoint, None,
-                      None, job.noise(), job.quantization, job.max_switches)
-    return assemble_experiment(job, *out)
+    out = run_single(disc, job.n_steps, job.relay, None, job.u0, job.y0, job.setpoint, None,
+                     None, job.noise(), job.quantization, job.max_switches)
+    return assemble_experiment(job, *out[:6])
 
 
 def kernel_inputs(jobs: list[_Job]) -> tuple[Any, ...]:
-    """The stacked arguments of `run_relay_batch` up to `quant` (jobs of one dimension and length)."""
+    """``(mats, ipar, fpar, noise)`` of the batch kernel for jobs of one dimension and length."""
     N = len(jobs)
     n_steps = jobs[0].n_steps
     st = discretize_stack([j.ss for j in jobs], np.array([j.dt for j in jobs]))
-    A, B, C, Phi, G1, G2 = st["A"], st["B"], st["C"], st["Phi"], st["G1"], st["G2"]
-    m, f, dts, norm_a = st["m"], st["f"], st["dt"], st["norm_a"]
+    mats = (st["A"], st["B"], st["C"], st["Phi"], st["G1"], st["G2"])
     relays = [j.relay for j in jobs]
     assert all(r is not None for r in relays)
-    high = np.array([r.high for r in relays])  # type: ignore[union-attr]
-    low = np.array([r.low for r in relays])  # type: ignore[union-attr]
-    eps = np.array([r.hysteresis for r in relays])  # type: ignore[union-attr]
-    lims = np.array([_limits(r, None) for r in relays])
+    lims = np.array([limits(r, None) for r in relays])
     u0 = np.array([j.u0 for j in jobs])
     y0 = np.array([j.y0 for j in jobs])
     r0 = np.array([j.setpoint for j in jobs])
-    init_high = r0 - y0 >= 0.0
-    quant = np.array([j.quantization for j in jobs])
+    ipar, fpar = runs.loop_params(
+        m=st["m"], f=st["f"], dt=st["dt"], norm_a=st["norm_a"], n_steps=n_steps, relay_on=True,
+        exact=np.array([r.switching == "exact" for r in relays]),  # type: ignore[union-attr]
+        high=np.array([r.high for r in relays]),  # type: ignore[union-attr]
+        low=np.array([r.low for r in relays]),  # type: ignore[union-attr]
+        eps=np.array([r.hysteresis for r in relays]),  # type: ignore[union-attr]
+        init_high=r0 - y0 >= 0.0, umin=lims[:, 0], umax=lims[:, 1], u0=u0, y0=y0, r0=r0,
+        quant=np.array([j.quantization for j in jobs]), count=N)
     noises = [j.noise() for j in jobs]
     if any(z.size for z in noises):
         noise = np.zeros((N, n_steps))
@@ -240,9 +246,7 @@ def kernel_inputs(jobs: list[_Job]) -> tuple[Any, ...]:
                 noise[i] = z
     else:
         noise = np.zeros((N, 0))
-    exact = jobs[0].relay.switching == "exact"  # type: ignore[union-attr]
-    return (A, B, C, Phi, G1, G2, m, f, dts, norm_a, n_steps, exact, high, low, eps, init_high,
-            lims[:, 0].copy(), lims[:, 1].copy(), u0, y0, r0, noise, quant)
+    return mats, ipar, fpar, noise
 
 
 def group_jobs(jobs: list[_Job]) -> dict[tuple[int, int, bool], list[int]]:
@@ -260,18 +264,16 @@ def group_jobs(jobs: list[_Job]) -> dict[tuple[int, int, bool], list[int]]:
 
 def _run_group(jobs: list[_Job], *, exact: bool) -> list[RelayExperiment]:
     """Run experiments of one state dimension and length in the parallel relay kernel."""
-    args = kernel_inputs(jobs)
+    mats, ipar, fpar, noise = kernel_inputs(jobs)
     N, n_steps = len(jobs), jobs[0].n_steps
     max_sw = max(j.max_switches for j in jobs)
     y = np.empty((N, n_steps))
     y_true = np.empty((N, n_steps))
     u = np.empty((N, n_steps))
     sw = np.empty((N, max_sw))
-    status = np.zeros(N, dtype=np.int64)
-    nsw = np.zeros(N, dtype=np.int64)
     none = np.zeros((N, 0))
-    _lane_kernel.run_relay_batch(*args, y, y_true, u, sw, none, none, status, nsw,
-                                 np.zeros(N, dtype=np.bool_))
+    ist = runs.run_batch(mats, ipar, fpar, noise=noise, sig=(y, y_true, u), sw=(sw, none, none))
+    status, nsw = ist[:, slots.STATUS], ist[:, slots.N_SW]
     shared_t: dict[float, NDArray[np.float64]] = {}
     shared_r: dict[tuple[float, float], NDArray[np.float64]] = {}
     out = []

@@ -9,7 +9,7 @@ from typing import Any, Literal
 import numpy as np
 from numpy.typing import NDArray
 
-from relaytune import _kernel, _relay_kernel
+from relaytune._engine import layout as engine_status
 from relaytune._validation import (
     as_float,
     as_rng,
@@ -20,7 +20,8 @@ from relaytune._validation import (
 )
 from relaytune.exceptions import InvalidParameterError, SimulationError
 from relaytune.plants import Plant, StateSpaceRealization
-from relaytune.plants._discretize import Discretization, discretize
+from relaytune.plants._discretize import discretize
+from relaytune.relay._runner import run_single
 from relaytune.relay.elements import Relay
 from relaytune.relay.pid import PID
 from relaytune.signals import Recording
@@ -31,12 +32,15 @@ __all__ = [
     "default_duration",
     "default_step",
     "simulate_relay_experiment",
+    "step_count",
 ]
 
 #: samples per (estimated) oscillation period used by the default step
 SAMPLES_PER_PERIOD = 5000
 #: largest number of samples a default experiment may have
 MAX_DEFAULT_STEPS = 2_000_000
+#: largest number of samples of any experiment (in memory its signals take 40 bytes a sample)
+MAX_STEPS = 50_000_000
 
 
 @dataclass(frozen=True, slots=True)
@@ -192,6 +196,34 @@ def default_duration(plant: Plant, relay: Relay | None = None, *, cycles: int = 
     return float(cycles * period + settle)
 
 
+def step_count(duration: float, dt: float, *, limit: int = MAX_STEPS) -> int:
+    """Samples of a record of `duration` seconds at interval `dt`: ``round(duration/dt) + 1``.
+
+    Raises
+    ------
+    InvalidParameterError
+        Fewer than 3 samples, or more than `limit` (checked before any integer
+        conversion, so that ``1e300 / 1e-300`` is refused, not an OverflowError).
+
+    Examples
+    --------
+    >>> step_count(10.0, 0.01)
+    1001
+    """
+    q = duration / dt
+    n_steps = int(round(q)) + 1 if q < 2.0 * limit else None  # inf and NaN fail the test
+    if n_steps is None or n_steps > limit:
+        raise InvalidParameterError(
+            f"`duration`/`dt` ({duration:g} s / {dt:g} s) asks for {q:.3g} samples, more than "
+            f"{limit:.0e}; increase `dt` or shorten `duration`."
+        )
+    if n_steps < 3:
+        raise InvalidParameterError(
+            f"`duration` ({duration} s) must span at least 2 steps of `dt` ({dt} s)."
+        )
+    return n_steps
+
+
 def _check_pair(name: str, value: Any, unit: str) -> tuple[float, float] | None:
     if value is None:
         return None
@@ -214,18 +246,6 @@ def _noise(rng: np.random.Generator, n: int, std: float, tau: float, dt: float) 
         w[0] = w[0] / math.sqrt(1.0 - a * a)
         w = lfilter([math.sqrt(1.0 - a * a)], [1.0, -a], w)
     return np.ascontiguousarray(w * std)
-
-
-def _limits(relay: Relay | None, pid: PID | None) -> tuple[float, float]:
-    lo, hi = -np.inf, np.inf
-    for lim in (relay.output_limits if relay else None, pid.output_limits if pid else None):
-        if lim is not None:
-            lo, hi = max(lo, lim[0]), min(hi, lim[1])
-    if not lo < hi:
-        raise InvalidParameterError(
-            f"the relay and PID output limits do not overlap: combined ({lo}, {hi})."
-        )
-    return lo, hi
 
 
 def simulate_relay_experiment(
@@ -314,9 +334,9 @@ def simulate_relay_experiment(
         operating_point=operating_point, rng=rng, max_switches=max_switches,
     )
     disc = discretize(job.ss, job.dt)
-    out = _run_single(disc, job.n_steps, job.relay, job.pid, job.u0, job.y0, job.setpoint,
-                      job.setpoint_step, job.load, job.noise(), job.quantization, job.max_switches)
-    y, y_true, u, sw, status, n_sw = out
+    y, y_true, u, sw, status, n_sw, _ = run_single(
+        disc, job.n_steps, job.relay, job.pid, job.u0, job.y0, job.setpoint, job.setpoint_step,
+        job.load, job.noise(), job.quantization, job.max_switches)
     return assemble_experiment(job, y, y_true, u, sw, status, n_sw)
 
 
@@ -387,15 +407,7 @@ def prepare_job(
         if duration / dt > MAX_DEFAULT_STEPS:
             dt = duration / MAX_DEFAULT_STEPS
     duration = check_positive("duration", duration, unit="seconds")
-    n_steps = int(round(duration / dt)) + 1
-    if n_steps < 3:
-        raise InvalidParameterError(
-            f"`duration` ({duration} s) must span at least 2 steps of `dt` ({dt} s)."
-        )
-    if n_steps > 50_000_000:
-        raise InvalidParameterError(
-            f"`duration`/`dt` asks for {n_steps} samples (> 5e7); increase `dt` or shorten `duration`."
-        )
+    n_steps = step_count(duration, dt)
     noise_std = check_nonnegative("noise_std", noise_std)
     noise_tau = check_nonnegative("noise_correlation_time", noise_correlation_time, unit="seconds")
     quantization = check_nonnegative("quantization", quantization)
@@ -426,11 +438,7 @@ def assemble_experiment(job: _Job, y: NDArray[np.float64], y_true: NDArray[np.fl
                         r: NDArray[np.float64] | None = None) -> RelayExperiment:
     """Wrap kernel outputs in a RelayExperiment (`t`, `r` may be shared read-only arrays)."""
     plant = job.plant
-    if status == _kernel.DIVERGED:
-        raise SimulationError(
-            f"the loop diverged for `plant` {plant.spec}: no bounded oscillation exists "
-            "(an unstable plant needs D/T1 < ln 2 for an ideal relay, or a stabilising PID)."
-        )
+    check_status(job, status, n_sw)
     n_steps = job.n_steps
     if t is None:
         t = np.arange(n_steps) * job.dt
@@ -443,13 +451,29 @@ def assemble_experiment(job: _Job, y: NDArray[np.float64], y_true: NDArray[np.fl
         setpoint_step=job.setpoint_step, operating_point=(job.u0, job.y0), seed=job.seed,
     )
     relay_rec = job.relay if job.relay is not None else Relay(amplitude=1e-300)
-    extra = {"chatter_capped": status == _kernel.CHATTER_CAP} if status else {}
+    extra = {"chatter_capped": status == engine_status.CHATTER_CAP} if status else {}
     for arr in (t, u, y, y_true, r, sw):
         arr.setflags(write=False)
     return RelayExperiment(
         t=t, u=u, y=y, y_true=y_true, r=r, switch_times=sw, plant=plant, relay=relay_rec,
         pid=job.pid, settings=settings, switches_truncated=n_sw > job.max_switches, extra=extra,
     )
+
+
+def check_status(job: _Job, status: int, n_sw: int) -> None:
+    """Raise :class:`SimulationError` for a run that diverged or outran what its samples show."""
+    spec = job.plant.spec
+    if status == engine_status.DIVERGED:
+        raise SimulationError(
+            f"the loop diverged for `plant` {spec}: no bounded oscillation exists "
+            "(an unstable plant needs D/T1 < ln 2 for an ideal relay, or a stabilising PID)."
+        )
+    if status == engine_status.UNRESOLVED:
+        raise SimulationError(
+            f"the relay switched {n_sw} times before the simulation of `plant` {spec} stopped: "
+            f"it oscillates far faster than `dt` ({job.dt:g} s) can show; give a smaller `dt` "
+            "(or none: the default resolves the estimated period) or a relay with hysteresis."
+        )
 
 
 def time_setpoint(t: NDArray[np.float64], setpoint: float,
@@ -459,59 +483,3 @@ def time_setpoint(t: NDArray[np.float64], setpoint: float,
     if step is not None:
         r[t >= step[0] - 1e-12 * dt] += step[1]
     return r
-
-
-def _run_single(
-    disc: Discretization,
-    n_steps: int,
-    relay: Relay | None,
-    pid: PID | None,
-    u0: float,
-    y0: float,
-    setpoint: float,
-    sp_step: tuple[float, float] | None,
-    load: tuple[float, float] | None,
-    noise: NDArray[np.float64],
-    quantization: float,
-    max_switches: int,
-    ext_u: NDArray[np.float64] | None = None,
-) -> tuple[Any, ...]:
-    umin, umax = _limits(relay, pid)
-    y = np.empty(n_steps)
-    y_true = np.empty(n_steps)
-    u = np.empty(n_steps)
-    sw = np.empty(max_switches)
-    empty = np.zeros(0)
-    if (relay is not None and pid is None and sp_step is None and load is None and ext_u is None
-            and disc.Dff == 0.0):
-        # the relay-only kernel: same numbers as run_loop, several times faster (batches use it too)
-        status, n_sw, _ = _relay_kernel.run_relay(
-            disc.A, disc.B, disc.C, disc.Phi, disc.G1, disc.G2, disc.m, disc.f, disc.dt,
-            disc.norm_a, n_steps, relay.switching == "exact", relay.high, relay.low,
-            relay.hysteresis, setpoint - y0 >= 0.0, umin, umax, u0, y0, setpoint, noise,
-            quantization, y, y_true, u, sw, empty, empty,
-        )
-        return y, y_true, u, sw[: min(n_sw, max_switches)].copy(), int(status), int(n_sw)
-    r_step_k = n_steps + 1
-    r_step = 0.0
-    if sp_step is not None:
-        r_step_k = int(math.ceil(sp_step[0] / disc.dt - 1e-9))
-        r_step = sp_step[1]
-    ext_t = np.array([load[0]]) if load is not None else empty
-    ext_d = np.array([load[1]]) if load is not None else empty
-    status, n_sw = _kernel.run_loop(
-        disc.A, disc.B, disc.C, disc.Dff, disc.Phi, disc.G1, disc.G2, disc.m, disc.f, disc.dt,
-        disc.norm_a, n_steps,
-        relay is not None, relay is not None and relay.switching == "exact",
-        relay.high if relay else 0.0, relay.low if relay else 0.0,
-        relay.hysteresis if relay else 0.0, setpoint - y0 >= 0.0,
-        pid is not None,
-        pid.kp if pid else 0.0, pid.ki if pid else 0.0, pid.kd if pid else 0.0,
-        pid.tf if pid else 0.0, pid.setpoint_weight if pid else 1.0,
-        pid.derivative_weight if pid else 0.0, pid.effective_tracking_time if pid else 0.0,
-        umin, umax, u0, y0, setpoint, r_step_k, r_step,
-        ext_u if ext_u is not None else empty, ext_t, ext_d,
-        noise, quantization,
-        y, y_true, u, sw,
-    )
-    return y, y_true, u, sw[: min(n_sw, max_switches)].copy(), int(status), int(n_sw)

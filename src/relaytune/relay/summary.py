@@ -27,25 +27,24 @@ from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
-from numba import njit, prange
 from numpy.typing import NDArray
 
-from relaytune import _kernel, _lane_kernel
+from relaytune._engine import layout as slots
+from relaytune._engine import runs
+from relaytune._engine.summary import AMPLITUDE, CYCLES, N_COLUMNS, PERIOD, THIGH, YMAX, YMIN
 from relaytune._validation import as_float, check_int
 from relaytune.exceptions import InvalidParameterError
 from relaytune.plants import Plant
 from relaytune.plants._discretize import discretize
+from relaytune.relay._runner import limits, run_single
 from relaytune.relay.batch import group_jobs, kernel_inputs, prepare_jobs
 from relaytune.relay.elements import Relay
-from relaytune.relay.experiment import _Job, _limits, _run_single
+from relaytune.relay.experiment import _Job
 
 __all__ = ["LimitCycleBatch", "simulate_limit_cycles"]
 
 #: bytes of switch buffers (times and extremes) held at once per kernel call
 CHUNK_BYTES = 128 * 2**20
-
-# columns of the per-experiment summary row
-_PERIOD, _AMPLITUDE, _YMAX, _YMIN, _THIGH, _CYCLES = range(6)
 
 
 @dataclass(frozen=True, slots=True)
@@ -193,36 +192,38 @@ def simulate_limit_cycles(
                         noise_correlation_time=noise_correlation_time, quantization=quantization,
                         setpoint=setpoint, rng=rng, max_switches=max_switches)
     n = len(jobs)
-    rows = np.full((n, 6), np.nan)
+    rows = np.full((n, N_COLUMNS), np.nan)
     nsw = np.zeros(n, dtype=np.int64)
     status = np.zeros(n, dtype=np.int64)
     per_chunk = max(16, CHUNK_BYTES // (24 * max_switches))
     # one set of switch buffers for every chunk: fresh ones fault in new pages each time
     buffers = np.empty((3, min(per_chunk, n), max_switches))
     for key, idx in group_jobs(jobs).items():
-        for c0 in range(0, len(idx), per_chunk):
-            chunk = idx[c0: c0 + per_chunk]
+        # kernel calls of bounded work, so that Ctrl-C is honoured between them
+        step = per_chunk if key[0] < 0 else min(per_chunk, runs.batch_size(key[0], key[1]))
+        for c0 in range(0, len(idx), step):
+            chunk = idx[c0: c0 + step]
             if key[0] < 0:
                 sw, hi, lo, ns, st, high = _signals_path(jobs[chunk[0]], max_switches)
             else:
                 sw, hi, lo, ns, st, high = _kernel_path([jobs[i] for i in chunk],
                                                         buffers[:, :len(chunk)])
             t_end = np.array([(jobs[i].n_steps - 1) * jobs[i].dt for i in chunk])
-            out = np.full((len(chunk), 6), np.nan)
-            _summarise_batch(sw, hi, lo, ns, high, t_end, settle, min_cycles, out)
+            out = runs.summarise_switches(sw, hi, lo, ns, high, t_end, settle, min_cycles)
             rows[chunk] = out
             nsw[chunk] = ns
             status[chunk] = st
             if progress is not None:
                 progress(len(chunk))
-    diverged = status == _kernel.DIVERGED
-    truncated = nsw > max_switches
+    diverged = status == slots.DIVERGED
+    # a run that outran its samples stopped early: its switches are too few to trust
+    truncated = (nsw > max_switches) | (status == slots.UNRESOLVED)
     rows[diverged | truncated] = np.nan
-    cycles = np.where(np.isfinite(rows[:, _CYCLES]), rows[:, _CYCLES], 0).astype(np.int64)
+    cycles = np.where(np.isfinite(rows[:, CYCLES]), rows[:, CYCLES], 0).astype(np.int64)
     rows[cycles < min_cycles] = np.nan
     arrays = {
-        "period": rows[:, _PERIOD], "half_period_high": rows[:, _THIGH],
-        "amplitude": rows[:, _AMPLITUDE], "y_max": rows[:, _YMAX], "y_min": rows[:, _YMIN],
+        "period": rows[:, PERIOD], "half_period_high": rows[:, THIGH],
+        "amplitude": rows[:, AMPLITUDE], "y_max": rows[:, YMAX], "y_min": rows[:, YMIN],
         "cycles": cycles, "n_switches": nsw, "diverged": diverged, "truncated": truncated,
         "dt": np.array([j.dt for j in jobs]),
         "duration": np.array([(j.n_steps - 1) * j.dt for j in jobs]),
@@ -240,27 +241,23 @@ def _kernel_path(jobs: list[_Job], buffers: NDArray[np.float64]) -> tuple[Any, .
 
     `buffers` (3, len(jobs), max_switches) receives switch instants, maxima and minima.
     """
-    N = len(jobs)
     sw, hi, lo = buffers[0], buffers[1], buffers[2]
-    status = np.zeros(N, dtype=np.int64)
-    nsw = np.zeros(N, dtype=np.int64)
-    high = np.zeros(N, dtype=np.bool_)
-    none = np.zeros((N, 0))
-    _lane_kernel.run_relay_batch(*kernel_inputs(jobs), none, none, none, sw, hi, lo,
-                                 status, nsw, high)
-    return sw, hi, lo, nsw, status, high
+    mats, ipar, fpar, noise = kernel_inputs(jobs)
+    ist = runs.run_batch(mats, ipar, fpar, noise=noise, sig=None, sw=(sw, hi, lo))
+    return (sw, hi, lo, ist[:, slots.N_SW].copy(), ist[:, slots.STATUS].copy(),
+            ist[:, slots.HIGH] != 0)
 
 
 def _signals_path(job: _Job, max_sw: int) -> tuple[Any, ...]:
     """The same quantities from a full single run (plants the relay kernel does not take)."""
     disc = discretize(job.ss, job.dt)
-    _y, y_true, u, sw, status, n_sw = _run_single(
+    _y, y_true, u, sw, status, n_sw, _ = run_single(
         disc, job.n_steps, job.relay, None, job.u0, job.y0, job.setpoint, None, None,
         job.noise(), job.quantization, max_sw)
     hi, lo = interval_extremes(y_true, job.dt, sw)
     relay = job.relay
     assert relay is not None
-    umin, umax = _limits(relay, None)
+    umin, umax = limits(relay, None)
     u_hi = min(max(job.u0 + relay.high, umin), umax)
     u_lo = min(max(job.u0 + relay.low, umin), umax)
     high = bool(u[-1] > 0.5 * (u_hi + u_lo)) if u.size and np.isfinite(u[-1]) else False
@@ -291,71 +288,3 @@ def interval_extremes(y_true: NDArray[np.float64], dt: float,
             hi[j] = seg.max()
             lo[j] = seg.min()
     return hi, lo
-
-
-@njit(cache=True, parallel=True)
-def _summarise_batch(sw, ext_hi, ext_lo, nsw, high_end, t_end, settle, min_cycles, out):  # pragma: no cover - numba
-    """Row ``j`` of `out`: period, amplitude, y_max, y_min, high half period, cycles."""
-    for j in prange(sw.shape[0]):
-        _summarise(sw[j], ext_hi[j], ext_lo[j], nsw[j], high_end[j], t_end[j], settle,
-                   min_cycles, out[j])
-
-
-@njit(cache=True)
-def _summarise(sw, ext_hi, ext_lo, nsw, high_end, t_end, settle, min_cycles, out):  # pragma: no cover - numba
-    k = min(nsw, sw.shape[0])
-    out[_CYCLES] = 0.0
-    if k < 2 * min_cycles + 2:
-        return
-    dwell = np.empty(k)
-    for j in range(k - 1):
-        dwell[j] = sw[j + 1] - sw[j]
-    dwell[k - 1] = t_end - sw[k - 1]
-    floor = 0.1 * np.quantile(dwell, 0.9)
-    # switches that start a real half period, then the first of each run of one direction
-    kept = np.empty(k, dtype=np.int64)
-    rising = np.empty(k, dtype=np.bool_)
-    nk = 0
-    for j in range(k):
-        if dwell[j] > floor:
-            up = high_end != (((nsw - 1 - j) & 1) == 1)  # every switch toggles the relay
-            if nk == 0 or up != rising[nk - 1]:
-                kept[nk] = j
-                rising[nk] = up
-                nk += 1
-    t_settle = settle * t_end
-    first = 0
-    while first < nk and sw[kept[first]] < t_settle:
-        first += 1
-    starts = np.empty(nk, dtype=np.int64)  # positions in `kept` of settled rising switches
-    ns = 0
-    for p in range(first, nk):
-        if rising[p]:
-            starts[ns] = p
-            ns += 1
-    ncyc = ns - 1
-    out[_CYCLES] = max(ncyc, 0)
-    if ncyc < min_cycles:
-        return
-    period = np.empty(ncyc)
-    t_high = np.empty(ncyc)
-    cmax = np.empty(ncyc)
-    cmin = np.empty(ncyc)
-    n_ext = min(k, ext_hi.shape[0], nsw - 1)
-    for c in range(ncyc):
-        p0 = starts[c]
-        p1 = starts[c + 1]
-        period[c] = sw[kept[p1]] - sw[kept[p0]]
-        t_high[c] = sw[kept[p0 + 1]] - sw[kept[p0]]
-        hi = -np.inf
-        lo = np.inf
-        for q in range(kept[p0], min(kept[p1], n_ext)):
-            hi = max(hi, ext_hi[q])
-            lo = min(lo, ext_lo[q])
-        cmax[c] = hi
-        cmin[c] = lo
-    out[_PERIOD] = np.median(period)
-    out[_THIGH] = np.median(t_high)
-    out[_AMPLITUDE] = np.median((cmax - cmin) / 2.0)
-    out[_YMAX] = np.median(cmax)
-    out[_YMIN] = np.median(cmin)

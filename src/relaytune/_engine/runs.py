@@ -1,0 +1,275 @@
+"""The engine's Python face: parameter arrays, resumable runs, batches, discretisation.
+
+`relaytune.plants` and `relaytune.relay` call these functions and never a compiled
+kernel directly: this module owns the argument layout of the Python -> numba
+boundary (`relaytune._engine.layout`) and chooses the compiled variant from the
+plant's order (first-order plants compile only scalar code).
+
+A :class:`Run` advances one experiment in calls of bounded work (about 50 ms), so
+that the interpreter regains control between them: Ctrl-C is honoured within a
+fraction of a second, and a caller can hand each window of samples to a writer
+before computing the next (flat memory whatever the record length).
+
+Examples
+--------
+>>> import numpy as np
+>>> from relaytune._engine import runs
+>>> A, B = np.array([[[-0.5]]]), np.array([[0.5]])
+>>> Phi, G1, G2 = runs.zoh(A, B, np.array([0.5]), np.array([0.1]), np.array([0.0]))
+>>> round(float(Phi[0, 0, 0]), 12)                   # e^{-0.1/2}
+0.951229424501
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from typing import Any
+
+import numpy as np
+from numpy.typing import NDArray
+
+from relaytune._engine import layout as L
+from relaytune._engine.events import queue_capacity
+from relaytune._engine.lanes import LANES, relay_batch
+from relaytune._engine.loop import init_loop_state, loop_chunk
+from relaytune._engine.propagate import zoh1_batch, zoh_batch
+from relaytune._engine.relay_loop import init_relay_state, relay_chunk
+from relaytune._engine.summary import N_COLUMNS, summarise_batch
+
+__all__ = ["Run", "as_mats", "batch_size", "loop_params", "run_batch", "summarise_switches", "zoh"]
+
+Mats = tuple[NDArray[np.float64], ...]
+
+#: marks the array-plant variant of a batch (its type, not its value, selects the code)
+_ARRAY_TAG = np.empty((0, 0))
+
+
+def zoh(A: NDArray[np.float64], B: NDArray[np.float64], norm_a: NDArray[np.float64],
+        dts: NDArray[np.float64], f: NDArray[np.float64]) -> tuple[NDArray[np.float64], ...]:
+    """Exact ZOH matrices ``(Phi, G1, G2)`` of a stack of plants (leading axis), dead time split.
+
+    `A` is (N, n, n), `B` (N, n); `norm_a`, `dts` (s) and `f` (the fractional dead time in
+    samples) have one entry per plant. See `relaytune.plants._discretize` for the formulas.
+    """
+    N, n = A.shape[0], A.shape[1]
+    Phi = np.empty((N, n, n))
+    G1 = np.empty((N, n))
+    G2 = np.empty((N, n))
+    dts = np.ascontiguousarray(dts, dtype=np.float64)
+    f = np.ascontiguousarray(f, dtype=np.float64)
+    if n == 1:
+        # first-order plants: the closed form alone (the matrix propagators are not compiled)
+        zoh1_batch(np.ascontiguousarray(A[:, 0, 0]), np.ascontiguousarray(B[:, 0]), dts, f,
+                   Phi.reshape(N), G1.reshape(N), G2.reshape(N))
+    else:
+        zoh_batch(np.ascontiguousarray(A), np.ascontiguousarray(B),
+                  np.ascontiguousarray(norm_a, dtype=np.float64), dts, f, Phi, G1, G2)
+    return Phi, G1, G2
+
+
+def loop_params(
+    *, m: Any, f: Any, dt: Any, norm_a: Any, n_steps: int, dff: Any = 0.0, relay_on: Any = False,
+    exact: Any = False, high: Any = 0.0, low: Any = 0.0, eps: Any = 0.0, init_high: Any = True,
+    pid_on: Any = False, kp: Any = 0.0, ki: Any = 0.0, kd: Any = 0.0, tf: Any = 0.0,
+    bw: Any = 1.0, cw: Any = 0.0, tt: Any = 0.0, umin: Any = -np.inf, umax: Any = np.inf,
+    u0: Any = 0.0, y0: Any = 0.0, r0: Any = 0.0, r_step_k: Any = None, r_step: Any = 0.0,
+    quant: Any = 0.0, count: int | None = None,
+) -> tuple[NDArray[np.int64], NDArray[np.float64]]:
+    """The ``(ipar, fpar)`` arrays of one experiment, or of `count` (rows; arguments may then
+    be arrays with one entry per experiment).
+
+    `high`, `low`, `eps` are the relay's two outputs and hysteresis, `kp ... tt` the PID's
+    gains, derivative filter, setpoint and derivative weights and tracking time. A
+    whole-sample dead time `m` beyond the record is clipped to ``n_steps + 1``: no input
+    reaches the plant in the record either way, and the delay line stays as short as the
+    record.
+    """
+    shape = () if count is None else (count,)
+    ipar = np.zeros((*shape, L.N_IPAR), dtype=np.int64)
+    fpar = np.zeros((*shape, L.N_FPAR))
+    ipar[..., L.M] = np.minimum(m, n_steps + 1)
+    ipar[..., L.N_STEPS] = n_steps
+    ipar[..., L.EXACT] = exact
+    ipar[..., L.INIT_HIGH] = init_high
+    ipar[..., L.RELAY_ON] = relay_on
+    ipar[..., L.PID_ON] = pid_on
+    ipar[..., L.R_STEP_K] = n_steps + 1 if r_step_k is None else r_step_k
+    for slot, value in ((L.F, f), (L.DT, dt), (L.NORM_A, norm_a), (L.DFF, dff),
+                        (L.HIGH_OUT, high), (L.LOW_OUT, low), (L.EPS, eps), (L.UMIN, umin),
+                        (L.UMAX, umax), (L.U0, u0), (L.Y0, y0), (L.R0, r0), (L.QUANT, quant),
+                        (L.KP, kp), (L.KI, ki), (L.KD, kd), (L.TF, tf), (L.BW, bw), (L.CW, cw),
+                        (L.TT, tt), (L.R_STEP, r_step)):
+        fpar[..., slot] = value
+    return ipar, fpar
+
+
+def steps_per_call(n: int) -> int:
+    """Samples advanced per kernel call for an n-state plant: about 50 ms of regular steps."""
+    return max(1 << 12, (1 << 25) // (n * n + 4))
+
+
+def batch_size(n: int, n_steps: int) -> int:
+    """Experiments of `n` states and `n_steps` samples per batch call: about 0.25 s of work."""
+    return max(4 * LANES, (1 << 28) // ((n * n + 4) * max(n_steps, 1)))
+
+
+def evals_per_call(n: int) -> int:
+    """Exact event propagations per kernel call: their cost grows as ``(n + 1)^3`` (stiff)."""
+    return min(4096, max(16, (1 << 23) // (n + 1) ** 3))
+
+
+class Run:
+    """One experiment, advanced chunk by chunk: the relay-only loop or the general loop.
+
+    Parameters
+    ----------
+    mats : tuple of ndarray
+        ``(A, B, C, Phi, G1, G2)`` of the plant (C-contiguous float64).
+    ipar, fpar : ndarray
+        From :func:`loop_params`.
+    general : bool
+        The general loop (PID, external input, feed-through) instead of the relay-only loop.
+    max_switches : int
+        Switching instants stored.
+    ext : tuple of ndarray, optional
+        ``(ext_u, ext_t, ext_d)`` of the general loop (default: none).
+    sw : tuple of ndarray, optional
+        ``(switch_times, ext_hi, ext_lo)`` buffers of the relay loop (default: `max_switches`
+        instants and no extremes).
+    """
+
+    __slots__ = (
+        "_ext",
+        "_fn",
+        "fpar",
+        "fst",
+        "general",
+        "ipar",
+        "ist",
+        "mats",
+        "n",
+        "scratch",
+        "started",
+        "sw",
+        "work",
+    )
+
+    def __init__(self, mats: Mats, ipar: NDArray[np.int64], fpar: NDArray[np.float64], *,
+                 general: bool, max_switches: int,
+                 ext: tuple[NDArray[np.float64], ...] | None = None,
+                 sw: tuple[NDArray[np.float64], ...] | None = None) -> None:
+        self.mats = mats
+        self.ipar = ipar
+        self.fpar = fpar
+        self.general = general
+        self.n = n = mats[0].shape[0]
+        m = int(ipar[L.M])
+        if general:
+            size = m + 2
+        else:
+            # power-of-two ring: slot of v_j is j & mask; for j < 0 a slot not yet written
+            size = 1
+            while size < m + 2:
+                size *= 2
+        qcap = int(queue_capacity(m))
+        self.scratch = (np.zeros(n), np.zeros(n), np.zeros(size), np.empty(qcap), np.empty(qcap),
+                        np.empty(L.MAX_STEP_EVENTS), np.empty(L.MAX_STEP_EVENTS))
+        self.work = None if n == 1 else np.empty((4, n))
+        self.ist = np.zeros(L.N_IST, dtype=np.int64)
+        self.fst = np.zeros(L.N_FST)
+        empty = np.zeros(0)
+        self.sw = sw if sw is not None else (np.empty(max_switches), empty, empty)
+        self._ext = ext if ext is not None else (empty, empty, empty)
+        self.started = False
+
+    @property
+    def k(self) -> int:
+        """The next sample to compute."""
+        return int(self.ist[L.K]) + (1 if self.finished else 0)
+
+    @property
+    def finished(self) -> bool:
+        """The run is over (its last sample done, or a stop: see `status`)."""
+        return bool(self.ist[L.FIN])
+
+    @property
+    def status(self) -> int:
+        """`relaytune._engine.layout` status code (OK, DIVERGED, CHATTER_CAP, UNRESOLVED)."""
+        return int(self.ist[L.STATUS])
+
+    @property
+    def n_switches(self) -> int:
+        """Relay switches so far (stored or not)."""
+        return int(self.ist[L.N_SW])
+
+    @property
+    def high(self) -> bool:
+        """The relay state after the last sample computed."""
+        return bool(self.ist[L.HIGH])
+
+    def switch_times(self) -> NDArray[np.float64]:
+        """A copy of the stored switching instants (s)."""
+        return self.sw[0][: min(self.n_switches, self.sw[0].shape[0])].copy()
+
+    def advance(self, k_stop: int, *, noise: NDArray[np.float64],
+                sig: tuple[NDArray[np.float64], ...] | None, base: int = 0) -> None:
+        """Compute samples up to `k_stop` (exclusive), or until the run ends.
+
+        `noise` and `sig` are windows starting at sample `base`: `sig` ``(y, y_true, u)``
+        must cover ``[base, k_stop)`` and a non-empty `noise` ``[base, k_stop]`` (the loop
+        reads one sample ahead). `sig` None stores no signals (relay loop only). Returns
+        between kernel calls of bounded work, so a KeyboardInterrupt stops it within a
+        fraction of a second.
+        """
+        if not self.started:
+            if self.general:
+                init_loop_state(self.ipar, self.fpar, self.ist, self.fst)
+            else:
+                init_relay_state(self.ipar, self.fpar, self.ist, self.fst, noise)
+            self.started = True
+        self.ist[L.WBASE] = base
+        per_call = steps_per_call(self.n)
+        evals = evals_per_call(self.n)
+        while not self.finished and self.ist[L.K] < k_stop:
+            k_call = min(k_stop, int(self.ist[L.K]) + per_call)
+            if self.general:
+                loop_chunk(self.mats, self.ipar, self.fpar, self.ist, self.fst, self.scratch,
+                           self.work, noise, self._ext, sig, self.sw[0], k_call, evals)
+            else:
+                relay_chunk(self.mats, self.ipar, self.fpar, self.ist, self.fst, self.scratch,
+                            self.work, noise, sig, self.sw, k_call, evals)
+
+
+def run_batch(mats: Mats, ipar: NDArray[np.int64], fpar: NDArray[np.float64], *,
+              noise: NDArray[np.float64], sig: tuple[NDArray[np.float64], ...] | None,
+              sw: tuple[NDArray[np.float64], ...]) -> NDArray[np.int64]:
+    """Run a stack of relay-only experiments to their ends; return their final ``ist`` rows.
+
+    `ipar`, `fpar` have one row per experiment (one record length for all); `noise` is
+    (N, n_steps) or (N, 0); `sig` ``(y, y_true, u)`` (N, n_steps) each, or None to store no
+    signals; `sw` ``(switch_times, ext_hi, ext_lo)`` one row per experiment (`ext_hi` and
+    `ext_lo` of width 0 to keep no extremes). Outcome per row: ``ist[:, STATUS]``,
+    ``ist[:, N_SW]``, ``ist[:, HIGH]``.
+    """
+    N = ipar.shape[0]
+    ist = np.zeros((N, L.N_IST), dtype=np.int64)
+    fst = np.zeros((N, L.N_FST))
+    tag = None if mats[0].shape[1] == 1 else _ARRAY_TAG
+    relay_batch(mats, ipar, fpar, ist, fst, noise, sig, sw, tag)
+    return ist
+
+
+def summarise_switches(sw: NDArray[np.float64], ext_hi: NDArray[np.float64],
+                       ext_lo: NDArray[np.float64], nsw: NDArray[np.int64],
+                       high_end: NDArray[np.bool_], t_end: NDArray[np.float64], settle: float,
+                       min_cycles: int) -> NDArray[np.float64]:
+    """Limit-cycle rows (`relaytune._engine.summary` columns) of a batch of relay runs."""
+    out = np.full((sw.shape[0], N_COLUMNS), np.nan)
+    summarise_batch(sw, ext_hi, ext_lo, nsw, high_end, t_end, float(settle), int(min_cycles),
+                    out)
+    return out
+
+
+def as_mats(arrays: Sequence[Any]) -> Mats:
+    """``(A, B, C, Phi, G1, G2)`` as C-contiguous float64 arrays (the kernels' types)."""
+    return tuple(np.ascontiguousarray(a, dtype=np.float64) for a in arrays)

@@ -1,0 +1,102 @@
+"""Limit-cycle summaries of relay runs from their switching instants and per-switch extremes.
+
+The relay loop (`relaytune._engine.relay_loop`) can record, instead of whole
+signals, the instants of the relay switches and the extremes of the true output
+between consecutive switches; `summarise_batch` turns those into one row per
+experiment (period, amplitude, extremes, high half period, settled cycles), in
+parallel threads. `relaytune.relay.simulate_limit_cycles` is the public face.
+
+Examples
+--------
+>>> import numpy as np
+>>> from relaytune._engine.summary import CYCLES, N_COLUMNS, PERIOD, summarise
+>>> sw = np.arange(12) * 0.5                        # a square wave of period 1 s
+>>> hi, lo = np.ones(12), -np.ones(12)
+>>> out = np.full(N_COLUMNS, np.nan)
+>>> summarise(sw, hi, lo, 12, True, 6.0, 0.0, 3, out)
+>>> float(out[PERIOD]), int(out[CYCLES])
+(1.0, 5)
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from numba import njit, prange
+
+# columns of the per-experiment summary row
+PERIOD, AMPLITUDE, YMAX, YMIN, THIGH, CYCLES = range(6)
+N_COLUMNS = 6
+
+
+@njit(cache=True, parallel=True)
+def summarise_batch(sw, ext_hi, ext_lo, nsw, high_end, t_end, settle, min_cycles, out):  # pragma: no cover - numba
+    """Row ``j`` of `out`: period, amplitude, y_max, y_min, high half period, cycles."""
+    for j in prange(sw.shape[0]):
+        summarise(sw[j], ext_hi[j], ext_lo[j], nsw[j], high_end[j], t_end[j], settle,
+                   min_cycles, out[j])
+
+
+@njit(cache=True)
+def summarise(sw, ext_hi, ext_lo, nsw, high_end, t_end, settle, min_cycles, out):  # pragma: no cover - numba
+    """`out` (one row, columns PERIOD...CYCLES) from one experiment's switches and extremes.
+
+    Switches that start no real half period (a dwell under 10 % of the 90th-percentile
+    dwell) are dropped, runs of one direction merged, switches before ``settle * t_end``
+    skipped; the medians are over whole cycles, rising switch to rising switch.
+    """
+    k = min(nsw, sw.shape[0])
+    out[CYCLES] = 0.0
+    if k < 2 * min_cycles + 2:
+        return
+    dwell = np.empty(k)
+    for j in range(k - 1):
+        dwell[j] = sw[j + 1] - sw[j]
+    dwell[k - 1] = t_end - sw[k - 1]
+    floor = 0.1 * np.quantile(dwell, 0.9)
+    # switches that start a real half period, then the first of each run of one direction
+    kept = np.empty(k, dtype=np.int64)
+    rising = np.empty(k, dtype=np.bool_)
+    nk = 0
+    for j in range(k):
+        if dwell[j] > floor:
+            up = high_end != (((nsw - 1 - j) & 1) == 1)  # every switch toggles the relay
+            if nk == 0 or up != rising[nk - 1]:
+                kept[nk] = j
+                rising[nk] = up
+                nk += 1
+    t_settle = settle * t_end
+    first = 0
+    while first < nk and sw[kept[first]] < t_settle:
+        first += 1
+    starts = np.empty(nk, dtype=np.int64)  # positions in `kept` of settled rising switches
+    ns = 0
+    for p in range(first, nk):
+        if rising[p]:
+            starts[ns] = p
+            ns += 1
+    ncyc = ns - 1
+    out[CYCLES] = max(ncyc, 0)
+    if ncyc < min_cycles:
+        return
+    period = np.empty(ncyc)
+    t_high = np.empty(ncyc)
+    cmax = np.empty(ncyc)
+    cmin = np.empty(ncyc)
+    n_ext = min(k, ext_hi.shape[0], nsw - 1)
+    for c in range(ncyc):
+        p0 = starts[c]
+        p1 = starts[c + 1]
+        period[c] = sw[kept[p1]] - sw[kept[p0]]
+        t_high[c] = sw[kept[p0 + 1]] - sw[kept[p0]]
+        hi = -np.inf
+        lo = np.inf
+        for q in range(kept[p0], min(kept[p1], n_ext)):
+            hi = max(hi, ext_hi[q])
+            lo = min(lo, ext_lo[q])
+        cmax[c] = hi
+        cmin[c] = lo
+    out[PERIOD] = np.median(period)
+    out[THIGH] = np.median(t_high)
+    out[AMPLITUDE] = np.median((cmax - cmin) / 2.0)
+    out[YMAX] = np.median(cmax)
+    out[YMIN] = np.median(cmin)
