@@ -5,6 +5,7 @@ from __future__ import annotations
 import control
 import numpy as np
 import pytest
+from numba import njit
 
 from relaytune._engine.propagate import state_at, state_at1
 from relaytune.exceptions import InvalidParameterError, SimulationError
@@ -138,6 +139,17 @@ def test_bad_batch_lengths_and_divergence():
         simulate_relay_experiment(UnstableFOPDT(1.0, 1.0, 1.0), Relay(), dt=0.01, duration=200.0)
 
 
+@njit
+def _state_at(A, B, norm_a, x0, tau, fdt, g_b, g_a, level, ev_off, ev_d, n_ev, out, work):
+    # the engine's inner kernels have no Python wrapper: call them from a jitted function
+    state_at(A, B, norm_a, x0, tau, fdt, g_b, g_a, level, ev_off, ev_d, n_ev, out, work)
+
+
+@njit
+def _state_at1(a, b, x0, tau, fdt, g_b, g_a, level, ev_off, ev_d, n_ev):
+    return state_at1(a, b, x0, tau, fdt, g_b, g_a, level, ev_off, ev_d, n_ev)
+
+
 def test_scalar_event_propagation_equals_the_array_propagator(rng):
     # the event path of first-order plants uses a scalar copy of _state_at: same numbers
     A, B = np.array([[-0.7]]), np.array([1.3])
@@ -148,6 +160,7 @@ def test_scalar_event_propagation_equals_the_array_propagator(rng):
         ev_d = rng.normal(size=4)
         x0, tau, fdt = rng.normal(), rng.uniform(0.0, 0.01), rng.choice([0.0, rng.uniform(0, 0.01)])
         g_b, g_a, level = rng.normal(size=3)
-        state_at(A, B, 0.7, np.array([x0]), tau, fdt, g_b, g_a, level, ev_off, ev_d, n_ev, out, work)
-        got = state_at1(-0.7, 1.3, x0, tau, fdt, g_b, g_a, level, ev_off, ev_d, n_ev)
+        _state_at(A, B, 0.7, np.array([x0]), tau, fdt, g_b, g_a, level, ev_off, ev_d, n_ev, out,
+                  work)
+        got = _state_at1(-0.7, 1.3, x0, tau, fdt, g_b, g_a, level, ev_off, ev_d, n_ev)
         assert got == out[0]

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
+from numba import njit
 
 from relaytune._engine import lanes, runs
 from relaytune._engine import layout as slots
@@ -93,6 +94,17 @@ def test_diverging_lane_is_reported_like_a_single_run():
     assert np.isfinite(res.period[0::2]).all()
 
 
+@njit
+def _lanes4(n_iter, b, phi, c, y0, sth, sgn, x, yt, hi, lo, stop):
+    # the engine's inner kernels have no Python wrapper: call them from a jitted function
+    return lanes4(n_iter, b, phi, c, y0, sth, sgn, x, yt, hi, lo, stop)
+
+
+@njit
+def _record_change(j, idx, ist, chg):
+    lanes.record_change(j, idx, ist, chg)
+
+
 def _lanes_reference(n_iter, b, phi, c, y0, thr, sgn, x, yt, hi, lo):
     """Plain per-step loop of what `lanes4` computes (every sample in the extremes)."""
     x, yt, hi, lo = x.copy(), yt.copy(), hi.copy(), lo.copy()
@@ -134,7 +146,7 @@ def test_generated_lanes_equal_a_plain_loop(seed):
     ref = _lanes_reference(n_iter, b, phi, c, y0, thr, sgn, x, yt, hi, lo)
     lx, lyt, lhi, llo = x.copy(), yt.copy(), hi.copy(), lo.copy()
     stop = np.zeros(LANES, dtype=np.int64)
-    done = lanes4(n_iter, b, phi, c, y0, sgn * thr, sgn, lx, lyt, lhi, llo, stop)
+    done = _lanes4(n_iter, b, phi, c, y0, sgn * thr, sgn, lx, lyt, lhi, llo, stop)
     assert done == ref[0]
     for got, want in zip((lx, lyt, lhi, llo, stop), ref[1:], strict=True):
         assert np.array_equal(got, want)
@@ -145,10 +157,10 @@ def test_line_change_memory_overflow_sends_the_lane_alone():
     ist[0, slots.CH_LAST] = -1
     chg = np.zeros((1, lanes.CHG), dtype=np.int64)
     for idx in range(lanes.CHG):
-        lanes.record_change(0, 10 + idx, ist, chg)
-        lanes.record_change(0, 10 + idx, ist, chg)  # a repeat is recorded once
+        _record_change(0, 10 + idx, ist, chg)
+        _record_change(0, 10 + idx, ist, chg)  # a repeat is recorded once
     assert ist[0, slots.CH_LEN] == lanes.CHG
     assert ist[0, slots.ALONE] == 0
     assert chg[0].tolist() == list(range(10, 10 + lanes.CHG))
-    lanes.record_change(0, 99, ist, chg)
+    _record_change(0, 99, ist, chg)
     assert ist[0, slots.ALONE] == 1

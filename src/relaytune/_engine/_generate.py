@@ -47,7 +47,7 @@ experiments at once (see `lanes`).
 
 from __future__ import annotations
 
-from numba import njit
+from relaytune._engine.jit import inner
 
 MAX_N = {max_n}
 LANES = {lanes}
@@ -59,7 +59,7 @@ def lean_source(n: int) -> str:
     lines = [
         "",
         "",
-        "@njit(cache=True, _nrt=False)",
+        "@inner(_nrt=False)",
         (f"def lean{n}(k, n_steps, x, Phi, G1, G2, C, ring, mask, m, level, v, thr, sgn, y0, yt_next,"
         " k_ev, run_hi, run_lo):  # pragma: no cover - numba"),
         f"    {', '.join(xs)} = {', '.join(f'x[{i}]' for i in range(n))}",
@@ -115,7 +115,7 @@ def lanes_source(n_lanes: int) -> str:
     lines = [
         "",
         "",
-        "@njit(cache=True, _nrt=False)",
+        "@inner(_nrt=False)",
         (f"def lanes{n_lanes}(n_iter, lb, lphi, lc, ly0, lsth, lsgn, lx, lyt, lhi, llo, lstop):"
          "  # pragma: no cover - numba"),
         (f'    """Up to `n_iter` regular steps of {n_lanes} first-order lanes ``x <- b + phi x``, '
@@ -167,7 +167,7 @@ def dispatcher_source(max_n: int) -> str:
     lines = [
         "",
         "",
-        "@njit(cache=True, _nrt=False)",
+        "@inner(_nrt=False)",
         ("def lean(k, n_steps, x, Phi, G1, G2, C, ring, mask, m, level, v, thr, sgn, y0, yt_next, k_ev,"
         " run_hi, run_lo):  # pragma: no cover - numba"),
         '    """`lean<n>` for ``n = x.shape[0]`` (2..MAX_N); any other n returns at once."""',

@@ -15,13 +15,13 @@ experiments at once (see `lanes`).
 
 from __future__ import annotations
 
-from numba import njit
+from relaytune._engine.jit import inner
 
 MAX_N = 8
 LANES = 4
 
 
-@njit(cache=True, _nrt=False)
+@inner(_nrt=False)
 def lean2(k, n_steps, x, Phi, G1, G2, C, ring, mask, m, level, v, thr, sgn, y0, yt_next, k_ev, run_hi, run_lo):  # pragma: no cover - numba
     x0, x1 = x[0], x[1]
     mask = mask & 0x3FFFFFFFFFFFFFFF  # visibly non-negative indices: no wrap-around code
@@ -64,7 +64,7 @@ def lean2(k, n_steps, x, Phi, G1, G2, C, ring, mask, m, level, v, thr, sgn, y0, 
     return k, yt_next, run_hi, run_lo
 
 
-@njit(cache=True, _nrt=False)
+@inner(_nrt=False)
 def lean3(k, n_steps, x, Phi, G1, G2, C, ring, mask, m, level, v, thr, sgn, y0, yt_next, k_ev, run_hi, run_lo):  # pragma: no cover - numba
     x0, x1, x2 = x[0], x[1], x[2]
     mask = mask & 0x3FFFFFFFFFFFFFFF  # visibly non-negative indices: no wrap-around code
@@ -111,7 +111,7 @@ def lean3(k, n_steps, x, Phi, G1, G2, C, ring, mask, m, level, v, thr, sgn, y0, 
     return k, yt_next, run_hi, run_lo
 
 
-@njit(cache=True, _nrt=False)
+@inner(_nrt=False)
 def lean4(k, n_steps, x, Phi, G1, G2, C, ring, mask, m, level, v, thr, sgn, y0, yt_next, k_ev, run_hi, run_lo):  # pragma: no cover - numba
     x0, x1, x2, x3 = x[0], x[1], x[2], x[3]
     mask = mask & 0x3FFFFFFFFFFFFFFF  # visibly non-negative indices: no wrap-around code
@@ -162,7 +162,7 @@ def lean4(k, n_steps, x, Phi, G1, G2, C, ring, mask, m, level, v, thr, sgn, y0, 
     return k, yt_next, run_hi, run_lo
 
 
-@njit(cache=True, _nrt=False)
+@inner(_nrt=False)
 def lean5(k, n_steps, x, Phi, G1, G2, C, ring, mask, m, level, v, thr, sgn, y0, yt_next, k_ev, run_hi, run_lo):  # pragma: no cover - numba
     x0, x1, x2, x3, x4 = x[0], x[1], x[2], x[3], x[4]
     mask = mask & 0x3FFFFFFFFFFFFFFF  # visibly non-negative indices: no wrap-around code
@@ -217,7 +217,7 @@ def lean5(k, n_steps, x, Phi, G1, G2, C, ring, mask, m, level, v, thr, sgn, y0, 
     return k, yt_next, run_hi, run_lo
 
 
-@njit(cache=True, _nrt=False)
+@inner(_nrt=False)
 def lean6(k, n_steps, x, Phi, G1, G2, C, ring, mask, m, level, v, thr, sgn, y0, yt_next, k_ev, run_hi, run_lo):  # pragma: no cover - numba
     x0, x1, x2, x3, x4, x5 = x[0], x[1], x[2], x[3], x[4], x[5]
     mask = mask & 0x3FFFFFFFFFFFFFFF  # visibly non-negative indices: no wrap-around code
@@ -276,7 +276,7 @@ def lean6(k, n_steps, x, Phi, G1, G2, C, ring, mask, m, level, v, thr, sgn, y0, 
     return k, yt_next, run_hi, run_lo
 
 
-@njit(cache=True, _nrt=False)
+@inner(_nrt=False)
 def lean7(k, n_steps, x, Phi, G1, G2, C, ring, mask, m, level, v, thr, sgn, y0, yt_next, k_ev, run_hi, run_lo):  # pragma: no cover - numba
     x0, x1, x2, x3, x4, x5, x6 = x[0], x[1], x[2], x[3], x[4], x[5], x[6]
     mask = mask & 0x3FFFFFFFFFFFFFFF  # visibly non-negative indices: no wrap-around code
@@ -339,7 +339,7 @@ def lean7(k, n_steps, x, Phi, G1, G2, C, ring, mask, m, level, v, thr, sgn, y0, 
     return k, yt_next, run_hi, run_lo
 
 
-@njit(cache=True, _nrt=False)
+@inner(_nrt=False)
 def lean8(k, n_steps, x, Phi, G1, G2, C, ring, mask, m, level, v, thr, sgn, y0, yt_next, k_ev, run_hi, run_lo):  # pragma: no cover - numba
     x0, x1, x2, x3, x4, x5, x6, x7 = x[0], x[1], x[2], x[3], x[4], x[5], x[6], x[7]
     mask = mask & 0x3FFFFFFFFFFFFFFF  # visibly non-negative indices: no wrap-around code
@@ -406,7 +406,7 @@ def lean8(k, n_steps, x, Phi, G1, G2, C, ring, mask, m, level, v, thr, sgn, y0, 
     return k, yt_next, run_hi, run_lo
 
 
-@njit(cache=True, _nrt=False)
+@inner(_nrt=False)
 def lean(k, n_steps, x, Phi, G1, G2, C, ring, mask, m, level, v, thr, sgn, y0, yt_next, k_ev, run_hi, run_lo):  # pragma: no cover - numba
     """`lean<n>` for ``n = x.shape[0]`` (2..MAX_N); any other n returns at once."""
     n = x.shape[0]
@@ -427,7 +427,7 @@ def lean(k, n_steps, x, Phi, G1, G2, C, ring, mask, m, level, v, thr, sgn, y0, y
     return k, yt_next, run_hi, run_lo
 
 
-@njit(cache=True, _nrt=False)
+@inner(_nrt=False)
 def lanes4(n_iter, lb, lphi, lc, ly0, lsth, lsgn, lx, lyt, lhi, llo, lstop):  # pragma: no cover - numba
     """Up to `n_iter` regular steps of 4 first-order lanes ``x <- b + phi x``, ``y = y0 + c x``.
 

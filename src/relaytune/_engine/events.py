@@ -12,14 +12,13 @@ call this one function, which is why their results agree bit for bit.
 Examples
 --------
 >>> from relaytune._engine.events import queue_capacity
->>> queue_capacity(10)        # edge slots for a dead time of 10 samples
+>>> queue_capacity.py_func(10)   # edge slots for a dead time of 10 samples (Python source)
 480
 """
 
 from __future__ import annotations
 
-from numba import njit
-
+from relaytune._engine.jit import inner
 from relaytune._engine.layout import (
     CHATTER_CAP,
     DFF,
@@ -33,8 +32,8 @@ from relaytune._engine.layout import (
     LOW_OUT,
     MAX_QUEUE,
     MAX_STEP_EVENTS,
+    MAX_STEP_WORK,
     MAX_SWITCH_PER_STEP,
-    N_EVAL,
     N_SW,
     NORM_A,
     Q_HEAD,
@@ -45,6 +44,7 @@ from relaytune._engine.layout import (
     UMAX,
     UMIN,
     UNRESOLVED,
+    WORK,
     Y0,
     YT_NEXT,
     F,
@@ -53,7 +53,7 @@ from relaytune._engine.layout import (
 from relaytune._engine.propagate import input_at, state_at, state_at1
 
 
-@njit(cache=True)
+@inner()
 def queue_capacity(m):  # pragma: no cover - numba
     """Capacity of the event queue for a dead time of ``m`` whole samples.
 
@@ -64,7 +64,7 @@ def queue_capacity(m):  # pragma: no cover - numba
     return min(32 * (m + 3) + 64, MAX_QUEUE)
 
 
-@njit(cache=True, _nrt=False)
+@inner(_nrt=False)
 def event_step(  # pragma: no cover - numba
     mats, ipar, fpar, scratch, work, ext, sw_times, ist, fst, tk, g_b, g_a, rk, upid, uext, nk, nk1,
 ):
@@ -78,7 +78,9 @@ def event_step(  # pragma: no cover - numba
     `mats` is ``(A, B, C, Phi, G1, G2)``, `scratch` ``(x, xe, ring, q_t, q_d, ev_off,
     ev_d)``; `work` is the propagators' (4, n) scratch, or None for a first-order plant
     (whose code is then all that is compiled); `ext` is ``(ext_t, ext_d)`` of external
-    input steps, or None for none. Each exact propagation is counted in ``ist[N_EVAL]``.
+    input steps, or None for none. The pieces of input propagated are counted in
+    ``ist[WORK]`` (the work budget); a step that needs more than `MAX_STEP_WORK` stops
+    the run as UNRESOLVED.
     """
     A, B, C, Phi, G1, G2 = mats
     x, xe, _ring, q_t, q_d, ev_off, ev_d = scratch
@@ -96,7 +98,7 @@ def event_step(  # pragma: no cover - numba
     umax = fpar[UMAX]
     u0 = fpar[U0]
     y0 = fpar[Y0]
-    evals = 0
+    work_done = 0  # pieces of piecewise-constant input propagated (the cost of the step)
     full = False
     n = x.shape[0]
     qcap = q_t.shape[0]
@@ -148,7 +150,7 @@ def event_step(  # pragma: no cover - numba
             xe[0] = state_at1(A[0, 0], B[0], x[0], dt, fdt, g_b, g_a, level, ev_off, ev_d, n_ev)
         else:
             state_at(A, B, norm_a, x, dt, fdt, g_b, g_a, level, ev_off, ev_d, n_ev, xe, work)
-        evals += 1
+        work_done += 1 + n_ev
     state_high = ist[HIGH] != 0
     n_sw = ist[N_SW]
     # analog comparator: switch at the exact crossing inside the step
@@ -157,6 +159,10 @@ def event_step(  # pragma: no cover - numba
         tau_lo = 0.0
         pending_end = 0.0
         while n_here < MAX_SWITCH_PER_STEP:
+            if work_done > MAX_STEP_WORK:
+                # chatter inside one sample that no record could show: stop (the run ends)
+                full = True
+                break
             thr = rk + eps if state_high else rk - eps
             sgn = 1.0 if state_high else -1.0  # crossing when sgn*(y - thr) > 0
             y_end = nk1 + y0
@@ -172,7 +178,7 @@ def event_step(  # pragma: no cover - numba
                 xe[0] = state_at1(A[0, 0], B[0], x[0], tau_lo, fdt, g_b, g_a, level, ev_off, ev_d, n_ev)
             else:
                 state_at(A, B, norm_a, x, tau_lo, fdt, g_b, g_a, level, ev_off, ev_d, n_ev, xe, work)
-            evals += 1
+            work_done += 1 + n_ev
             y_lo = y0 + Dff * input_at(tau_lo, fdt, g_b, g_a, level, ev_off, ev_d, n_ev)
             y_lo += nk + (nk1 - nk) * tau_lo / dt
             for i in range(n):
@@ -200,7 +206,7 @@ def event_step(  # pragma: no cover - numba
                         xe[0] = state_at1(A[0, 0], B[0], x[0], ts, fdt, g_b, g_a, level, ev_off, ev_d, n_ev)
                     else:
                         state_at(A, B, norm_a, x, ts, fdt, g_b, g_a, level, ev_off, ev_d, n_ev, xe, work)
-                    evals += 1
+                    work_done += 1 + n_ev
                     ym_t = y0 + Dff * input_at(ts, fdt, g_b, g_a, level, ev_off, ev_d, n_ev)
                     ym_t += nk + (nk1 - nk) * ts / dt
                     for i in range(n):
@@ -260,7 +266,7 @@ def event_step(  # pragma: no cover - numba
                 xe[0] = state_at1(A[0, 0], B[0], x[0], dt, fdt, g_b, g_a, level, ev_off, ev_d, n_ev)
             else:
                 state_at(A, B, norm_a, x, dt, fdt, g_b, g_a, level, ev_off, ev_d, n_ev, xe, work)
-            evals += 1
+            work_done += 1 + n_ev
             tau_lo = ts
             # guard: the new threshold must be checked strictly after the switch
             if tau_lo >= dt:
@@ -276,8 +282,9 @@ def event_step(  # pragma: no cover - numba
             else:
                 full = True
         if full:
-            # more edges in flight within one dead time than the queue holds: the relay
-            # chatters far faster than the samples; the caller stops the run
+            # more edges in flight within one dead time than the queue holds, or a step that
+            # switched without end: the relay chatters far faster than the samples show; the
+            # caller stops the run
             ist[STATUS] = UNRESOLVED
     for e in range(n_ev):
         level += ev_d[e]
@@ -289,6 +296,6 @@ def event_step(  # pragma: no cover - numba
     ist[Q_LEN] = q_len
     ist[N_SW] = n_sw
     ist[HIGH] = 1 if state_high else 0
-    ist[N_EVAL] += evals
+    ist[WORK] += work_done
     fst[LEVEL] = level
     fst[YT_NEXT] = yt_next

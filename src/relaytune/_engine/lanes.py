@@ -31,7 +31,7 @@ Examples
 from __future__ import annotations
 
 import numpy as np
-from numba import njit, prange
+from numba import prange
 
 from relaytune._engine._lean import LANES, lanes4
 from relaytune._engine.events import queue_capacity
@@ -66,9 +66,9 @@ from relaytune._engine.layout import (
     K,
 )
 from relaytune._engine.layout import M as M_SLOT
+from relaytune._engine.propagate import lower_triangular
 from relaytune._engine.relay_loop import (
     init_relay_state,
-    lower_triangular_phi,
     relay_chunk,
     relay_outputs,
     relay_pass,
@@ -83,9 +83,10 @@ _B, _PHI, _C, _Y0, _STH, _SGN, _V = range(7)
 _CROSSED, _LARGE = 1, 2
 #: no chunking inside a batch: each experiment runs to its end in one call
 _NO_LIMIT = np.iinfo(np.int64).max
+from relaytune._engine.jit import entry, inner
 
 
-@njit(cache=True, parallel=True)
+@entry(parallel=True)
 def relay_batch(mats, ipar, fpar, ist, fst, noise, sig, sw, work_tag):  # pragma: no cover - numba
     """Run every experiment of a stack (leading axis) to its end, in parallel threads.
 
@@ -122,13 +123,13 @@ def relay_batch(mats, ipar, fpar, ist, fst, noise, sig, sw, work_tag):  # pragma
                      (sig[0][j], sig[1][j], sig[2][j]), swj, work_tag)
 
 
-@njit(cache=True)
+@inner()
 def _rows(mats, a, b):  # pragma: no cover - numba
     """Experiments ``a:b`` of the stacked matrices."""
     return (mats[0][a:b], mats[1][a:b], mats[2][a:b], mats[3][a:b], mats[4][a:b], mats[5][a:b])
 
 
-@njit(cache=True)
+@inner()
 def _run_one(mats, ipar, fpar, ist, fst, noise, sig, sw, work_tag):  # pragma: no cover - numba
     """One experiment of a batch, on scratch arrays of its own, from its start to its end."""
     n = mats[0].shape[0]
@@ -150,7 +151,7 @@ def _run_one(mats, ipar, fpar, ist, fst, noise, sig, sw, work_tag):  # pragma: n
                     ipar[N_STEPS], _NO_LIMIT)
 
 
-@njit(cache=True)
+@inner()
 def relay_lanes(mats, ipar, fpar, ist, fst, sw):  # pragma: no cover - numba
     """Up to `LANES` first-order experiments (leading axis) with an analog relay, no noise, no
     quantisation and no stored signals, each exactly as its single run; outcomes in `ist`."""
@@ -170,7 +171,7 @@ def relay_lanes(mats, ipar, fpar, ist, fst, sw):  # pragma: no cover - numba
         np.zeros(LANES, dtype=np.int64), np.zeros((L, CHG), dtype=np.int64))
 
 
-@njit(cache=True, _nrt=False)
+@inner(_nrt=False)
 def _lanes_loop(  # pragma: no cover - numba
     mats, ipar, fpar, ist, fst, sw, scratch, empty, lconst, lstate, lstop, lane_of, lane_end,
     slot_k, chg,
@@ -260,7 +261,7 @@ def _lanes_loop(  # pragma: no cover - numba
             _idle(p, lconst, lstate)
 
 
-@njit(cache=True, _nrt=False)
+@inner(_nrt=False)
 def _idle(p, lconst, lstate):  # pragma: no cover - numba
     """Slot `p` empty: a lane that stays at zero and never stops."""
     lconst[_B, p] = 0.0
@@ -273,7 +274,7 @@ def _idle(p, lconst, lstate):  # pragma: no cover - numba
         lstate[r, p] = 0.0
 
 
-@njit(cache=True, _nrt=False)
+@inner(_nrt=False)
 def _join(j, k, mats, ipar, fpar, ist, fst, ring, mask, chg, lconst, lstate,
           p):  # pragma: no cover - numba
     """Fill pool slot `p` with lane `j` at step `k`; return the first step it must leave
@@ -321,7 +322,7 @@ def _join(j, k, mats, ipar, fpar, ist, fst, ring, mask, chg, lconst, lstate,
     return kend
 
 
-@njit(cache=True, _nrt=False)
+@inner(_nrt=False)
 def record_change(j, idx, ist, chg):  # pragma: no cover - numba
     """Remember that lane `j`'s line changes value at sample `idx` (once, in order)."""
     if idx <= ist[j, CH_LAST]:
@@ -335,7 +336,7 @@ def record_change(j, idx, ist, chg):  # pragma: no cover - numba
     ist[j, CH_LEN] += 1
 
 
-@njit(cache=True, _nrt=False)
+@inner(_nrt=False)
 def _scalar_pass(j, k_lean_end, mats, ipar, fpar, ist, fst, sw, scratch, empty, mask,
                  chg):  # pragma: no cover - numba
     """One `relay_pass` of lane `j`, then the line changes its steps wrote."""
@@ -345,7 +346,7 @@ def _scalar_pass(j, k_lean_end, mats, ipar, fpar, ist, fst, sw, scratch, empty, 
     relay_pass(mj, ipar[j], fpar[j], ist[j], fst[j],
                (scratch[0][j], scratch[1][j], ring, scratch[3][j], scratch[4][j],
                 scratch[5][j], scratch[6][j]),
-               None, empty, None, (sw[0][j], sw[1][j], sw[2][j]), lower_triangular_phi(mj[3]),
+               None, empty, None, (sw[0][j], sw[1][j], sw[2][j]), lower_triangular(mj[3]),
                k_lean_end, ipar[j, N_STEPS])
     ist[j, NEED] = 0
     if ist[j, FIN] == 0:

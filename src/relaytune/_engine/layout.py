@@ -36,10 +36,13 @@ MAX_SWITCH_PER_STEP = 16
 MAX_STEP_EVENTS = 64
 #: largest event queue (relay edges in flight within one dead time)
 MAX_QUEUE = 1 << 16
-#: work budget of a run: exact propagations in event steps allowed per sample, plus a
-#: fixed allowance; a legitimate record needs a few per sample at most
-EVALS_PER_STEP = 64
-EVALS_FREE = 65536
+#: work budget of a run, in pieces of piecewise-constant input propagated exactly by the
+#: event steps: so many per sample, plus a fixed allowance (a legitimate record needs a
+#: few per sample at most; one that needs more switches faster than its samples show)
+WORK_PER_STEP = 64
+WORK_FREE = 16384
+#: the most work one event step may take before the run stops
+MAX_STEP_WORK = 2048
 
 # ---- ipar: integer constants of one experiment ---------------------------------------
 (M, N_STEPS, EXACT, INIT_HIGH, RELAY_ON, PID_ON, R_STEP_K) = range(7)
@@ -53,7 +56,7 @@ N_FPAR = 21
 # ---- ist: integer loop state ----------------------------------------------------------
 # Q_HEAD..EXT_I are also the event step's (relaytune._engine.events.event_step)
 (Q_HEAD, Q_LEN, N_SW, STATUS, HIGH, EXT_I,
- K, PREV, K_EV, FIN, N_EVAL, WBASE, PW, PB, PA,
+ K, PREV, K_EV, FIN, WORK, WBASE, PW, PB, PA,
  ALONE, NEED, CH_HEAD, CH_LEN, CH_LAST, SLOT) = range(21)
 N_IST = 21
 

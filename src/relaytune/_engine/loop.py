@@ -35,9 +35,9 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from numba import njit
 
 from relaytune._engine.events import event_step
+from relaytune._engine.jit import entry
 from relaytune._engine.layout import (
     BW,
     CW,
@@ -46,8 +46,6 @@ from relaytune._engine.layout import (
     DIVERGED,
     DT,
     EPS,
-    EVALS_FREE,
-    EVALS_PER_STEP,
     EXACT,
     EXT_I,
     FIN,
@@ -60,7 +58,6 @@ from relaytune._engine.layout import (
     KP,
     LEVEL,
     LOW_OUT,
-    N_EVAL,
     N_STEPS,
     N_SW,
     PA,
@@ -84,6 +81,9 @@ from relaytune._engine.layout import (
     UMIN,
     UNRESOLVED,
     WBASE,
+    WORK,
+    WORK_FREE,
+    WORK_PER_STEP,
     Y0,
     Y_PREV,
     YT_NEXT,
@@ -91,10 +91,10 @@ from relaytune._engine.layout import (
     K,
 )
 from relaytune._engine.layout import M as M_SLOT
-from relaytune._engine.relay_loop import lower_triangular_phi
+from relaytune._engine.propagate import lower_triangular
 
 
-@njit(cache=True, _nrt=False)
+@entry(_nrt=False)
 def init_loop_state(ipar, fpar, ist, fst):  # pragma: no cover - numba
     """The state of a general-loop run before its first sample."""
     L = ipar[M_SLOT] + 2
@@ -114,9 +114,9 @@ def init_loop_state(ipar, fpar, ist, fst):  # pragma: no cover - numba
     fst[R_PREV] = fpar[R0]
 
 
-@njit(cache=True, _nrt=False)
+@entry(_nrt=False)
 def loop_chunk(mats, ipar, fpar, ist, fst, scratch, work, noise, ext, sig, sw_times,
-               k_stop, max_evals):  # pragma: no cover - numba
+               k_stop, max_work):  # pragma: no cover - numba
     """Advance a general-loop run from its state to sample `k_stop` (or its end).
 
     `mats`, `ipar`, `fpar`, `ist`, `fst`, `scratch`, `work` and `noise` as for
@@ -124,7 +124,7 @@ def loop_chunk(mats, ipar, fpar, ist, fst, scratch, work, noise, ext, sig, sw_ti
     slots here). `ext` is ``(ext_u, ext_t, ext_d)``: a feed-forward input per sample
     (a window from ``ist[WBASE]``, or empty) and external steps of the plant input at
     times `ext_t` (s) of sizes `ext_d`. `sig` is ``(y, y_true, u)`` windows from
-    ``ist[WBASE]`` (always stored). Stops early after the step in which `max_evals`
+    ``ist[WBASE]`` (always stored). Stops early after the step in which `max_work`
     exact propagations were reached; the run is over when ``ist[FIN]`` is set.
     """
     _, _, C, Phi, G1, G2 = mats
@@ -172,8 +172,8 @@ def loop_chunk(mats, ipar, fpar, ist, fst, scratch, work, noise, ext, sig, sw_ti
     pb = ist[PB]
     pa = ist[PA]
     prev_high = ist[PREV] != 0
-    lower = lower_triangular_phi(Phi)
-    e0 = ist[N_EVAL]
+    lower = lower_triangular(Phi)
+    e0 = ist[WORK]
     k = ist[K]
     k_end = min(k_stop, n_steps)
     while ist[FIN] == 0 and k < k_end:
@@ -286,11 +286,11 @@ def loop_chunk(mats, ipar, fpar, ist, fst, scratch, work, noise, ext, sig, sw_ti
             break
         k += 1
         if evented:
-            if ist[STATUS] == UNRESOLVED or ist[N_EVAL] > EVALS_PER_STEP * k + EVALS_FREE:
+            if ist[STATUS] == UNRESOLVED or ist[WORK] > WORK_PER_STEP * k + WORK_FREE:
                 ist[STATUS] = UNRESOLVED
                 ist[FIN] = 1
                 break
-            if ist[N_EVAL] - e0 >= max_evals:
+            if ist[WORK] - e0 >= max_work:
                 break
     ist[K] = k
     ist[PW] = pw

@@ -24,10 +24,11 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from numba import njit
+
+from relaytune._engine.jit import entry, inner
 
 
-@njit(cache=True, _nrt=False)
+@inner(_nrt=False)
 def propagate1(a, b, x, u, tau):  # pragma: no cover - numba
     """``e^{a tau} x + b u (e^{a tau} - 1)/a``: the first-order closed form (`x` for ``tau <= 0``)."""
     if tau <= 0.0:
@@ -38,7 +39,7 @@ def propagate1(a, b, x, u, tau):  # pragma: no cover - numba
     return x + b * u * tau
 
 
-@njit(cache=True)
+@inner()
 def propagate_stiff(A, B, x, u, tau, nsub, out):  # pragma: no cover - numba
     """``out = e^{A tau} x + Gamma(tau) u`` by scaling and squaring of the augmented matrix.
 
@@ -93,7 +94,7 @@ def propagate_stiff(A, B, x, u, tau, nsub, out):  # pragma: no cover - numba
         out[i] = res[i]
 
 
-@njit(cache=True)
+@inner()
 def propagate(A, B, norm_a, x, u, tau, out, work):  # pragma: no cover - numba
     """``out = e^{A tau} x + Gamma(tau) u`` by sub-stepped Taylor series of [A B; 0 0].
 
@@ -149,7 +150,7 @@ def propagate(A, B, norm_a, x, u, tau, out, work):  # pragma: no cover - numba
             work[0, i] = out[i]
 
 
-@njit(cache=True, _nrt=False)
+@inner(_nrt=False)
 def state_at(A, B, norm_a, x0, tau, fdt, g_before, g_after, level, ev_off, ev_d, n_ev, out, work):  # pragma: no cover
     """State at ``t_k + tau`` from ``x0`` at ``t_k``: chain the piecewise-constant input.
 
@@ -185,7 +186,7 @@ def state_at(A, B, norm_a, x0, tau, fdt, g_before, g_after, level, ev_off, ev_d,
             break
 
 
-@njit(cache=True, _nrt=False)
+@inner(_nrt=False)
 def state_at1(a, b, x0, tau, fdt, g_before, g_after, level, ev_off, ev_d, n_ev):  # pragma: no cover
     """`state_at` of a first-order plant (``A = [[a]]``, ``B = [b]``), same operations.
 
@@ -218,7 +219,7 @@ def state_at1(a, b, x0, tau, fdt, g_before, g_after, level, ev_off, ev_d, n_ev):
     return cur
 
 
-@njit(cache=True)
+@inner()
 def input_at(tau, fdt, g_before, g_after, level, ev_off, ev_d, n_ev):  # pragma: no cover
     """Plant input just before ``t_k + tau`` (for the feed-through term)."""
     u = g_before if (fdt > 0.0 and tau <= fdt) else g_after
@@ -229,7 +230,7 @@ def input_at(tau, fdt, g_before, g_after, level, ev_off, ev_d, n_ev):  # pragma:
     return u
 
 
-@njit(cache=True)
+@inner()
 def zoh_matrices(A, B, norm_a, dt, f, Phi, G1, G2):  # pragma: no cover - numba
     """Exact ZOH matrices with the fractional dead-time split (see plants._discretize).
 
@@ -258,19 +259,19 @@ def zoh_matrices(A, B, norm_a, dt, f, Phi, G1, G2):  # pragma: no cover - numba
         propagate(A, B, norm_a, col, 0.0, (1.0 - f) * dt, G1, work)
 
 
-@njit(cache=True)
+@entry()
 def zoh_batch(A, B, norm_a, dt, f, Phi, G1, G2):  # pragma: no cover - numba
     """`zoh_matrices` over a stack of plants (leading axis)."""
     for j in range(A.shape[0]):
         zoh_matrices(A[j], B[j], norm_a[j], dt[j], f[j], Phi[j], G1[j], G2[j])
 
 
-@njit(cache=True)
+@inner(_nrt=False)
 def lower_triangular(Phi):  # pragma: no cover - numba
     """Whether `Phi` is lower triangular.
 
     Cascades (the reference circuit, lag chains) give a lower-triangular `Phi`; the
-    regular step then skips its exact zeros, which halves the work and changes no sum.
+    regular steps then skip its exact zeros, which halves the work and changes no sum.
     """
     n = Phi.shape[0]
     for i in range(n):
@@ -280,7 +281,7 @@ def lower_triangular(Phi):  # pragma: no cover - numba
     return True
 
 
-@njit(cache=True, _nrt=False)
+@entry(_nrt=False)
 def zoh1_batch(a, b, dt, f, Phi, G1, G2):  # pragma: no cover - numba
     """`zoh_batch` of first-order plants (``A = [[a]]``, ``B = [b]``; 1-d arrays), the same
     operations as `zoh_matrices` on them, without compiling the matrix propagators."""

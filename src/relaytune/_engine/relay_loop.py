@@ -18,9 +18,22 @@ limit-cycle sweeps). numba prunes the other branches before it compiles anything
 
 Examples
 --------
->>> from relaytune._engine.relay_loop import first_step_after
->>> int(first_step_after(0.35, 0.1, 100))     # the step whose interval holds t = 0.35
-3
+An ideal relay on ``e^{-s}/(s + 1)``, advanced in two calls (the state carries over):
+
+>>> import numpy as np
+>>> from relaytune._engine import layout, runs
+>>> A, B, C = np.array([[[-1.0]]]), np.array([[1.0]]), np.array([[1.0]])
+>>> Phi, G1, G2 = runs.zoh(A, B, np.array([1.0]), np.array([0.01]), np.array([0.0]))
+>>> ipar, fpar = runs.loop_params(m=100, f=0.0, dt=0.01, norm_a=1.0, n_steps=3001,
+...                               relay_on=True, exact=True, high=1.0, low=-1.0)
+>>> run = runs.Run((A[0], B[0], C[0], Phi[0], G1[0], G2[0]), ipar, fpar, general=False,
+...                max_switches=100)
+>>> y, yt, u = np.empty(3001), np.empty(3001), np.empty(3001)
+>>> run.advance(1500, noise=np.zeros(0), sig=(y, yt, u))
+>>> run.advance(3001, noise=np.zeros(0), sig=(y, yt, u))
+>>> p = 2 * np.diff(run.switch_times()[-5:]).mean()   # exact: 2 T ln(2 e^{D/T} - 1)
+>>> bool(abs(p - 2 * np.log(2 * np.e - 1)) < 1e-9)
+True
 """
 
 from __future__ import annotations
@@ -28,17 +41,15 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from numba import njit
 
 from relaytune._engine._lean import MAX_N as LEAN_MAX_N
 from relaytune._engine._lean import lean
 from relaytune._engine.events import event_step
+from relaytune._engine.jit import entry, inner
 from relaytune._engine.layout import (
     DIVERGED,
     DT,
     EPS,
-    EVALS_FREE,
-    EVALS_PER_STEP,
     EXACT,
     EXT_I,
     FIN,
@@ -48,7 +59,6 @@ from relaytune._engine.layout import (
     K_EV,
     LEVEL,
     LOW_OUT,
-    N_EVAL,
     N_STEPS,
     N_SW,
     NK1,
@@ -65,15 +75,19 @@ from relaytune._engine.layout import (
     UMIN,
     UNRESOLVED,
     WBASE,
+    WORK,
+    WORK_FREE,
+    WORK_PER_STEP,
     X0,
     Y0,
     YT_NEXT,
     K,
 )
 from relaytune._engine.layout import M as M_SLOT
+from relaytune._engine.propagate import lower_triangular
 
 
-@njit(cache=True)
+@inner()
 def first_step_after(t_ev, dt, n_steps):  # pragma: no cover - numba
     """Smallest k with ``t_ev < k dt + dt`` (the float test the general loop makes every step)."""
     if not t_ev < np.inf:
@@ -86,7 +100,7 @@ def first_step_after(t_ev, dt, n_steps):  # pragma: no cover - numba
     return k
 
 
-@njit(cache=True, _nrt=False)
+@inner(_nrt=False)
 def relay_outputs(high, low, u0, umin, umax):  # pragma: no cover - numba
     """The relay's two plant inputs ``(u_hi, u_lo)``, saturated, and their offsets from `u0`.
 
@@ -98,7 +112,7 @@ def relay_outputs(high, low, u0, umin, umax):  # pragma: no cover - numba
     return u_hi, u_lo, u_hi - u0, u_lo - u0
 
 
-@njit(cache=True, _nrt=False)
+@entry(_nrt=False)
 def init_relay_state(ipar, fpar, ist, fst, noise):  # pragma: no cover - numba
     """The state of a relay run before its first sample."""
     ist[K] = 0
@@ -112,9 +126,9 @@ def init_relay_state(ipar, fpar, ist, fst, noise):  # pragma: no cover - numba
     fst[RUN_LO] = np.inf
 
 
-@njit(cache=True, _nrt=False)
+@entry(_nrt=False)
 def relay_chunk(mats, ipar, fpar, ist, fst, scratch, work, noise, sig, sw,
-                k_stop, max_evals):  # pragma: no cover - numba
+                k_stop, max_work):  # pragma: no cover - numba
     """Advance a relay run from its state to sample `k_stop` (or its end, or a budget stop).
 
     Parameters (numba types choose the compiled variant)
@@ -130,30 +144,19 @@ def relay_chunk(mats, ipar, fpar, ist, fst, scratch, work, noise, sig, sw,
     sw : ``(switch_times, ext_hi, ext_lo)``; non-empty `ext_hi`, `ext_lo` receive the
         extremes of the true output between consecutive switches.
     k_stop : stop before computing this sample.
-    max_evals : stop after the pass in which this many exact propagations were done.
+    max_work : stop after the pass in which this much event-step work (see `layout.WORK`) was done.
 
     The run is over when ``ist[FIN]`` is set; its outcome is ``ist[STATUS]``.
     """
-    lower = lower_triangular_phi(mats[3])
+    lower = lower_triangular(mats[3])
     k_stop = min(k_stop, ipar[N_STEPS])
-    e0 = ist[N_EVAL]
-    while ist[FIN] == 0 and ist[K] < k_stop and ist[N_EVAL] - e0 < max_evals:
+    e0 = ist[WORK]
+    while ist[FIN] == 0 and ist[K] < k_stop and ist[WORK] - e0 < max_work:
         relay_pass(mats, ipar, fpar, ist, fst, scratch, work, noise, sig, sw, lower,
                    ipar[N_STEPS], k_stop)
 
 
-@njit(cache=True, _nrt=False)
-def lower_triangular_phi(Phi):  # pragma: no cover - numba
-    """Whether `Phi` is lower triangular (cascades: the regular step skips its zeros)."""
-    n = Phi.shape[0]
-    for i in range(n):
-        for l in range(i + 1, n):
-            if Phi[i, l] != 0.0:
-                return False
-    return True
-
-
-@njit(cache=True, _nrt=False)
+@inner(_nrt=False)
 def relay_pass(mats, ipar, fpar, ist, fst, scratch, work, noise, sig, sw, lower,
                k_lean_end, k_stop):  # pragma: no cover - numba
     """One pass of the relay loop: the regular steps from ``ist[K]``, then the step that
@@ -237,7 +240,7 @@ def relay_pass(mats, ipar, fpar, ist, fst, scratch, work, noise, sig, sw, lower,
             _fill_nan(sig, k + 1 - ist[WBASE])
             status = DIVERGED
             finished = True
-        elif status == UNRESOLVED or ist[N_EVAL] > EVALS_PER_STEP * (k + 1) + EVALS_FREE:
+        elif status == UNRESOLVED or ist[WORK] > WORK_PER_STEP * (k + 1) + WORK_FREE:
             # far more switching than the samples can show: stop (the caller says why)
             status = UNRESOLVED
             finished = True
@@ -258,7 +261,7 @@ def relay_pass(mats, ipar, fpar, ist, fst, scratch, work, noise, sig, sw, lower,
     fst[RUN_LO] = run_lo
 
 
-@njit(cache=True, _nrt=False)
+@inner(_nrt=False)
 def _fill_nan(sig, k0):  # pragma: no cover - numba
     """Blank the stored signals from window index `k0` on (after a divergence)."""
     if sig is not None:
@@ -269,7 +272,7 @@ def _fill_nan(sig, k0):  # pragma: no cover - numba
             u_out[kk] = np.nan
 
 
-@njit(cache=True, _nrt=False)
+@inner(_nrt=False)
 def segment(  # pragma: no cover - numba
     k, n_steps, x0, x, xe, Phi, G1, G2, C, lower, work, ring, m, yt_next, state_high,
     prev_high, n_sw, level, k_lean, nk1, k_ev, k_stop, noise, wb, quant, exact, thr_hi, thr_lo,

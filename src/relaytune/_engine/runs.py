@@ -36,7 +36,8 @@ from relaytune._engine.propagate import zoh1_batch, zoh_batch
 from relaytune._engine.relay_loop import init_relay_state, relay_chunk
 from relaytune._engine.summary import N_COLUMNS, summarise_batch
 
-__all__ = ["Run", "as_mats", "batch_size", "loop_params", "run_batch", "summarise_switches", "zoh"]
+__all__ = ["Run", "as_mats", "batch_call", "batch_size", "loop_params", "run_batch", "summarise_switches",
+           "zoh", "zoh_call"]
 
 Mats = tuple[NDArray[np.float64], ...]
 
@@ -55,16 +56,24 @@ def zoh(A: NDArray[np.float64], B: NDArray[np.float64], norm_a: NDArray[np.float
     Phi = np.empty((N, n, n))
     G1 = np.empty((N, n))
     G2 = np.empty((N, n))
+    fn, args = zoh_call(A, B, norm_a, dts, f, Phi, G1, G2)
+    fn(*args)
+    return Phi, G1, G2
+
+
+def zoh_call(A: NDArray[np.float64], B: NDArray[np.float64], norm_a: NDArray[np.float64],
+             dts: NDArray[np.float64], f: NDArray[np.float64], Phi: NDArray[np.float64],
+             G1: NDArray[np.float64], G2: NDArray[np.float64]) -> tuple[Any, tuple[Any, ...]]:
+    """The kernel and arguments that fill `Phi`, `G1`, `G2` for :func:`zoh`."""
+    N, n = A.shape[0], A.shape[1]
     dts = np.ascontiguousarray(dts, dtype=np.float64)
     f = np.ascontiguousarray(f, dtype=np.float64)
     if n == 1:
         # first-order plants: the closed form alone (the matrix propagators are not compiled)
-        zoh1_batch(np.ascontiguousarray(A[:, 0, 0]), np.ascontiguousarray(B[:, 0]), dts, f,
-                   Phi.reshape(N), G1.reshape(N), G2.reshape(N))
-    else:
-        zoh_batch(np.ascontiguousarray(A), np.ascontiguousarray(B),
-                  np.ascontiguousarray(norm_a, dtype=np.float64), dts, f, Phi, G1, G2)
-    return Phi, G1, G2
+        return zoh1_batch, (np.ascontiguousarray(A[:, 0, 0]), np.ascontiguousarray(B[:, 0]), dts,
+                            f, Phi.reshape(N), G1.reshape(N), G2.reshape(N))
+    return zoh_batch, (np.ascontiguousarray(A), np.ascontiguousarray(B),
+                       np.ascontiguousarray(norm_a, dtype=np.float64), dts, f, Phi, G1, G2)
 
 
 def loop_params(
@@ -113,9 +122,10 @@ def batch_size(n: int, n_steps: int) -> int:
     return max(4 * LANES, (1 << 28) // ((n * n + 4) * max(n_steps, 1)))
 
 
-def evals_per_call(n: int) -> int:
-    """Exact event propagations per kernel call: their cost grows as ``(n + 1)^3`` (stiff)."""
-    return min(4096, max(16, (1 << 23) // (n + 1) ** 3))
+def work_per_call(n: int) -> int:
+    """Event-step work per kernel call (pieces of input propagated; a stiff piece costs about
+    ``(n + 1)^3`` multiply-adds a squaring): about 0.25 s at worst."""
+    return min(1 << 16, max(64, (1 << 21) // (n + 1) ** 3))
 
 
 class Run:
@@ -171,7 +181,7 @@ class Run:
             size = 1
             while size < m + 2:
                 size *= 2
-        qcap = int(queue_capacity(m))
+        qcap = int(queue_capacity.py_func(m))  # its Python source: nothing to compile
         self.scratch = (np.zeros(n), np.zeros(n), np.zeros(size), np.empty(qcap), np.empty(qcap),
                         np.empty(L.MAX_STEP_EVENTS), np.empty(L.MAX_STEP_EVENTS))
         self.work = None if n == 1 else np.empty((4, n))
@@ -221,23 +231,31 @@ class Run:
         between kernel calls of bounded work, so a KeyboardInterrupt stops it within a
         fraction of a second.
         """
-        if not self.started:
-            if self.general:
-                init_loop_state(self.ipar, self.fpar, self.ist, self.fst)
-            else:
-                init_relay_state(self.ipar, self.fpar, self.ist, self.fst, noise)
-            self.started = True
         self.ist[L.WBASE] = base
+        if not self.started:
+            fn, args = self.init_call(noise)
+            fn(*args)
+            self.started = True
         per_call = steps_per_call(self.n)
-        evals = evals_per_call(self.n)
         while not self.finished and self.ist[L.K] < k_stop:
-            k_call = min(k_stop, int(self.ist[L.K]) + per_call)
-            if self.general:
-                loop_chunk(self.mats, self.ipar, self.fpar, self.ist, self.fst, self.scratch,
-                           self.work, noise, self._ext, sig, self.sw[0], k_call, evals)
-            else:
-                relay_chunk(self.mats, self.ipar, self.fpar, self.ist, self.fst, self.scratch,
-                            self.work, noise, sig, self.sw, k_call, evals)
+            fn, args = self.chunk_call(min(k_stop, int(self.ist[L.K]) + per_call), noise, sig)
+            fn(*args)
+
+    def init_call(self, noise: NDArray[np.float64]) -> tuple[Any, tuple[Any, ...]]:
+        """The kernel and arguments that set up the state before the first sample."""
+        if self.general:
+            return init_loop_state, (self.ipar, self.fpar, self.ist, self.fst)
+        return init_relay_state, (self.ipar, self.fpar, self.ist, self.fst, noise)
+
+    def chunk_call(self, k_call: int, noise: NDArray[np.float64],
+                   sig: tuple[NDArray[np.float64], ...] | None) -> tuple[Any, tuple[Any, ...]]:
+        """The kernel and arguments of one call of bounded work, up to sample `k_call`."""
+        budget = work_per_call(self.n)
+        if self.general:
+            return loop_chunk, (self.mats, self.ipar, self.fpar, self.ist, self.fst, self.scratch,
+                                self.work, noise, self._ext, sig, self.sw[0], k_call, budget)
+        return relay_chunk, (self.mats, self.ipar, self.fpar, self.ist, self.fst, self.scratch,
+                             self.work, noise, sig, self.sw, k_call, budget)
 
 
 def run_batch(mats: Mats, ipar: NDArray[np.int64], fpar: NDArray[np.float64], *,
@@ -251,12 +269,20 @@ def run_batch(mats: Mats, ipar: NDArray[np.int64], fpar: NDArray[np.float64], *,
     `ext_lo` of width 0 to keep no extremes). Outcome per row: ``ist[:, STATUS]``,
     ``ist[:, N_SW]``, ``ist[:, HIGH]``.
     """
+    fn, args = batch_call(mats, ipar, fpar, noise=noise, sig=sig, sw=sw)
+    fn(*args)
+    return args[3]
+
+
+def batch_call(mats: Mats, ipar: NDArray[np.int64], fpar: NDArray[np.float64], *,
+               noise: NDArray[np.float64], sig: tuple[NDArray[np.float64], ...] | None,
+               sw: tuple[NDArray[np.float64], ...]) -> tuple[Any, tuple[Any, ...]]:
+    """The kernel and arguments of :func:`run_batch` (its fourth argument is the ``ist``)."""
     N = ipar.shape[0]
     ist = np.zeros((N, L.N_IST), dtype=np.int64)
     fst = np.zeros((N, L.N_FST))
     tag = None if mats[0].shape[1] == 1 else _ARRAY_TAG
-    relay_batch(mats, ipar, fpar, ist, fst, noise, sig, sw, tag)
-    return ist
+    return relay_batch, (mats, ipar, fpar, ist, fst, noise, sig, sw, tag)
 
 
 def summarise_switches(sw: NDArray[np.float64], ext_hi: NDArray[np.float64],

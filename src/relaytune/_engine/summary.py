@@ -9,26 +9,27 @@ parallel threads. `relaytune.relay.simulate_limit_cycles` is the public face.
 Examples
 --------
 >>> import numpy as np
->>> from relaytune._engine.summary import CYCLES, N_COLUMNS, PERIOD, summarise
->>> sw = np.arange(12) * 0.5                        # a square wave of period 1 s
->>> hi, lo = np.ones(12), -np.ones(12)
->>> out = np.full(N_COLUMNS, np.nan)
->>> summarise(sw, hi, lo, 12, True, 6.0, 0.0, 3, out)
->>> float(out[PERIOD]), int(out[CYCLES])
+>>> from relaytune._engine.summary import CYCLES, N_COLUMNS, PERIOD, summarise_batch
+>>> sw = np.arange(12.0).reshape(1, 12) * 0.5       # a square wave of period 1 s
+>>> hi, lo = np.ones((1, 12)), -np.ones((1, 12))
+>>> out = np.full((1, N_COLUMNS), np.nan)
+>>> summarise_batch(sw, hi, lo, np.array([12]), np.array([True]), np.array([6.0]), 0.0, 3, out)
+>>> float(out[0, PERIOD]), int(out[0, CYCLES])
 (1.0, 5)
 """
 
 from __future__ import annotations
 
 import numpy as np
-from numba import njit, prange
+from numba import prange
 
 # columns of the per-experiment summary row
 PERIOD, AMPLITUDE, YMAX, YMIN, THIGH, CYCLES = range(6)
 N_COLUMNS = 6
+from relaytune._engine.jit import entry, inner
 
 
-@njit(cache=True, parallel=True)
+@entry(parallel=True)
 def summarise_batch(sw, ext_hi, ext_lo, nsw, high_end, t_end, settle, min_cycles, out):  # pragma: no cover - numba
     """Row ``j`` of `out`: period, amplitude, y_max, y_min, high half period, cycles."""
     for j in prange(sw.shape[0]):
@@ -36,7 +37,7 @@ def summarise_batch(sw, ext_hi, ext_lo, nsw, high_end, t_end, settle, min_cycles
                    min_cycles, out[j])
 
 
-@njit(cache=True)
+@inner()
 def summarise(sw, ext_hi, ext_lo, nsw, high_end, t_end, settle, min_cycles, out):  # pragma: no cover - numba
     """`out` (one row, columns PERIOD...CYCLES) from one experiment's switches and extremes.
 

@@ -31,6 +31,7 @@ COMMANDS: dict[str, str] = {
     "report": "relaytune.cli.report",
     "demo": "relaytune.cli.demo",
     "examples": "relaytune.cli.examples",
+    "warmup": "relaytune.cli.warmup",
 }
 
 #: exit status for bad input or a failed analysis (argparse uses 2 for usage errors too)

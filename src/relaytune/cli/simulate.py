@@ -1,15 +1,21 @@
-"""``relaytune simulate``: one relay experiment on a simulated plant, written as CSV + JSON sidecar."""
+"""``relaytune simulate``: one relay experiment on a simulated plant, written as CSV + JSON sidecar.
+
+The experiment is computed and written window by window (memory flat whatever the
+record length) into a temporary file that is renamed into place only when the run
+is complete and a limit cycle formed; Ctrl-C (exit 130) or SIGTERM (exit 143)
+leaves no partial file and any earlier file of that name untouched.
+"""
 
 from __future__ import annotations
 
 import argparse
+import contextlib
+import signal
+import sys
+from collections.abc import Iterator
 from typing import Any
 
 from relaytune.cli._common import emit_json, nonnegative_float, parse_floats, positive_float
-from relaytune.exceptions import InvalidParameterError
-from relaytune.io import write_experiment
-from relaytune.plants import parse_plant_spec
-from relaytune.relay import PID, Relay, simulate_relay_experiment
 
 __all__ = ["register", "run"]
 
@@ -20,6 +26,17 @@ plant spec, e.g. 'fopdt:K=1,T1=10,D=1', 'sopdt:K=2,T1=3,D=0.5' (double pole),
 'hopdt:K=1,T1=1,n=3,T0=0.2,D=0.5' (eq. 3.7) or 'tf:num=2;1,den=1;3;1,D=0.5' (coefficients in
 descending powers of s). Times in seconds; R in ohms and C in farads with SI prefixes (k, M, u, n, p)."""
 
+#: library parameter -> the option of this command that sets it (for error messages)
+OPTION_NAMES = {
+    "`amplitude`": "`--relay-height`", "`hysteresis`": "`--hysteresis`", "`bias`": "`--bias`",
+    "`dt`": "`--dt`", "`duration`": "`--duration`", "`plant`": "`--plant`",
+    "`setpoint`": "`--setpoint`", "`noise_std`": "`--noise`", "`quantization`": "`--quantization`",
+    "`noise_correlation_time`": "`--noise-correlation`", "`load_disturbance`": "`--load-step`",
+    "`D`": "`D` (in `--plant`)",
+}
+#: exit status after SIGTERM
+EXIT_TERMINATED = 143
+
 
 def register(sub: Any) -> argparse.ArgumentParser:
     """Add the ``simulate`` parser to the sub-command set."""
@@ -27,7 +44,9 @@ def register(sub: Any) -> argparse.ArgumentParser:
         "simulate", help="simulate a relay experiment and write t,u,y to CSV",
         description="Simulate a relay-feedback experiment exactly (ZOH plant, exact dead time, relay "
         "switching at the exact crossing) and write a CSV with columns t,u,y,y_true,r plus a JSON "
-        "sidecar (same name, .json) holding the plant spec, relay and settings.",
+        "sidecar (same name, .json) holding the plant spec, relay and settings. The first run after "
+        "an install compiles the simulation kernels (once; 'relaytune warmup' does it ahead). No "
+        "file is written unless a sustained oscillation forms.",
         formatter_class=argparse.RawDescriptionHelpFormatter,
     )
     p.add_argument("--plant", required=True, metavar="SPEC", help=PLANT_HELP)
@@ -51,7 +70,7 @@ def register(sub: Any) -> argparse.ArgumentParser:
     p.add_argument("--setpoint", type=float, default=0.0, metavar="R",
                    help="setpoint / operating point of the output (plant-output units); default 0")
     p.add_argument("--dt", type=positive_float, default=None, metavar="DT",
-                   help="sample interval in seconds; default: estimated period / 5000")
+                   help="sample interval in seconds; default: a fraction of the estimated period")
     p.add_argument("--duration", type=positive_float, default=None, metavar="S",
                    help="record length in seconds; default: 30 estimated periods plus settling")
     p.add_argument("--scheme", choices=("offline", "online"), default="offline",
@@ -73,6 +92,35 @@ def register(sub: Any) -> argparse.ArgumentParser:
 
 def run(args: argparse.Namespace) -> int:
     """Execute ``relaytune simulate``."""
+    from relaytune.exceptions import RelayTuneError
+
+    try:
+        with _sigterm_exits():
+            return _simulate(args)
+    except RelayTuneError as exc:
+        # the library names its parameters; say which option of this command sets each
+        raise type(exc)(_cli_names(str(exc))) from None
+
+
+def _cli_names(message: str) -> str:
+    for param, option in OPTION_NAMES.items():
+        message = message.replace(param, option)
+    return message
+
+
+def _simulate(args: argparse.Namespace) -> int:
+    from relaytune.exceptions import InvalidParameterError
+    from relaytune.io import open_experiment_writer
+    from relaytune.plants import parse_plant_spec
+    from relaytune.relay import (
+        PID,
+        Relay,
+        kernel_status,
+        simulation_kernels,
+        stream_relay_experiment,
+    )
+    from relaytune.relay.oscillation import check_relay_oscillation, check_sustained_oscillation
+
     plant = parse_plant_spec(args.plant)
     relay = Relay(amplitude=args.relay_height, hysteresis=args.hysteresis, bias=args.bias,
                   switching=args.switching)
@@ -85,16 +133,30 @@ def run(args: argparse.Namespace) -> int:
     elif args.pid is not None:
         raise InvalidParameterError("`--pid` is only used with `--scheme online`; add `--scheme online`.")
     load = parse_floats("--load-step", args.load_step, 2) if args.load_step else None
-    exp = simulate_relay_experiment(
+    if pid is None:
+        # refuse what cannot oscillate before any work (or a compile)
+        check_relay_oscillation(plant, relay, dt=args.dt, setpoint=args.setpoint)
+    stream = stream_relay_experiment(
         plant, relay, pid=pid, dt=args.dt, duration=args.duration, noise_std=args.noise,
         noise_correlation_time=args.noise_correlation, quantization=args.quantization,
         load_disturbance=load, setpoint=args.setpoint, rng=args.seed,
     )
-    data_path, side = write_experiment(exp.to_recording(), args.out)
+    settings = stream.settings
+    status = kernel_status(simulation_kernels(plant, relay, pid=pid, load_disturbance=load))
+    if status.cold:
+        print(f"relaytune simulate: compiling simulation kernels, once per install, about "
+              f"{max(1, round(status.compile_seconds))} s", file=sys.stderr, flush=True)
+    with open_experiment_writer(args.out) as writer:
+        for chunk in stream:
+            writer.write(chunk.columns())
+        if pid is None:
+            check_sustained_oscillation(stream.switch_times, dt=settings.dt,
+                                        duration=settings.duration)
+        data_path, side = writer.commit(stream.metadata())
     summary = {
         "out": str(data_path), "sidecar": str(side), "plant": plant.spec,
-        "samples": int(exp.t.size), "dt": exp.settings.dt, "duration": exp.settings.duration,
-        "switches": int(exp.switch_times.size),
+        "samples": stream.n_samples, "dt": settings.dt, "duration": settings.duration,
+        "switches": int(stream.switch_times.size),
     }
     if args.json:
         emit_json(summary)
@@ -102,3 +164,31 @@ def run(args: argparse.Namespace) -> int:
         print(f"wrote {data_path} ({summary['samples']} samples, dt = {summary['dt']:.6g} s, "
               f"{summary['switches']} relay switches) and {side}")
     return 0
+
+
+class _Terminated(SystemExit):
+    """SIGTERM while simulating: unwinds (removing the temporary file), then exits 143."""
+
+
+@contextlib.contextmanager
+def _sigterm_exits() -> Iterator[None]:
+    """Make SIGTERM an exception for the duration, unless the program already handles it."""
+    try:
+        ours = signal.getsignal(signal.SIGTERM) is signal.SIG_DFL
+        previous = signal.signal(signal.SIGTERM, _raise_terminated) if ours else None
+    except ValueError:  # not the main thread: leave signals to the embedding program
+        ours = False
+    if not ours:
+        yield  # the command line's own handler (or an embedding program's) is in charge
+        return
+    try:
+        yield
+    except _Terminated:
+        print("relaytune simulate: terminated", file=sys.stderr)
+        raise
+    finally:
+        signal.signal(signal.SIGTERM, previous)
+
+
+def _raise_terminated(signum: int, frame: Any) -> None:
+    raise _Terminated(EXIT_TERMINATED)

@@ -3,15 +3,18 @@
 from relaytune.io.atomic import atomic_path, atomic_write, atomic_write_bytes, atomic_write_text
 from relaytune.io.files import read_experiment, sidecar_path, write_experiment
 from relaytune.io.scope import detect_scope_style, read_scope
+from relaytune.io.stream import ExperimentWriter, open_experiment_writer
 from relaytune.io.tables import load_thesis_table, read_reference_table, write_reference_table
 
 __all__ = [
+    "ExperimentWriter",
     "atomic_path",
     "atomic_write",
     "atomic_write_bytes",
     "atomic_write_text",
     "detect_scope_style",
     "load_thesis_table",
+    "open_experiment_writer",
     "read_experiment",
     "read_reference_table",
     "read_scope",

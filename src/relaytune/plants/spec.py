@@ -152,11 +152,17 @@ _ARG_KEYS = {
 
 def _parse_value(key: str, value: str, family: str, text: str) -> object:
     if family == "int":
-        if not re.fullmatch(r"\d+", value):
-            raise InvalidParameterError(f"`{key}` must be a positive integer; got {value!r} in {text!r}.")
+        # at most a few digits: a longer one is out of every range (and int() of thousands of
+        # digits raises), so it is refused before any conversion
+        if not re.fullmatch(r"\d{1,6}", value):
+            raise InvalidParameterError(
+                f"`{key}` must be a positive integer of at most 6 digits; got {value!r} in {text!r}."
+            )
         return int(value)
     if family == "coeffs":
-        return [_number(key, v, "none", text) for v in re.split(r"[;\s]+", value) if v]
+        coeffs = [v for v in re.split(r"[;\s]+", value) if v]
+        _check_size(key, len(coeffs), MAX_COEFFICIENTS, text)
+        return [_number(key, v, "none", text) for v in coeffs]
     if family.endswith("-list"):
         unit = family[: -len("-list")]
         out: list[float] = []
@@ -164,12 +170,35 @@ def _parse_value(key: str, value: str, family: str, text: str) -> object:
             head, count = part, 1
             m = re.fullmatch(r"(.+?)[x*](\d+)", part.strip())
             if m:
-                head, count = m.group(1), int(m.group(2))
+                head, digits = m.group(1), m.group(2)
+                # the size is checked before the list is built (`0.1x99999999999` would not fit
+                # in memory); int() of a long digit string is itself refused by Python
+                if len(digits) > 6:
+                    raise InvalidParameterError(
+                        f"`{key}` in `plant` spec {text[:80]!r} repeats a value {digits[:20]} "
+                        f"times; at most {MAX_LIST_ITEMS} values are allowed."
+                    )
+                count = int(digits)
                 if count < 1:
                     raise InvalidParameterError(f"repeat count in `{key}={value}` must be >= 1.")
+            _check_size(key, len(out) + count, MAX_LIST_ITEMS, text)
             out.extend([_number(key, head, unit, text)] * count)
         return out
     return _number(key, value, family, text)
+
+
+#: most values a list key (lags, stages) may hold; the plants allow at most 40 lags
+MAX_LIST_ITEMS = 40
+#: most polynomial coefficients of a `tf` spec (degree 40)
+MAX_COEFFICIENTS = 41
+
+
+def _check_size(key: str, count: int, limit: int, text: str) -> None:
+    if count > limit:
+        raise InvalidParameterError(
+            f"`{key}` in `plant` spec {text[:80]!r} lists {count} values; at most {limit} are "
+            "allowed."
+        )
 
 
 def _number(key: str, token: str, family: str, text: str) -> float:

@@ -21,6 +21,7 @@ from relaytune._validation import (
 from relaytune.exceptions import InvalidParameterError, SimulationError
 from relaytune.plants import Plant, StateSpaceRealization
 from relaytune.plants._discretize import discretize
+from relaytune.relay._noise import NoiseSource
 from relaytune.relay._runner import run_single
 from relaytune.relay.elements import Relay
 from relaytune.relay.pid import PID
@@ -31,6 +32,7 @@ __all__ = [
     "RelayExperiment",
     "default_duration",
     "default_step",
+    "experiment_metadata",
     "simulate_relay_experiment",
     "step_count",
 ]
@@ -128,31 +130,8 @@ class RelayExperiment:
 
     def metadata(self) -> dict[str, Any]:
         """JSON-ready provenance: plant spec, relay, PID and settings (the CSV sidecar)."""
-        from relaytune import __version__
-
-        return {
-            "source": "relaytune.simulate",
-            "relaytune_version": __version__,
-            "plant": self.plant.spec,
-            "relay": {
-                "amplitude": self.relay.amplitude,
-                "hysteresis": self.relay.hysteresis,
-                "bias": self.relay.bias,
-                "high": self.relay.high,
-                "low": self.relay.low,
-                "switching": self.relay.switching,
-                "output_limits": list(self.relay.output_limits) if self.relay.output_limits else None,
-            },
-            "pid": None if self.pid is None else {
-                "kp": self.pid.kp, "ki": self.pid.ki, "kd": self.pid.kd, "tf": self.pid.tf,
-                "setpoint_weight": self.pid.setpoint_weight,
-                "derivative_weight": self.pid.derivative_weight,
-                "tracking_time": self.pid.effective_tracking_time,
-            },
-            "settings": {k: (list(v) if isinstance(v, tuple) else v)
-                         for k, v in asdict(self.settings).items()},
-            "n_switches": int(self.switch_times.size),
-        }
+        return experiment_metadata(self.plant, self.relay, self.pid, self.settings,
+                                   int(self.switch_times.size))
 
     def to_recording(self) -> Recording:
         """The experiment as a :class:`~relaytune.signals.Recording` (what a rig would log)."""
@@ -164,6 +143,36 @@ class RelayExperiment:
         from relaytune.relay._plot import plot_experiment
 
         return plot_experiment(self, ax=ax)
+
+
+def experiment_metadata(plant: Plant, relay: Relay, pid: PID | None,
+                        settings: ExperimentSettings, n_switches: int) -> dict[str, Any]:
+    """The sidecar of an experiment: plant spec, relay, PID, settings and switch count."""
+    from relaytune import __version__
+
+    return {
+        "source": "relaytune.simulate",
+        "relaytune_version": __version__,
+        "plant": plant.spec,
+        "relay": {
+            "amplitude": relay.amplitude,
+            "hysteresis": relay.hysteresis,
+            "bias": relay.bias,
+            "high": relay.high,
+            "low": relay.low,
+            "switching": relay.switching,
+            "output_limits": list(relay.output_limits) if relay.output_limits else None,
+        },
+        "pid": None if pid is None else {
+            "kp": pid.kp, "ki": pid.ki, "kd": pid.kd, "tf": pid.tf,
+            "setpoint_weight": pid.setpoint_weight,
+            "derivative_weight": pid.derivative_weight,
+            "tracking_time": pid.effective_tracking_time,
+        },
+        "settings": {k: (list(v) if isinstance(v, tuple) else v)
+                     for k, v in asdict(settings).items()},
+        "n_switches": int(n_switches),
+    }
 
 
 def default_step(plant: Plant, relay: Relay | None = None) -> float:
@@ -179,7 +188,7 @@ def default_step(plant: Plant, relay: Relay | None = None) -> float:
     >>> round(default_step(FOPDT(gain=1.0, time_constant=10.0, dead_time=1.0)), 6)
     0.000743
     """
-    period = 2.0 * np.pi / plant.phase_crossover()
+    period = _estimated_period(plant)
     return float(period / SAMPLES_PER_PERIOD)
 
 
@@ -189,11 +198,35 @@ def default_duration(plant: Plant, relay: Relay | None = None, *, cycles: int = 
     The settling allowance lets the transient (and, with a biased relay, the
     shift of the mean) die out before the cycles that are analysed.
     """
-    period = 2.0 * np.pi / plant.phase_crossover()
+    period = _estimated_period(plant)
     settle = 5.0 * max([*plant._time_constants(), plant.dead_time, period])
     if not plant.stable:
         settle = 5.0 * period
-    return float(cycles * period + settle)
+    duration = float(cycles * period + settle)
+    if not math.isfinite(duration):
+        raise InvalidParameterError(
+            f"the default record of `plant` {plant.spec} would last {duration:g} s (its dead time "
+            "or time constants are too long to settle); give `duration` and `dt`."
+        )
+    return duration
+
+
+def _estimated_period(plant: Plant) -> float:
+    """The describing-function period ``2 pi / w180`` that the defaults are sized to."""
+    try:
+        period = 2.0 * np.pi / plant.phase_crossover()
+    except InvalidParameterError:
+        raise InvalidParameterError(
+            f"`plant` {plant.spec} never reaches -180 degrees of phase (no dead time), so no "
+            "default record length and sample interval follow from it; give `dt` and `duration` "
+            "(and a relay with hysteresis: an ideal one cannot make it oscillate)."
+        ) from None
+    if not (math.isfinite(period) and period > 0.0):
+        raise InvalidParameterError(
+            f"the estimated oscillation period of `plant` {plant.spec} is {period:g} s; give `dt` "
+            "and `duration`."
+        )
+    return float(period)
 
 
 def step_count(duration: float, dt: float, *, limit: int = MAX_STEPS) -> int:
@@ -232,20 +265,6 @@ def _check_pair(name: str, value: Any, unit: str) -> tuple[float, float] | None:
     except (TypeError, ValueError):
         raise InvalidParameterError(f"`{name}` must be a pair (time_s, size); got {value!r}.") from None
     return (check_nonnegative(f"{name}[0]", a, unit=unit), as_float(f"{name}[1]", b))
-
-
-def _noise(rng: np.random.Generator, n: int, std: float, tau: float, dt: float) -> NDArray[np.float64]:
-    if std == 0.0:
-        return np.zeros(0)
-    w = rng.standard_normal(n)
-    if tau > 0.0:
-        from scipy.signal import lfilter
-
-        a = math.exp(-dt / tau)
-        # stationary AR(1) with the requested std: start from the stationary law
-        w[0] = w[0] / math.sqrt(1.0 - a * a)
-        w = lfilter([math.sqrt(1.0 - a * a)], [1.0, -a], w)
-    return np.ascontiguousarray(w * std)
 
 
 def simulate_relay_experiment(
@@ -367,12 +386,29 @@ class _Job:
     rng: None | int | np.random.Generator | np.random.SeedSequence
     ss: StateSpaceRealization
 
+    def settings(self, duration: float) -> ExperimentSettings:
+        """The settings record of this experiment (`duration`: the time of its last sample)."""
+        return ExperimentSettings(
+            dt=self.dt, duration=duration, scheme="online" if self.pid is not None else "offline",
+            noise_std=self.noise_std, noise_correlation_time=self.noise_tau,
+            quantization=self.quantization, load_disturbance=self.load, setpoint=self.setpoint,
+            setpoint_step=self.setpoint_step, operating_point=(self.u0, self.y0), seed=self.seed,
+        )
+
+    def recorded_relay(self) -> Relay:
+        """The relay as recorded (a vanishing one for a plain PID loop)."""
+        return self.relay if self.relay is not None else Relay(amplitude=1e-300)
+
     def noise(self) -> NDArray[np.float64]:
         """The measurement noise of this experiment (empty when noise-free)."""
         if self.noise_std == 0.0:
             # no Generator is built (or consumed) for a noise-free run: ~30 us per experiment
             return np.zeros(0)
-        return _noise(as_rng(self.rng), self.n_steps, self.noise_std, self.noise_tau, self.dt)
+        return self.noise_source().take(self.n_steps)
+
+    def noise_source(self) -> NoiseSource:
+        """The measurement noise of this experiment, sample by sample (noisy experiments only)."""
+        return NoiseSource(as_rng(self.rng), self.noise_std, self.noise_tau, self.dt)
 
 
 def prepare_job(
@@ -401,10 +437,13 @@ def prepare_job(
         raise InvalidParameterError(f"`relay` must be a Relay; got {type(relay).__name__}.")
     if pid is not None and not isinstance(pid, PID):
         raise InvalidParameterError(f"`pid` must be a PID; got {type(pid).__name__}.")
+    dt_given = dt is not None
     dt = default_step(plant, relay) if dt is None else check_positive("dt", dt, unit="seconds")
     if duration is None:
         duration = default_duration(plant, relay)
-        if duration / dt > MAX_DEFAULT_STEPS:
+        if not dt_given and duration / dt > MAX_DEFAULT_STEPS:
+            # both defaults: coarser steps rather than a huge record (a `dt` asked for is kept,
+            # and too many samples are refused below)
             dt = duration / MAX_DEFAULT_STEPS
     duration = check_positive("duration", duration, unit="seconds")
     n_steps = step_count(duration, dt)
@@ -444,13 +483,8 @@ def assemble_experiment(job: _Job, y: NDArray[np.float64], y_true: NDArray[np.fl
         t = np.arange(n_steps) * job.dt
     if r is None:
         r = time_setpoint(t, job.setpoint, job.setpoint_step, job.dt)
-    settings = ExperimentSettings(
-        dt=job.dt, duration=float(t[-1]), scheme="online" if job.pid is not None else "offline",
-        noise_std=job.noise_std, noise_correlation_time=job.noise_tau,
-        quantization=job.quantization, load_disturbance=job.load, setpoint=job.setpoint,
-        setpoint_step=job.setpoint_step, operating_point=(job.u0, job.y0), seed=job.seed,
-    )
-    relay_rec = job.relay if job.relay is not None else Relay(amplitude=1e-300)
+    settings = job.settings(float(t[-1]))
+    relay_rec = job.recorded_relay()
     extra = {"chatter_capped": status == engine_status.CHATTER_CAP} if status else {}
     for arr in (t, u, y, y_true, r, sw):
         arr.setflags(write=False)

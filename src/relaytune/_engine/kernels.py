@@ -1,0 +1,159 @@
+"""The engine's compiled variants: which are in numba's on-disk cache, what compiling costs.
+
+A *variant* is one compiled specialisation of an entry kernel (numba compiles one
+per argument types): the relay loop of first-order plants storing signals, the
+general loop of n-state plants, a batch with lanes, ... Each is defined here by
+*probe calls*: the kernel with tiny arguments built by the very code of
+`relaytune._engine.runs` that builds the real ones, so a probe has exactly the types
+of a real call. That gives, without compiling anything, whether a variant is cached
+(:func:`cold`), and compiles it ahead on request (:func:`compile_variant`, which
+runs the probe: a few samples of a trivial experiment).
+
+`SECONDS` holds each variant's cold compile time, measured on the reference
+machine (2 vCPUs, numba 0.63, Python 3.11; ``docs/benchmarks.md ## compile``); a
+machine of other speed scales them all alike, so they serve as estimates.
+
+Examples
+--------
+>>> from relaytune._engine import kernels
+>>> "relay-1-signals" in kernels.VARIANTS
+True
+"""
+
+from __future__ import annotations
+
+import time
+from collections.abc import Callable
+from typing import Any
+
+import numpy as np
+
+from relaytune._engine import runs
+from relaytune._engine.summary import summarise_batch
+
+__all__ = ["SECONDS", "STARTUP_SECONDS", "VARIANTS", "cold", "compile_variant", "estimate"]
+
+Call = tuple[Any, tuple[Any, ...]]
+
+#: cold compile time of each variant (s) on the reference machine, compiled alone
+SECONDS: dict[str, float] = {
+    "zoh-1": 1.0, "zoh-n": 2.5,
+    "relay-1-signals": 7.0, "relay-n-signals": 11.0,
+    "loop-1": 6.0, "loop-n": 9.0,
+    "batch-1-signals": 9.0, "batch-1": 10.0, "batch-n-signals": 11.0, "batch-n": 18.0,
+    "summary": 3.0,
+}
+#: numba's own set-up before its first compilation in a process (s)
+STARTUP_SECONDS = 1.5
+
+
+def _mats(n: int) -> runs.Mats:
+    """Matrices of a stable n-state cascade (the probes' plant; no kernel computes them)."""
+    A = -np.eye(n) + np.eye(n, k=-1)
+    B = np.eye(n)[0].copy()
+    C = np.eye(n)[-1].copy()
+    return runs.as_mats((A, B, C, 0.9 * np.eye(n) + 0.05 * np.eye(n, k=-1), 0.05 * B, 0.05 * B))
+
+
+def _probe_zoh(n: int) -> list[Call]:
+    A = (-np.eye(n) + np.eye(n, k=-1))[None]
+    B = np.eye(n)[:1]
+    out = (np.empty((1, n, n)), np.empty((1, n)), np.empty((1, n)))
+    return [runs.zoh_call(A, B, np.array([2.0]), np.array([0.1]), np.array([0.5]), *out)]
+
+
+def _probe_run(n: int, *, general: bool) -> list[Call]:
+    n_steps = 8
+    ipar, fpar = runs.loop_params(m=2, f=0.5, dt=0.1, norm_a=2.0, n_steps=n_steps,
+                                  relay_on=True, exact=True, high=1.0, low=-1.0)
+    empty = np.zeros(0)
+    ext = (empty, np.array([0.3]), np.array([0.1])) if general else None
+    run = runs.Run(_mats(n), ipar, fpar, general=general, max_switches=n_steps, ext=ext)
+    sig = (np.empty(n_steps), np.empty(n_steps), np.empty(n_steps))
+    return [run.init_call(empty), run.chunk_call(n_steps, empty, sig)]
+
+
+def _probe_batch(n: int, *, signals: bool) -> list[Call]:
+    n_steps, count = 8, 2
+    m = _mats(n)
+    mats = tuple(np.ascontiguousarray(np.stack([a, a])) for a in m)
+    ipar, fpar = runs.loop_params(m=np.array([2, 3]), f=0.5, dt=0.1, norm_a=2.0, n_steps=n_steps,
+                                  relay_on=True, exact=True, high=1.0, low=-1.0, count=count)
+    sig = tuple(np.empty((count, n_steps)) for _ in range(3)) if signals else None
+    width = 0 if signals else n_steps
+    sw = (np.empty((count, n_steps)), np.empty((count, width)), np.empty((count, width)))
+    return [runs.batch_call(mats, ipar, fpar, noise=np.zeros((count, 0)), sig=sig, sw=sw)]
+
+
+def _probe_summary() -> list[Call]:
+    sw = np.arange(12.0).reshape(1, 12)
+    return [(summarise_batch, (sw, sw.copy(), sw.copy(), np.array([12]), np.array([True]),
+                               np.array([6.0]), 0.0, 3, np.empty((1, 6))))]
+
+
+#: variant name -> (what it serves, its probe calls)
+VARIANTS: dict[str, tuple[str, Callable[[], list[Call]]]] = {
+    "zoh-1": ("discretisation of first-order plants", lambda: _probe_zoh(1)),
+    "zoh-n": ("discretisation of plants with 2 or more states", lambda: _probe_zoh(2)),
+    "relay-1-signals": ("a relay experiment on a first-order plant",
+                        lambda: _probe_run(1, general=False)),
+    "relay-n-signals": ("a relay experiment on a plant with 2 or more states",
+                        lambda: _probe_run(2, general=False)),
+    "loop-1": ("a PID loop, load steps or a response of a first-order plant",
+               lambda: _probe_run(1, general=True)),
+    "loop-n": ("a PID loop, load steps or a response of a plant with 2 or more states",
+               lambda: _probe_run(2, general=True)),
+    "batch-1-signals": ("batches of first-order experiments with their signals",
+                        lambda: _probe_batch(1, signals=True)),
+    "batch-1": ("limit-cycle sweeps of first-order plants (lanes)",
+                lambda: _probe_batch(1, signals=False)),
+    "batch-n-signals": ("batches of experiments on plants with 2 or more states",
+                        lambda: _probe_batch(2, signals=True)),
+    "batch-n": ("limit-cycle sweeps of plants with 2 or more states (unrolled cascades)",
+                lambda: _probe_batch(2, signals=False)),
+    "summary": ("limit-cycle summaries of a batch", _probe_summary),
+}
+
+
+def _cached(kernel: Any, args: tuple[Any, ...]) -> bool | None:
+    """Whether `kernel` has a compiled or on-disk specialisation for `args` (None: unknown)."""
+    try:
+        sig = tuple(kernel.typeof_pyval(a) for a in args)
+        if sig in kernel.overloads:
+            return True
+        cache = kernel._cache
+        key = cache._index_key(sig, kernel.targetctx.codegen())
+        return key in cache._cache_file._load_index()
+    except Exception:  # noqa: BLE001 (numba cache internals are no public API: "unknown")
+        return None
+
+
+def cold(names: tuple[str, ...] | list[str]) -> tuple[str, ...] | None:
+    """The variants among `names` that would be compiled on their first call.
+
+    Returns None when numba's cache cannot be inspected (a numba version whose cache
+    internals differ): the answer is then unknown, not "all cold".
+    """
+    out = []
+    for name in names:
+        states = [_cached(k, a) for k, a in VARIANTS[name][1]()]
+        if any(s is None for s in states):
+            return None
+        if not all(states):
+            out.append(name)
+    return tuple(out)
+
+
+def estimate(names: tuple[str, ...] | list[str]) -> float:
+    """Seconds that compiling `names` (cold) takes on the reference machine."""
+    if not names:
+        return 0.0
+    return STARTUP_SECONDS + sum(SECONDS[n] for n in names)
+
+
+def compile_variant(name: str, *, clock: Callable[[], float] = time.perf_counter) -> float:
+    """Compile (or load from numba's cache) variant `name`; return the seconds it took."""
+    t0 = clock()
+    for kernel, args in VARIANTS[name][1]():
+        kernel(*args)
+    return clock() - t0
