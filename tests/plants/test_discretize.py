@@ -9,7 +9,16 @@ import numpy as np
 import pytest
 from scipy.linalg import expm
 
-from relaytune.plants import FOPDT, IPDT, SOPDT, LagCascade, ReferenceCircuit, TransferFunctionPlant
+from relaytune.exceptions import InvalidParameterError
+from relaytune.plants import (
+    FOPDT,
+    IPDT,
+    SOPDT,
+    LagCascade,
+    ReferenceCircuit,
+    TransferFunctionPlant,
+    simulate_response,
+)
 from relaytune.plants._discretize import discretize, split_delay
 
 
@@ -51,3 +60,20 @@ def test_split_delay_snaps_whole_samples():
     m, f = split_delay(0.35, 0.1)
     assert m == 3
     assert f == pytest.approx(0.5)
+
+
+def test_dead_times_beyond_any_record_are_refused_not_overflowed():
+    # D / dt = 1e311 overflowed math.floor (OverflowError)
+    with pytest.raises(InvalidParameterError, match=r"dead time `D` \(1e\+308 s\)"):
+        split_delay(1e308, 1e-3)
+    with pytest.raises(InvalidParameterError, match="dead time"):
+        discretize(FOPDT(1.0, 5.0, 1e300).state_space(), 1e-10)
+    m, f = split_delay(1e6, 1e-3)  # a long but representable delay
+    assert m + f == pytest.approx(1e9, rel=1e-15)
+
+
+def test_a_dead_time_longer_than_the_record_gives_the_rest_response():
+    # the delay line is clipped to the record (no input reaches the plant either way)
+    t = np.linspace(0.0, 10.0, 1001)
+    y = simulate_response(FOPDT(1.0, 1.0, 1e9), t, np.ones_like(t))
+    assert np.array_equal(y, np.zeros_like(t))

@@ -67,3 +67,21 @@ def test_bad_specs_name_the_problem(text, needle):
     with pytest.raises(InvalidParameterError) as err:
         parse_plant_spec(text)
     assert needle in str(err.value)
+
+
+@pytest.mark.parametrize(
+    ("text", "needle"),
+    [
+        # sizes are checked before anything is built: these used to raise MemoryError
+        ("lags:K=1,T=0.1x99999999999,D=1", "99999999999 times; at most 40"),
+        ("lags:K=1,T=0.1x30+0.2x11,D=1", "lists 41 values; at most 40"),
+        ("circuit:R=10k*999999999999999,C=10u", "at most 40"),
+        ("hopdt:K=1,T1=1,n=" + "9" * 5000 + ",D=1", "at most 6 digits"),  # int() would raise
+        ("tf:num=1,den=" + ";".join(["1"] * 60) + ",D=0", "lists 60 values; at most 41"),
+    ],
+)
+def test_oversized_specs_are_refused_before_allocating(text, needle):
+    with pytest.raises(InvalidParameterError, match=needle):
+        parse_plant_spec(text)
+    # the largest accepted sizes still parse
+    assert len(parse_plant_spec("lags:K=1,T=0.1x40,D=1").time_constants) == 40

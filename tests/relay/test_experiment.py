@@ -164,3 +164,26 @@ def test_scalar_event_propagation_equals_the_array_propagator(rng):
                   work)
         got = _state_at1(-0.7, 1.3, x0, tau, fdt, g_b, g_a, level, ev_off, ev_d, n_ev)
         assert got == out[0]
+
+
+@pytest.mark.parametrize(
+    ("plant", "kwargs", "needle"),
+    [
+        # each raised OverflowError (a step count or a dead-time split converted from inf)
+        (FOPDT(1.0, 10.0, 1.0), {"duration": 1e300, "dt": 1e-300}, "asks for inf samples"),
+        (FOPDT(1.0, 10.0, 1.0), {"dt": 1e-320}, r"samples, more than 5e\+07"),
+        (FOPDT(1.0, 10.0, 1.0), {"duration": 1e308}, "asks for inf samples"),
+        (FOPDT(1.0, 5.0, 1e308), {}, "estimated oscillation period"),
+        (FOPDT(1.0, 5.0, 1e308), {"dt": 1e-3, "duration": 100.0}, "dead time `D`"),
+        (FOPDT(1.0, 5.0, 0.0), {}, "give `dt` and `duration`"),
+    ],
+)
+def test_arithmetic_edges_are_errors_that_name_the_input(plant, kwargs, needle):
+    with pytest.raises(InvalidParameterError, match=needle):
+        simulate_relay_experiment(plant, Relay(), **kwargs)
+
+
+def test_a_step_asked_for_is_kept():
+    # with the default duration, an explicit dt is used as given (it used to be coarsened)
+    exp = simulate_relay_experiment(FOPDT(1.0, 1.0, 1.0), Relay(), dt=1e-4)
+    assert exp.settings.dt == 1e-4

@@ -76,7 +76,7 @@ def event_step(  # pragma: no cover - numba
     true output at ``t_k+1^-`` in ``fst[YT_NEXT]``.
 
     `mats` is ``(A, B, C, Phi, G1, G2)``, `scratch` ``(x, xe, ring, q_t, q_d, ev_off,
-    ev_d)``; `work` is the propagators' (4, n) scratch, or None for a first-order plant
+    ev_d)``; `work` is the propagators' scratch (`propagate.work_rows`), or None for a first-order plant
     (whose code is then all that is compiled); `ext` is ``(ext_t, ext_d)`` of external
     input steps, or None for none. The pieces of input propagated are counted in
     ``ist[WORK]`` (the work budget); a step that needs more than `MAX_STEP_WORK` stops

@@ -31,7 +31,8 @@ Examples
 from __future__ import annotations
 
 import numpy as np
-from numba import prange
+from numba import prange, types
+from numba.extending import overload
 
 from relaytune._engine._lean import LANES, lanes4
 from relaytune._engine.events import queue_capacity
@@ -66,7 +67,7 @@ from relaytune._engine.layout import (
     K,
 )
 from relaytune._engine.layout import M as M_SLOT
-from relaytune._engine.propagate import lower_triangular
+from relaytune._engine.propagate import lower_triangular, work_rows
 from relaytune._engine.relay_loop import (
     init_relay_state,
     relay_chunk,
@@ -98,29 +99,76 @@ def relay_batch(mats, ipar, fpar, ist, fst, noise, sig, sw, work_tag):  # pragma
     analog-relay runs that store no signals go through `relay_lanes`; the results are
     the same either way.
     """
-    A = mats[0]
-    N = A.shape[0]
-    if work_tag is None:  # noqa: SIM102 (type tests alone in their `if`: numba prunes them)
-        if sig is None:
-            pooled = noise.shape[1] == 0
-            for j in range(N):
-                if ipar[j, EXACT] == 0 or fpar[j, QUANT] != 0.0:
-                    pooled = False
-            if pooled:
-                for g in prange((N + LANES - 1) // LANES):
-                    a = g * LANES
-                    b = min(N, a + LANES)
-                    relay_lanes(_rows(mats, a, b), ipar[a:b], fpar[a:b], ist[a:b], fst[a:b],
-                                (sw[0][a:b], sw[1][a:b], sw[2][a:b]))
-                return
+    N = mats[0].shape[0]
+    if pool(mats, ipar, fpar, ist, fst, noise, sig, sw, work_tag):
+        return
     for j in prange(N):
         mj = (mats[0][j], mats[1][j], mats[2][j], mats[3][j], mats[4][j], mats[5][j])
-        swj = (sw[0][j], sw[1][j], sw[2][j])
-        if sig is None:
-            _run_one(mj, ipar[j], fpar[j], ist[j], fst[j], noise[j], None, swj, work_tag)
-        else:
-            _run_one(mj, ipar[j], fpar[j], ist[j], fst[j], noise[j],
-                     (sig[0][j], sig[1][j], sig[2][j]), swj, work_tag)
+        _run_one(mj, ipar[j], fpar[j], ist[j], fst[j], noise[j], sig_rows(sig, j),
+                 (sw[0][j], sw[1][j], sw[2][j]), work_tag)
+
+
+def pool(mats, ipar, fpar, ist, fst, noise, sig, sw, work_tag):  # pragma: no cover - numba
+    """Run the batch through the lane pool and return True, if it is one the pool serves.
+
+    A numba overload: it exists for signal-free batches of first-order plants (``sig`` and
+    ``work_tag`` None) and returns False at once in every other variant.
+    """
+    raise NotImplementedError("a numba overload: call it from compiled code")
+
+
+@overload(pool)
+def _pool(mats, ipar, fpar, ist, fst, noise, sig, sw, work_tag):
+    if isinstance(sig, types.NoneType) and isinstance(work_tag, types.NoneType):
+        def impl(mats, ipar, fpar, ist, fst, noise, sig, sw, work_tag):  # pragma: no cover
+            N = mats[0].shape[0]
+            if noise.shape[1] != 0:
+                return False
+            for j in range(N):
+                if ipar[j, EXACT] == 0 or fpar[j, QUANT] != 0.0:
+                    return False
+            _pooled(mats, ipar, fpar, ist, fst, sw)
+            return True
+        return impl
+
+    def never(mats, ipar, fpar, ist, fst, noise, sig, sw, work_tag):  # pragma: no cover
+        return False
+    return never
+
+
+@inner(parallel=True)
+def _pooled(mats, ipar, fpar, ist, fst, sw):  # pragma: no cover - numba
+    """The lane pool over a batch: groups of `LANES` experiments in parallel threads."""
+    N = mats[0].shape[0]
+    for g in prange((N + LANES - 1) // LANES):
+        a = g * LANES
+        b = min(N, a + LANES)
+        relay_lanes(_rows(mats, a, b), ipar[a:b], fpar[a:b], ist[a:b], fst[a:b],
+                    (sw[0][a:b], sw[1][a:b], sw[2][a:b]))
+
+
+def sig_rows(sig, j):  # pragma: no cover - numba
+    """Row `j` of the stacked signals ``(y, y_true, u)``, or None when none are stored."""
+    raise NotImplementedError("a numba overload: call it from compiled code")
+
+
+@overload(sig_rows)
+def _sig_rows(sig, j):
+    if isinstance(sig, types.NoneType):
+        return lambda sig, j: None  # pragma: no cover - numba
+    return lambda sig, j: (sig[0][j], sig[1][j], sig[2][j])  # pragma: no cover - numba
+
+
+def new_work(work_tag, n):  # pragma: no cover - numba
+    """The propagators' scratch of an n-state plant, or None for first-order plants."""
+    raise NotImplementedError("a numba overload: call it from compiled code")
+
+
+@overload(new_work)
+def _new_work(work_tag, n):
+    if isinstance(work_tag, types.NoneType):
+        return lambda work_tag, n: None  # pragma: no cover - numba
+    return lambda work_tag, n: np.empty((work_rows(n), n + 1))  # pragma: no cover - numba
 
 
 @inner()
@@ -143,12 +191,8 @@ def _run_one(mats, ipar, fpar, ist, fst, noise, sig, sw, work_tag):  # pragma: n
     scratch = (np.zeros(n), np.zeros(n), np.zeros(size), np.empty(qcap), np.empty(qcap),
                np.empty(MAX_STEP_EVENTS), np.empty(MAX_STEP_EVENTS))
     init_relay_state(ipar, fpar, ist, fst, noise)
-    if work_tag is None:
-        relay_chunk(mats, ipar, fpar, ist, fst, scratch, None, noise, sig, sw, ipar[N_STEPS],
-                    _NO_LIMIT)
-    else:
-        relay_chunk(mats, ipar, fpar, ist, fst, scratch, np.empty((4, n)), noise, sig, sw,
-                    ipar[N_STEPS], _NO_LIMIT)
+    relay_chunk(mats, ipar, fpar, ist, fst, scratch, new_work(work_tag, n), noise, sig, sw,
+                ipar[N_STEPS], _NO_LIMIT)
 
 
 @inner()

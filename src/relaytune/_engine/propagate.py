@@ -39,25 +39,39 @@ def propagate1(a, b, x, u, tau):  # pragma: no cover - numba
     return x + b * u * tau
 
 
-@inner()
-def propagate_stiff(A, B, x, u, tau, nsub, out):  # pragma: no cover - numba
+@inner(_nrt=False)
+def work_rows(n):  # pragma: no cover - numba
+    """Rows of the propagators' scratch for n states: three vectors, the stiff path's result,
+    and four (n + 1) x (n + 1) matrices; it has ``n + 1`` columns."""
+    return 4 + 4 * (n + 1)
+
+
+@inner(_nrt=False)
+def propagate_stiff(A, B, x, u, tau, nsub, out, work):  # pragma: no cover - numba
     """``out = e^{A tau} x + Gamma(tau) u`` by scaling and squaring of the augmented matrix.
 
     Used when ``||A|| tau`` is large: a Taylor series of ``[A B; 0 0] tau / 2^s`` (norm
-    <= 0.5) squared ``s`` times costs O(n^3 log(nsub)) instead of O(n^2 nsub).
+    <= 0.5) squared ``s`` times costs O(n^3 log(nsub)) instead of O(n^2 nsub). Its
+    matrices live in `work` (see `work_rows`): it allocates nothing, so it compiles and
+    runs without numba's runtime, whatever calls it first.
     """
     n = x.shape[0]
     N = n + 1
     sq = int(math.ceil(math.log2(nsub)))
     h = tau / 2.0**sq
-    M = np.zeros((N, N))
+    M = work[4:4 + N, :N]
+    E = work[4 + N:4 + 2 * N, :N]
+    term = work[4 + 2 * N:4 + 3 * N, :N]
+    tmp = work[4 + 3 * N:4 + 4 * N, :N]
+    for i in range(N):
+        for l in range(N):
+            M[i, l] = 0.0
+            E[i, l] = 1.0 if i == l else 0.0
+            term[i, l] = 1.0 if i == l else 0.0
     for i in range(n):
         for l in range(n):
             M[i, l] = A[i, l] * h
         M[i, n] = B[i] * h
-    E = np.eye(N)
-    term = np.eye(N)
-    tmp = np.empty((N, N))
     for j in range(1, 30):
         # term <- term M / j
         for i in range(N):
@@ -84,22 +98,22 @@ def propagate_stiff(A, B, x, u, tau, nsub, out):  # pragma: no cover - numba
         for i in range(N):
             for l in range(N):
                 E[i, l] = tmp[i, l]
-    res = np.empty(n)  # `out` may be `x` (in-place propagation)
+    # `out` may be `x` (in-place propagation): the result goes through row 3 first
     for i in range(n):
         acc = E[i, n] * u
         for l in range(n):
             acc += E[i, l] * x[l]
-        res[i] = acc
+        work[3, i] = acc
     for i in range(n):
-        out[i] = res[i]
+        out[i] = work[3, i]
 
 
-@inner()
+@inner(_nrt=False)
 def propagate(A, B, norm_a, x, u, tau, out, work):  # pragma: no cover - numba
     """``out = e^{A tau} x + Gamma(tau) u`` by sub-stepped Taylor series of [A B; 0 0].
 
-    `work` is a (3, n) scratch array (no allocation in the event path). A first-order
-    plant takes its closed form instead. `out` may be `x`.
+    `work` is the scratch of `work_rows` rows and ``n + 1`` columns (no allocation in the
+    event path). A first-order plant takes its closed form instead. `out` may be `x`.
     """
     n = x.shape[0]
     if tau <= 0.0:
@@ -114,7 +128,7 @@ def propagate(A, B, norm_a, x, u, tau, out, work):  # pragma: no cover - numba
         nsub = int(math.ceil(norm_a * tau / 0.5))
     if nsub > 32:
         # stiff (widely spread time constants): scaling and squaring instead of nsub steps
-        propagate_stiff(A, B, x, u, tau, nsub, out)
+        propagate_stiff(A, B, x, u, tau, nsub, out, work)
         return
     h = tau / nsub
     # rows of `work` indexed in place: a row view would cost two atomic refcount
@@ -240,7 +254,7 @@ def zoh_matrices(A, B, norm_a, dt, f, Phi, G1, G2):  # pragma: no cover - numba
     event path of the simulator integrate the same dynamics.
     """
     n = A.shape[0]
-    work = np.empty((4, n))
+    work = np.empty((work_rows(n), n + 1))
     e = np.zeros(n)
     col = np.zeros(n)
     zero = np.zeros(n)

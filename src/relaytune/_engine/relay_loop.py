@@ -12,9 +12,13 @@ sample, then the one step that needs the exact event path. Its state is kept in 
 can stop at any sample and a later call resumes exactly there.
 
 Compiled variants are chosen by argument *types*, not values, so a command compiles
-only what it runs: ``work is None`` (a first-order plant: no matrix propagators, no
-unrolled cascades) and ``sig is None`` (no signals stored: the lean loops of
-limit-cycle sweeps). numba prunes the other branches before it compiles anything.
+only what it runs. ``work`` None (a first-order plant) prunes every ``if work is not
+None`` branch (matrix propagators, four-row steps) before numba compiles anything;
+``sig`` None (no signals stored) prunes the stores; and the lean loops of
+limit-cycle sweeps are numba overloads (`lean_cascade`, `lean_scalar`) that exist only
+in the signal-free variants. (numba prunes ``arg is None`` tests only when the argument
+*is* None, so the code a variant must not contain is always behind such a test or an
+overload.)
 
 Examples
 --------
@@ -41,6 +45,8 @@ from __future__ import annotations
 import math
 
 import numpy as np
+from numba import types
+from numba.extending import overload
 
 from relaytune._engine._lean import MAX_N as LEAN_MAX_N
 from relaytune._engine._lean import lean
@@ -137,7 +143,8 @@ def relay_chunk(mats, ipar, fpar, ist, fst, scratch, work, noise, sig, sw,
     ipar, fpar : the experiment's constants; ist, fst : its state (`layout`).
     scratch : ``(x, xe, ring, q_t, q_d, ev_off, ev_d)``; `ring` has a power-of-two size
         above ``m + 1``, the queue `relaytune._engine.events.queue_capacity(m)` slots.
-    work : (4, n) array, or None for a first-order plant.
+    work : the propagators' scratch (`relaytune._engine.propagate.work_rows` rows, n + 1
+        columns), or None for a first-order plant.
     noise : the measurement noise from sample ``ist[WBASE]`` on (one sample beyond the
         chunk), or empty.
     sig : ``(y, y_true, u)`` windows from sample ``ist[WBASE]``, or None to store nothing.
@@ -272,6 +279,85 @@ def _fill_nan(sig, k0):  # pragma: no cover - numba
             u_out[kk] = np.nan
 
 
+def lean_cascade(sig, work, lean_ok, k, n_steps, x, Phi, G1, G2, C, ring, mask, m, level, v,
+                 thr, sgn, y0, yt_next, k_lean, run_hi, run_lo):  # pragma: no cover - numba
+    """The unrolled regular steps of a cascade (`relaytune._engine._lean`), when `lean_ok`.
+
+    A numba overload chosen by the argument *types*: it exists for signal-free runs of
+    plants with 2 or more states (``sig`` None, ``work`` an array) and is a no-op
+    returning ``(k, yt_next, run_hi, run_lo)`` for every other variant, which therefore
+    compiles none of the eight unrolled loops.
+    """
+    raise NotImplementedError("a numba overload: call it from compiled code")
+
+
+@overload(lean_cascade, jit_options={"_nrt": False})
+def _lean_cascade(sig, work, lean_ok, k, n_steps, x, Phi, G1, G2, C, ring, mask, m, level, v,
+                  thr, sgn, y0, yt_next, k_lean, run_hi, run_lo):
+    if isinstance(sig, types.NoneType) and not isinstance(work, types.NoneType):
+        def impl(sig, work, lean_ok, k, n_steps, x, Phi, G1, G2, C, ring, mask, m, level, v,
+                 thr, sgn, y0, yt_next, k_lean, run_hi, run_lo):  # pragma: no cover - numba
+            if lean_ok:
+                return lean(k, n_steps, x, Phi, G1, G2, C, ring, mask, m, level, v, thr, sgn, y0,
+                            yt_next, k_lean, run_hi, run_lo)
+            return k, yt_next, run_hi, run_lo
+        return impl
+
+    def noop(sig, work, lean_ok, k, n_steps, x, Phi, G1, G2, C, ring, mask, m, level, v, thr,
+             sgn, y0, yt_next, k_lean, run_hi, run_lo):  # pragma: no cover - numba
+        return k, yt_next, run_hi, run_lo
+    return noop
+
+
+def lean_scalar(sig, work, lean_ok, k, n_steps, x0, ring, mask, m, level, v, thr, sgn, g10,
+                g20, phi0, c0, y0, yt_next, k_lean, run_hi, run_lo):  # pragma: no cover - numba
+    """The lean loop of the commonest sweep (first-order plant, analog relay, no noise, no
+    signals kept), when `lean_ok`; returns ``(k, x0, yt_next, run_hi, run_lo)``.
+
+    The same operations as `segment`'s general loop for a step in which nothing happens;
+    any other step is left to the general loop, which redoes it from the unchanged state.
+    A numba overload: a no-op in every variant but the signal-free first-order one.
+    """
+    raise NotImplementedError("a numba overload: call it from compiled code")
+
+
+@overload(lean_scalar, jit_options={"_nrt": False})
+def _lean_scalar(sig, work, lean_ok, k, n_steps, x0, ring, mask, m, level, v, thr, sgn, g10, g20,
+                 phi0, c0, y0, yt_next, k_lean, run_hi, run_lo):
+    if isinstance(sig, types.NoneType) and isinstance(work, types.NoneType):
+        def impl(sig, work, lean_ok, k, n_steps, x0, ring, mask, m, level, v, thr, sgn, g10, g20,
+                 phi0, c0, y0, yt_next, k_lean, run_hi, run_lo):  # pragma: no cover - numba
+            if not lean_ok:
+                return k, x0, yt_next, run_hi, run_lo
+            k_stop_lean = min(n_steps - 1, k_lean)  # the last sample, or an edge arriving
+            while True:
+                yt = yt_next
+                if sgn * ((yt + 0.0) - thr) > 0.0 or k >= k_stop_lean:
+                    break  # a switch at this sample, or a step the general loop must do
+                ring[k & mask] = v
+                run_hi = max(run_hi, yt)
+                run_lo = min(run_lo, yt)
+                gb = ring[(k - m - 1) & mask]
+                ga = ring[(k - m) & mask]
+                xn = g10 * (gb + level) + g20 * (ga + level)
+                xn += phi0 * x0
+                yn = y0 + c0 * xn
+                if sgn * ((0.0 + yn) - thr) > 0.0:
+                    break  # a crossing inside the step
+                if (k & 255) == 0 and not abs(yn) < 1e12:
+                    break  # divergence: the general loop's check, at the same steps
+                x0 = xn
+                yt_next = yn
+                k += 1
+            return k, x0, yt_next, run_hi, run_lo
+        return impl
+
+    def noop(sig, work, lean_ok, k, n_steps, x0, ring, mask, m, level, v, thr, sgn, g10, g20,
+             phi0, c0, y0, yt_next, k_lean, run_hi, run_lo):  # pragma: no cover - numba
+        return k, x0, yt_next, run_hi, run_lo
+    return noop
+
+
 @inner(_nrt=False)
 def segment(  # pragma: no cover - numba
     k, n_steps, x0, x, xe, Phi, G1, G2, C, lower, work, ring, m, yt_next, state_high,
@@ -303,45 +389,17 @@ def segment(  # pragma: no cover - numba
     g_before = 0.0
     g_a = 0.0
     nk = 0.0
-    # type tests on arguments, each alone in its `if`: numba prunes them before compiling
-    if sig is None:
-        lean_ok = exact and not have_noise and quant == 0.0 and prev_high == state_high
-        if work is not None:  # noqa: SIM102
-            if lean_ok and lower and n <= LEAN_MAX_N:
-                # cascades: the unrolled regular steps of _lean (same operations)
-                k, yt_next, run_hi, run_lo = lean(
-                    k, n_steps, x, Phi, G1, G2, C, ring, mask, m, level,
-                    v_hi if state_high else v_lo, thr_hi if state_high else thr_lo,
-                    1.0 if state_high else -1.0, y0, yt_next, k_lean, run_hi, run_lo)
-        if work is None:  # noqa: SIM102
-            if lean_ok:
-                # lean loop of the commonest sweep (first-order plant, analog relay, no
-                # noise, no signals kept): the same operations as the general loop below
-                # for a step in which nothing happens; any other step is left to the
-                # general loop, which redoes it from the unchanged state
-                v = v_hi if state_high else v_lo
-                thr = thr_hi if state_high else thr_lo
-                sgn = 1.0 if state_high else -1.0
-                k_stop_lean = min(n_steps - 1, k_lean)  # the last sample, or an edge arriving
-                while True:
-                    yt = yt_next
-                    if sgn * ((yt + 0.0) - thr) > 0.0 or k >= k_stop_lean:
-                        break  # a switch at this sample, or a step the general loop must do
-                    ring[k & mask] = v
-                    run_hi = max(run_hi, yt)
-                    run_lo = min(run_lo, yt)
-                    gb = ring[(k - m - 1) & mask]
-                    ga = ring[(k - m) & mask]
-                    xn = g10 * (gb + level) + g20 * (ga + level)
-                    xn += phi0 * x0
-                    yn = y0 + c0 * xn
-                    if sgn * ((0.0 + yn) - thr) > 0.0:
-                        break  # a crossing inside the step
-                    if (k & 255) == 0 and not abs(yn) < 1e12:
-                        break  # divergence: the general loop's check, at the same steps
-                    x0 = xn
-                    yt_next = yn
-                    k += 1
+    # the lean loops exist in the signal-free variant only (see `lean_cascade`, `lean_scalar`)
+    lean_ok = exact and not have_noise and quant == 0.0 and prev_high == state_high
+    v = v_hi if state_high else v_lo
+    thr = thr_hi if state_high else thr_lo
+    sgn = 1.0 if state_high else -1.0
+    k, yt_next, run_hi, run_lo = lean_cascade(
+        sig, work, lean_ok and lower and n <= LEAN_MAX_N, k, n_steps, x, Phi, G1, G2, C, ring,
+        mask, m, level, v, thr, sgn, y0, yt_next, k_lean, run_hi, run_lo)
+    k, x0, yt_next, run_hi, run_lo = lean_scalar(
+        sig, work, lean_ok, k, n_steps, x0, ring, mask, m, level, v, thr, sgn, g10, g20, phi0,
+        c0, y0, yt_next, k_lean, run_hi, run_lo)
     while True:
         if k >= k_stop:
             return (k, False, True, x0, yt_next, state_high, prev_high, n_sw, nk, nk1,

@@ -32,7 +32,7 @@ from relaytune._engine import layout as L
 from relaytune._engine.events import queue_capacity
 from relaytune._engine.lanes import LANES, relay_batch
 from relaytune._engine.loop import init_loop_state, loop_chunk
-from relaytune._engine.propagate import zoh1_batch, zoh_batch
+from relaytune._engine.propagate import work_rows, zoh1_batch, zoh_batch
 from relaytune._engine.relay_loop import init_relay_state, relay_chunk
 from relaytune._engine.summary import N_COLUMNS, summarise_batch
 
@@ -184,7 +184,7 @@ class Run:
         qcap = int(queue_capacity.py_func(m))  # its Python source: nothing to compile
         self.scratch = (np.zeros(n), np.zeros(n), np.zeros(size), np.empty(qcap), np.empty(qcap),
                         np.empty(L.MAX_STEP_EVENTS), np.empty(L.MAX_STEP_EVENTS))
-        self.work = None if n == 1 else np.empty((4, n))
+        self.work = None if n == 1 else np.empty((work_rows.py_func(n), n + 1))
         self.ist = np.zeros(L.N_IST, dtype=np.int64)
         self.fst = np.zeros(L.N_FST)
         empty = np.zeros(0)

@@ -214,7 +214,9 @@ def default_duration(plant: Plant, relay: Relay | None = None, *, cycles: int = 
 def _estimated_period(plant: Plant) -> float:
     """The describing-function period ``2 pi / w180`` that the defaults are sized to."""
     try:
-        period = 2.0 * np.pi / plant.phase_crossover()
+        # a dead time of 1e308 s overflows the phase on the search grid: judged just below
+        with np.errstate(over="ignore", invalid="ignore", divide="ignore"):
+            period = 2.0 * np.pi / plant.phase_crossover()
     except InvalidParameterError:
         raise InvalidParameterError(
             f"`plant` {plant.spec} never reaches -180 degrees of phase (no dead time), so no "

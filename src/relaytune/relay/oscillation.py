@@ -128,7 +128,8 @@ def check_relay_oscillation(plant: Plant, relay: Relay | None = None, *, dt: flo
         _check_unstable(plant, a, b, thr_hi, thr_lo)
     if eps == 0.0:
         try:
-            w180 = plant.phase_crossover()
+            with np.errstate(over="ignore", invalid="ignore", divide="ignore"):
+                w180 = plant.phase_crossover()  # a huge dead time overflows the search grid
         except InvalidParameterError:
             raise LimitCycleNotFoundError(
                 f"`plant` {spec} never reaches -180 degrees of phase (no dead time): an ideal relay "
