@@ -15,7 +15,7 @@ known before simulating (:func:`check_relay_oscillation`):
 * an oscillation far faster than the sampling: a period under two samples.
 
 The others show in the result (:func:`check_sustained_oscillation`): too few
-switches after the transient, or switches at every sample.
+switches after the transient, or a switch every one or two samples.
 
 Examples
 --------
@@ -188,7 +188,8 @@ def check_sustained_oscillation(switch_times: ArrayLike, *, dt: float, duration:
     ------
     LimitCycleNotFoundError
         Fewer than `min_cycles` cycles after the transient (chatter of one switching
-        counted once), or half periods under two samples.
+        counted once), or half periods of two samples or less (the period the sampling
+        itself imposes on a sampled relay).
 
     Examples
     --------
@@ -213,7 +214,7 @@ def check_sustained_oscillation(switch_times: ArrayLike, *, dt: float, duration:
             "relay's `hysteresis` and `bias`."
         )
     half = float(np.quantile(dwell, 0.9))
-    if half < 2.0 * dt:
+    if half <= 2.0 * dt * (1.0 + 1e-9):  # a sampled relay on a fast plant: a cycle of the sampling
         raise LimitCycleNotFoundError(
             f"the relay switches every {half / dt:.2g} samples: the record does not resolve an "
             f"oscillation; give a smaller `dt` (now {dt:g} s) or the relay `hysteresis`."
