@@ -36,5 +36,9 @@ test: lint
 benchmarks: $(VENV)/.installed-dev
 	for b in benchmarks/*.py; do $(BIN)/python $$b || exit 1; done
 
+# also numba's compiled kernels: wherever numba keeps them (NUMBA_CACHE_DIR, a user cache),
+# asked of the engine while the venv exists, and the in-tree caches
 clean:
+	if [ -x $(BIN)/python ]; then $(BIN)/python -c 'from relaytune._engine import cache; cache.main()'; fi
 	rm -rf $(VENV) build dist src/*.egg-info .pytest_cache .ruff_cache
+	find src \( -name '*.nbi' -o -name '*.nbc' -o -name 'relaytune-engine-sources.sha256' \) -delete

@@ -20,6 +20,7 @@ from __future__ import annotations
 import contextlib
 import hashlib
 import os
+import sys
 import tempfile
 from pathlib import Path
 
@@ -85,3 +86,13 @@ def check_sources(folder: Path | None = None) -> bool:
         return cleared
     except OSError:
         return False
+
+
+def main() -> int:
+    """Delete the engine's compiled kernels wherever numba keeps them (``make clean``)."""
+    folder = cache_dir()
+    removed = clear(folder)
+    with contextlib.suppress(FileNotFoundError):
+        (folder / STAMP).unlink()
+    sys.stdout.write(f"removed {removed} cached kernel files from {folder}\n")
+    return 0
