@@ -1,4 +1,5 @@
-"""Speed of the relay-experiment engine against python-control and a plain scipy loop.
+"""Speed of the relay-experiment engine against python-control and a plain scipy loop; compile
+time of a first run; time and memory of long records.
 
 Same loop everywhere: FOPDT K e^{-Ds}/(T1 s+1) (K=1, T1=2, D=1) under an ideal relay
 of height 1, dt = 1 ms. python-control has no dead time in `input_output_response`,
@@ -6,7 +7,15 @@ so its loop uses a 5th-order Padé delay (and is then not even exact); the scipy
 is the textbook per-step simulation (ZOH matrices from `cont2discrete`, a deque as
 the delay line, relay decided at samples). relaytune runs the exact analog relay.
 
-Usage: python benchmarks/simulate.py [--quick]
+``--compile`` measures, in fresh processes with an empty NUMBA_CACHE_DIR, the first
+``relaytune simulate`` after an install (compilation included), the same command warm, and
+``relaytune warmup`` (every kernel), against ``python -c "import numpy"`` in the same run.
+``--records`` measures ``relaytune simulate`` of 1 M and 10 M samples (time and peak
+memory of the process) against the in-memory path it replaced
+(``simulate_relay_experiment`` + ``write_experiment``) in the same run.
+
+Usage: python benchmarks/simulate.py [--quick] [--compile] [--records] [--engine]
+(no section flag: all three)
 """
 
 from __future__ import annotations
@@ -15,7 +24,11 @@ import argparse
 import collections
 import math
 import os
+import subprocess
+import sys
+import tempfile
 import time
+from pathlib import Path
 
 import control
 import numpy as np
@@ -97,11 +110,89 @@ def timed(fn, *args, repeat=1):
     return best
 
 
+def run_measured(cmd: list[str], *, env: dict[str, str] | None = None,
+                 cwd: str | None = None) -> tuple[float, float, float]:
+    """Run `cmd`; return its wall seconds, CPU seconds (user + system) and peak RSS in MB."""
+    t0 = time.perf_counter()
+    proc = subprocess.Popen(cmd, env=env, cwd=cwd, stdout=subprocess.DEVNULL,
+                            stderr=subprocess.PIPE, text=True)
+    _, status, usage = os.wait4(proc.pid, 0)
+    wall = time.perf_counter() - t0
+    err = proc.stderr.read() if proc.stderr else ""
+    if os.waitstatus_to_exitcode(status) != 0:
+        raise RuntimeError(f"{' '.join(cmd)} failed: {err}")
+    return wall, usage.ru_utime + usage.ru_stime, usage.ru_maxrss / 1024.0
+
+
+RELAYTUNE = [sys.executable, "-m", "relaytune.cli.main"]
+FIRST_SIMULATE = ["simulate", "--plant", "fopdt:K=1,T1=10,D=1", "--out", "run.csv"]
+
+
+def compile_section() -> None:
+    """Cold and warm first runs, in fresh processes with an empty numba cache."""
+    print("\ncompile (fresh processes; an empty NUMBA_CACHE_DIR for the cold runs):")
+    base = run_measured([sys.executable, "-c", "import numpy"])
+    print(f"  baseline python -c 'import numpy'       {base[0]:6.2f} s wall {base[1]:6.2f} CPU s")
+    for _ in range(2):
+        with tempfile.TemporaryDirectory() as cache, tempfile.TemporaryDirectory() as work:
+            env = dict(os.environ, NUMBA_CACHE_DIR=cache)
+            cold = run_measured([*RELAYTUNE, *FIRST_SIMULATE], env=env, cwd=work)
+            warm = run_measured([*RELAYTUNE, *FIRST_SIMULATE], env=env, cwd=work)
+            print(f"  first simulate after install (cold)    {cold[0]:6.2f} s wall {cold[1]:6.2f} CPU s"
+                  f"   (target <= 20 s; {cold[0] / base[0]:.0f}x the baseline)")
+            print(f"  the same command again (warm)          {warm[0]:6.2f} s wall {warm[1]:6.2f} CPU s")
+    with tempfile.TemporaryDirectory() as cache:
+        env = dict(os.environ, NUMBA_CACHE_DIR=cache)
+        allk = run_measured([*RELAYTUNE, "warmup"], env=env)
+        again = run_measured([*RELAYTUNE, "warmup"], env=env)
+    print(f"  relaytune warmup, every kernel (cold)  {allk[0]:6.2f} s wall {allk[1]:6.2f} CPU s")
+    print(f"  relaytune warmup again (all cached)    {again[0]:6.2f} s wall {again[1]:6.2f} CPU s")
+
+
+def records_section(quick: bool) -> None:
+    """simulate of 1 M and 10 M samples: streamed CLI against the in-memory path it replaced."""
+    print("\nlong records (fopdt:K=1,T1=10,D=1, ideal relay; time and peak memory of the process):")
+    sizes = [(1_000_000, 1e-3)] + ([] if quick else [(10_000_000, 1e-4)])
+    for n, dt in sizes:
+        duration = f"{(n - 1) * dt:.10g}"
+        with tempfile.TemporaryDirectory() as work:
+            streamed = run_measured([*RELAYTUNE, "simulate", "--plant", "fopdt:K=1,T1=10,D=1",
+                                     "--dt", str(dt), "--duration", duration, "--out",
+                                     str(Path(work) / "run.csv")])
+            size = (Path(work) / "run.csv").stat().st_size / 1e6
+            code = ("from relaytune.plants import parse_plant_spec\n"
+                    "from relaytune.relay import Relay, simulate_relay_experiment\n"
+                    "from relaytune.io import write_experiment\n"
+                    f"e = simulate_relay_experiment(parse_plant_spec('fopdt:K=1,T1=10,D=1'), Relay(),"
+                    f" dt={dt}, duration={duration})\n"
+                    f"write_experiment(e.to_recording(), {str(Path(work) / 'old.csv')!r})\n")
+            old = run_measured([sys.executable, "-c", code])
+        print(f"  {n / 1e6:4.0f} M samples, relaytune simulate (streamed)   {streamed[0]:7.2f} s"
+              f" {streamed[2]:7.0f} MB peak   ({size:.0f} MB of CSV)")
+        print(f"  {n / 1e6:4.0f} M samples, in memory + write_experiment  {old[0]:7.2f} s"
+              f" {old[2]:7.0f} MB peak   (ratio {old[0] / streamed[0]:.1f}x time,"
+              f" {old[2] / streamed[2]:.1f}x memory)")
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--quick", action="store_true", help="small sizes (a smoke run)")
+    ap.add_argument("--compile", action="store_true", help="cold and warm first runs only")
+    ap.add_argument("--records", action="store_true", help="1 M / 10 M-sample simulate only")
+    ap.add_argument("--engine", action="store_true", help="the engine's batch speed only")
     args = ap.parse_args()
-    n_batch = 1000 if args.quick else 10_000
+    every = not (args.compile or args.records or args.engine)
+    if args.compile or every:
+        compile_section()
+    if args.records or every:
+        records_section(args.quick)
+    if args.engine or every:
+        engine_section(args.quick)
+
+
+def engine_section(quick: bool) -> None:
+    """The engine against python-control and a scipy loop; batches of FOPDT and circuits."""
+    n_batch = 1000 if quick else 10_000
     n_steps = 50_000
     plant = FOPDT(K, T1, D)
     print(f"machine: {os.cpu_count()} cores; numba threads: {os.environ.get('NUMBA_NUM_THREADS', 'all')}")
@@ -115,7 +206,7 @@ def main() -> None:
                 repeat=5)
     sci_steps = 20_000
     sci = timed(scipy_loop, sci_steps) * n_steps / sci_steps
-    pc_steps = 2_000 if args.quick else 5_000
+    pc_steps = 2_000 if quick else 5_000
     pc = timed(control_loop, pc_steps) * n_steps / pc_steps
 
     rng = np.random.default_rng(1)

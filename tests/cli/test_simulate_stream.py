@@ -148,7 +148,7 @@ def test_warmup_lists_and_compiles_with_progress(tmp_path, capsys):
         return json.loads(out.stdout)["kernels"]
 
     rows = listed()
-    assert set(rows) >= {"zoh-1", "relay-1-signals", "batch-n"}
+    assert set(rows) >= {"zoh-1", "relay-1-signals", "relay-n", "lanes"}
     assert rows["zoh-1"]["compiled"] is False  # an empty cache
     done = subprocess.run([*CMD, "warmup", "--kernels", "zoh-1", "--json"], env=env,
                           capture_output=True, text=True, timeout=600, check=True)

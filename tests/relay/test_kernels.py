@@ -33,8 +33,11 @@ def test_simulation_kernels_name_what_a_call_runs():
     assert simulation_kernels(circuit, Relay()) == ("zoh-n", "relay-n-signals")
     assert simulation_kernels(fopdt, Relay(), pid=PID(kp=1, ki=0, kd=0)) == ("zoh-1", "loop-1")
     assert simulation_kernels(circuit, Relay(), load_disturbance=(1.0, 0.1)) == ("zoh-n", "loop-n")
-    assert simulation_kernels(fopdt, batch=True, signals=False) == ("zoh-1", "batch-1", "summary")
-    assert simulation_kernels(circuit, batch=True) == ("zoh-n", "batch-n-signals")
+    assert simulation_kernels(fopdt, batch=True, signals=False) == ("zoh-1", "lanes", "relay-1",
+                                                                    "summary")
+    assert simulation_kernels(circuit, batch=True, signals=False) == ("zoh-n", "relay-n", "summary")
+    # a batch keeping its signals runs the single run's kernel: nothing more to compile
+    assert simulation_kernels(circuit, batch=True) == ("zoh-n", "relay-n-signals")
     with pytest.raises(InvalidParameterError, match="unknown kernel"):
         kernel_status(["relay-2"])
     assert set(KERNELS) == set(kernels.VARIANTS) == set(kernels.SECONDS)
@@ -53,7 +56,8 @@ def test_probes_have_the_types_of_real_calls():
                                   duration=5.0, load_disturbance=(1.0, 0.2))
         simulate_response(plant, np.linspace(0, 5, 101), np.ones(101))
         simulate_relay_batch([plant] * 3, Relay(), dt=0.01, duration=5.0)
-        simulate_limit_cycles([plant] * 3, Relay(), dt=0.01, duration=5.0)
+        simulate_limit_cycles([plant] * 5, Relay(), dt=0.01, duration=5.0)
+        simulate_limit_cycles([plant] * 3, Relay(), dt=0.01, duration=5.0, noise_std=0.01, rng=1)
     for name, (_, probe) in kernels.VARIANTS.items():
         for kernel, args in probe():
             assert _typed(kernel, args) in kernel.signatures, (name, kernel.py_func.__name__)

@@ -6,8 +6,10 @@ import itertools
 
 import numpy as np
 import pytest
+from numba import njit
 
 from closed_forms import fopdt_asymmetric, fopdt_hysteresis, fopdt_ideal
+from relaytune._engine.summary import _median, _quantile90
 from relaytune.exceptions import InvalidParameterError
 from relaytune.ml._cycle import summarize_experiment
 from relaytune.plants import (
@@ -133,3 +135,24 @@ def test_bad_arguments_are_refused_with_the_parameter_named():
         simulate_limit_cycles([FOPDT(1, 1, 1)], max_switches=3)
     with pytest.raises(InvalidParameterError, match="duration"):
         simulate_limit_cycles([FOPDT(1, 1, 1)] * 2, duration=[1.0])
+
+
+@njit
+def _numba_reference(x):
+    return np.median(x), np.quantile(x, 0.9)
+
+
+@njit
+def _engine_versions(x):
+    return _median(x), _quantile90(x)
+
+
+def test_summary_order_statistics_equal_numbas_median_and_quantile(rng):
+    # the summary sorts once instead of compiling numba's generic np.median / np.quantile;
+    # the results must be those functions' bit for bit (ties, infinities, one element)
+    for n in [*range(1, 40), 101, 1000]:
+        x = np.round(rng.normal(size=n), int(rng.integers(0, 3)))
+        if n > 3:
+            x[int(rng.integers(n))] = np.inf
+            x[int(rng.integers(n))] = -np.inf
+        assert np.array_equal(_engine_versions(x), _numba_reference(x), equal_nan=True), n

@@ -29,6 +29,8 @@ from typing import Any
 import numpy as np
 
 from relaytune._engine import runs
+from relaytune._engine.lanes import lane_groups
+from relaytune._engine.layout import N_FST, N_IST
 from relaytune._engine.summary import summarise_batch
 
 __all__ = ["SECONDS", "STARTUP_SECONDS", "VARIANTS", "cold", "compile_variant", "estimate"]
@@ -37,11 +39,11 @@ Call = tuple[Any, tuple[Any, ...]]
 
 #: cold compile time of each variant (s) on the reference machine, compiled alone
 SECONDS: dict[str, float] = {
-    "zoh-1": 1.0, "zoh-n": 2.5,
-    "relay-1-signals": 7.0, "relay-n-signals": 11.0,
-    "loop-1": 6.0, "loop-n": 9.0,
-    "batch-1-signals": 9.0, "batch-1": 10.0, "batch-n-signals": 11.0, "batch-n": 18.0,
-    "summary": 3.0,
+    "zoh-1": 1.0, "zoh-n": 5.0,
+    "relay-1-signals": 9.0, "relay-n-signals": 13.0,
+    "relay-1": 9.0, "relay-n": 15.0,
+    "loop-1": 7.0, "loop-n": 13.0,
+    "lanes": 12.0, "summary": 8.0,
 }
 #: numba's own set-up before its first compilation in a process (s)
 STARTUP_SECONDS = 1.5
@@ -62,33 +64,34 @@ def _probe_zoh(n: int) -> list[Call]:
     return [runs.zoh_call(A, B, np.array([2.0]), np.array([0.1]), np.array([0.5]), *out)]
 
 
-def _probe_run(n: int, *, general: bool) -> list[Call]:
+def _probe_run(n: int, *, general: bool, signals: bool = True) -> list[Call]:
     n_steps = 8
     ipar, fpar = runs.loop_params(m=2, f=0.5, dt=0.1, norm_a=2.0, n_steps=n_steps,
                                   relay_on=True, exact=True, high=1.0, low=-1.0)
     empty = np.zeros(0)
     ext = (empty, np.array([0.3]), np.array([0.1])) if general else None
-    run = runs.Run(_mats(n), ipar, fpar, general=general, max_switches=n_steps, ext=ext)
-    sig = (np.empty(n_steps), np.empty(n_steps), np.empty(n_steps))
+    run = runs.Run(_mats(n), ipar, fpar, general=general, max_switches=n_steps, ext=ext,
+                   sw=(np.empty(n_steps), np.empty(n_steps), np.empty(n_steps)))
+    sig = (np.empty(n_steps), np.empty(n_steps), np.empty(n_steps)) if signals else None
     return [run.init_call(empty), run.chunk_call(n_steps, empty, sig)]
 
 
-def _probe_batch(n: int, *, signals: bool) -> list[Call]:
-    n_steps, count = 8, 2
-    m = _mats(n)
-    mats = tuple(np.ascontiguousarray(np.stack([a, a])) for a in m)
-    ipar, fpar = runs.loop_params(m=np.array([2, 3]), f=0.5, dt=0.1, norm_a=2.0, n_steps=n_steps,
-                                  relay_on=True, exact=True, high=1.0, low=-1.0, count=count)
-    sig = tuple(np.empty((count, n_steps)) for _ in range(3)) if signals else None
-    width = 0 if signals else n_steps
-    sw = (np.empty((count, n_steps)), np.empty((count, width)), np.empty((count, width)))
-    return [runs.batch_call(mats, ipar, fpar, noise=np.zeros((count, 0)), sig=sig, sw=sw)]
+def _probe_lanes() -> list[Call]:
+    n_steps, count = 8, 5
+    mats = tuple(np.ascontiguousarray(np.stack([a] * count)) for a in _mats(1))
+    ipar, fpar = runs.loop_params(m=np.arange(2, 2 + count), f=0.5, dt=0.1, norm_a=2.0,
+                                  n_steps=n_steps, relay_on=True, exact=True, high=1.0,
+                                  low=-1.0, count=count)
+    ist = np.zeros((count, N_IST), dtype=np.int64)
+    fst = np.zeros((count, N_FST))
+    sw = tuple(np.empty((count, n_steps)) for _ in range(3))
+    return [(lane_groups, (mats, ipar, fpar, ist, fst, sw, 0, 2))]
 
 
 def _probe_summary() -> list[Call]:
     sw = np.arange(12.0).reshape(1, 12)
     return [(summarise_batch, (sw, sw.copy(), sw.copy(), np.array([12]), np.array([True]),
-                               np.array([6.0]), 0.0, 3, np.empty((1, 6))))]
+                               np.array([6.0]), 0.0, 3, np.empty((1, 6)), 0, 1))]
 
 
 #: variant name -> (what it serves, its probe calls)
@@ -103,14 +106,12 @@ VARIANTS: dict[str, tuple[str, Callable[[], list[Call]]]] = {
                lambda: _probe_run(1, general=True)),
     "loop-n": ("a PID loop, load steps or a response of a plant with 2 or more states",
                lambda: _probe_run(2, general=True)),
-    "batch-1-signals": ("batches of first-order experiments with their signals",
-                        lambda: _probe_batch(1, signals=True)),
-    "batch-1": ("limit-cycle sweeps of first-order plants (lanes)",
-                lambda: _probe_batch(1, signals=False)),
-    "batch-n-signals": ("batches of experiments on plants with 2 or more states",
-                        lambda: _probe_batch(2, signals=True)),
-    "batch-n": ("limit-cycle sweeps of plants with 2 or more states (unrolled cascades)",
-                lambda: _probe_batch(2, signals=False)),
+    "relay-1": ("first-order relay experiments that keep their limit cycle, not the signals",
+                lambda: _probe_run(1, general=False, signals=False)),
+    "relay-n": ("limit-cycle runs of plants with 2 or more states (cascades unrolled)",
+                lambda: _probe_run(2, general=False, signals=False)),
+    "lanes": ("limit-cycle sweeps of first-order plants, four experiments at a time",
+              _probe_lanes),
     "summary": ("limit-cycle summaries of a batch", _probe_summary),
 }
 

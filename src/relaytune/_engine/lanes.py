@@ -1,7 +1,4 @@
-"""Batches of relay experiments; first-order ones advanced in lanes, a few per thread.
-
-`relay_batch` runs each experiment of a stack exactly as a single run
-(`relaytune._engine.relay_loop.relay_chunk`) would, in parallel threads.
+"""First-order relay experiments of a batch advanced in lanes, four at a time.
 
 A first-order plant's regular step is one multiply-add whose result the next
 step needs, so a single experiment mostly waits on its own dependency chain.
@@ -18,8 +15,10 @@ the plant, so each lane remembers where its line changes value (up to `CHG`
 places within a dead time; beyond that it runs alone) and leaves the pool before
 the first step that reads a change. The pool serves noise-free, signal-free
 analog-relay runs (what a limit-cycle sweep asks for); every other batch runs
-experiment by experiment. A lane's state is its row of the batch's ``ist``/``fst``
-(the slots of `relaytune._engine.layout`, lane bookkeeping included).
+experiment by experiment (`relaytune._engine.runs.run_batch`). A lane's state is its row
+of the batch's ``ist``/``fst`` (the slots of `relaytune._engine.layout`, lane
+bookkeeping included). `lane_groups` releases the GIL: the caller runs several ranges
+of groups in threads.
 
 Examples
 --------
@@ -31,8 +30,6 @@ Examples
 from __future__ import annotations
 
 import numpy as np
-from numba import prange, types
-from numba.extending import overload
 
 from relaytune._engine._lean import LANES, lanes4
 from relaytune._engine.events import queue_capacity
@@ -42,7 +39,6 @@ from relaytune._engine.layout import (
     CH_LAST,
     CH_LEN,
     EPS,
-    EXACT,
     FIN,
     HIGH,
     HIGH_OUT,
@@ -53,7 +49,6 @@ from relaytune._engine.layout import (
     N_STEPS,
     NEED,
     PREV,
-    QUANT,
     R0,
     RUN_HI,
     RUN_LO,
@@ -67,132 +62,46 @@ from relaytune._engine.layout import (
     K,
 )
 from relaytune._engine.layout import M as M_SLOT
-from relaytune._engine.propagate import lower_triangular, work_rows
+from relaytune._engine.propagate import lower_triangular
 from relaytune._engine.relay_loop import (
     init_relay_state,
-    relay_chunk,
     relay_outputs,
     relay_pass,
 )
 
-__all__ = ["CHG", "LANES", "relay_batch"]
+__all__ = ["CHG", "LANES", "lane_groups"]
 
 #: line changes remembered per lane (more within one dead time: the lane runs alone)
 CHG = 16
 # pool constants of a slot (`lconst` rows) and why a slot stopped (`lstop`)
 _B, _PHI, _C, _Y0, _STH, _SGN, _V = range(7)
 _CROSSED, _LARGE = 1, 2
-#: no chunking inside a batch: each experiment runs to its end in one call
-_NO_LIMIT = np.iinfo(np.int64).max
 from relaytune._engine.jit import entry, inner
 
 
-@entry(parallel=True)
-def relay_batch(mats, ipar, fpar, ist, fst, noise, sig, sw, work_tag):  # pragma: no cover - numba
-    """Run every experiment of a stack (leading axis) to its end, in parallel threads.
+@entry(nogil=True)
+def lane_groups(mats, ipar, fpar, ist, fst, sw, g0, g1):  # pragma: no cover - numba
+    """Lane groups ``g0 .. g1 - 1`` (`LANES` experiments each) of a stack, without the GIL.
 
-    `mats` is ``(A, B, C, Phi, G1, G2)`` stacked, `ipar`, `fpar`, `ist`, `fst` one row per
-    experiment (outcomes in `ist`: STATUS, N_SW, HIGH), `noise` (N, n_steps) or (N, 0),
-    `sig` ``(y, y_true, u)`` of shape (N, n_steps) or None, `sw` ``(switch_times, ext_hi,
-    ext_lo)`` with one row each. `work_tag` is None for first-order plants, else any
-    array: it selects the compiled variant. First-order, noise-free, unquantised
-    analog-relay runs that store no signals go through `relay_lanes`; the results are
-    the same either way.
+    The stack (leading axis: experiment) is of first-order plants under an analog relay,
+    noise-free, unquantised, storing no signals: `mats` ``(A, B, C, Phi, G1, G2)``,
+    `ipar`, `fpar`, `ist`, `fst` one row per experiment (outcomes in `ist`: STATUS, N_SW,
+    HIGH), `sw` ``(switch_times, ext_hi, ext_lo)`` one row each. Each experiment is run
+    exactly as its single run (`relay_loop.relay_chunk`) would; callers run several
+    ranges of groups in threads.
     """
     N = mats[0].shape[0]
-    if pool(mats, ipar, fpar, ist, fst, noise, sig, sw, work_tag):
-        return
-    for j in prange(N):
-        mj = (mats[0][j], mats[1][j], mats[2][j], mats[3][j], mats[4][j], mats[5][j])
-        _run_one(mj, ipar[j], fpar[j], ist[j], fst[j], noise[j], sig_rows(sig, j),
-                 (sw[0][j], sw[1][j], sw[2][j]), work_tag)
-
-
-def pool(mats, ipar, fpar, ist, fst, noise, sig, sw, work_tag):  # pragma: no cover - numba
-    """Run the batch through the lane pool and return True, if it is one the pool serves.
-
-    A numba overload: it exists for signal-free batches of first-order plants (``sig`` and
-    ``work_tag`` None) and returns False at once in every other variant.
-    """
-    raise NotImplementedError("a numba overload: call it from compiled code")
-
-
-@overload(pool)
-def _pool(mats, ipar, fpar, ist, fst, noise, sig, sw, work_tag):
-    if isinstance(sig, types.NoneType) and isinstance(work_tag, types.NoneType):
-        def impl(mats, ipar, fpar, ist, fst, noise, sig, sw, work_tag):  # pragma: no cover
-            N = mats[0].shape[0]
-            if noise.shape[1] != 0:
-                return False
-            for j in range(N):
-                if ipar[j, EXACT] == 0 or fpar[j, QUANT] != 0.0:
-                    return False
-            _pooled(mats, ipar, fpar, ist, fst, sw)
-            return True
-        return impl
-
-    def never(mats, ipar, fpar, ist, fst, noise, sig, sw, work_tag):  # pragma: no cover
-        return False
-    return never
-
-
-@inner(parallel=True)
-def _pooled(mats, ipar, fpar, ist, fst, sw):  # pragma: no cover - numba
-    """The lane pool over a batch: groups of `LANES` experiments in parallel threads."""
-    N = mats[0].shape[0]
-    for g in prange((N + LANES - 1) // LANES):
+    for g in range(g0, g1):
         a = g * LANES
         b = min(N, a + LANES)
         relay_lanes(_rows(mats, a, b), ipar[a:b], fpar[a:b], ist[a:b], fst[a:b],
                     (sw[0][a:b], sw[1][a:b], sw[2][a:b]))
 
 
-def sig_rows(sig, j):  # pragma: no cover - numba
-    """Row `j` of the stacked signals ``(y, y_true, u)``, or None when none are stored."""
-    raise NotImplementedError("a numba overload: call it from compiled code")
-
-
-@overload(sig_rows)
-def _sig_rows(sig, j):
-    if isinstance(sig, types.NoneType):
-        return lambda sig, j: None  # pragma: no cover - numba
-    return lambda sig, j: (sig[0][j], sig[1][j], sig[2][j])  # pragma: no cover - numba
-
-
-def new_work(work_tag, n):  # pragma: no cover - numba
-    """The propagators' scratch of an n-state plant, or None for first-order plants."""
-    raise NotImplementedError("a numba overload: call it from compiled code")
-
-
-@overload(new_work)
-def _new_work(work_tag, n):
-    if isinstance(work_tag, types.NoneType):
-        return lambda work_tag, n: None  # pragma: no cover - numba
-    return lambda work_tag, n: np.empty((work_rows(n), n + 1))  # pragma: no cover - numba
-
-
 @inner()
 def _rows(mats, a, b):  # pragma: no cover - numba
     """Experiments ``a:b`` of the stacked matrices."""
     return (mats[0][a:b], mats[1][a:b], mats[2][a:b], mats[3][a:b], mats[4][a:b], mats[5][a:b])
-
-
-@inner()
-def _run_one(mats, ipar, fpar, ist, fst, noise, sig, sw, work_tag):  # pragma: no cover - numba
-    """One experiment of a batch, on scratch arrays of its own, from its start to its end."""
-    n = mats[0].shape[0]
-    m = ipar[M_SLOT]
-    # power-of-two ring: slot of v_j is j & mask, and for j < 0 that slot is one not yet
-    # written (size > m + 1), so v_j = 0 before the start needs no branch
-    size = 1
-    while size < m + 2:
-        size *= 2
-    qcap = queue_capacity(m)
-    scratch = (np.zeros(n), np.zeros(n), np.zeros(size), np.empty(qcap), np.empty(qcap),
-               np.empty(MAX_STEP_EVENTS), np.empty(MAX_STEP_EVENTS))
-    init_relay_state(ipar, fpar, ist, fst, noise)
-    relay_chunk(mats, ipar, fpar, ist, fst, scratch, new_work(work_tag, n), noise, sig, sw,
-                ipar[N_STEPS], _NO_LIMIT)
 
 
 @inner()

@@ -94,7 +94,7 @@ from relaytune._engine.layout import M as M_SLOT
 from relaytune._engine.propagate import lower_triangular
 
 
-@entry(_nrt=False)
+@entry(_nrt=False, nogil=True)
 def init_loop_state(ipar, fpar, ist, fst):  # pragma: no cover - numba
     """The state of a general-loop run before its first sample."""
     L = ipar[M_SLOT] + 2
@@ -114,7 +114,7 @@ def init_loop_state(ipar, fpar, ist, fst):  # pragma: no cover - numba
     fst[R_PREV] = fpar[R0]
 
 
-@entry(_nrt=False)
+@entry(_nrt=False, nogil=True)
 def loop_chunk(mats, ipar, fpar, ist, fst, scratch, work, noise, ext, sig, sw_times,
                k_stop, max_work):  # pragma: no cover - numba
     """Advance a general-loop run from its state to sample `k_stop` (or its end).

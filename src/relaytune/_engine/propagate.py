@@ -273,7 +273,7 @@ def zoh_matrices(A, B, norm_a, dt, f, Phi, G1, G2):  # pragma: no cover - numba
         propagate(A, B, norm_a, col, 0.0, (1.0 - f) * dt, G1, work)
 
 
-@entry()
+@entry(nogil=True)
 def zoh_batch(A, B, norm_a, dt, f, Phi, G1, G2):  # pragma: no cover - numba
     """`zoh_matrices` over a stack of plants (leading axis)."""
     for j in range(A.shape[0]):
@@ -295,7 +295,7 @@ def lower_triangular(Phi):  # pragma: no cover - numba
     return True
 
 
-@entry(_nrt=False)
+@entry(_nrt=False, nogil=True)
 def zoh1_batch(a, b, dt, f, Phi, G1, G2):  # pragma: no cover - numba
     """`zoh_batch` of first-order plants (``A = [[a]]``, ``B = [b]``; 1-d arrays), the same
     operations as `zoh_matrices` on them, without compiling the matrix propagators."""

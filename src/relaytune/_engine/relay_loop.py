@@ -118,7 +118,7 @@ def relay_outputs(high, low, u0, umin, umax):  # pragma: no cover - numba
     return u_hi, u_lo, u_hi - u0, u_lo - u0
 
 
-@entry(_nrt=False)
+@entry(_nrt=False, nogil=True)
 def init_relay_state(ipar, fpar, ist, fst, noise):  # pragma: no cover - numba
     """The state of a relay run before its first sample."""
     ist[K] = 0
@@ -132,7 +132,7 @@ def init_relay_state(ipar, fpar, ist, fst, noise):  # pragma: no cover - numba
     fst[RUN_LO] = np.inf
 
 
-@entry(_nrt=False)
+@entry(_nrt=False, nogil=True)
 def relay_chunk(mats, ipar, fpar, ist, fst, scratch, work, noise, sig, sw,
                 k_stop, max_work):  # pragma: no cover - numba
     """Advance a relay run from its state to sample `k_stop` (or its end, or a budget stop).

@@ -22,7 +22,9 @@ Examples
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+import threading
+from collections.abc import Callable, Sequence
+from concurrent.futures import ThreadPoolExecutor
 from typing import Any
 
 import numpy as np
@@ -30,19 +32,17 @@ from numpy.typing import NDArray
 
 from relaytune._engine import layout as L
 from relaytune._engine.events import queue_capacity
-from relaytune._engine.lanes import LANES, relay_batch
+from relaytune._engine.lanes import LANES, lane_groups
 from relaytune._engine.loop import init_loop_state, loop_chunk
 from relaytune._engine.propagate import work_rows, zoh1_batch, zoh_batch
 from relaytune._engine.relay_loop import init_relay_state, relay_chunk
 from relaytune._engine.summary import N_COLUMNS, summarise_batch
 
-__all__ = ["Run", "as_mats", "batch_call", "batch_size", "loop_params", "run_batch", "summarise_switches",
-           "zoh", "zoh_call"]
+__all__ = ["Run", "as_mats", "batch_size", "in_threads", "loop_params", "run_batch",
+           "summarise_switches", "zoh", "zoh_call"]
 
 Mats = tuple[NDArray[np.float64], ...]
 
-#: marks the array-plant variant of a batch (its type, not its value, selects the code)
-_ARRAY_TAG = np.empty((0, 0))
 
 
 def zoh(A: NDArray[np.float64], B: NDArray[np.float64], norm_a: NDArray[np.float64],
@@ -146,6 +146,8 @@ class Run:
     sw : tuple of ndarray, optional
         ``(switch_times, ext_hi, ext_lo)`` buffers of the relay loop (default: `max_switches`
         instants and no extremes).
+    state : (ndarray, ndarray), optional
+        ``(ist, fst)`` arrays (zeros) to keep the loop state in (default: new ones).
     """
 
     __slots__ = (
@@ -167,7 +169,8 @@ class Run:
     def __init__(self, mats: Mats, ipar: NDArray[np.int64], fpar: NDArray[np.float64], *,
                  general: bool, max_switches: int,
                  ext: tuple[NDArray[np.float64], ...] | None = None,
-                 sw: tuple[NDArray[np.float64], ...] | None = None) -> None:
+                 sw: tuple[NDArray[np.float64], ...] | None = None,
+                 state: tuple[NDArray[np.int64], NDArray[np.float64]] | None = None) -> None:
         self.mats = mats
         self.ipar = ipar
         self.fpar = fpar
@@ -185,8 +188,11 @@ class Run:
         self.scratch = (np.zeros(n), np.zeros(n), np.zeros(size), np.empty(qcap), np.empty(qcap),
                         np.empty(L.MAX_STEP_EVENTS), np.empty(L.MAX_STEP_EVENTS))
         self.work = None if n == 1 else np.empty((work_rows.py_func(n), n + 1))
-        self.ist = np.zeros(L.N_IST, dtype=np.int64)
-        self.fst = np.zeros(L.N_FST)
+        if state is None:
+            self.ist = np.zeros(L.N_IST, dtype=np.int64)
+            self.fst = np.zeros(L.N_FST)
+        else:  # rows of a batch's state arrays (zeros), which receive the outcome
+            self.ist, self.fst = state
         empty = np.zeros(0)
         self.sw = sw if sw is not None else (np.empty(max_switches), empty, empty)
         self._ext = ext if ext is not None else (empty, empty, empty)
@@ -260,29 +266,80 @@ class Run:
 
 def run_batch(mats: Mats, ipar: NDArray[np.int64], fpar: NDArray[np.float64], *,
               noise: NDArray[np.float64], sig: tuple[NDArray[np.float64], ...] | None,
-              sw: tuple[NDArray[np.float64], ...]) -> NDArray[np.int64]:
+              sw: tuple[NDArray[np.float64], ...],
+              threads: int | None = None) -> NDArray[np.int64]:
     """Run a stack of relay-only experiments to their ends; return their final ``ist`` rows.
 
-    `ipar`, `fpar` have one row per experiment (one record length for all); `noise` is
-    (N, n_steps) or (N, 0); `sig` ``(y, y_true, u)`` (N, n_steps) each, or None to store no
-    signals; `sw` ``(switch_times, ext_hi, ext_lo)`` one row per experiment (`ext_hi` and
-    `ext_lo` of width 0 to keep no extremes). Outcome per row: ``ist[:, STATUS]``,
-    ``ist[:, N_SW]``, ``ist[:, HIGH]``.
+    `mats` ``(A, B, C, Phi, G1, G2)`` stacked (leading axis: experiment); `ipar`, `fpar`
+    one row per experiment (one record length for all); `noise` (N, n_steps) or (N, 0);
+    `sig` ``(y, y_true, u)`` (N, n_steps) each, or None to store no signals; `sw`
+    ``(switch_times, ext_hi, ext_lo)`` one row per experiment (`ext_hi`, `ext_lo` of width 0
+    to keep no extremes). Outcome per row: ``ist[:, STATUS]``, ``ist[:, N_SW]``,
+    ``ist[:, HIGH]``.
+
+    Every experiment is computed exactly as its single run: first-order, noise-free,
+    signal-free analog-relay batches by the lane pool (`relaytune._engine.lanes`), every
+    other one experiment by experiment with the single run's kernel. The kernels release
+    the GIL and run in `threads` threads (default: ``NUMBA_NUM_THREADS``, the cores).
     """
-    fn, args = batch_call(mats, ipar, fpar, noise=noise, sig=sig, sw=sw)
-    fn(*args)
-    return args[3]
-
-
-def batch_call(mats: Mats, ipar: NDArray[np.int64], fpar: NDArray[np.float64], *,
-               noise: NDArray[np.float64], sig: tuple[NDArray[np.float64], ...] | None,
-               sw: tuple[NDArray[np.float64], ...]) -> tuple[Any, tuple[Any, ...]]:
-    """The kernel and arguments of :func:`run_batch` (its fourth argument is the ``ist``)."""
     N = ipar.shape[0]
     ist = np.zeros((N, L.N_IST), dtype=np.int64)
     fst = np.zeros((N, L.N_FST))
-    tag = None if mats[0].shape[1] == 1 else _ARRAY_TAG
-    return relay_batch, (mats, ipar, fpar, ist, fst, noise, sig, sw, tag)
+    pooled = (mats[0].shape[1] == 1 and sig is None and noise.shape[1] == 0
+              and bool(np.all(ipar[:, L.EXACT] != 0)) and bool(np.all(fpar[:, L.QUANT] == 0.0)))
+    if pooled:
+        groups = (N + LANES - 1) // LANES
+
+        def lanes(g0: int, g1: int) -> None:
+            lane_groups(mats, ipar, fpar, ist, fst, sw, g0, g1)
+
+        in_threads(lanes, groups, threads=threads)
+        return ist
+
+    def singles(j0: int, j1: int) -> None:
+        for j in range(j0, j1):
+            run = Run(tuple(a[j] for a in mats), ipar[j], fpar[j], general=False, max_switches=0,
+                      sw=(sw[0][j], sw[1][j], sw[2][j]), state=(ist[j], fst[j]))
+            run.advance(int(ipar[j, L.N_STEPS]), noise=noise[j],
+                        sig=None if sig is None else (sig[0][j], sig[1][j], sig[2][j]))
+
+    in_threads(singles, N, threads=threads)
+    return ist
+
+
+def in_threads(task: Callable[[int, int], None], count: int, *,
+               threads: int | None = None) -> None:
+    """``task(i0, i1)`` over ``range(count)`` cut into pieces, in a pool of threads.
+
+    The tasks call kernels that release the GIL. A KeyboardInterrupt (or an error) in any
+    piece stops the pieces not yet started and is raised once the running ones return
+    (each is a few kernel calls of bounded work).
+    """
+    import numba
+
+    if threads is None:
+        threads = int(numba.config.NUMBA_NUM_THREADS)
+    threads = max(1, min(threads, count))
+    if threads == 1:
+        task(0, count)
+        return
+    size = max(1, -(-count // (8 * threads)))  # eight pieces a thread: balanced, stoppable
+    stop = threading.Event()
+
+    def piece(i0: int) -> None:
+        if not stop.is_set():
+            task(i0, min(count, i0 + size))
+
+    with ThreadPoolExecutor(max_workers=threads, thread_name_prefix="relaytune") as pool:
+        futures = [pool.submit(piece, i0) for i0 in range(0, count, size)]
+        try:
+            for fut in futures:
+                fut.result()
+        except BaseException:
+            stop.set()
+            for fut in futures:
+                fut.cancel()
+            raise
 
 
 def summarise_switches(sw: NDArray[np.float64], ext_hi: NDArray[np.float64],
@@ -291,8 +348,12 @@ def summarise_switches(sw: NDArray[np.float64], ext_hi: NDArray[np.float64],
                        min_cycles: int) -> NDArray[np.float64]:
     """Limit-cycle rows (`relaytune._engine.summary` columns) of a batch of relay runs."""
     out = np.full((sw.shape[0], N_COLUMNS), np.nan)
-    summarise_batch(sw, ext_hi, ext_lo, nsw, high_end, t_end, float(settle), int(min_cycles),
-                    out)
+    settle, min_cycles = float(settle), int(min_cycles)
+
+    def rows(j0: int, j1: int) -> None:
+        summarise_batch(sw, ext_hi, ext_lo, nsw, high_end, t_end, settle, min_cycles, out, j0, j1)
+
+    in_threads(rows, sw.shape[0])
     return out
 
 

@@ -4,7 +4,7 @@ The relay loop (`relaytune._engine.relay_loop`) can record, instead of whole
 signals, the instants of the relay switches and the extremes of the true output
 between consecutive switches; `summarise_batch` turns those into one row per
 experiment (period, amplitude, extremes, high half period, settled cycles), in
-parallel threads. `relaytune.relay.simulate_limit_cycles` is the public face.
+threads. `relaytune.relay.simulate_limit_cycles` is the public face.
 
 Examples
 --------
@@ -13,15 +13,17 @@ Examples
 >>> sw = np.arange(12.0).reshape(1, 12) * 0.5       # a square wave of period 1 s
 >>> hi, lo = np.ones((1, 12)), -np.ones((1, 12))
 >>> out = np.full((1, N_COLUMNS), np.nan)
->>> summarise_batch(sw, hi, lo, np.array([12]), np.array([True]), np.array([6.0]), 0.0, 3, out)
+>>> summarise_batch(sw, hi, lo, np.array([12]), np.array([True]), np.array([6.0]), 0.0, 3, out,
+...                 0, 1)
 >>> float(out[0, PERIOD]), int(out[0, CYCLES])
 (1.0, 5)
 """
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
-from numba import prange
 
 # columns of the per-experiment summary row
 PERIOD, AMPLITUDE, YMAX, YMIN, THIGH, CYCLES = range(6)
@@ -29,12 +31,14 @@ N_COLUMNS = 6
 from relaytune._engine.jit import entry, inner
 
 
-@entry(parallel=True)
-def summarise_batch(sw, ext_hi, ext_lo, nsw, high_end, t_end, settle, min_cycles, out):  # pragma: no cover - numba
-    """Row ``j`` of `out`: period, amplitude, y_max, y_min, high half period, cycles."""
-    for j in prange(sw.shape[0]):
+@entry(nogil=True)
+def summarise_batch(sw, ext_hi, ext_lo, nsw, high_end, t_end, settle, min_cycles, out, j0,
+                    j1):  # pragma: no cover - numba
+    """Rows ``j0 .. j1 - 1`` of `out`: period, amplitude, y_max, y_min, high half period,
+    cycles (without the GIL: callers summarise several ranges in threads)."""
+    for j in range(j0, j1):
         summarise(sw[j], ext_hi[j], ext_lo[j], nsw[j], high_end[j], t_end[j], settle,
-                   min_cycles, out[j])
+                  min_cycles, out[j])
 
 
 @inner()
@@ -53,7 +57,7 @@ def summarise(sw, ext_hi, ext_lo, nsw, high_end, t_end, settle, min_cycles, out)
     for j in range(k - 1):
         dwell[j] = sw[j + 1] - sw[j]
     dwell[k - 1] = t_end - sw[k - 1]
-    floor = 0.1 * np.quantile(dwell, 0.9)
+    floor = 0.1 * _quantile90(dwell)
     # switches that start a real half period, then the first of each run of one direction
     kept = np.empty(k, dtype=np.int64)
     rising = np.empty(k, dtype=np.bool_)
@@ -96,8 +100,44 @@ def summarise(sw, ext_hi, ext_lo, nsw, high_end, t_end, settle, min_cycles, out)
             lo = min(lo, ext_lo[q])
         cmax[c] = hi
         cmin[c] = lo
-    out[PERIOD] = np.median(period)
-    out[THIGH] = np.median(t_high)
-    out[AMPLITUDE] = np.median((cmax - cmin) / 2.0)
-    out[YMAX] = np.median(cmax)
-    out[YMIN] = np.median(cmin)
+    out[PERIOD] = _median(period)
+    out[THIGH] = _median(t_high)
+    out[AMPLITUDE] = _median((cmax - cmin) / 2.0)
+    out[YMAX] = _median(cmax)
+    out[YMIN] = _median(cmin)
+
+
+# numba's np.median and np.quantile take a third of this module's compile time for what a
+# sort and an index give: the same order statistics and the same arithmetic on them as
+# numba's implementations (their results equal np.median / np.quantile bit for bit)
+
+
+@inner()
+def _median(x):  # pragma: no cover - numba
+    """``np.median`` of a 1-d array without NaN: the middle order statistic(s)."""
+    n = x.shape[0]
+    if n == 0:
+        return np.nan
+    s = np.sort(x)
+    half = n >> 1
+    if n & 1 == 0:
+        return (s[half - 1] + s[half]) / 2
+    return s[half]
+
+
+@inner()
+def _quantile90(x):  # pragma: no cover - numba
+    """``np.quantile(x, 0.9)`` of a 1-d array: linear between the closest ranks (numba's
+    formula, percentile 0.9 * 100 = 90.0)."""
+    n = x.shape[0]
+    for i in range(n):
+        if np.isnan(x[i]):
+            return np.nan
+    if n == 1:
+        return x[0]
+    s = np.sort(x)
+    rank = 1 + (n - 1) * np.true_divide(90.0, 100.0)
+    f = math.floor(rank)
+    m = rank - f
+    k = int(f - 1)
+    return s[k] * (1 - m) + s[k + 1] * m

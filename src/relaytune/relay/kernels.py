@@ -107,7 +107,7 @@ def simulation_kernels(
         For :func:`~relaytune.relay.simulate_relay_batch` (``signals=True``) or
         :func:`~relaytune.relay.simulate_limit_cycles` (``signals=False``).
     signals : bool
-        Whether the batch keeps the signals.
+        Whether the signals are kept (False: the limit cycle only, as a sweep does).
     """
     if not isinstance(plant, Plant):
         raise InvalidParameterError(f"`plant` must be a relaytune Plant; got {type(plant).__name__}.")
@@ -117,14 +117,15 @@ def simulation_kernels(
     if relay is None and pid is None:
         relay = Relay()
     relay_only = uses_relay_loop(relay, pid, setpoint_step, load_disturbance, ss.Dff)
-    if batch and relay_only:
-        names.append(f"batch-{order}-signals" if signals else f"batch-{order}")
-        if not signals:
-            names.append("summary")
-    elif relay_only:
+    if not relay_only:
+        names.append(f"loop-{order}")
+    elif signals:
         names.append(f"relay-{order}-signals")
     else:
-        names.append(f"loop-{order}")
+        # first-order sweeps go four at a time unless noise or a sampled relay keeps them apart
+        names += ["lanes", "relay-1"] if order == "1" else ["relay-n"]
+    if batch and not signals:
+        names.append("summary")
     return tuple(names)
 
 
