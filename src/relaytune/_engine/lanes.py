@@ -5,7 +5,7 @@ step needs, so a single experiment mostly waits on its own dependency chain.
 `relay_lanes` lets `LANES` experiments take their regular steps together in the
 generated ``lanes<L>``, whose chains overlap. A lane leaves the pool for any
 step that needs more (a crossing, an edge reaching the plant, the end of the
-record) and takes it through the very same `relay_pass` as a single run, then
+record) and takes it through the very same pass of `relay_chunk` as a single run, then
 rejoins.
 
 A lane in the pool keeps its plant input fixed and reads no delay line: its
@@ -62,14 +62,16 @@ from relaytune._engine.layout import (
     K,
 )
 from relaytune._engine.layout import M as M_SLOT
-from relaytune._engine.propagate import lower_triangular
 from relaytune._engine.relay_loop import (
     init_relay_state,
+    relay_chunk,
     relay_outputs,
-    relay_pass,
 )
 
 __all__ = ["CHG", "LANES", "lane_groups"]
+
+#: no work limit on a lane's pass (the pool's own calls bound the work)
+_NO_LIMIT = 1 << 62
 
 #: line changes remembered per lane (more within one dead time: the lane runs alone)
 CHG = 16
@@ -292,15 +294,15 @@ def record_change(j, idx, ist, chg):  # pragma: no cover - numba
 @inner(_nrt=False)
 def _scalar_pass(j, k_lean_end, mats, ipar, fpar, ist, fst, sw, scratch, empty, mask,
                  chg):  # pragma: no cover - numba
-    """One `relay_pass` of lane `j`, then the line changes its steps wrote."""
+    """One pass (`relay_chunk`) of lane `j`, then the line changes its steps wrote."""
     kb = ist[j, K]
     mj = (mats[0][j], mats[1][j], mats[2][j], mats[3][j], mats[4][j], mats[5][j])
     ring = scratch[2][j]
-    relay_pass(mj, ipar[j], fpar[j], ist[j], fst[j],
-               (scratch[0][j], scratch[1][j], ring, scratch[3][j], scratch[4][j],
-                scratch[5][j], scratch[6][j]),
-               None, empty, None, (sw[0][j], sw[1][j], sw[2][j]), lower_triangular(mj[3]),
-               k_lean_end, ipar[j, N_STEPS])
+    relay_chunk(mj, ipar[j], fpar[j], ist[j], fst[j],
+                (scratch[0][j], scratch[1][j], ring, scratch[3][j], scratch[4][j], scratch[5][j],
+                 scratch[6][j]),
+                None, empty, None, (sw[0][j], sw[1][j], sw[2][j]), ipar[j, N_STEPS], _NO_LIMIT,
+                k_lean_end, 1)
     ist[j, NEED] = 0
     if ist[j, FIN] == 0:
         # the samples this pass wrote (only the last dead time's can still be read)

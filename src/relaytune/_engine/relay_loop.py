@@ -6,9 +6,9 @@ same `relaytune._engine.events.event_step`), but the state lives in local
 variables between events and the plant update has a scalar path for first-order
 plants, which is what makes batches of thousands of experiments cheap.
 
-A run is a sequence of passes (`relay_pass`): the regular steps from the current
+A run is a sequence of passes (`relay_chunk`): the regular steps from the current
 sample, then the one step that needs the exact event path. Its state is kept in the
-``ist``/``fst`` arrays between passes (`relaytune._engine.layout`), so `relay_chunk`
+``ist``/``fst`` arrays between calls (`relaytune._engine.layout`), so `relay_chunk`
 can stop at any sample and a later call resumes exactly there.
 
 Compiled variants are chosen by argument *types*, not values, so a command compiles
@@ -133,9 +133,12 @@ def init_relay_state(ipar, fpar, ist, fst, noise):  # pragma: no cover - numba
 
 
 @entry(_nrt=False, nogil=True)
-def relay_chunk(mats, ipar, fpar, ist, fst, scratch, work, noise, sig, sw,
-                k_stop, max_work):  # pragma: no cover - numba
+def relay_chunk(mats, ipar, fpar, ist, fst, scratch, work, noise, sig, sw, k_stop, max_work,
+                k_lean_end, max_passes):  # pragma: no cover - numba
     """Advance a relay run from its state to sample `k_stop` (or its end, or a budget stop).
+
+    A run is a sequence of passes: the regular steps from the current sample, then the
+    step that needs the exact event path (if any).
 
     Parameters (numba types choose the compiled variant)
     ----------------------------------------------------
@@ -151,26 +154,18 @@ def relay_chunk(mats, ipar, fpar, ist, fst, scratch, work, noise, sig, sw,
     sw : ``(switch_times, ext_hi, ext_lo)``; non-empty `ext_hi`, `ext_lo` receive the
         extremes of the true output between consecutive switches.
     k_stop : stop before computing this sample.
-    max_work : stop after the pass in which this much event-step work (see `layout.WORK`) was done.
+    max_work : stop after the pass in which this much event-step work (`layout.WORK`) was done.
+    k_lean_end : the lean loops run no further than this sample (the number of samples,
+        but for the lane pool's single passes).
+    max_passes : stop after this many passes.
 
-    The run is over when ``ist[FIN]`` is set; its outcome is ``ist[STATUS]``.
+    The run is over when ``ist[FIN]`` is set; its outcome is ``ist[STATUS]``. (One function,
+    not a loop calling a pass: numba re-optimises everything a function calls at every
+    level, so a level less is a second less to compile.)
     """
     lower = lower_triangular(mats[3])
     k_stop = min(k_stop, ipar[N_STEPS])
     e0 = ist[WORK]
-    while ist[FIN] == 0 and ist[K] < k_stop and ist[WORK] - e0 < max_work:
-        relay_pass(mats, ipar, fpar, ist, fst, scratch, work, noise, sig, sw, lower,
-                   ipar[N_STEPS], k_stop)
-
-
-@inner(_nrt=False)
-def relay_pass(mats, ipar, fpar, ist, fst, scratch, work, noise, sig, sw, lower,
-               k_lean_end, k_stop):  # pragma: no cover - numba
-    """One pass of the relay loop: the regular steps from ``ist[K]``, then the step that
-    needs the exact event path (if any); the state is left in `ist`, `fst` for the next.
-
-    The lean loops run no further than `k_lean_end`; nothing runs at or beyond `k_stop`.
-    """
     _, _, C, Phi, G1, G2 = mats
     x, xe, ring, q_t, _, _, _ = scratch
     n = x.shape[0]
@@ -196,63 +191,67 @@ def relay_pass(mats, ipar, fpar, ist, fst, scratch, work, noise, sig, sw, lower,
     thr_lo = r0 - eps
     u_hi, u_lo, v_hi, v_lo = relay_outputs(fpar[HIGH_OUT], fpar[LOW_OUT], fpar[U0],
                                            fpar[UMIN], fpar[UMAX])
-    # regular steps run in a call-free loop (the compiler keeps its state in registers)
-    (k, done, paused, x0, yt_next, state_high, prev_high, n_sw, nk, nk1, g_before, g_a,
-     diverged, run_hi, run_lo) = segment(
-        k, n_steps, x0, x, xe, Phi, G1, G2, C, lower, work, ring, m, yt_next, state_high,
-        prev_high, n_sw, level, min(k_ev, k_lean_end, k_stop), nk1, k_ev, k_stop, noise,
-        ist[WBASE], fpar[QUANT], exact, thr_hi, thr_lo, r0, eps, u_hi, u_lo, v_hi, v_lo, y0, dt,
-        sig, sw, run_hi, run_lo)
     status = ist[STATUS]
-    finished = done
-    if diverged:
-        _fill_nan(sig, k + 1 - ist[WBASE])
-        status = DIVERGED
-        finished = True
-    elif not done and not paused:
-        # step k holds an edge reaching the plant or a comparator crossing: exact event path
-        if work is None:
-            x[0] = x0
-        ist[HIGH] = 1 if state_high else 0
-        ist[N_SW] = n_sw
-        ist[EXT_I] = 0
-        fst[LEVEL] = level
-        event_step(mats, ipar, fpar, scratch, work, None, sw[0], ist, fst, k * dt, g_before,
-                   g_a, r0, 0.0, 0.0, nk, nk1)
-        state_high = ist[HIGH] != 0
-        prev_high = state_high
-        ext_hi, ext_lo = sw[1], sw[2]
-        n_ext = ext_hi.shape[0]
-        if n_ext > 0:
-            # switches inside the step close the interval of the samples so far
-            for j in range(n_sw, ist[N_SW]):
-                if 1 <= j <= n_ext:
-                    ext_hi[j - 1] = run_hi
-                    ext_lo[j - 1] = run_lo
-                run_hi = -np.inf
-                run_lo = np.inf
-        n_sw = ist[N_SW]
-        level = fst[LEVEL]
-        yt_next = fst[YT_NEXT]
-        next_ev = q_t[ist[Q_HEAD]] if ist[Q_LEN] > 0 else np.inf
-        k_ev = first_step_after(next_ev, dt, n_steps)
-        if ist[STATUS] != 0:
-            status = ist[STATUS]
-        x0 = x[0]
-        bad = not abs(yt_next) < 1e12
-        for i in range(n):
-            if not abs(x[i]) < 1e12:
-                bad = True
-        if bad:
+    finished = ist[FIN] != 0
+    passes = 0
+    while not finished and k < k_stop and ist[WORK] - e0 < max_work and passes < max_passes:
+        passes += 1
+        # regular steps run in a call-free loop (the compiler keeps its state in registers)
+        (k, done, paused, x0, yt_next, state_high, prev_high, n_sw, nk, nk1, g_before, g_a,
+         diverged, run_hi, run_lo) = segment(
+            k, n_steps, x0, x, xe, Phi, G1, G2, C, lower, work, ring, m, yt_next, state_high,
+            prev_high, n_sw, level, min(k_ev, k_lean_end, k_stop), nk1, k_ev, k_stop, noise,
+            ist[WBASE], fpar[QUANT], exact, thr_hi, thr_lo, r0, eps, u_hi, u_lo, v_hi, v_lo, y0,
+            dt, sig, sw, run_hi, run_lo)
+        finished = done
+        if diverged:
             _fill_nan(sig, k + 1 - ist[WBASE])
             status = DIVERGED
             finished = True
-        elif status == UNRESOLVED or ist[WORK] > WORK_PER_STEP * (k + 1) + WORK_FREE:
-            # far more switching than the samples can show: stop (the caller says why)
-            status = UNRESOLVED
-            finished = True
-        else:
-            k += 1
+        elif not done and not paused:
+            # step k holds an edge reaching the plant or a crossing: the exact event path
+            if work is None:
+                x[0] = x0
+            ist[HIGH] = 1 if state_high else 0
+            ist[N_SW] = n_sw
+            ist[EXT_I] = 0
+            fst[LEVEL] = level
+            event_step(mats, ipar, fpar, scratch, work, None, sw[0], ist, fst, k * dt, g_before,
+                       g_a, r0, 0.0, 0.0, nk, nk1)
+            state_high = ist[HIGH] != 0
+            prev_high = state_high
+            ext_hi, ext_lo = sw[1], sw[2]
+            n_ext = ext_hi.shape[0]
+            if n_ext > 0:
+                # switches inside the step close the interval of the samples so far
+                for j in range(n_sw, ist[N_SW]):
+                    if 1 <= j <= n_ext:
+                        ext_hi[j - 1] = run_hi
+                        ext_lo[j - 1] = run_lo
+                    run_hi = -np.inf
+                    run_lo = np.inf
+            n_sw = ist[N_SW]
+            level = fst[LEVEL]
+            yt_next = fst[YT_NEXT]
+            next_ev = q_t[ist[Q_HEAD]] if ist[Q_LEN] > 0 else np.inf
+            k_ev = first_step_after(next_ev, dt, n_steps)
+            if ist[STATUS] != 0:
+                status = ist[STATUS]
+            x0 = x[0]
+            bad = not abs(yt_next) < 1e12
+            for i in range(n):
+                if not abs(x[i]) < 1e12:
+                    bad = True
+            if bad:
+                _fill_nan(sig, k + 1 - ist[WBASE])
+                status = DIVERGED
+                finished = True
+            elif status == UNRESOLVED or ist[WORK] > WORK_PER_STEP * (k + 1) + WORK_FREE:
+                # far more switching than the samples can show: stop (the caller says why)
+                status = UNRESOLVED
+                finished = True
+            else:
+                k += 1
     ist[K] = k
     ist[FIN] = 1 if finished else 0
     ist[HIGH] = 1 if state_high else 0

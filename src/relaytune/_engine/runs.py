@@ -43,6 +43,9 @@ __all__ = ["Run", "as_mats", "batch_size", "in_threads", "loop_params", "run_bat
 
 Mats = tuple[NDArray[np.float64], ...]
 
+#: a single run's kernel calls are bounded by samples and work, not by passes
+_NO_PASS_LIMIT = 1 << 62
+
 
 
 def zoh(A: NDArray[np.float64], B: NDArray[np.float64], norm_a: NDArray[np.float64],
@@ -261,7 +264,8 @@ class Run:
             return loop_chunk, (self.mats, self.ipar, self.fpar, self.ist, self.fst, self.scratch,
                                 self.work, noise, self._ext, sig, self.sw[0], k_call, budget)
         return relay_chunk, (self.mats, self.ipar, self.fpar, self.ist, self.fst, self.scratch,
-                             self.work, noise, sig, self.sw, k_call, budget)
+                             self.work, noise, sig, self.sw, k_call, budget,
+                             int(self.ipar[L.N_STEPS]), _NO_PASS_LIMIT)
 
 
 def run_batch(mats: Mats, ipar: NDArray[np.int64], fpar: NDArray[np.float64], *,
