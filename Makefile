@@ -41,4 +41,4 @@ benchmarks: $(VENV)/.installed-dev
 clean:
 	if [ -x $(BIN)/python ]; then $(BIN)/python -c 'from relaytune._engine import cache; cache.main()'; fi
 	rm -rf $(VENV) build dist src/*.egg-info .pytest_cache .ruff_cache
-	find src \( -name '*.nbi' -o -name '*.nbc' -o -name 'relaytune-engine-sources.sha256' \) -delete
+	find src \( -name '*.nbi' -o -name '*.nbc' -o -name 'relaytune-engine-*' \) -delete

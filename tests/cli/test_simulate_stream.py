@@ -153,8 +153,24 @@ def test_warmup_lists_and_compiles_with_progress(tmp_path, capsys):
     done = subprocess.run([*CMD, "warmup", "--kernels", "zoh-1", "--json"], env=env,
                           capture_output=True, text=True, timeout=600, check=True)
     assert json.loads(done.stdout)["kernels"] == ["zoh-1"]
-    assert "compiling 1 of 1 simulation kernels" in done.stderr
+    assert "compiling 1 simulation kernels, once per install, about" in done.stderr
     assert "[1/1] zoh-1" in done.stderr
     assert listed()["zoh-1"]["compiled"] is True
+    # two processes: only the cold one is compiled; then nothing is left to do
+    done = subprocess.run([*CMD, "warmup", "--kernels", "zoh-1", "zoh-n", "relay-1-signals",
+                           "--jobs", "2", "--json"], env=env, capture_output=True, text=True,
+                          timeout=600, check=True)
+    summary = json.loads(done.stdout)
+    assert sorted(summary["kernels"]) == ["relay-1-signals", "zoh-n"]
+    assert summary["jobs"] == 2
+    assert "[1/2]" in done.stderr
+    assert "[2/2]" in done.stderr
+    rows = listed()
+    assert [rows[k]["compiled"] for k in ("zoh-1", "zoh-n", "relay-1-signals")] == [True] * 3
+    again = subprocess.run([*CMD, "warmup", "--kernels", "zoh-n", "relay-1-signals"], env=env,
+                           capture_output=True, text=True, timeout=120, check=True)
+    assert again.stdout.strip() == "all 2 simulation kernels are compiled already"
+    assert main(["warmup", "--jobs", "0"]) == 2
+    assert "`--jobs` must be >= 1; got 0" in capsys.readouterr().err
     assert main(["warmup", "--kernels", "nope"]) == 2
     assert "unknown kernel" in capsys.readouterr().err

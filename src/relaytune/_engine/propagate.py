@@ -47,68 +47,6 @@ def work_rows(n):  # pragma: no cover - numba
 
 
 @inner(_nrt=False)
-def propagate_stiff(A, B, x, u, tau, nsub, out, work):  # pragma: no cover - numba
-    """``out = e^{A tau} x + Gamma(tau) u`` by scaling and squaring of the augmented matrix.
-
-    Used when ``||A|| tau`` is large: a Taylor series of ``[A B; 0 0] tau / 2^s`` (norm
-    <= 0.5) squared ``s`` times costs O(n^3 log(nsub)) instead of O(n^2 nsub). Its
-    matrices live in `work` (see `work_rows`): it allocates nothing, so it compiles and
-    runs without numba's runtime, whatever calls it first.
-    """
-    n = x.shape[0]
-    N = n + 1
-    sq = int(math.ceil(math.log2(nsub)))
-    h = tau / 2.0**sq
-    M = work[4:4 + N, :N]
-    E = work[4 + N:4 + 2 * N, :N]
-    term = work[4 + 2 * N:4 + 3 * N, :N]
-    tmp = work[4 + 3 * N:4 + 4 * N, :N]
-    for i in range(N):
-        for l in range(N):
-            M[i, l] = 0.0
-            E[i, l] = 1.0 if i == l else 0.0
-            term[i, l] = 1.0 if i == l else 0.0
-    for i in range(n):
-        for l in range(n):
-            M[i, l] = A[i, l] * h
-        M[i, n] = B[i] * h
-    for j in range(1, 30):
-        # term <- term M / j
-        for i in range(N):
-            for l in range(N):
-                acc = 0.0
-                for q in range(N):
-                    acc += term[i, q] * M[q, l]
-                tmp[i, l] = acc / j
-        big = 0.0
-        for i in range(N):
-            for l in range(N):
-                term[i, l] = tmp[i, l]
-                E[i, l] += tmp[i, l]
-                big = max(big, abs(tmp[i, l]))
-        if big < 1e-18:
-            break
-    for _ in range(sq):
-        for i in range(N):
-            for l in range(N):
-                acc = 0.0
-                for q in range(N):
-                    acc += E[i, q] * E[q, l]
-                tmp[i, l] = acc
-        for i in range(N):
-            for l in range(N):
-                E[i, l] = tmp[i, l]
-    # `out` may be `x` (in-place propagation): the result goes through row 3 first
-    for i in range(n):
-        acc = E[i, n] * u
-        for l in range(n):
-            acc += E[i, l] * x[l]
-        work[3, i] = acc
-    for i in range(n):
-        out[i] = work[3, i]
-
-
-@inner(_nrt=False)
 def propagate(A, B, norm_a, x, u, tau, out, work):  # pragma: no cover - numba
     """``out = e^{A tau} x + Gamma(tau) u`` by sub-stepped Taylor series of [A B; 0 0].
 
@@ -127,8 +65,61 @@ def propagate(A, B, norm_a, x, u, tau, out, work):  # pragma: no cover - numba
     if norm_a * tau > 0.5:
         nsub = int(math.ceil(norm_a * tau / 0.5))
     if nsub > 32:
-        # stiff (widely spread time constants): scaling and squaring instead of nsub steps
-        propagate_stiff(A, B, x, u, tau, nsub, out, work)
+        # stiff (widely spread time constants): scaling and squaring of the augmented matrix
+        # instead of nsub steps; a Taylor series of [A B; 0 0] tau / 2^s (norm <= 0.5) squared
+        # s times costs O(n^3 log(nsub)) instead of O(n^2 nsub). Its matrices live in `work`
+        # below the first four rows: nothing is allocated, so this compiles and runs without
+        # numba's runtime whatever calls it first.
+        N = n + 1
+        sq = int(math.ceil(math.log2(nsub)))
+        h = tau / 2.0**sq
+        M = work[4:4 + N, :N]
+        E = work[4 + N:4 + 2 * N, :N]
+        term = work[4 + 2 * N:4 + 3 * N, :N]
+        tmp = work[4 + 3 * N:4 + 4 * N, :N]
+        for i in range(N):
+            for l in range(N):
+                M[i, l] = 0.0
+                E[i, l] = 1.0 if i == l else 0.0
+                term[i, l] = 1.0 if i == l else 0.0
+        for i in range(n):
+            for l in range(n):
+                M[i, l] = A[i, l] * h
+            M[i, n] = B[i] * h
+        for j in range(1, 30):
+            # term <- term M / j
+            for i in range(N):
+                for l in range(N):
+                    acc = 0.0
+                    for q in range(N):
+                        acc += term[i, q] * M[q, l]
+                    tmp[i, l] = acc / j
+            big = 0.0
+            for i in range(N):
+                for l in range(N):
+                    term[i, l] = tmp[i, l]
+                    E[i, l] += tmp[i, l]
+                    big = max(big, abs(tmp[i, l]))
+            if big < 1e-18:
+                break
+        for _ in range(sq):
+            for i in range(N):
+                for l in range(N):
+                    acc = 0.0
+                    for q in range(N):
+                        acc += E[i, q] * E[q, l]
+                    tmp[i, l] = acc
+            for i in range(N):
+                for l in range(N):
+                    E[i, l] = tmp[i, l]
+        # `out` may be `x` (in-place propagation): the result goes through row 3 first
+        for i in range(n):
+            acc = E[i, n] * u
+            for l in range(n):
+                acc += E[i, l] * x[l]
+            work[3, i] = acc
+        for i in range(n):
+            out[i] = work[3, i]
         return
     h = tau / nsub
     # rows of `work` indexed in place: a row view would cost two atomic refcount

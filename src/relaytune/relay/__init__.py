@@ -25,6 +25,7 @@ from relaytune.relay.experiment import (
     simulate_relay_experiment,
 )
 from relaytune.relay.kernels import (
+    KERNEL_SECONDS,
     KERNELS,
     CompiledKernels,
     KernelStatus,
@@ -39,6 +40,7 @@ from relaytune.relay.summary import LimitCycleBatch, simulate_limit_cycles
 
 __all__ = [
     "KERNELS",
+    "KERNEL_SECONDS",
     "PID",
     "SWITCHING_MODES",
     "ClosedLoopSimulator",

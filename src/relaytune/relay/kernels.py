@@ -35,11 +35,13 @@ from relaytune.relay._runner import uses_relay_loop
 from relaytune.relay.elements import Relay
 from relaytune.relay.pid import PID
 
-__all__ = ["KERNELS", "CompiledKernels", "KernelStatus", "compile_kernels", "kernel_status",
+__all__ = ["KERNELS", "KERNEL_SECONDS", "CompiledKernels", "KernelStatus", "compile_kernels", "kernel_status",
            "simulation_kernels"]
 
 #: every kernel variant, with what it serves
 KERNELS: dict[str, str] = {name: what for name, (what, _) in _variants.VARIANTS.items()}
+#: each kernel's cold compile time (s) on a 2-core machine, compiled alone (estimates)
+KERNEL_SECONDS: dict[str, float] = dict(_variants.SECONDS)
 
 
 @dataclass(frozen=True, slots=True)
