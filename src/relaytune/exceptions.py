@@ -28,10 +28,10 @@ __all__ = [
     "InvalidParameterError",
     "LimitCycleNotFoundError",
     "ModelFileError",
+    "NoCrossoverError",
     "NoisySignalWarning",
     "NotFittedError",
     "OutOfDomainWarning",
-    "PoorFitWarning",
     "RelayTuneError",
     "RelayTuneWarning",
     "SimulationError",
@@ -44,6 +44,14 @@ class RelayTuneError(Exception):
 
 class InvalidParameterError(RelayTuneError, ValueError, TypeError):
     """A parameter or option has a wrong type or a value outside its domain."""
+
+
+class NoCrossoverError(InvalidParameterError):
+    """The plant's phase never reaches -180 degrees: it has no ultimate point.
+
+    Code that treats such a plant differently catches this, not the general
+    :class:`InvalidParameterError` (which would also hide a wrong argument).
+    """
 
 
 class InvalidDataError(RelayTuneError, ValueError):
@@ -84,10 +92,6 @@ class RelayTuneWarning(UserWarning):
 
 class NoisySignalWarning(RelayTuneWarning):
     """The trace is noisy enough to degrade the measurement, but still usable."""
-
-
-class PoorFitWarning(RelayTuneWarning):
-    """The identified model reproduces the data poorly."""
 
 
 class DataWarning(RelayTuneWarning):

@@ -10,6 +10,7 @@ import textwrap
 import time
 
 import pytest
+
 from closed_forms import fopdt_ideal
 
 _MODULE = """

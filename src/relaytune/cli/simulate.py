@@ -16,6 +16,7 @@ from collections.abc import Iterator
 from typing import Any
 
 from relaytune.cli._common import emit_json, nonnegative_float, parse_floats, positive_float
+from relaytune.cli._registry import summary
 
 __all__ = ["register", "run"]
 
@@ -23,7 +24,8 @@ PLANT_HELP = """\
 plant spec, e.g. 'fopdt:K=1,T1=10,D=1', 'sopdt:K=2,T1=3,D=0.5' (double pole),
 'sopdt:K=1,T1=2,T2=0.5,D=0.3', 'lags:K=1,T=0.1x3+0.001x5,D=0.8', 'circuit:R=10k,C=10u',
 'circuit:R=10k*5+4.7k*3,C=10u*8', 'ipdt:K=0.5,D=1', 'ifopdt:K=1,T1=2,D=0.5', 'ufopdt:K=1,T1=5,D=1',
-'hopdt:K=1,T1=1,n=3,T0=0.2,D=0.5' (eq. 3.7) or 'tf:num=2;1,den=1;3;1,D=0.5' (coefficients in
+'usopdt:K=1,T1=2,zeta=0.3,D=0.5', 'sopdtz:K=1,T1=3,T0=1,D=0.5', 'hopdt:K=1,T1=1,n=3,T0=0.2,D=0.5'
+(eq. 3.7) or 'tf:num=2;1,den=1;3;1,D=0.5' (coefficients in
 descending powers of s). Times in seconds; R in ohms and C in farads with SI prefixes (k, M, u, n, p)."""
 
 #: library parameter -> the option of this command that sets it (for error messages)
@@ -41,7 +43,7 @@ EXIT_TERMINATED = 143
 def register(sub: Any) -> argparse.ArgumentParser:
     """Add the ``simulate`` parser to the sub-command set."""
     p = sub.add_parser(
-        "simulate", help="simulate a relay experiment and write t,u,y to CSV",
+        "simulate", help=summary("simulate"),
         description="Simulate a relay-feedback experiment exactly (ZOH plant, exact dead time, relay "
         "switching at the exact crossing) and write a CSV with columns t,u,y,y_true,r plus a JSON "
         "sidecar (same name, .json) holding the plant spec, relay and settings. The first run after "
@@ -70,7 +72,7 @@ def register(sub: Any) -> argparse.ArgumentParser:
     p.add_argument("--setpoint", type=float, default=0.0, metavar="R",
                    help="setpoint / operating point of the output (plant-output units); default 0")
     p.add_argument("--dt", type=positive_float, default=None, metavar="DT",
-                   help="sample interval in seconds; default: a fraction of the estimated period")
+                   help="sample interval in seconds; default: estimated period / 250")
     p.add_argument("--duration", type=positive_float, default=None, metavar="S",
                    help="record length in seconds; default: 30 estimated periods plus settling")
     p.add_argument("--scheme", choices=("offline", "online"), default="offline",

@@ -15,6 +15,7 @@ import time
 from typing import Any
 
 from relaytune.cli._common import emit_json
+from relaytune.cli._registry import summary
 
 __all__ = ["register", "run"]
 
@@ -22,7 +23,7 @@ __all__ = ["register", "run"]
 def register(sub: Any) -> argparse.ArgumentParser:
     """Add the ``warmup`` parser to the sub-command set."""
     p = sub.add_parser(
-        "warmup", help="compile the simulation kernels ahead (once per install)",
+        "warmup", help=summary("warmup"),
         description="Compile relaytune's simulation kernels now, with progress, so that later "
         "commands start at once. They stay in numba's on-disk cache (NUMBA_CACHE_DIR if set) "
         "until relaytune or numba changes; kernels already compiled only load.",
@@ -64,10 +65,10 @@ def run(args: argparse.Namespace) -> int:
     # what is cached
     todo = status.kernels if cold is None else cold
     if not todo:
-        summary = {"kernels": [], "seconds": [], "total_seconds": 0.0, "jobs": jobs,
-                   "compiled": []}
+        result = {"kernels": [], "seconds": [], "total_seconds": 0.0, "jobs": jobs,
+                  "compiled": []}
         if args.json:
-            emit_json(summary)
+            emit_json(result)
         else:
             print(f"all {len(status.kernels)} simulation kernels are compiled already")
         return 0
@@ -78,11 +79,11 @@ def run(args: argparse.Namespace) -> int:
     t0 = time.perf_counter()
     names, seconds = _compile(todo, jobs, KERNELS, KERNEL_SECONDS)
     wall = time.perf_counter() - t0
-    summary = {"kernels": names, "seconds": [round(s, 3) for s in seconds],
-               "total_seconds": round(wall, 3), "jobs": jobs,
-               "compiled": list(cold) if cold is not None else None}
+    result = {"kernels": names, "seconds": [round(s, 3) for s in seconds],
+              "total_seconds": round(wall, 3), "jobs": jobs,
+              "compiled": list(cold) if cold is not None else None}
     if args.json:
-        emit_json(summary)
+        emit_json(result)
     else:
         print(f"{len(names)} simulation kernels compiled in {wall:.0f} s")
     return 0

@@ -16,11 +16,14 @@ from relaytune.signals.limit_cycle import (
     FoldedWaveform,
     Harmonic,
     LimitCycle,
+    RelaySwitches,
 )
 
 __all__ = ["measure"]
 
 _MAX_BINS = 20000
+#: fewer samples per period than this cannot locate the cycle's shape at all
+MIN_SAMPLES_PER_PERIOD = 8
 _NAN = float("nan")
 
 
@@ -37,7 +40,8 @@ def _n_bins(n_samples: int, n_cycles: int, amplitude: float, sigma: float, floor
     return int(min(max(m, min(floor, n_samples)), _MAX_BINS))
 
 
-def _settled_from(periods: NDArray, amps: NDArray, means: NDArray, tol: float) -> int:
+def _settled_from(periods: NDArray, amps: NDArray, means: NDArray, tol: float,
+                  resolution: float = 0.0) -> int:
     """Index of the first settled cycle, or -1 if the final cycles still drift.
 
     See measure_limit_cycle, Notes 2. The reference is the median of the last
@@ -51,8 +55,10 @@ def _settled_from(periods: NDArray, amps: NDArray, means: NDArray, tol: float) -
     ref_a = float(np.median(amps[-h:]))
     # the mean (relative to the amplitude) is held 4x tighter: the static gain from a
     # biased relay, mean(y)/mean(u), needs the slow drift of the mean to have died out
-    for x, scale, tol_x in ((periods, float(np.median(periods[-h:])), tol), (amps, ref_a, tol),
-                            (means, ref_a, tol / 4.0)):
+    tol_q = max(tol, 2.5 * resolution)
+    tol_a = max(tol, 2.0 * math.pi * resolution)
+    for x, scale, tol_x in ((periods, float(np.median(periods[-h:])), tol_q), (amps, ref_a, tol_a),
+                            (means, ref_a, max(tol / 4.0, math.pi * resolution))):
         if not scale > 0:
             return -1
         tail = x[-h:]
@@ -102,11 +108,25 @@ def _cycle_summaries(t: NDArray, y: NDArray, starts: NDArray, periods: NDArray
     cyc = np.clip(np.searchsorted(starts, ts, side="right") - 1, 0, n_total - 1)
     ph = (ts - starts[cyc]) / periods[cyc]
     w = np.gradient(ts) if ts.size > 1 else np.ones(ts.size)
-    c1 = np.bincount(cyc, weights=w * ys * np.cos(2 * np.pi * ph), minlength=n_total) \
-        - 1j * np.bincount(cyc, weights=w * ys * np.sin(2 * np.pi * ph), minlength=n_total)
+    # the mean of each cycle first: a DC level far above the oscillation (a temperature of
+    # 25 oscillating by 0.4) would otherwise leak into the fundamental through the quadrature
+    # error of a discrete sum over one cycle
+    wsum = np.bincount(cyc, weights=w, minlength=n_total)
+    means_w = np.bincount(cyc, weights=w * ys, minlength=n_total) / np.where(wsum > 0, wsum, 1.0)
+    yd = ys - means_w[cyc]
+    c1 = np.bincount(cyc, weights=w * yd * np.cos(2 * np.pi * ph), minlength=n_total) \
+        - 1j * np.bincount(cyc, weights=w * yd * np.sin(2 * np.pi * ph), minlength=n_total)
     amp1 = 2.0 * np.abs(c1) / periods
-    means = np.bincount(cyc, weights=w * ys, minlength=n_total) / periods
-    return amp1, means
+    return amp1, means_w
+
+
+def eps_ratio_note(eps: float, amplitude: float) -> str:
+    """A warning when the hysteresis band is nearly as wide as the oscillation ('' otherwise)."""
+    if amplitude > 0 and eps > 0.8 * amplitude:
+        return (f"the hysteresis ({eps:.4g}) is {100 * eps / amplitude:.0f} % of the amplitude "
+                f"({amplitude:.4g}): the relay barely switches, so the lags and dead time are poorly "
+                "determined; use a smaller hysteresis (2-3 noise std is enough).")
+    return ""
 
 
 def _cycle_amplitudes(cyc: NDArray, phase: NDArray, y: NDArray, n_cycles: int, n_bins: int
@@ -122,7 +142,7 @@ def _cycle_amplitudes(cyc: NDArray, phase: NDArray, y: NDArray, n_cycles: int, n
 
 def _find_events(
     t: NDArray, y: NDArray, u: NDArray | None, r: NDArray | None, sigma: float,
-    hysteresis: float | None, notes: list[str],
+    hysteresis: float | None, notes: list[str], switching: str,
 ) -> tuple[_sw.RelayLevels | None, _sw.Events]:
     """Relay levels (from `u`) and switching events, from `u` if present, else from `y`."""
     levels = None
@@ -134,7 +154,7 @@ def _find_events(
                 "never switched. Check the relay wiring and sign, or reduce its hysteresis."
             )
         r_hint = float(np.median(r)) if r is not None and np.ptp(r) == 0 else None
-        ev = _sw.events_from_u(t, y, u, levels, sigma, r_hint, hysteresis)
+        ev = _sw.events_from_u(t, y, u, levels, sigma, r_hint, hysteresis, switching)
         if not levels.two_level:
             notes_u = ("`u` is not a two-level signal (a controller in parallel with the relay?):"
                        " the relay levels are estimated from the jumps of `u`.")
@@ -206,13 +226,13 @@ def _fourier(
 def measure(
     t: NDArray[np.float64], y: NDArray[np.float64], u: NDArray[np.float64] | None,
     r: NDArray[np.float64] | None, *, relay_height: float | None, relay_bias: float | None,
-    hysteresis: float | None, settle_tolerance: float, min_cycles: int,
+    hysteresis: float | None, settle_tolerance: float, min_cycles: int, switching: str = "analog",
 ) -> tuple[LimitCycle, list[str]]:
     """Measure the limit cycle; returns it and the texts of warnings to issue."""
     notes: list[str] = []
     dt = float(np.median(np.diff(t)))
     sigma = _sw.estimate_noise_std(y)
-    levels, ev = _find_events(t, y, u, r, sigma, hysteresis, notes)
+    levels, ev = _find_events(t, y, u, r, sigma, hysteresis, notes, switching)
     up_pos = np.flatnonzero(ev.direction > 0)
     up_pos = up_pos[up_pos + 1 < ev.times.size]  # a cycle needs the down switch after its start
     n_switch = int(ev.times.size)
@@ -248,7 +268,24 @@ def measure(
             f"does not move with it (range {float(np.ptp(y)):.3g}). Check that `y` is the "
             "process output of this relay test."
         )
-    first = _settled_from(periods, amp1, means, settle_tolerance)
+    # the fundamental of white noise over one cycle of n samples has an amplitude of about
+    # sigma sqrt(4/n): a cycle must stand well above that to be an oscillation at all
+    per_cycle = max(int(np.searchsorted(t, starts[-1]) - np.searchsorted(t, starts[0])), 1) / n_total
+    if per_cycle < MIN_SAMPLES_PER_PERIOD:
+        raise LimitCycleNotFoundError(
+            f"the record has only {per_cycle:.1f} samples per period (dt = {dt:.4g} s for a period of "
+            f"{float(np.median(periods)):.4g} s): too coarse to measure the limit cycle; record at "
+            f"least 20 samples per period (a shorter sample interval, --dt for a simulation)."
+        )
+    noise_fund = sigma * math.sqrt(4.0 / per_cycle)
+    if float(np.median(amp1)) < 5.0 * noise_fund:
+        raise LimitCycleNotFoundError(
+            f"`y` does not oscillate with the relay beyond its noise: the fundamental over a cycle is "
+            f"{float(np.median(amp1)):.3g} against {noise_fund:.3g} from noise alone (noise std "
+            f"{sigma:.3g}). Check that `y` is this relay test's process output, raise the relay "
+            "height, or record with a finer sensor range."
+        )
+    first = _settled_from(periods, amp1, means, settle_tolerance, dt / float(np.median(periods)))
     used = n_total - first if first >= 0 else 0
     if used < min_cycles:
         raise LimitCycleNotFoundError(
@@ -338,11 +375,15 @@ def measure(
                      "avoids chatter.")
     per_period = n_valid / used
     if per_period < 50:
-        notes.append(f"only {per_period:.0f} samples per period: peaks and switching instants "
-                     "are resolved to about a sample interval; sample faster if you can.")
+        notes.append(f"only {per_period:.0f} samples per period: the amplitude and half periods read "
+                     "off the samples are coarse (the closed-form methods inherit it; the harmonic and "
+                     "fit methods are exact at any sampling).")
     if used < 5:
-        notes.append(f"only {used} settled cycles were used; record longer for a more "
-                     "accurate measurement.")
+        gain_pct = 100.0 * (1.0 - math.sqrt(used / (used + 1.0)))
+        notes.append(f"only {used} settled cycle{'s' if used > 1 else ''} used: one more would cut "
+                     f"the noise part of every uncertainty by {gain_pct:.0f} %; record longer if you can.")
+    if eps_ratio_note(eps, amplitude):
+        notes.append(eps_ratio_note(eps, amplitude))
     loud = []
     if noise_std > NOISY_FRACTION * amplitude:
         text = (f"the noise std ({noise_std:.3g}) is {100 * noise_std / amplitude:.0f} % of the "
@@ -366,6 +407,9 @@ def measure(
         noise_std=noise_std, time_to_peak=time_to_peak, harmonics=tuple(harmonics),
         waveform=FoldedWaveform(phase=fold.phase, y=fold.y, u=fold.u, y_std=fold.y_std),
         switch_times=ev.times.copy(), cycle_starts=starts[first:].copy(), dt=dt,
+        switching=switching, reverse=bool(ev.reverse),
+        switches=None if u is None else RelaySwitches(ev.raw_times.copy(), ev.raw_index.copy(),
+                                                      ev.raw_direction.copy()),
         warnings=tuple(notes), cycle_periods=periods, cycle_amplitudes=cycle_amps,
         t=t, y=y, u=u,
     )
