@@ -62,6 +62,18 @@ def test_simulate_online_scheme_and_parquet(tmp_path):
         (["--plant", "fopdt:K=1,T1=2,D=1", "--scheme", "online"], "--pid"),
         (["--plant", "fopdt:K=1,T1=2,D=1", "--scheme", "online", "--pid", "1,2"], "--pid"),
         (["--plant", "fopdt:K=1,T1=2,D=1", "--load-step", "x,1"], "--load-step"),
+        (["--plant", "fopdt:K=1,T1=2,D=1", "--relay-levels", "0,100", "--relay-height", "2"],
+         "drop --relay-height (got both --relay-levels 0,100 and --relay-height)"),
+        (["--plant", "fopdt:K=1,T1=2,D=1", "--relay-levels", "0,1", "--bias", "1"],
+         "drop --bias"),
+        (["--plant", "fopdt:K=1,T1=2,D=1", "--relay-levels", "100,0"],
+         "give the lower level first: --relay-levels 0,100"),
+        (["--plant", "fopdt:K=1,T1=2,D=1", "--relay-levels", "5"], "`--relay-levels` must be 2"),
+        (["--plant", "fopdt:K=1,T1=2,D=1", "--operating-point", "0"],
+         "`--operating-point` must be 2"),
+        # levels 0/100 above a rest at 25 with the setpoint below the rest: y never comes back
+        (["--plant", "fopdt:K=1,T1=2,D=1", "--relay-levels", "0,100", "--operating-point", "0,25",
+          "--setpoint", "20"], "setpoint"),
     ],
 )
 def test_simulate_bad_input_exits_2_without_traceback(tmp_path, capsys, args, needle):
@@ -90,3 +102,60 @@ def test_bad_output_suffix(tmp_path, capsys):
                "--out", str(tmp_path / "run.xlsx")])
     assert rc == 2
     assert ".csv or .parquet" in capsys.readouterr().err
+
+
+HEATER = ["simulate", "--plant", "fopdt:K=2.5,T1=60,D=15", "--relay-levels", "0,100",
+          "--switching", "sample", "--setpoint", "125", "--operating-point", "0,25", "--dt", "3",
+          "--duration", "2000"]
+
+
+def test_relay_levels_and_operating_point_record_absolute_signals(tmp_path, capsys):
+    # the plant acts on deviations from (U0, Y0) = (0, 25); u is the relay's levels as given
+    out = tmp_path / "heater.csv"
+    assert main([*HEATER, "--out", str(out)]) == 0
+    frame = pd.read_csv(out)
+    t, u, y = frame["t"].to_numpy(), frame["u"].to_numpy(), frame["y_true"].to_numpy()
+    assert set(np.unique(u)) == {0.0, 100.0}
+    assert u[0] == 100.0  # the relay starts high, below the setpoint
+    assert (frame["r"] == 125.0).all()
+    # by hand: at rest until the dead time, then 25 + K 100 (1 - e^{-(t-D)/T1}) until the
+    # first switch (at a sample, the first with y >= 125) reaches the output D later
+    k_sw = int(np.argmax(u < 50.0))
+    y_ref = 25.0 + 250.0 * (1.0 - np.exp(-np.maximum(t - 15.0, 0.0) / 60.0))
+    early = t <= t[k_sw] + 15.0
+    np.testing.assert_allclose(y[early], y_ref[early], rtol=0, atol=1e-9)
+    assert y_ref[k_sw - 1] < 125.0 <= y_ref[k_sw]
+    assert y[t < 15.0].tolist() == [25.0] * int((t < 15.0).sum())
+    # the limit cycle sits above the rest: its levels lie between 25 + K * 0 and 25 + K * 100
+    late = y[t > 400.0]
+    assert 25.0 < late.min() < 125.0 < late.max() < 275.0
+    side = json.loads((tmp_path / "heater.json").read_text())
+    assert side["settings"]["operating_point"] == [0.0, 25.0]
+    assert side["settings"]["setpoint"] == 125.0
+    assert (side["relay"]["amplitude"], side["relay"]["bias"]) == (50.0, 50.0)
+    # the same run in deviation variables, from the library: the file is it shifted by 25
+    from relaytune.plants import FOPDT
+    from relaytune.relay import Relay, simulate_relay_experiment
+
+    dev = simulate_relay_experiment(FOPDT(2.5, 60.0, 15.0), Relay(amplitude=50.0, bias=50.0,
+                                    switching="sample"), dt=3.0, duration=2000.0, setpoint=100.0)
+    np.testing.assert_array_equal(u, dev.u)
+    np.testing.assert_allclose(y, 25.0 + dev.y_true, rtol=0, atol=1e-9)
+
+
+def test_readme_heater_is_identified_from_its_operating_point(tmp_path, capsys):
+    out = tmp_path / "heater.csv"
+    assert main([*HEATER, "--noise", "0.05", "--quantization", "0.3", "--seed", "1",
+                 "--out", str(out)]) == 0
+    frame = pd.read_csv(out)
+    # a sensor quantises what it reads: the recorded y (25 above zero) on the 0.3 grid
+    np.testing.assert_allclose(frame["y"] / 0.3, np.round(frame["y"] / 0.3), atol=1e-9)
+    capsys.readouterr()
+    for extra in (["--operating-point", "0,25", "--switching", "sample"], []):  # [] = sidecar's
+        assert main(["identify", str(out), *extra, "--json"]) == 0
+        got = json.loads(capsys.readouterr().out)
+        assert got["model"] == "fopdt"
+        params = got["parameters"]
+        assert params["K"] == pytest.approx(2.5, rel=0.03)
+        assert params["T1"] == pytest.approx(60.0, rel=0.03)
+        assert params["D"] == pytest.approx(15.0, rel=0.03)

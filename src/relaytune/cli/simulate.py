@@ -34,7 +34,8 @@ OPTION_NAMES = {
     "`dt`": "`--dt`", "`duration`": "`--duration`", "`plant`": "`--plant`",
     "`setpoint`": "`--setpoint`", "`noise_std`": "`--noise`", "`quantization`": "`--quantization`",
     "`noise_correlation_time`": "`--noise-correlation`", "`load_disturbance`": "`--load-step`",
-    "`D`": "`D` (in `--plant`)",
+    "`D`": "`D` (in `--plant`)", "`operating_point[0]`": "U0 of `--operating-point`",
+    "`operating_point[1]`": "Y0 of `--operating-point`",
 }
 #: exit status after SIGTERM
 EXIT_TERMINATED = 143
@@ -52,12 +53,22 @@ def register(sub: Any) -> argparse.ArgumentParser:
         formatter_class=argparse.RawDescriptionHelpFormatter,
     )
     p.add_argument("--plant", required=True, metavar="SPEC", help=PLANT_HELP)
-    p.add_argument("--relay-height", type=positive_float, default=1.0, metavar="H",
+    p.add_argument("--relay-height", type=positive_float, default=None, metavar="H",
                    help="relay output amplitude h (plant-input units, e.g. V); default 1")
     p.add_argument("--hysteresis", type=nonnegative_float, default=0.0, metavar="EPS",
                    help="relay hysteresis half-width eps (plant-output units); default 0 (ideal relay)")
-    p.add_argument("--bias", type=float, default=0.0, metavar="B",
-                   help="relay bias: output +h+B / -h+B (plant-input units); default 0")
+    p.add_argument("--bias", type=float, default=None, metavar="B",
+                   help="relay bias: the plant input is U0+B+h / U0+B-h (plant-input units); "
+                   "default 0")
+    p.add_argument("--relay-levels", default=None, metavar="LO,HI",
+                   help="the relay's two plant inputs as recorded, e.g. 0,100 for a heater "
+                   "switched off/on (instead of --relay-height and --bias: h = (HI-LO)/2, "
+                   "B = (HI+LO)/2 - U0)")
+    p.add_argument("--operating-point", default=None, metavar="U0,Y0",
+                   help="plant input and output at rest, as recorded (e.g. 0,25: heater off at 25 "
+                   "degC ambient). The plant model acts on the deviations from them; the recorded "
+                   "u and y are U0 + u and Y0 + y, and the sidecar keeps U0,Y0 for 'relaytune "
+                   "identify'. Default 0,0")
     p.add_argument("--switching", choices=("exact", "sample"), default="exact",
                    help="'exact': switch at the crossing inside a sample (analog comparator); "
                    "'sample': at sample instants (digital controller); default exact")
@@ -69,8 +80,10 @@ def register(sub: Any) -> argparse.ArgumentParser:
                    help="sensor quantisation step (plant-output units); default 0")
     p.add_argument("--load-step", default=None, metavar="TIME,SIZE",
                    help="load-disturbance step on the plant input: time in s, size in input units")
-    p.add_argument("--setpoint", type=float, default=0.0, metavar="R",
-                   help="setpoint / operating point of the output (plant-output units); default 0")
+    p.add_argument("--setpoint", type=float, default=None, metavar="R",
+                   help="setpoint the relay switches around, in recorded output units (with "
+                   "--operating-point: absolute, e.g. 125 for 100 above a 25 degC rest); default "
+                   "Y0 (0 without --operating-point)")
     p.add_argument("--dt", type=positive_float, default=None, metavar="DT",
                    help="sample interval in seconds; default: estimated period / 250")
     p.add_argument("--duration", type=positive_float, default=None, metavar="S",
@@ -101,11 +114,37 @@ def run(args: argparse.Namespace) -> int:
             return _simulate(args)
     except RelayTuneError as exc:
         # the library names its parameters; say which option of this command sets each
-        raise type(exc)(_cli_names(str(exc))) from None
+        raise type(exc)(_cli_names(str(exc), levels=args.relay_levels is not None)) from None
 
 
-def _cli_names(message: str) -> str:
-    for param, option in OPTION_NAMES.items():
+def _relay_height_bias(args: argparse.Namespace, u0: float) -> tuple[float, float]:
+    """Relay height h and bias B (about U0) from --relay-levels or --relay-height/--bias."""
+    from relaytune.exceptions import InvalidParameterError
+
+    if args.relay_levels is None:
+        return (1.0 if args.relay_height is None else args.relay_height,
+                0.0 if args.bias is None else args.bias)
+    given = [o for o, v in (("--relay-height", args.relay_height), ("--bias", args.bias))
+             if v is not None]
+    if given:
+        raise InvalidParameterError(
+            f"`--relay-levels` gives the relay's two inputs; drop {' and '.join(given)} "
+            f"(got both --relay-levels {args.relay_levels} and {given[0]}).")
+    lo, hi = parse_floats("--relay-levels", args.relay_levels, 2)
+    if not hi > lo:
+        hint = (f"give the lower level first: --relay-levels {hi:g},{lo:g}" if lo > hi
+                else "the two levels must differ")
+        raise InvalidParameterError(
+            f"`--relay-levels` must be LO,HI with HI > LO; got {args.relay_levels!r}: {hint}.")
+    return (hi - lo) / 2.0, (hi + lo) / 2.0 - u0
+
+
+def _cli_names(message: str, *, levels: bool = False) -> str:
+    """`message` with the library's parameter names replaced by this command's options."""
+    names = dict(OPTION_NAMES)
+    if levels:  # the relay was given by its two levels: that is the option to change
+        names.update({"`amplitude`": "`--relay-levels`", "`bias`": "`--relay-levels`"})
+    for param, option in names.items():
         message = message.replace(param, option)
     return message
 
@@ -124,7 +163,11 @@ def _simulate(args: argparse.Namespace) -> int:
     from relaytune.relay.oscillation import check_relay_oscillation, check_sustained_oscillation
 
     plant = parse_plant_spec(args.plant)
-    relay = Relay(amplitude=args.relay_height, hysteresis=args.hysteresis, bias=args.bias,
+    u0, y0 = (parse_floats("--operating-point", args.operating_point, 2)
+              if args.operating_point is not None else (0.0, 0.0))
+    height, bias = _relay_height_bias(args, u0)
+    setpoint = y0 if args.setpoint is None else args.setpoint
+    relay = Relay(amplitude=height, hysteresis=args.hysteresis, bias=bias,
                   switching=args.switching)
     pid = None
     if args.scheme == "online":
@@ -137,11 +180,12 @@ def _simulate(args: argparse.Namespace) -> int:
     load = parse_floats("--load-step", args.load_step, 2) if args.load_step else None
     if pid is None:
         # refuse what cannot oscillate before any work (or a compile)
-        check_relay_oscillation(plant, relay, dt=args.dt, setpoint=args.setpoint)
+        check_relay_oscillation(plant, relay, dt=args.dt, setpoint=setpoint,
+                                operating_point=(u0, y0))
     stream = stream_relay_experiment(
         plant, relay, pid=pid, dt=args.dt, duration=args.duration, noise_std=args.noise,
         noise_correlation_time=args.noise_correlation, quantization=args.quantization,
-        load_disturbance=load, setpoint=args.setpoint, rng=args.seed,
+        load_disturbance=load, setpoint=setpoint, operating_point=(u0, y0), rng=args.seed,
     )
     settings = stream.settings
     status = kernel_status(simulation_kernels(plant, relay, pid=pid, load_disturbance=load))
