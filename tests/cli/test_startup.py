@@ -41,3 +41,34 @@ def test_a_command_imports_only_what_it_needs():
     assert "numpy" in mods
     assert not mods & {"pandas", "numba", "sklearn", "matplotlib", "xgboost"}, \
         sorted(mods & {"pandas", "numba", "sklearn", "matplotlib", "xgboost"})
+
+
+def loaded_by_import(code: str) -> set[str]:
+    run = subprocess.run([sys.executable, "-c", f"{code}\nimport json, sys\n"
+                          "print(json.dumps(sorted(m.split('.')[0] for m in sys.modules)))"],
+                         capture_output=True, text=True, check=True, timeout=120)
+    return set(json.loads(run.stdout.strip().splitlines()[-1]))
+
+
+@pytest.mark.parametrize("code", [
+    "import relaytune.plants",
+    "import relaytune.relay",
+    # building plants and relays, naming kernels and estimating a first run compile nothing
+    "from relaytune.plants import FOPDT, parse_plant_spec\n"
+    "from relaytune.relay import KERNELS, PID, Relay, simulation_kernels\n"
+    "plant = parse_plant_spec('fopdt:K=1,T1=10,D=1')\n"
+    "assert simulation_kernels(plant, Relay(), pid=PID(kp=1, ki=0, kd=0)) == ('zoh-1', 'loop-1')\n"
+    "assert FOPDT(1.0, 2.0, 0.5).static_gain == 1.0",
+])
+def test_plants_and_relays_import_numba_only_when_a_kernel_runs(code):
+    mods = loaded_by_import(code)
+    assert "numpy" in mods
+    assert "numba" not in mods
+
+
+def test_a_simulation_imports_numba():
+    # the other side of the check above: the sys.modules probe does see numba when it is used
+    mods = loaded_by_import("from relaytune.plants import FOPDT, simulate_response\n"
+                            "import numpy as np\n"
+                            "simulate_response(FOPDT(1.0, 2.0, 0.5), np.arange(5.0), np.ones(5))")
+    assert "numba" in mods

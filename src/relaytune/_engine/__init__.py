@@ -14,16 +14,13 @@ takes arrays and numbers.
 :mod:`.lanes`                   batches; first-order experiments four at a time in lanes
 :mod:`.summary`                 limit-cycle summaries from switches and extremes
 :mod:`.runs`                    the Python face: parameters, resumable runs, batches
-:mod:`.kernels`                 the compiled variants: cache state, compile estimates
+:mod:`.catalog`                 the compiled variants by name, their compile costs
+:mod:`.kernels`                 the compiled variants: cache state, probe calls
+:mod:`.jit`                     the decorators of kernels (numba, cache lock)
 :mod:`.cache`                   clears numba's caches when any engine source changes
 ==============================  ======================================================
 
-Importing this package compiles nothing: each variant is compiled (or loaded from
-numba's on-disk cache) on its first call.
+Importing this package, :mod:`.layout` or :mod:`.catalog` imports no numba; the
+kernel modules import it (through :mod:`.jit`), and each variant is compiled (or
+loaded from numba's on-disk cache) on its first call.
 """
-
-from relaytune._engine.cache import check_sources
-
-# numba invalidates a cached function only when its own file changes; the engine's
-# functions call each other across files, so a change anywhere clears them all
-check_sources()

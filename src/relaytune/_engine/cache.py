@@ -44,9 +44,11 @@ def sources_digest() -> str:
 
 def cache_dir() -> Path:
     """The folder numba caches the engine's functions in (honours ``NUMBA_CACHE_DIR``)."""
-    from relaytune._engine.propagate import propagate1
+    from numba.core.caching import FunctionCache
 
-    return Path(propagate1._cache.cache_path)
+    # numba places a function's cache by its source folder (and NUMBA_CACHE_DIR): that of
+    # any function of this folder is the engine's; asked without defining a kernel
+    return Path(FunctionCache(sources_digest).cache_path)
 
 
 def clear(folder: Path | None = None) -> int:

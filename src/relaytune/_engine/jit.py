@@ -31,6 +31,8 @@ from typing import Any
 from numba import njit
 from numba.core.caching import FunctionCache
 
+from relaytune._engine.cache import check_sources
+
 __all__ = ["entry", "inner"]
 
 #: the lock file, in each cache folder
@@ -101,3 +103,9 @@ def entry(**options: Any) -> Callable[[Callable[..., Any]], Any]:
 def inner(**options: Any) -> Callable[[Callable[..., Any]], Any]:
     """Decorator of a kernel only other kernels call (no CPython or C wrapper)."""
     return _cached({"no_cpython_wrapper": True, "no_cfunc_wrapper": True, **options})
+
+
+# every kernel module imports this one before it defines a kernel. numba invalidates a
+# cached function only when its own file changes; the engine's functions call each other
+# across files, so a change anywhere clears them all, before any is loaded
+check_sources()

@@ -9,9 +9,8 @@ of a real call. That gives, without compiling anything, whether a variant is cac
 (:func:`cold`), and compiles it ahead on request (:func:`compile_variant`, which
 runs the probe: a few samples of a trivial experiment).
 
-`SECONDS` holds each variant's cold compile time, measured on the reference
-machine (2 vCPUs, numba 0.63, Python 3.11; ``docs/benchmarks.md ## compile``); a
-machine of other speed scales them all alike, so they serve as estimates.
+Their names, descriptions and compile costs are plain data in
+:mod:`relaytune._engine.catalog` (importable without numba).
 
 Examples
 --------
@@ -29,6 +28,7 @@ from typing import Any
 import numpy as np
 
 from relaytune._engine import runs
+from relaytune._engine.catalog import SECONDS, STARTUP_SECONDS, WHAT, estimate
 from relaytune._engine.lanes import lane_groups
 from relaytune._engine.layout import N_FST, N_IST
 from relaytune._engine.summary import summarise_batch
@@ -36,17 +36,6 @@ from relaytune._engine.summary import summarise_batch
 __all__ = ["SECONDS", "STARTUP_SECONDS", "VARIANTS", "cold", "compile_variant", "estimate"]
 
 Call = tuple[Any, tuple[Any, ...]]
-
-#: cold compile time of each variant (s) on the reference machine, compiled alone
-SECONDS: dict[str, float] = {
-    "zoh-1": 1.0, "zoh-n": 5.0,
-    "relay-1-signals": 9.0, "relay-n-signals": 13.0,
-    "relay-1": 9.0, "relay-n": 15.0,
-    "loop-1": 7.0, "loop-n": 13.0,
-    "lanes": 12.0, "summary": 8.0,
-}
-#: numba's own set-up before its first compilation in a process (s)
-STARTUP_SECONDS = 1.5
 
 
 def _mats(n: int) -> runs.Mats:
@@ -94,26 +83,22 @@ def _probe_summary() -> list[Call]:
                                np.array([6.0]), 0.0, 3, np.empty((1, 6)), 0, 1))]
 
 
+#: probe calls of each variant
+_PROBES: dict[str, Callable[[], list[Call]]] = {
+    "zoh-1": lambda: _probe_zoh(1),
+    "zoh-n": lambda: _probe_zoh(2),
+    "relay-1-signals": lambda: _probe_run(1, general=False),
+    "relay-n-signals": lambda: _probe_run(2, general=False),
+    "loop-1": lambda: _probe_run(1, general=True),
+    "loop-n": lambda: _probe_run(2, general=True),
+    "relay-1": lambda: _probe_run(1, general=False, signals=False),
+    "relay-n": lambda: _probe_run(2, general=False, signals=False),
+    "lanes": _probe_lanes,
+    "summary": _probe_summary,
+}
 #: variant name -> (what it serves, its probe calls)
 VARIANTS: dict[str, tuple[str, Callable[[], list[Call]]]] = {
-    "zoh-1": ("discretisation of first-order plants", lambda: _probe_zoh(1)),
-    "zoh-n": ("discretisation of plants with 2 or more states", lambda: _probe_zoh(2)),
-    "relay-1-signals": ("a relay experiment on a first-order plant",
-                        lambda: _probe_run(1, general=False)),
-    "relay-n-signals": ("a relay experiment on a plant with 2 or more states",
-                        lambda: _probe_run(2, general=False)),
-    "loop-1": ("a PID loop, load steps or a response of a first-order plant",
-               lambda: _probe_run(1, general=True)),
-    "loop-n": ("a PID loop, load steps or a response of a plant with 2 or more states",
-               lambda: _probe_run(2, general=True)),
-    "relay-1": ("first-order relay experiments that keep their limit cycle, not the signals",
-                lambda: _probe_run(1, general=False, signals=False)),
-    "relay-n": ("limit-cycle runs of plants with 2 or more states (cascades unrolled)",
-                lambda: _probe_run(2, general=False, signals=False)),
-    "lanes": ("limit-cycle sweeps of first-order plants, four experiments at a time",
-              _probe_lanes),
-    "summary": ("limit-cycle summaries of a batch", _probe_summary),
-}
+    name: (WHAT[name], probe) for name, probe in _PROBES.items()}
 
 
 def _cached(kernel: Any, args: tuple[Any, ...]) -> bool | None:
@@ -143,13 +128,6 @@ def cold(names: tuple[str, ...] | list[str]) -> tuple[str, ...] | None:
         if not all(states):
             out.append(name)
     return tuple(out)
-
-
-def estimate(names: tuple[str, ...] | list[str]) -> float:
-    """Seconds that compiling `names` (cold) takes on the reference machine."""
-    if not names:
-        return 0.0
-    return STARTUP_SECONDS + sum(SECONDS[n] for n in names)
 
 
 def compile_variant(name: str, *, clock: Callable[[], float] = time.perf_counter) -> float:

@@ -25,10 +25,11 @@ import math
 
 import numpy as np
 
-# columns of the per-experiment summary row
-PERIOD, AMPLITUDE, YMAX, YMIN, THIGH, CYCLES = range(6)
-N_COLUMNS = 6
 from relaytune._engine.jit import entry, inner
+from relaytune._engine.layout import AMPLITUDE, CYCLES, N_COLUMNS, PERIOD, THIGH, YMAX, YMIN
+
+__all__ = ["AMPLITUDE", "CYCLES", "N_COLUMNS", "PERIOD", "THIGH", "YMAX", "YMIN", "summarise",
+           "summarise_batch"]
 
 
 @entry(nogil=True)

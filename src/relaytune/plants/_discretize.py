@@ -20,7 +20,6 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
-from relaytune._engine import runs
 from relaytune.exceptions import InvalidParameterError
 from relaytune.plants.base import StateSpaceRealization
 
@@ -122,6 +121,8 @@ def discretize_stack(realizations: list[StateSpaceRealization],
     m = np.array([sp[0] for sp in splits], dtype=np.int64)
     f = np.array([sp[1] for sp in splits])
     norm_a = np.abs(A).sum(axis=2).max(axis=1) if n else np.zeros(N)
+    from relaytune._engine import runs  # numba only once a kernel runs
+
     Phi, G1, G2 = runs.zoh(A, B, norm_a, dts, f)
     return {"A": A, "B": B, "C": C, "Phi": Phi, "G1": G1, "G2": G2, "m": m, "f": f, "dt": dts,
             "norm_a": norm_a}

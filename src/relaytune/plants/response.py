@@ -5,7 +5,6 @@ from __future__ import annotations
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from relaytune._engine import runs
 from relaytune._validation import as_signal, check_positive
 from relaytune.exceptions import InvalidParameterError
 from relaytune.plants._discretize import discretize
@@ -53,6 +52,8 @@ def simulate_response(plant: Plant, t: ArrayLike, u: ArrayLike) -> NDArray[np.fl
         )
     disc = discretize(plant.state_space(), dt)
     n = t.size
+    from relaytune._engine import runs  # numba only once a kernel runs
+
     ipar, fpar = runs.loop_params(m=disc.m, f=disc.f, dt=disc.dt, norm_a=disc.norm_a, n_steps=n,
                                   dff=disc.Dff)
     empty = np.zeros(0)

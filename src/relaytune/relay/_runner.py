@@ -9,16 +9,19 @@ they compute the same numbers.
 from __future__ import annotations
 
 import math
+from typing import TYPE_CHECKING
 
 import numpy as np
 from numpy.typing import NDArray
 
-from relaytune._engine import runs
 from relaytune._engine.layout import N_STEPS
 from relaytune.exceptions import InvalidParameterError
 from relaytune.plants._discretize import Discretization
 from relaytune.relay.elements import Relay
 from relaytune.relay.pid import PID
+
+if TYPE_CHECKING:
+    from relaytune._engine import runs
 
 __all__ = ["limits", "new_run", "run_single", "uses_relay_loop"]
 
@@ -62,6 +65,8 @@ def new_run(
         r_step_k = int(math.ceil(q)) if q < n_steps + 1 else n_steps + 1
         r_step = sp_step[1]
     rel = relay
+    from relaytune._engine import runs  # numba only once a kernel runs
+
     ipar, fpar = runs.loop_params(
         m=disc.m, f=disc.f, dt=disc.dt, norm_a=disc.norm_a, n_steps=n_steps, dff=disc.Dff,
         relay_on=rel is not None, exact=rel is not None and rel.switching == "exact",

@@ -10,7 +10,6 @@ import numpy as np
 from numpy.typing import NDArray
 
 from relaytune._engine import layout as slots
-from relaytune._engine import runs
 from relaytune._validation import check_int, check_rng
 from relaytune.exceptions import InvalidParameterError
 from relaytune.plants import Plant
@@ -189,6 +188,8 @@ def simulate_relay_batch(
                 if progress is not None:
                     progress(1)
             continue
+        from relaytune._engine import runs  # numba only once a kernel runs
+
         n_steps = key[1]
         # kernel calls of bounded work (Ctrl-C is honoured between them) and, when the
         # results are reduced, of bounded memory
@@ -230,6 +231,8 @@ def kernel_inputs(jobs: list[_Job]) -> tuple[Any, ...]:
     u0 = np.array([j.u0 for j in jobs])
     y0 = np.array([j.y0 for j in jobs])
     r0 = np.array([j.setpoint for j in jobs])
+    from relaytune._engine import runs
+
     ipar, fpar = runs.loop_params(
         m=st["m"], f=st["f"], dt=st["dt"], norm_a=st["norm_a"], n_steps=n_steps, relay_on=True,
         exact=np.array([r.switching == "exact" for r in relays]),  # type: ignore[union-attr]
@@ -272,6 +275,8 @@ def _run_group(jobs: list[_Job], *, exact: bool) -> list[RelayExperiment]:
     u = np.empty((N, n_steps))
     sw = np.empty((N, max_sw))
     none = np.zeros((N, 0))
+    from relaytune._engine import runs
+
     ist = runs.run_batch(mats, ipar, fpar, noise=noise, sig=(y, y_true, u), sw=(sw, none, none))
     status, nsw = ist[:, slots.STATUS], ist[:, slots.N_SW]
     shared_t: dict[float, NDArray[np.float64]] = {}

@@ -28,20 +28,20 @@ from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from typing import Any
 
-from relaytune._engine import kernels as _variants
+from relaytune._engine import catalog
 from relaytune.exceptions import InvalidParameterError
 from relaytune.plants import Plant
 from relaytune.relay._runner import uses_relay_loop
 from relaytune.relay.elements import Relay
 from relaytune.relay.pid import PID
 
-__all__ = ["KERNELS", "KERNEL_SECONDS", "CompiledKernels", "KernelStatus", "compile_kernels", "kernel_status",
-           "simulation_kernels"]
+__all__ = ["KERNELS", "KERNEL_SECONDS", "CompiledKernels", "KernelStatus", "compile_kernels",
+           "kernel_status", "simulation_kernels"]
 
 #: every kernel variant, with what it serves
-KERNELS: dict[str, str] = {name: what for name, (what, _) in _variants.VARIANTS.items()}
+KERNELS: dict[str, str] = dict(catalog.WHAT)
 #: each kernel's cold compile time (s) on a 2-core machine, compiled alone (estimates)
-KERNEL_SECONDS: dict[str, float] = dict(_variants.SECONDS)
+KERNEL_SECONDS: dict[str, float] = dict(catalog.SECONDS)
 
 
 @dataclass(frozen=True, slots=True)
@@ -147,10 +147,12 @@ def kernel_status(kernels: Sequence[str] | None = None) -> KernelStatus:
 
     Nothing is compiled: the answer comes from numba's on-disk cache index.
     """
+    from relaytune._engine import kernels as variants  # numba: reads its cache index
+
     names = _check_names(kernels)
-    cold = _variants.cold(names)
+    cold = variants.cold(names)
     return KernelStatus(kernels=names, cold=cold,
-                        compile_seconds=_variants.estimate(cold) if cold else 0.0)
+                        compile_seconds=catalog.estimate(cold) if cold else 0.0)
 
 
 def compile_kernels(kernels: Sequence[str] | None = None, *,
@@ -170,10 +172,12 @@ def compile_kernels(kernels: Sequence[str] | None = None, *,
     clock : callable
         Monotonic clock in seconds (for the timings).
     """
+    from relaytune._engine import kernels as variants
+
     names = _check_names(kernels)
     seconds = []
     for i, name in enumerate(names):
         if progress is not None:
             progress(name, i, len(names))
-        seconds.append(_variants.compile_variant(name, clock=clock))
+        seconds.append(variants.compile_variant(name, clock=clock))
     return CompiledKernels(kernels=names, seconds=tuple(seconds))

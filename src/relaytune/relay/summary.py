@@ -30,8 +30,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from relaytune._engine import layout as slots
-from relaytune._engine import runs
-from relaytune._engine.summary import AMPLITUDE, CYCLES, N_COLUMNS, PERIOD, THIGH, YMAX, YMIN
+from relaytune._engine.layout import AMPLITUDE, CYCLES, N_COLUMNS, PERIOD, THIGH, YMAX, YMIN
 from relaytune._validation import as_float, check_int
 from relaytune.exceptions import InvalidParameterError
 from relaytune.plants import Plant
@@ -194,6 +193,8 @@ def simulate_limit_cycles(
     jobs = prepare_jobs(plants, relays, dt=dt, duration=duration, noise_std=noise_std,
                         noise_correlation_time=noise_correlation_time, quantization=quantization,
                         setpoint=setpoint, rng=rng, max_switches=max_switches)
+    from relaytune._engine import runs  # numba only once a kernel runs
+
     n = len(jobs)
     rows = np.full((n, N_COLUMNS), np.nan)
     nsw = np.zeros(n, dtype=np.int64)
@@ -244,6 +245,8 @@ def _kernel_path(jobs: list[_Job], buffers: NDArray[np.float64]) -> tuple[Any, .
 
     `buffers` (3, len(jobs), max_switches) receives switch instants, maxima and minima.
     """
+    from relaytune._engine import runs
+
     sw, hi, lo = buffers[0], buffers[1], buffers[2]
     mats, ipar, fpar, noise = kernel_inputs(jobs)
     ist = runs.run_batch(mats, ipar, fpar, noise=noise, sig=None, sw=(sw, hi, lo))
