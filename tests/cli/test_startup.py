@@ -44,8 +44,8 @@ def test_a_command_imports_only_what_it_needs():
 
 
 def loaded_by_import(code: str) -> set[str]:
-    run = subprocess.run([sys.executable, "-c", f"{code}\nimport json, sys\n"
-                          "print(json.dumps(sorted(m.split('.')[0] for m in sys.modules)))"],
+    run = subprocess.run([sys.executable, "-c", (f"{code}\nimport json, sys\n"
+                          "print(json.dumps(sorted(m.split('.')[0] for m in sys.modules)))")],
                          capture_output=True, text=True, check=True, timeout=120)
     return set(json.loads(run.stdout.strip().splitlines()[-1]))
 
@@ -54,11 +54,11 @@ def loaded_by_import(code: str) -> set[str]:
     "import relaytune.plants",
     "import relaytune.relay",
     # building plants and relays, naming kernels and estimating a first run compile nothing
-    "from relaytune.plants import FOPDT, parse_plant_spec\n"
+    ("from relaytune.plants import FOPDT, parse_plant_spec\n"
     "from relaytune.relay import KERNELS, PID, Relay, simulation_kernels\n"
     "plant = parse_plant_spec('fopdt:K=1,T1=10,D=1')\n"
     "assert simulation_kernels(plant, Relay(), pid=PID(kp=1, ki=0, kd=0)) == ('zoh-1', 'loop-1')\n"
-    "assert FOPDT(1.0, 2.0, 0.5).static_gain == 1.0",
+    "assert FOPDT(1.0, 2.0, 0.5).static_gain == 1.0"),
 ])
 def test_plants_and_relays_import_numba_only_when_a_kernel_runs(code):
     mods = loaded_by_import(code)

@@ -187,3 +187,47 @@ def test_a_step_asked_for_is_kept():
     # with the default duration, an explicit dt is used as given (it used to be coarsened)
     exp = simulate_relay_experiment(FOPDT(1.0, 1.0, 1.0), Relay(), dt=1e-4)
     assert exp.settings.dt == 1e-4
+
+
+def _control_cases():
+    delayed = control.tf([2.5], [60.0, 1.0])
+    delayed.dead_time = 15.0  # python-control has no delay; relaytune reads this attribute
+    double = control.tf([1.0], [1.0, 2.0, 1.0])
+    double.dead_time = 0.3
+    zero = control.tf([0.5, 1.0], [2.0, 3.0, 1.0])
+    zero.dead_time = 0.5
+    from relaytune.plants import TransferFunctionPlant
+
+    return [
+        (delayed, FOPDT(2.5, 60.0, 15.0), Relay(amplitude=50.0, bias=50.0), 100.0),
+        (double, SOPDT(1.0, 1.0, 0.3), Relay(), 0.0),
+        (FOPDT(2.0, 5.0, 1.0).to_control(), FOPDT(2.0, 5.0, 1.0), Relay(amplitude=2.0), 0.0),
+        (zero, TransferFunctionPlant(num=(0.25, 0.5), den=(1.0, 1.5, 0.5), dead_time=0.5),
+         Relay(hysteresis=0.02), 0.0),
+    ]
+
+
+@pytest.mark.parametrize(("sys", "plant", "relay", "setpoint"), _control_cases())
+def test_a_python_control_system_simulates_as_its_plant_bit_for_bit(sys, plant, relay, setpoint):
+    kw = {"dt": plant.dead_time / 7 if plant.dead_time else 0.01, "setpoint": setpoint,
+          "noise_std": 0.01, "rng": 3}
+    kw["duration"] = 40 * 2 * np.pi / plant.phase_crossover()
+    got = simulate_relay_experiment(sys, relay, **kw)
+    ref = simulate_relay_experiment(plant, relay, **kw)
+    assert got.plant == plant
+    for name in ("t", "u", "y", "y_true", "switch_times"):
+        np.testing.assert_array_equal(getattr(got, name), getattr(ref, name), err_msg=name)
+    assert got.switch_times.size > 20
+    # in a batch (noise-free: a batch draws one seed per experiment) next to its plant
+    kw.pop("noise_std")
+    first, second = simulate_relay_batch([sys, plant], relay, **kw)
+    assert first.plant == plant
+    np.testing.assert_array_equal(first.y, second.y)
+    np.testing.assert_array_equal(first.switch_times, second.switch_times)
+
+
+def test_a_model_of_another_library_is_refused_with_the_conversion_to_use():
+    from scipy import signal
+
+    with pytest.raises(InvalidParameterError, match="plant_from_control"):
+        simulate_relay_experiment(signal.lti([1.0], [1.0, 1.0]), Relay(), dt=0.01, duration=1.0)

@@ -137,7 +137,7 @@ def simulate_relay_batch(
 
     Parameters
     ----------
-    plants : sequence of Plant
+    plants : sequence of Plant (or of anything :func:`simulate_relay_experiment` takes)
         Any plants; those sharing a state dimension and record length are grouped.
     relays : Relay or sequence of Relay, optional
         One relay for all, or one per plant (default: ideal, height 1).

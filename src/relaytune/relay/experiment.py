@@ -19,7 +19,7 @@ from relaytune._validation import (
     check_rng,
 )
 from relaytune.exceptions import InvalidParameterError, SimulationError
-from relaytune.plants import Plant, StateSpaceRealization
+from relaytune.plants import Plant, StateSpaceRealization, as_plant
 from relaytune.plants._discretize import discretize
 from relaytune.relay._noise import NoiseSource
 from relaytune.relay._runner import run_single
@@ -298,8 +298,10 @@ def simulate_relay_experiment(
 
     Parameters
     ----------
-    plant : Plant
-        The process (any relaytune plant).
+    plant : Plant, str or control.TransferFunction
+        The process: any relaytune plant, a plant spec (``'fopdt:K=1,T1=10,D=1'``) or a
+        python-control system, converted by :func:`~relaytune.plants.as_plant` (its dead
+        time is its ``dead_time`` attribute, as :meth:`Plant.to_control` sets it).
     relay : Relay, optional
         The relay; default an ideal relay of height 1. Pass ``None`` together
         with `pid` for a plain closed loop without relay.
@@ -434,8 +436,7 @@ def prepare_job(
     max_switches: int | None = None,
 ) -> _Job:
     """Validate the arguments of :func:`simulate_relay_experiment` (private to the relay layer)."""
-    if not isinstance(plant, Plant):
-        raise InvalidParameterError(f"`plant` must be a relaytune Plant; got {type(plant).__name__}.")
+    plant = as_plant(plant)  # a python-control system (dead time: its `dead_time`) or a spec
     if relay is None and pid is None:
         relay = Relay()
     if relay is not None and not isinstance(relay, Relay):

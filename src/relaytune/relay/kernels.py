@@ -30,7 +30,7 @@ from typing import Any
 
 from relaytune._engine import catalog
 from relaytune.exceptions import InvalidParameterError
-from relaytune.plants import Plant
+from relaytune.plants import Plant, as_plant
 from relaytune.relay._runner import uses_relay_loop
 from relaytune.relay.elements import Relay
 from relaytune.relay.pid import PID
@@ -101,7 +101,7 @@ def simulation_kernels(
 
     Parameters
     ----------
-    plant : Plant
+    plant : Plant, str or control.TransferFunction
     relay, pid, load_disturbance, setpoint_step
         As given to :func:`~relaytune.relay.simulate_relay_experiment` (or
         :func:`~relaytune.relay.stream_relay_experiment`).
@@ -111,9 +111,7 @@ def simulation_kernels(
     signals : bool
         Whether the signals are kept (False: the limit cycle only, as a sweep does).
     """
-    if not isinstance(plant, Plant):
-        raise InvalidParameterError(f"`plant` must be a relaytune Plant; got {type(plant).__name__}.")
-    ss = plant.state_space()
+    ss = as_plant(plant).state_space()
     order = "1" if ss.A.shape[0] == 1 else "n"
     names = [f"zoh-{order}"]
     if relay is None and pid is None:
