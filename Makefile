@@ -6,7 +6,7 @@ VENV   := .venv
 BIN    := $(VENV)/bin
 PYTEST_ARGS ?=
 
-.PHONY: demo test lint clean benchmarks
+.PHONY: demo test lint clean benchmarks warmup
 
 $(BIN)/python:
 	$(PYTHON) -m venv $(VENV)
@@ -21,8 +21,13 @@ $(VENV)/.installed-dev: pyproject.toml | $(BIN)/python
 	$(BIN)/python -m pip install --quiet -e ".[dev]"
 	touch $@ $(VENV)/.installed-demo
 
+# the first demo after an install compiles the kernels it runs (it says so, and about how long)
 demo: $(VENV)/.installed-demo
 	$(BIN)/relaytune demo
+
+# compile every simulation kernel ahead (once per install), in two processes
+warmup: $(VENV)/.installed-demo
+	$(BIN)/relaytune warmup
 
 lint: $(VENV)/.installed-dev
 	$(BIN)/ruff check src tests benchmarks scripts examples

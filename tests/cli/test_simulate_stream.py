@@ -174,3 +174,16 @@ def test_warmup_lists_and_compiles_with_progress(tmp_path, capsys):
     assert "`--jobs` must be >= 1; got 0" in capsys.readouterr().err
     assert main(["warmup", "--kernels", "nope"]) == 2
     assert "unknown kernel" in capsys.readouterr().err
+
+
+def test_demo_says_before_it_starts_that_it_compiles_once_and_for_how_long(tmp_path):
+    # an empty cache: one line naming the kernels' count and the estimate of the catalogue
+    code = ("from relaytune.cli.demo import _compile_notice\n"
+            "from relaytune._engine import catalog\n"
+            "print(_compile_notice())\n"
+            "print(round(catalog.estimate(['zoh-n', 'relay-n-signals', 'loop-n'])))\n")
+    out = subprocess.run([sys.executable, "-c", code], env=dict(os.environ, NUMBA_CACHE_DIR=str(tmp_path)),
+                         capture_output=True, text=True, timeout=120, check=True)
+    notice, seconds = out.stdout.strip().splitlines()
+    assert notice == (f"relaytune demo: compiling 3 simulation kernels first, once per install, "
+                      f"about {seconds} s ('relaytune warmup' does it ahead)")

@@ -39,7 +39,29 @@ def register(sub: Any) -> argparse.ArgumentParser:
 
 def run(args: argparse.Namespace) -> int:
     """Execute ``relaytune demo``."""
+    import sys
+
     from relaytune.reports.demo import run_demo
 
+    notice = _compile_notice()
+    if notice:
+        print(notice, file=sys.stderr, flush=True)
     run_demo(args.out, seed=args.seed, progress=not args.no_progress)
     return 0
+
+
+def _compile_notice() -> str | None:
+    """One line when the kernels the demo runs are not compiled yet, else None."""
+    from relaytune.plants import ReferenceCircuit
+    from relaytune.relay import PID, Relay, kernel_status, simulation_kernels
+
+    # the relay experiment on the rig, and the closed loops that check each tuning on it
+    rig = ReferenceCircuit()
+    names = dict.fromkeys(simulation_kernels(rig, Relay())
+                          + simulation_kernels(rig, None, pid=PID(kp=1.0, ki=0.1, kd=0.0)))
+    status = kernel_status(tuple(names))
+    if not status.cold:  # compiled (or a numba whose cache cannot be read: say nothing)
+        return None
+    return (f"relaytune demo: compiling {len(status.cold)} simulation kernels first, once per "
+            f"install, about {max(1, round(status.compile_seconds))} s ('relaytune warmup' "
+            "does it ahead)")
