@@ -133,7 +133,9 @@ def test_a_signal_stops_simulate_at_once_leaving_no_file(tmp_path, cold_cache, s
     assert proc.returncode == code, rest
     assert line.strip() == f"relaytune simulate: {word}"
     assert said < 1.0, said
-    assert gone < 5.0, gone  # interpreter teardown: 0.3-2 s on a loaded 2-core machine
+    # a bound on a hang, not a speed claim: interpreter teardown takes 0.3-2 s on a 2-core
+    # machine, 5.5 s was seen at a load of 13
+    assert gone < 20.0, gone
     assert sorted(p.name for p in tmp_path.iterdir()) == ["run.csv", "run.json"]
     assert earlier.read_text() == "t,u,y\n0,1,0\n"
     assert (tmp_path / "run.json").read_text() == "{}\n"
