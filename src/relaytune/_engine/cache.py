@@ -33,10 +33,14 @@ STAMP = "relaytune-engine-sources.sha256"
 _HERE = Path(__file__).resolve().parent
 
 
+#: engine files that hold no compiled code (plain data): editing them keeps the caches
+_NOT_COMPILED = frozenset({"catalog.py"})
+
+
 def sources_digest() -> str:
     """SHA-256 of every engine source file (names and contents) and of the numba version."""
     h = hashlib.sha256(numba.__version__.encode())
-    for path in sorted(_HERE.glob("*.py")):
+    for path in sorted(p for p in _HERE.glob("*.py") if p.name not in _NOT_COMPILED):
         h.update(path.name.encode())
         h.update(path.read_bytes())
     return h.hexdigest()

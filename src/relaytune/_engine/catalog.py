@@ -4,9 +4,10 @@ Plain data, importable without numba: a program can name and describe the kernel
 and estimate a first run, before anything is compiled or even loaded.
 :mod:`relaytune._engine.kernels` gives each variant its probe calls.
 
-`SECONDS` holds each variant's cold compile time, measured on the reference
-machine (2 vCPUs, numba 0.63, Python 3.11; ``docs/benchmarks.md ## compile``); a
-machine of other speed scales them all alike, so they serve as estimates.
+`SECONDS` holds each variant's cold compile time: CPU seconds above numba's set-up,
+compiled alone, measured by ``benchmarks/compile.py`` (2 cores, numba 0.68, Python
+3.11; ``docs/benchmarks.md ## compile``) and rounded; a machine of other speed scales
+them all alike, so they serve as estimates.
 
 Examples
 --------
@@ -37,14 +38,14 @@ WHAT: dict[str, str] = {
 
 #: cold compile time of each variant (s) on the reference machine, compiled alone
 SECONDS: dict[str, float] = {
-    "zoh-1": 1.0, "zoh-n": 5.0,
-    "relay-1-signals": 9.0, "relay-n-signals": 13.0,
-    "relay-1": 9.0, "relay-n": 15.0,
-    "loop-1": 7.0, "loop-n": 13.0,
-    "lanes": 12.0, "summary": 8.0,
+    "zoh-1": 2.0, "zoh-n": 8.0,
+    "relay-1-signals": 11.0, "relay-n-signals": 15.0,
+    "relay-1": 10.0, "relay-n": 24.0,
+    "loop-1": 8.0, "loop-n": 14.0,
+    "lanes": 24.0, "summary": 6.0,
 }
 #: numba's own set-up before its first compilation in a process (s)
-STARTUP_SECONDS = 1.5
+STARTUP_SECONDS = 1.2
 
 
 def estimate(names: Sequence[str]) -> float:
