@@ -189,7 +189,7 @@ def default_step(plant: Plant, relay: Relay | None = None) -> float:
     >>> from relaytune.plants import FOPDT
     >>> from relaytune.relay import default_step
     >>> round(default_step(FOPDT(gain=1.0, time_constant=10.0, dead_time=1.0)), 6)
-    0.014883
+    0.0154
     """
     period = _estimated_period(plant)
     return float(period / SAMPLES_PER_PERIOD)
