@@ -173,8 +173,8 @@ def simulate_relay_batch(
     >>> plants = [FOPDT(1.0, t1, 1.0) for t1 in (0.5, 2.0, 8.0)]
     >>> periods = simulate_relay_batch(plants, Relay(), dt=0.01, duration=60.0,
     ...                                reduce=lambda e: e.switch_times[-1] - e.switch_times[-3])
-    >>> [round(p, 3) for p in periods]   # exact: 2 T1 ln(2 e^{D/T1} - 1)
-    [2.406, 3.271, 3.96]
+    >>> [round(float(p), 3) for p in periods]   # exact: 2 T1 ln(2 e^{D/T1} - 1)
+    [2.623, 3.327, 3.778]
     """
     jobs = prepare_jobs(plants, relays, dt=dt, duration=duration, noise_std=noise_std,
                         noise_correlation_time=noise_correlation_time, quantization=quantization,

@@ -193,8 +193,7 @@ def check_sustained_oscillation(switch_times: ArrayLike, *, dt: float, duration:
 
     Examples
     --------
-    >>> check_sustained_oscillation([1.0, 3.0, 5.0, 7.0, 9.0, 11.0, 13.0, 15.0], dt=0.01,
-    ...                             duration=16.0)
+    >>> check_sustained_oscillation([1.0 + 2.0 * k for k in range(15)], dt=0.01, duration=30.0)
     """
     sw = np.asarray(switch_times, dtype=float)
     t_settle = settle_fraction * duration

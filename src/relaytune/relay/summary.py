@@ -180,7 +180,7 @@ def simulate_limit_cycles(
     >>> exact = [2 * t1 * np.log(2 * np.exp(1 / t1) - 1) for t1 in (0.5, 2.0, 8.0)]
     >>> bool(np.allclose(res.period, exact, rtol=1e-4))
     True
-    >>> [round(a, 4) for a in res.amplitude]          # exact: 1 - e^{-D/T1}
+    >>> [round(float(a), 4) for a in res.amplitude]   # exact: 1 - e^{-D/T1}
     [0.8645, 0.3934, 0.1175]
     """
     settle = as_float("settle_fraction", settle_fraction)
