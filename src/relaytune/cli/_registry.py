@@ -39,6 +39,10 @@ COMMANDS: dict[str, Command] = {
     "train": Command("relaytune.cli.train", "train the ML identification models on a dataset"),
     "spice": Command("relaytune.cli.spice",
                      "simulate the reference relay rig in ngspice and write t,u,y to CSV"),
+    "acquire": Command("relaytune.cli.acquire",
+                       "run a relay test on a rig over a serial port and record it"),
+    "emulate": Command("relaytune.cli.emulate",
+                       "emulate a rig on a pseudo-terminal (no hardware needed)"),
     "warmup": Command("relaytune.cli.warmup",
                       "compile the simulation kernels ahead (once per install)"),
 }

@@ -4,12 +4,15 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 from relaytune.exceptions import InvalidDataError
 from relaytune.identification.structures import STRUCTURES, get_structure
 from relaytune.identification.ultimate import UltimatePoint
 from relaytune.plants import Plant, parse_plant_spec
+
+if TYPE_CHECKING:
+    from matplotlib.figure import Figure
 
 __all__ = ["GAIN_SOURCES", "SCHEMA_VERSION", "Identification"]
 
@@ -136,8 +139,9 @@ class Identification:
 
         def num(obj: Any, key: str) -> float | None:
             v = obj.get(key) if isinstance(obj, dict) else None
-            ok = isinstance(v, (int, float)) and not isinstance(v, bool) and math.isfinite(v)
-            return float(v) if ok else None
+            if isinstance(v, (int, float)) and not isinstance(v, bool) and math.isfinite(v):
+                return float(v)
+            return None
 
         lc_d = data.get("limit_cycle") if isinstance(data.get("limit_cycle"), dict) else {}
         relay = data.get("relay") if isinstance(data.get("relay"), dict) else {}
@@ -204,7 +208,8 @@ class Identification:
                 f"`model` in {source} must be one of {', '.join(STRUCTURES)}; got {kind!r}."
             )
         structure = get_structure(kind)
-        params = data.get("parameters") if isinstance(data.get("parameters"), dict) else data
+        given = data.get("parameters")
+        params = given if isinstance(given, dict) else data
         values: dict[str, float] = {}
         missing = []
         for name in (*structure.parameters, *structure.optional):
@@ -220,7 +225,7 @@ class Identification:
             raise InvalidDataError(f"{source} lacks {', '.join(missing)} for a {kind} model.")
         return structure.build(values)
 
-    def plot(self, ax: Any = None) -> Any:
+    def plot(self, ax: Any = None) -> Figure:
         """Nyquist plot of the identified model with the measured frequency points.
 
         Returns the :class:`matplotlib.figure.Figure` (not registered with pyplot).

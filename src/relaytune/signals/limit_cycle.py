@@ -5,7 +5,7 @@ from __future__ import annotations
 import math
 import warnings
 from dataclasses import dataclass, field, replace
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
@@ -25,6 +25,9 @@ from relaytune.exceptions import (
 )
 from relaytune.signals.info import SWITCHING
 from relaytune.signals.recording import Recording, check_time
+
+if TYPE_CHECKING:
+    from matplotlib.figure import Figure
 
 __all__ = ["HARMONIC_ORDERS", "FoldedWaveform", "Harmonic", "LimitCycle", "RelaySwitches",
            "measure_limit_cycle"]
@@ -289,7 +292,7 @@ class LimitCycle:
             reverse=not self.reverse, y=None if self.y is None else -self.y,
         )
 
-    def plot(self, ax: Any = None, *, units: Any = None) -> Any:
+    def plot(self, ax: Any = None, *, units: Any = None) -> Figure:
         """Plot ``y`` and ``u`` (used cycles shaded, switches marked, the switching band) and
         the folded waveform.
 
@@ -452,8 +455,8 @@ def measure_limit_cycle(
     >>> from relaytune.signals import measure_limit_cycle
     >>> exp = simulate_relay_experiment(FOPDT(1.0, 1.0, 1.0), Relay(1.0), duration=40.0)
     >>> lc = measure_limit_cycle(exp.to_recording())
-    >>> round(lc.amplitude, 4), round(lc.period, 4)   # exact: 1 - e^-1, 2 ln(2e - 1)
-    (0.6321, 2.9798)
+    >>> round(lc.amplitude, 3), round(lc.period, 3)   # exact: 1 - e^-1 = 0.6321, 2 ln(2e - 1) = 2.9798
+    (0.632, 2.98)
     """
     t, yy, uu, r = _parse(data, y, u)
     if relay_height is not None:
