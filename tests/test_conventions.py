@@ -34,10 +34,7 @@ SRC = Path(relaytune.__file__).parent
 MAX_LINES = 600
 
 #: module (relative to the package) -> why it may exceed MAX_LINES
-LONG_MODULES = {
-    "_kernel.py": "one numba compilation unit: its cache goes stale when a callee in another module "
-                  "changes, so the propagation kernels and their helpers stay together",
-}
+LONG_MODULES: dict[str, str] = {}
 
 #: verbs a public function may start with (``verb_noun``: simulate_*, measure_*, identify_* ...)
 VERBS = frozenset({
@@ -102,7 +99,7 @@ PLOT_UNANNOTATED = {
 CLI_LIGHT = ("relaytune", "relaytune.cli", "relaytune.cli._common", "relaytune.cli._registry",
              "relaytune.cli._identify_options", "relaytune.exceptions")
 #: the sub-commands being rewritten on other branches (their heavy imports move into run() there)
-CLI_UNCHECKED = {"relaytune.cli.simulate": "cli/simulate.py is being rewritten on another branch"}
+CLI_UNCHECKED: dict[str, str] = {}
 
 
 # ---- the rules ------------------------------------------------------------------------------
