@@ -5,13 +5,14 @@ from __future__ import annotations
 import control
 import numpy as np
 import pytest
+from numba import njit
 
-from relaytune import _kernel
+from relaytune._engine.propagate import state_at, state_at1
 from relaytune.exceptions import InvalidParameterError, SimulationError
 from relaytune.plants import FOPDT, SOPDT, ReferenceCircuit, UnstableFOPDT
 from relaytune.plants._discretize import discretize
 from relaytune.relay import PID, Relay, simulate_relay_batch, simulate_relay_experiment
-from relaytune.relay.experiment import _run_single
+from relaytune.relay._runner import run_single
 
 
 def test_same_seed_same_experiment_and_noise_statistics():
@@ -81,16 +82,12 @@ def test_relay_kernel_agrees_with_general_loop(plant, relay, rng):
     dt, n = 0.002, 8000
     disc = discretize(plant.state_space(), dt)
     noise = rng.normal(0.0, 0.01, n)
-    fast = _run_single(disc, n, relay, None, 0.0, 0.0, 0.0, None, None, noise, 0.0, 4000)
-    y, yt, u, sw = np.empty(n), np.empty(n), np.empty(n), np.empty(4000)
-    status, n_sw = _kernel.run_loop(
-        disc.A, disc.B, disc.C, disc.Dff, disc.Phi, disc.G1, disc.G2, disc.m, disc.f, dt,
-        disc.norm_a, n, True, relay.switching == "exact", relay.high, relay.low, relay.hysteresis,
-        True, False, 0.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0, -np.inf, np.inf, 0.0, 0.0, 0.0, n + 1, 0.0,
-        np.zeros(0), np.zeros(0), np.zeros(0), noise, 0.0, y, yt, u, sw)
-    assert status == 0
-    np.testing.assert_array_equal(fast[3], sw[:n_sw])
-    np.testing.assert_array_equal(fast[0], y)
+    fast = run_single(disc, n, relay, None, 0.0, 0.0, 0.0, None, None, noise, 0.0, 4000)
+    general = run_single(disc, n, relay, None, 0.0, 0.0, 0.0, None, None, noise, 0.0, 4000,
+                         force_general=True)
+    assert general[4] == 0
+    np.testing.assert_array_equal(fast[3], general[3])
+    np.testing.assert_array_equal(fast[0], general[0])
 
 
 def test_batch_equals_single_runs():
@@ -142,6 +139,17 @@ def test_bad_batch_lengths_and_divergence():
         simulate_relay_experiment(UnstableFOPDT(1.0, 1.0, 1.0), Relay(), dt=0.01, duration=200.0)
 
 
+@njit
+def _state_at(A, B, norm_a, x0, tau, fdt, g_b, g_a, level, ev_off, ev_d, n_ev, out, work):
+    # the engine's inner kernels have no Python wrapper: call them from a jitted function
+    state_at(A, B, norm_a, x0, tau, fdt, g_b, g_a, level, ev_off, ev_d, n_ev, out, work)
+
+
+@njit
+def _state_at1(a, b, x0, tau, fdt, g_b, g_a, level, ev_off, ev_d, n_ev):
+    return state_at1(a, b, x0, tau, fdt, g_b, g_a, level, ev_off, ev_d, n_ev)
+
+
 def test_scalar_event_propagation_equals_the_array_propagator(rng):
     # the event path of first-order plants uses a scalar copy of _state_at: same numbers
     A, B = np.array([[-0.7]]), np.array([1.3])
@@ -152,7 +160,74 @@ def test_scalar_event_propagation_equals_the_array_propagator(rng):
         ev_d = rng.normal(size=4)
         x0, tau, fdt = rng.normal(), rng.uniform(0.0, 0.01), rng.choice([0.0, rng.uniform(0, 0.01)])
         g_b, g_a, level = rng.normal(size=3)
-        _kernel._state_at(A, B, 0.7, np.array([x0]), tau, fdt, g_b, g_a, level, ev_off, ev_d, n_ev,
-                          out, work)
-        got = _kernel._state_at1(-0.7, 1.3, x0, tau, fdt, g_b, g_a, level, ev_off, ev_d, n_ev)
+        _state_at(A, B, 0.7, np.array([x0]), tau, fdt, g_b, g_a, level, ev_off, ev_d, n_ev, out,
+                  work)
+        got = _state_at1(-0.7, 1.3, x0, tau, fdt, g_b, g_a, level, ev_off, ev_d, n_ev)
         assert got == out[0]
+
+
+@pytest.mark.parametrize(
+    ("plant", "kwargs", "needle"),
+    [
+        # each raised OverflowError (a step count or a dead-time split converted from inf)
+        (FOPDT(1.0, 10.0, 1.0), {"duration": 1e300, "dt": 1e-300}, "asks for inf samples"),
+        (FOPDT(1.0, 10.0, 1.0), {"dt": 1e-320}, r"samples, more than 5e\+07"),
+        (FOPDT(1.0, 10.0, 1.0), {"duration": 1e308}, "asks for inf samples"),
+        (FOPDT(1.0, 5.0, 1e308), {}, "estimated oscillation period"),
+        (FOPDT(1.0, 5.0, 1e308), {"dt": 1e-3, "duration": 100.0}, "dead time `D`"),
+        (FOPDT(1.0, 5.0, 0.0), {}, "give `dt` and `duration`"),
+    ],
+)
+def test_arithmetic_edges_are_errors_that_name_the_input(plant, kwargs, needle):
+    with pytest.raises(InvalidParameterError, match=needle):
+        simulate_relay_experiment(plant, Relay(), **kwargs)
+
+
+def test_a_step_asked_for_is_kept():
+    # with the default duration, an explicit dt is used as given (it used to be coarsened)
+    exp = simulate_relay_experiment(FOPDT(1.0, 1.0, 1.0), Relay(), dt=1e-4)
+    assert exp.settings.dt == 1e-4
+
+
+def _control_cases():
+    delayed = control.tf([2.5], [60.0, 1.0])
+    delayed.dead_time = 15.0  # python-control has no delay; relaytune reads this attribute
+    double = control.tf([1.0], [1.0, 2.0, 1.0])
+    double.dead_time = 0.3
+    zero = control.tf([0.5, 1.0], [2.0, 3.0, 1.0])
+    zero.dead_time = 0.5
+    from relaytune.plants import TransferFunctionPlant
+
+    return [
+        (delayed, FOPDT(2.5, 60.0, 15.0), Relay(amplitude=50.0, bias=50.0), 100.0),
+        (double, SOPDT(1.0, 1.0, 0.3), Relay(), 0.0),
+        (FOPDT(2.0, 5.0, 1.0).to_control(), FOPDT(2.0, 5.0, 1.0), Relay(amplitude=2.0), 0.0),
+        (zero, TransferFunctionPlant(num=(0.25, 0.5), den=(1.0, 1.5, 0.5), dead_time=0.5),
+         Relay(hysteresis=0.02), 0.0),
+    ]
+
+
+@pytest.mark.parametrize(("sys", "plant", "relay", "setpoint"), _control_cases())
+def test_a_python_control_system_simulates_as_its_plant_bit_for_bit(sys, plant, relay, setpoint):
+    kw = {"dt": plant.dead_time / 7 if plant.dead_time else 0.01, "setpoint": setpoint,
+          "noise_std": 0.01, "rng": 3}
+    kw["duration"] = 40 * 2 * np.pi / plant.phase_crossover()
+    got = simulate_relay_experiment(sys, relay, **kw)
+    ref = simulate_relay_experiment(plant, relay, **kw)
+    assert got.plant == plant
+    for name in ("t", "u", "y", "y_true", "switch_times"):
+        np.testing.assert_array_equal(getattr(got, name), getattr(ref, name), err_msg=name)
+    assert got.switch_times.size > 20
+    # in a batch (noise-free: a batch draws one seed per experiment) next to its plant
+    kw.pop("noise_std")
+    first, second = simulate_relay_batch([sys, plant], relay, **kw)
+    assert first.plant == plant
+    np.testing.assert_array_equal(first.y, second.y)
+    np.testing.assert_array_equal(first.switch_times, second.switch_times)
+
+
+def test_a_model_of_another_library_is_refused_with_the_conversion_to_use():
+    from scipy import signal
+
+    with pytest.raises(InvalidParameterError, match="plant_from_control"):
+        simulate_relay_experiment(signal.lti([1.0], [1.0, 1.0]), Relay(), dt=0.01, duration=1.0)

@@ -4,10 +4,12 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
+from numba import njit
 
-from relaytune import _lane_kernel, _relay_kernel
-from relaytune._kernel import DIVERGED
-from relaytune._lean_kernels import LANES, lanes4
+from relaytune._engine import lanes, runs
+from relaytune._engine import layout as slots
+from relaytune._engine._lean import LANES, lanes4
+from relaytune._engine.layout import DIVERGED
 from relaytune.plants import FOPDT, IPDT, UnstableFOPDT
 from relaytune.relay import Relay, simulate_limit_cycles
 from relaytune.relay.batch import kernel_inputs, prepare_jobs
@@ -22,26 +24,21 @@ def _jobs(plants, relays, duration, setpoint=0.0):
 
 
 def _pooled_and_single(jobs, max_sw=4096):
-    args = kernel_inputs(jobs)
+    mats, ipar, fpar, noise = kernel_inputs(jobs)
     N = len(jobs)
     sw, hi, lo = (np.full((N, max_sw), -7.0) for _ in range(3))
-    st = np.zeros(N, dtype=np.int64)
-    ns = np.zeros(N, dtype=np.int64)
-    high = np.zeros(N, dtype=np.bool_)
-    none = np.zeros((N, 0))
-    _lane_kernel.run_relay_batch(*args, none, none, none, sw, hi, lo, st, ns, high)
-    (A, B, C, Phi, G1, G2, m, f, dts, norm_a, n_steps, exact, h, lw, eps, init_high, umin, umax,
-     u0, y0, r0, _noise, quant) = args
+    ist = runs.run_batch(mats, ipar, fpar, noise=noise, sig=None, sw=(sw, hi, lo))
+    st, ns, high = ist[:, slots.STATUS], ist[:, slots.N_SW], ist[:, slots.HIGH] != 0
     singles = []
     e = np.zeros(0)
     for j in range(N):
         s1, h1, l1 = (np.full(max_sw, -7.0) for _ in range(3))
-        out = _relay_kernel.run_relay(
-            A[j], B[j], C[j], Phi[j], G1[j], G2[j], m[j], f[j], dts[j], norm_a[j], n_steps, exact,
-            h[j], lw[j], eps[j], init_high[j], umin[j], umax[j], u0[j], y0[j], r0[j], e, quant[j],
-            e, e, e, s1, h1, l1)
-        singles.append((out, s1, h1, l1))
-    return (sw, hi, lo, st, ns, high), singles, m
+        # a single run storing no signals: the kernel variant a limit-cycle sweep runs alone
+        run = runs.Run(tuple(a[j] for a in mats), ipar[j], fpar[j], general=False,
+                       max_switches=max_sw, sw=(s1, h1, l1))
+        run.advance(int(ipar[j, slots.N_STEPS]), noise=e, sig=None)
+        singles.append(((run.status, run.n_switches, run.high), s1, h1, l1))
+    return (sw, hi, lo, st, ns, high), singles, ipar[:, slots.M]
 
 
 def _assert_same(pooled, singles):
@@ -97,6 +94,17 @@ def test_diverging_lane_is_reported_like_a_single_run():
     assert np.isfinite(res.period[0::2]).all()
 
 
+@njit
+def _lanes4(n_iter, b, phi, c, y0, sth, sgn, x, yt, hi, lo, stop):
+    # the engine's inner kernels have no Python wrapper: call them from a jitted function
+    return lanes4(n_iter, b, phi, c, y0, sth, sgn, x, yt, hi, lo, stop)
+
+
+@njit
+def _record_change(j, idx, ist, chg):
+    lanes.record_change(j, idx, ist, chg)
+
+
 def _lanes_reference(n_iter, b, phi, c, y0, thr, sgn, x, yt, hi, lo):
     """Plain per-step loop of what `lanes4` computes (every sample in the extremes)."""
     x, yt, hi, lo = x.copy(), yt.copy(), hi.copy(), lo.copy()
@@ -138,21 +146,21 @@ def test_generated_lanes_equal_a_plain_loop(seed):
     ref = _lanes_reference(n_iter, b, phi, c, y0, thr, sgn, x, yt, hi, lo)
     lx, lyt, lhi, llo = x.copy(), yt.copy(), hi.copy(), lo.copy()
     stop = np.zeros(LANES, dtype=np.int64)
-    done = lanes4(n_iter, b, phi, c, y0, sgn * thr, sgn, lx, lyt, lhi, llo, stop)
+    done = _lanes4(n_iter, b, phi, c, y0, sgn * thr, sgn, lx, lyt, lhi, llo, stop)
     assert done == ref[0]
     for got, want in zip((lx, lyt, lhi, llo, stop), ref[1:], strict=True):
         assert np.array_equal(got, want)
 
 
 def test_line_change_memory_overflow_sends_the_lane_alone():
-    si = np.zeros((1, _lane_kernel._N_SI), dtype=np.int64)
-    si[0, _lane_kernel._CH_LAST] = -1
-    chg = np.zeros((1, _lane_kernel.CHG), dtype=np.int64)
-    for idx in range(_lane_kernel.CHG):
-        _lane_kernel._record_change(0, 10 + idx, si, chg)
-        _lane_kernel._record_change(0, 10 + idx, si, chg)  # a repeat is recorded once
-    assert si[0, _lane_kernel._CH_LEN] == _lane_kernel.CHG
-    assert si[0, _lane_kernel._ALONE] == 0
-    assert chg[0].tolist() == list(range(10, 10 + _lane_kernel.CHG))
-    _lane_kernel._record_change(0, 99, si, chg)
-    assert si[0, _lane_kernel._ALONE] == 1
+    ist = np.zeros((1, slots.N_IST), dtype=np.int64)
+    ist[0, slots.CH_LAST] = -1
+    chg = np.zeros((1, lanes.CHG), dtype=np.int64)
+    for idx in range(lanes.CHG):
+        _record_change(0, 10 + idx, ist, chg)
+        _record_change(0, 10 + idx, ist, chg)  # a repeat is recorded once
+    assert ist[0, slots.CH_LEN] == lanes.CHG
+    assert ist[0, slots.ALONE] == 0
+    assert chg[0].tolist() == list(range(10, 10 + lanes.CHG))
+    _record_change(0, 99, ist, chg)
+    assert ist[0, slots.ALONE] == 1

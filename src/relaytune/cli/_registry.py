@@ -43,6 +43,8 @@ COMMANDS: dict[str, Command] = {
                        "run a relay test on a rig over a serial port and record it"),
     "emulate": Command("relaytune.cli.emulate",
                        "emulate a rig on a pseudo-terminal (no hardware needed)"),
+    "warmup": Command("relaytune.cli.warmup",
+                      "compile the simulation kernels ahead (once per install)"),
 }
 
 

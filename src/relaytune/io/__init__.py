@@ -12,9 +12,11 @@ from relaytune.io.atomic import (
 from relaytune.io.files import read_experiment, write_experiment
 from relaytune.io.scope import detect_scope_style, read_scope
 from relaytune.io.sidecar import sidecar_path
+from relaytune.io.stream import ExperimentWriter, open_experiment_writer
 from relaytune.io.tables import load_thesis_table, read_reference_table, write_reference_table
 
 __all__ = [
+    "ExperimentWriter",
     "atomic_directory",
     "atomic_path",
     "atomic_paths",
@@ -24,6 +26,7 @@ __all__ = [
     "check_output",
     "detect_scope_style",
     "load_thesis_table",
+    "open_experiment_writer",
     "read_experiment",
     "read_reference_table",
     "read_scope",

@@ -9,7 +9,7 @@ from typing import Any, Literal
 import numpy as np
 from numpy.typing import NDArray
 
-from relaytune import _kernel, _relay_kernel
+from relaytune._engine import layout as engine_status
 from relaytune._validation import (
     as_float,
     as_rng,
@@ -19,8 +19,10 @@ from relaytune._validation import (
     check_rng,
 )
 from relaytune.exceptions import InvalidParameterError, RelayTuneError, SimulationError
-from relaytune.plants import Plant, StateSpaceRealization
-from relaytune.plants._discretize import Discretization, discretize
+from relaytune.plants import Plant, StateSpaceRealization, as_plant
+from relaytune.plants._discretize import discretize
+from relaytune.relay._noise import NoiseSource
+from relaytune.relay._runner import run_single
 from relaytune.relay.elements import Relay
 from relaytune.relay.pid import PID
 from relaytune.signals import Recording
@@ -30,14 +32,16 @@ __all__ = [
     "RelayExperiment",
     "default_duration",
     "default_step",
+    "experiment_metadata",
     "simulate_relay_experiment",
+    "step_count",
 ]
 
 #: samples per (estimated) oscillation period used by the default step
 SAMPLES_PER_PERIOD = 250
 #: largest number of samples a default experiment may have
 MAX_DEFAULT_STEPS = 2_000_000
-#: largest number of samples any experiment may have (its arrays take about 40 bytes a sample)
+#: largest number of samples of any experiment (in memory its signals take 40 bytes a sample)
 MAX_STEPS = 50_000_000
 
 
@@ -126,31 +130,8 @@ class RelayExperiment:
 
     def metadata(self) -> dict[str, Any]:
         """JSON-ready provenance: plant spec, relay, PID and settings (the CSV sidecar)."""
-        from relaytune import __version__
-
-        return {
-            "source": "relaytune.simulate",
-            "relaytune_version": __version__,
-            "plant": self.plant.spec,
-            "relay": {
-                "amplitude": self.relay.amplitude,
-                "hysteresis": self.relay.hysteresis,
-                "bias": self.relay.bias,
-                "high": self.relay.high,
-                "low": self.relay.low,
-                "switching": self.relay.switching,
-                "output_limits": list(self.relay.output_limits) if self.relay.output_limits else None,
-            },
-            "pid": None if self.pid is None else {
-                "kp": self.pid.kp, "ki": self.pid.ki, "kd": self.pid.kd, "tf": self.pid.tf,
-                "setpoint_weight": self.pid.setpoint_weight,
-                "derivative_weight": self.pid.derivative_weight,
-                "tracking_time": self.pid.effective_tracking_time,
-            },
-            "settings": {k: (list(v) if isinstance(v, tuple) else v)
-                         for k, v in asdict(self.settings).items()},
-            "n_switches": int(self.switch_times.size),
-        }
+        return experiment_metadata(self.plant, self.relay, self.pid, self.settings,
+                                   int(self.switch_times.size))
 
     def to_recording(self) -> Recording:
         """The experiment as a :class:`~relaytune.signals.Recording` (what a rig would log)."""
@@ -162,6 +143,36 @@ class RelayExperiment:
         from relaytune.relay._plot import plot_experiment
 
         return plot_experiment(self, ax=ax)
+
+
+def experiment_metadata(plant: Plant, relay: Relay, pid: PID | None,
+                        settings: ExperimentSettings, n_switches: int) -> dict[str, Any]:
+    """The sidecar of an experiment: plant spec, relay, PID, settings and switch count."""
+    from relaytune import __version__
+
+    return {
+        "source": "relaytune.simulate",
+        "relaytune_version": __version__,
+        "plant": plant.spec,
+        "relay": {
+            "amplitude": relay.amplitude,
+            "hysteresis": relay.hysteresis,
+            "bias": relay.bias,
+            "high": relay.high,
+            "low": relay.low,
+            "switching": relay.switching,
+            "output_limits": list(relay.output_limits) if relay.output_limits else None,
+        },
+        "pid": None if pid is None else {
+            "kp": pid.kp, "ki": pid.ki, "kd": pid.kd, "tf": pid.tf,
+            "setpoint_weight": pid.setpoint_weight,
+            "derivative_weight": pid.derivative_weight,
+            "tracking_time": pid.effective_tracking_time,
+        },
+        "settings": {k: (list(v) if isinstance(v, tuple) else v)
+                     for k, v in asdict(settings).items()},
+        "n_switches": int(n_switches),
+    }
 
 
 def default_step(plant: Plant, relay: Relay | None = None) -> float:
@@ -178,9 +189,9 @@ def default_step(plant: Plant, relay: Relay | None = None) -> float:
     >>> from relaytune.plants import FOPDT
     >>> from relaytune.relay import default_step
     >>> round(default_step(FOPDT(gain=1.0, time_constant=10.0, dead_time=1.0)), 6)
-    0.014883
+    0.0154
     """
-    period = 2.0 * np.pi / plant.phase_crossover()
+    period = _estimated_period(plant)
     return float(period / SAMPLES_PER_PERIOD)
 
 
@@ -190,11 +201,67 @@ def default_duration(plant: Plant, relay: Relay | None = None, *, cycles: int = 
     The settling allowance lets the transient (and, with a biased relay, the
     shift of the mean) die out before the cycles that are analysed.
     """
-    period = 2.0 * np.pi / plant.phase_crossover()
+    period = _estimated_period(plant)
     settle = 5.0 * max([*plant._time_constants(), plant.dead_time, period])
     if not plant.stable:
         settle = 5.0 * period
-    return float(cycles * period + settle)
+    duration = float(cycles * period + settle)
+    if not math.isfinite(duration):
+        raise InvalidParameterError(
+            f"the default record of `plant` {plant.spec} would last {duration:g} s (its dead time "
+            "or time constants are too long to settle); give `duration` and `dt`."
+        )
+    return duration
+
+
+def _estimated_period(plant: Plant) -> float:
+    """The describing-function period ``2 pi / w180`` that the defaults are sized to."""
+    try:
+        # a dead time of 1e308 s overflows the phase on the search grid: judged just below
+        with np.errstate(over="ignore", invalid="ignore", divide="ignore"):
+            period = 2.0 * np.pi / plant.phase_crossover()
+    except InvalidParameterError:
+        raise InvalidParameterError(
+            f"`plant` {plant.spec} never reaches -180 degrees of phase (no dead time), so no "
+            "default record length and sample interval follow from it; give `dt` and `duration` "
+            "(and a relay with hysteresis: an ideal one cannot make it oscillate)."
+        ) from None
+    if not (math.isfinite(period) and period > 0.0):
+        raise InvalidParameterError(
+            f"the estimated oscillation period of `plant` {plant.spec} is {period:g} s; give `dt` "
+            "and `duration`."
+        )
+    return float(period)
+
+
+def step_count(duration: float, dt: float, *, limit: int = MAX_STEPS) -> int:
+    """Samples of a record of `duration` seconds at interval `dt`: ``round(duration/dt) + 1``.
+
+    Raises
+    ------
+    InvalidParameterError
+        Fewer than 3 samples, or more than `limit` (checked before any integer
+        conversion, so that ``1e300 / 1e-300`` is refused, not an OverflowError).
+
+    Examples
+    --------
+    >>> step_count(10.0, 0.01)
+    1001
+    """
+    q = duration / dt
+    n_steps = int(round(q)) + 1 if q < 2.0 * limit else None  # inf and NaN fail the test
+    if n_steps is None or n_steps > limit:
+        raise InvalidParameterError(
+            f"`duration`/`dt` ({duration:.6g} s / {dt:.6g} s) asks for {q:.3g} samples, more than "
+            f"the {limit:.0e} a record may hold; increase `dt` (--dt) or shorten `duration` "
+            "(--duration)."
+        )
+    if n_steps < 3:
+        raise InvalidParameterError(
+            f"`duration` ({duration} s) must span at least 2 steps of `dt` ({dt} s); lengthen "
+            "`duration` (--duration) or shorten `dt` (--dt)."
+        )
+    return n_steps
 
 
 def _check_pair(name: str, value: Any, unit: str) -> tuple[float, float] | None:
@@ -205,32 +272,6 @@ def _check_pair(name: str, value: Any, unit: str) -> tuple[float, float] | None:
     except (TypeError, ValueError):
         raise InvalidParameterError(f"`{name}` must be a pair (time_s, size); got {value!r}.") from None
     return (check_nonnegative(f"{name}[0]", a, unit=unit), as_float(f"{name}[1]", b))
-
-
-def _noise(rng: np.random.Generator, n: int, std: float, tau: float, dt: float) -> NDArray[np.float64]:
-    if std == 0.0:
-        return np.zeros(0)
-    w = rng.standard_normal(n)
-    if tau > 0.0:
-        from scipy.signal import lfilter
-
-        a = math.exp(-dt / tau)
-        # stationary AR(1) with the requested std: start from the stationary law
-        w[0] = w[0] / math.sqrt(1.0 - a * a)
-        w = lfilter([math.sqrt(1.0 - a * a)], [1.0, -a], w)
-    return np.ascontiguousarray(w * std)
-
-
-def _limits(relay: Relay | None, pid: PID | None) -> tuple[float, float]:
-    lo, hi = -np.inf, np.inf
-    for lim in (relay.output_limits if relay else None, pid.output_limits if pid else None):
-        if lim is not None:
-            lo, hi = max(lo, lim[0]), min(hi, lim[1])
-    if not lo < hi:
-        raise InvalidParameterError(
-            f"the relay and PID output limits do not overlap: combined ({lo}, {hi})."
-        )
-    return lo, hi
 
 
 def simulate_relay_experiment(
@@ -259,8 +300,10 @@ def simulate_relay_experiment(
 
     Parameters
     ----------
-    plant : Plant
-        The process (any relaytune plant).
+    plant : Plant, str or control.TransferFunction
+        The process: any relaytune plant, a plant spec (``'fopdt:K=1,T1=10,D=1'``) or a
+        python-control system, converted by :func:`~relaytune.plants.as_plant` (its dead
+        time is its ``dead_time`` attribute, as :meth:`Plant.to_control` sets it).
     relay : Relay, optional
         The relay; default an ideal relay of height 1. Pass ``None`` together
         with `pid` for a plain closed loop without relay.
@@ -319,9 +362,9 @@ def simulate_relay_experiment(
         operating_point=operating_point, rng=rng, max_switches=max_switches,
     )
     disc = discretize(job.ss, job.dt)
-    out = _run_single(disc, job.n_steps, job.relay, job.pid, job.u0, job.y0, job.setpoint,
-                      job.setpoint_step, job.load, job.noise(), job.quantization, job.max_switches)
-    y, y_true, u, sw, status, n_sw = out
+    y, y_true, u, sw, status, n_sw, _ = run_single(
+        disc, job.n_steps, job.relay, job.pid, job.u0, job.y0, job.setpoint, job.setpoint_step,
+        job.load, job.noise(), job.quantization, job.max_switches)
     return assemble_experiment(job, y, y_true, u, sw, status, n_sw)
 
 
@@ -352,12 +395,29 @@ class _Job:
     rng: None | int | np.random.Generator | np.random.SeedSequence
     ss: StateSpaceRealization
 
+    def settings(self, duration: float) -> ExperimentSettings:
+        """The settings record of this experiment (`duration`: the time of its last sample)."""
+        return ExperimentSettings(
+            dt=self.dt, duration=duration, scheme="online" if self.pid is not None else "offline",
+            noise_std=self.noise_std, noise_correlation_time=self.noise_tau,
+            quantization=self.quantization, load_disturbance=self.load, setpoint=self.setpoint,
+            setpoint_step=self.setpoint_step, operating_point=(self.u0, self.y0), seed=self.seed,
+        )
+
+    def recorded_relay(self) -> Relay:
+        """The relay as recorded (a vanishing one for a plain PID loop)."""
+        return self.relay if self.relay is not None else Relay(amplitude=1e-300)
+
     def noise(self) -> NDArray[np.float64]:
         """The measurement noise of this experiment (empty when noise-free)."""
         if self.noise_std == 0.0:
             # no Generator is built (or consumed) for a noise-free run: ~30 us per experiment
             return np.zeros(0)
-        return _noise(as_rng(self.rng), self.n_steps, self.noise_std, self.noise_tau, self.dt)
+        return self.noise_source().take(self.n_steps)
+
+    def noise_source(self) -> NoiseSource:
+        """The measurement noise of this experiment, sample by sample (noisy experiments only)."""
+        return NoiseSource(as_rng(self.rng), self.noise_std, self.noise_tau, self.dt)
 
 
 def _check_resolved(plant: Plant, dt: float) -> None:
@@ -395,8 +455,7 @@ def prepare_job(
     max_switches: int | None = None,
 ) -> _Job:
     """Validate the arguments of :func:`simulate_relay_experiment` (private to the relay layer)."""
-    if not isinstance(plant, Plant):
-        raise InvalidParameterError(f"`plant` must be a relaytune Plant; got {type(plant).__name__}.")
+    plant = as_plant(plant)  # a python-control system (dead time: its `dead_time`) or a spec
     if relay is None and pid is None:
         relay = Relay()
     if relay is not None and not isinstance(relay, Relay):
@@ -423,24 +482,12 @@ def prepare_job(
             if not given_dt and duration / dt > MAX_DEFAULT_STEPS:
                 dt = duration / MAX_DEFAULT_STEPS
     duration = check_positive("duration", duration, unit="seconds")
-    steps = duration / dt  # may overflow to inf: compared before any integer conversion
-    if not steps <= MAX_STEPS:
-        raise InvalidParameterError(
-            f"`duration`/`dt` ({duration:.6g} s / {dt:.6g} s) asks for {steps:.3g} samples, more than "
-            f"the {MAX_STEPS:.0e} a record may hold; increase `dt` (--dt) or shorten `duration` "
-            "(--duration)."
-        )
+    n_steps = step_count(duration, dt)
     delay_steps = plant.dead_time / dt
     if not delay_steps <= MAX_STEPS:
         raise InvalidParameterError(
             f"the dead time of `plant` {plant.spec} is {delay_steps:.3g} steps of `dt` ({dt:.6g} s), "
             f"more than the {MAX_STEPS:.0e} the delay line may hold; increase `dt` (--dt) or check D."
-        )
-    n_steps = int(round(steps)) + 1
-    if n_steps < 3:
-        raise InvalidParameterError(
-            f"`duration` ({duration} s) must span at least 2 steps of `dt` ({dt} s); lengthen "
-            "`duration` (--duration) or shorten `dt` (--dt)."
         )
     noise_std = check_nonnegative("noise_std", noise_std)
     noise_tau = check_nonnegative("noise_correlation_time", noise_correlation_time, unit="seconds")
@@ -472,30 +519,37 @@ def assemble_experiment(job: _Job, y: NDArray[np.float64], y_true: NDArray[np.fl
                         r: NDArray[np.float64] | None = None) -> RelayExperiment:
     """Wrap kernel outputs in a RelayExperiment (`t`, `r` may be shared read-only arrays)."""
     plant = job.plant
-    if status == _kernel.DIVERGED:
-        raise SimulationError(
-            f"the loop diverged for `plant` {plant.spec}: no bounded oscillation exists "
-            "(an unstable plant needs D/T1 < ln 2 for an ideal relay, or a stabilising PID)."
-        )
+    check_status(job, status, n_sw)
     n_steps = job.n_steps
     if t is None:
         t = np.arange(n_steps) * job.dt
     if r is None:
         r = time_setpoint(t, job.setpoint, job.setpoint_step, job.dt)
-    settings = ExperimentSettings(
-        dt=job.dt, duration=float(t[-1]), scheme="online" if job.pid is not None else "offline",
-        noise_std=job.noise_std, noise_correlation_time=job.noise_tau,
-        quantization=job.quantization, load_disturbance=job.load, setpoint=job.setpoint,
-        setpoint_step=job.setpoint_step, operating_point=(job.u0, job.y0), seed=job.seed,
-    )
-    relay_rec = job.relay if job.relay is not None else Relay(amplitude=1e-300)
-    extra = {"chatter_capped": status == _kernel.CHATTER_CAP} if status else {}
+    settings = job.settings(float(t[-1]))
+    relay_rec = job.recorded_relay()
+    extra = {"chatter_capped": status == engine_status.CHATTER_CAP} if status else {}
     for arr in (t, u, y, y_true, r, sw):
         arr.setflags(write=False)
     return RelayExperiment(
         t=t, u=u, y=y, y_true=y_true, r=r, switch_times=sw, plant=plant, relay=relay_rec,
         pid=job.pid, settings=settings, switches_truncated=n_sw > job.max_switches, extra=extra,
     )
+
+
+def check_status(job: _Job, status: int, n_sw: int) -> None:
+    """Raise :class:`SimulationError` for a run that diverged or outran what its samples show."""
+    spec = job.plant.spec
+    if status == engine_status.DIVERGED:
+        raise SimulationError(
+            f"the loop diverged for `plant` {spec}: no bounded oscillation exists "
+            "(an unstable plant needs D/T1 < ln 2 for an ideal relay, or a stabilising PID)."
+        )
+    if status == engine_status.UNRESOLVED:
+        raise SimulationError(
+            f"the relay switched {n_sw} times before the simulation of `plant` {spec} stopped: "
+            f"it oscillates far faster than `dt` ({job.dt:g} s) can show; give a smaller `dt` "
+            "(or none: the default resolves the estimated period) or a relay with hysteresis."
+        )
 
 
 def time_setpoint(t: NDArray[np.float64], setpoint: float,
@@ -505,59 +559,3 @@ def time_setpoint(t: NDArray[np.float64], setpoint: float,
     if step is not None:
         r[t >= step[0] - 1e-12 * dt] += step[1]
     return r
-
-
-def _run_single(
-    disc: Discretization,
-    n_steps: int,
-    relay: Relay | None,
-    pid: PID | None,
-    u0: float,
-    y0: float,
-    setpoint: float,
-    sp_step: tuple[float, float] | None,
-    load: tuple[float, float] | None,
-    noise: NDArray[np.float64],
-    quantization: float,
-    max_switches: int,
-    ext_u: NDArray[np.float64] | None = None,
-) -> tuple[Any, ...]:
-    umin, umax = _limits(relay, pid)
-    y = np.empty(n_steps)
-    y_true = np.empty(n_steps)
-    u = np.empty(n_steps)
-    sw = np.empty(max_switches)
-    empty = np.zeros(0)
-    if (relay is not None and pid is None and sp_step is None and load is None and ext_u is None
-            and disc.Dff == 0.0):
-        # the relay-only kernel: same numbers as run_loop, several times faster (batches use it too)
-        status, n_sw, _ = _relay_kernel.run_relay(
-            disc.A, disc.B, disc.C, disc.Phi, disc.G1, disc.G2, disc.m, disc.f, disc.dt,
-            disc.norm_a, n_steps, relay.switching == "exact", relay.high, relay.low,
-            relay.hysteresis, setpoint - y0 >= 0.0, umin, umax, u0, y0, setpoint, noise,
-            quantization, y, y_true, u, sw, empty, empty,
-        )
-        return y, y_true, u, sw[: min(n_sw, max_switches)].copy(), int(status), int(n_sw)
-    r_step_k = n_steps + 1
-    r_step = 0.0
-    if sp_step is not None:
-        r_step_k = int(math.ceil(sp_step[0] / disc.dt - 1e-9))
-        r_step = sp_step[1]
-    ext_t = np.array([load[0]]) if load is not None else empty
-    ext_d = np.array([load[1]]) if load is not None else empty
-    status, n_sw = _kernel.run_loop(
-        disc.A, disc.B, disc.C, disc.Dff, disc.Phi, disc.G1, disc.G2, disc.m, disc.f, disc.dt,
-        disc.norm_a, n_steps,
-        relay is not None, relay is not None and relay.switching == "exact",
-        relay.high if relay else 0.0, relay.low if relay else 0.0,
-        relay.hysteresis if relay else 0.0, setpoint - y0 >= 0.0,
-        pid is not None,
-        pid.kp if pid else 0.0, pid.ki if pid else 0.0, pid.kd if pid else 0.0,
-        pid.tf if pid else 0.0, pid.setpoint_weight if pid else 1.0,
-        pid.derivative_weight if pid else 0.0, pid.effective_tracking_time if pid else 0.0,
-        umin, umax, u0, y0, setpoint, r_step_k, r_step,
-        ext_u if ext_u is not None else empty, ext_t, ext_d,
-        noise, quantization,
-        y, y_true, u, sw,
-    )
-    return y, y_true, u, sw[: min(n_sw, max_switches)].copy(), int(status), int(n_sw)
