@@ -71,7 +71,6 @@ _REQUIRED = {
     "tf": ("num", "den"),
 }
 SPEC_KINDS: tuple[str, ...] = tuple(_KEYS)
-#: longest list a spec may spell out; the plants' own limits (40 lags, 8 stages) come after
 
 
 def parse_plant_spec(text: str) -> Plant:
