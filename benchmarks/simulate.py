@@ -22,6 +22,8 @@ from __future__ import annotations
 
 import argparse
 import collections
+import contextlib
+import io
 import math
 import os
 import subprocess
@@ -180,14 +182,52 @@ def main() -> None:
     ap.add_argument("--compile", action="store_true", help="cold and warm first runs only")
     ap.add_argument("--records", action="store_true", help="1 M / 10 M-sample simulate only")
     ap.add_argument("--engine", action="store_true", help="the engine's batch speed only")
+    ap.add_argument("--write", action="store_true", help="replace ## simulate in docs/benchmarks.md")
     args = ap.parse_args()
     every = not (args.compile or args.records or args.engine)
-    if args.compile or every:
-        compile_section()
-    if args.records or every:
-        records_section(args.quick)
-    if args.engine or every:
-        engine_section(args.quick)
+    out = _Tee()
+    with contextlib.redirect_stdout(out):
+        if args.compile or every:
+            compile_section()
+        if args.records or every:
+            records_section(args.quick)
+        if args.engine or every:
+            engine_section(args.quick)
+    if args.write:
+        sys.path.insert(0, str(Path(__file__).resolve().parent))
+        from _doc import write_section
+
+        flags = " ".join(f"--{f}" for f in ("quick", "compile", "records", "engine") if getattr(args, f))
+        write_section("simulate", SECTION.format(command=f"benchmarks/simulate.py {flags}".strip(),
+                                                 output=out.text().strip()))
+
+
+#: the section's text around the printed results
+SECTION = """`OPENBLAS_NUM_THREADS=1 PYTHONPATH=src python {command} --write`, one run on this 2-core
+machine. Baselines in the same run: python-control's `input_output_response` on the same relay loop
+(its delay a 5th-order Padé: it has no dead time) and a plain per-step scipy loop (`cont2discrete`
+ZOH, a deque as the delay line); `python -c "import numpy"` for the compile rows; the in-memory path
+(`simulate_relay_experiment` + `write_experiment`) for the long records. Both batch paths switch at
+the same instants (the script asserts it); every batch result is bit-identical to single runs
+(`tests/relay`). Issue targets: at least 1000x python-control per experiment in a batch, 10 000
+FOPDT experiments of 50 000 steps in under 2 s and 10 000 eight-lag circuits in under 15 s.
+
+```
+{output}
+```
+"""
+
+
+class _Tee(io.StringIO):
+    """Prints as usual and keeps a copy for the document."""
+
+    def write(self, text: str) -> int:
+        sys.__stdout__.write(text)
+        sys.__stdout__.flush()
+        return super().write(text)
+
+    def text(self) -> str:
+        return self.getvalue()
 
 
 def engine_section(quick: bool) -> None:

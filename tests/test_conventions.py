@@ -38,14 +38,16 @@ LONG_MODULES: dict[str, str] = {}
 
 #: verbs a public function may start with (``verb_noun``: simulate_*, measure_*, identify_* ...)
 VERBS = frozenset({
-    "analyze", "check", "compare", "convert", "detect", "evaluate", "extract", "find", "format",
+    "acquire", "analyze", "check", "compare", "compile", "convert", "detect", "evaluate", "extract", "find", "format",
     "generate", "get", "identify", "load", "make", "measure", "normalize", "optimize", "parse", "plot",
-    "predict", "read", "recommend", "reduce", "render", "reproduce", "resample", "run", "sample",
-    "save", "simulate", "split", "sweep", "tune", "write",
+    "open", "predict", "read", "recommend", "reduce", "render", "reproduce", "resample", "run", "sample",
+    "save", "simulate", "split", "stream", "sweep", "tune", "write",
 })
 
 #: public functions named for what they return rather than by a verb, and why
 NOUN_FUNCTIONS = {
+    # queries of the engine's compiled state, read as a table (numba's own dispatcher.stats)
+    **dict.fromkeys(["kernel_status", "simulation_kernels"], "a query of the compiled kernels"),
     # closed forms named after their method and structure, as python-control's describing_function
     **dict.fromkeys(["describing_function", "df_fopdt", "df_ifopdt", "df_ipdt", "df_sopdt",
                      "df_thesis_sopdt", "df_ufopdt", "exact_fopdt", "exact_fopdt_asymmetric",
@@ -87,6 +89,7 @@ TUPLE_RETURNS = {
 BUILTIN_RAISES = {
     "io/files.py": "json's default= hook must raise TypeError (its protocol)",
     "io/atomic.py": "io/ is being rewritten on another branch",
+    "hardware/recorder.py": "json's default= hook must raise TypeError (its protocol)",
 }
 
 #: classes whose plot() annotation is not checked here (tests/reports/test_plot_methods.py still

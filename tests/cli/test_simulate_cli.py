@@ -130,7 +130,7 @@ def test_relay_levels_and_operating_point_record_absolute_signals(tmp_path, caps
     # the limit cycle sits above the rest: its levels lie between 25 + K * 0 and 25 + K * 100
     late = y[t > 400.0]
     assert 25.0 < late.min() < 125.0 < late.max() < 275.0
-    side = json.loads((tmp_path / "heater.json").read_text())
+    side = json.loads((tmp_path / "heater.csv.json").read_text())
     assert side["settings"]["operating_point"] == [0.0, 25.0]
     assert side["settings"]["setpoint"] == 125.0
     assert (side["relay"]["amplitude"], side["relay"]["bias"]) == (50.0, 50.0)

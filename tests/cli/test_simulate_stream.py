@@ -43,7 +43,7 @@ CMD = [sys.executable, "-m", "relaytune.cli.main"]
         (["--plant", "ufopdt:K=1,T1=5,D=4"], "D/T1 = 0.8"),
         (["--plant", "fopdt:K=1,T1=5,D=0"], "`--hysteresis` > 0"),
         (["--plant", "fopdt:K=1,T1=5,D=0.0001", "--switching", "sample", "--dt", "0.01",
-          "--duration", "50", "--hysteresis", "0.0001"], "every"),
+          "--duration", "50", "--hysteresis", "0.0001"], "two samples"),
         (["--plant", "fopdt:K=1,T1=10,D=1", "--duration", "8"], "no sustained oscillation"),
     ],
 )
@@ -71,7 +71,7 @@ def test_streamed_file_equals_the_experiment_and_reads_back_exactly(tmp_path):
     assert len(frame) == exp.t.size > 1 << 17  # more than two windows
     for name in ("t", "u", "y", "y_true", "r"):
         assert np.array_equal(frame[name].to_numpy(), getattr(exp, name)), name
-    side = json.loads(out.with_suffix(".json").read_text())
+    side = json.loads(out.with_name(out.name + ".json").read_text())
     assert side["n_switches"] == exp.switch_times.size
     assert side["columns"] == ["t", "u", "y", "y_true", "r"]
     csv = tmp_path / "run.csv"
@@ -112,7 +112,7 @@ def test_the_first_run_says_it_compiles_and_the_second_does_not(tmp_path, cold_c
 def test_a_signal_stops_simulate_at_once_leaving_no_file(tmp_path, cold_cache, sig, code, word):
     earlier = tmp_path / "run.csv"
     earlier.write_text("t,u,y\n0,1,0\n")  # an earlier result of the same name: kept
-    (tmp_path / "run.json").write_text("{}\n")
+    (tmp_path / "run.csv.json").write_text("{}\n")
     # 5e7 samples: tens of seconds of work, written window by window
     proc = _simulate(tmp_path, cold_cache, "--dt", "2e-5", "--duration", "999.9")
     deadline = time.monotonic() + 300
@@ -136,9 +136,9 @@ def test_a_signal_stops_simulate_at_once_leaving_no_file(tmp_path, cold_cache, s
     # a bound on a hang, not a speed claim: interpreter teardown takes 0.3-2 s on a 2-core
     # machine, 5.5 s was seen at a load of 13
     assert gone < 20.0, gone
-    assert sorted(p.name for p in tmp_path.iterdir()) == ["run.csv", "run.json"]
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["run.csv", "run.csv.json"]
     assert earlier.read_text() == "t,u,y\n0,1,0\n"
-    assert (tmp_path / "run.json").read_text() == "{}\n"
+    assert (tmp_path / "run.csv.json").read_text() == "{}\n"
 
 
 def test_warmup_lists_and_compiles_with_progress(tmp_path, capsys):

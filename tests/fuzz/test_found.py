@@ -138,7 +138,7 @@ def test_time_that_overflows_in_seconds_names_the_row(tmp_path):
     (["--dt", "1e-320"], "asks for inf samples, more than the 5e+07"),
     (["--duration", "1e308"], "asks for inf samples, more than the 5e+07"),
     (["--duration", "2e6", "--dt", "0.01"], "asks for 2e+08 samples, more than the 5e+07"),
-    (["--duration", "0.01", "--dt", "0.01"], "must span at least 2 steps of `dt`"),
+    (["--duration", "0.01", "--dt", "0.01"], "must span at least 2 steps of `--dt`"),
 ])
 def test_simulate_step_counts_are_checked_before_converting(tmp_path, args, expected):
     argv = ["simulate", "--plant", "fopdt:K=1,T1=5,D=1", *args, "--out", str(tmp_path / "a.csv")]
@@ -146,13 +146,13 @@ def test_simulate_step_counts_are_checked_before_converting(tmp_path, args, expe
     assert_clean_exit(status, err, "simulate", argv)
     assert status == 2
     assert expected in err
-    assert "(--dt)" in err  # the remedy in CLI terms
+    assert "`--dt`" in err  # the remedy in CLI terms
     assert list(tmp_path.iterdir()) == []
 
 
 @pytest.mark.parametrize(("plant", "args", "expected"), [
-    ("fopdt:K=1,T1=5,D=1e308", [], "the default `dt` (the estimated period / 250)"),
-    ("fopdt:K=1,T1=5,D=1e308", ["--duration", "100", "--dt", "0.1"], "is inf steps of `dt` (0.1 s)"),
+    ("fopdt:K=1,T1=5,D=1e308", [], "give `--dt` and `--duration`"),
+    ("fopdt:K=1,T1=5,D=1e308", ["--duration", "100", "--dt", "0.1"], "is inf steps of `--dt` (0.1 s)"),
 ])
 def test_simulate_dead_time_at_the_edge_of_double_precision(tmp_path, plant, args, expected):
     argv = ["simulate", "--plant", plant, *args, "--out", str(tmp_path / "a.csv")]
@@ -180,5 +180,5 @@ def test_simulate_plant_far_faster_than_dt_is_refused_not_run(tmp_path, plant, p
     status, _, err = run_cli(argv)
     assert_clean_exit(status, err, "simulate", argv)
     assert status == 2
-    assert f"with a period of about {p:.3g} s, less than a tenth of `dt` (0.01 s)" in err
+    assert f"with a period of about {p:.3g} s, shorter than two samples of `--dt` (0.01 s)" in err
     assert f"of at most {p / 20:.3g} s" in err

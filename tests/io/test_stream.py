@@ -68,7 +68,7 @@ def test_a_failure_leaves_the_earlier_files_and_no_temporary(tmp_path, rng):
         # leaving the block without a commit (a refusal after the run) writes nothing either
     assert path.read_text() == "old data\n"
     assert sidecar_path(path).read_text() == "{}\n"
-    assert sorted(p.name for p in tmp_path.iterdir()) == ["run.csv", "run.json"]
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["run.csv", "run.csv.json"]
 
 
 def test_bad_windows_and_misuse_are_refused(tmp_path, rng):

@@ -171,10 +171,10 @@ def test_scalar_event_propagation_equals_the_array_propagator(rng):
     [
         # each raised OverflowError (a step count or a dead-time split converted from inf)
         (FOPDT(1.0, 10.0, 1.0), {"duration": 1e300, "dt": 1e-300}, "asks for inf samples"),
-        (FOPDT(1.0, 10.0, 1.0), {"dt": 1e-320}, r"samples, more than 5e\+07"),
+        (FOPDT(1.0, 10.0, 1.0), {"dt": 1e-320}, r"samples, more than the 5e\+07"),
         (FOPDT(1.0, 10.0, 1.0), {"duration": 1e308}, "asks for inf samples"),
         (FOPDT(1.0, 5.0, 1e308), {}, "estimated oscillation period"),
-        (FOPDT(1.0, 5.0, 1e308), {"dt": 1e-3, "duration": 100.0}, "dead time `D`"),
+        (FOPDT(1.0, 5.0, 1e308), {"dt": 1e-3, "duration": 100.0}, "the dead time of `plant`"),
         (FOPDT(1.0, 5.0, 0.0), {}, "give `dt` and `duration`"),
     ],
 )

@@ -104,16 +104,24 @@ def test_compile_kernels_reports_each_and_progress():
     assert kernel_status(["zoh-1", "zoh-n"]).cached
 
 
-@pytest.mark.parametrize("spec", ["circuit:R=10u,C=10u", "lags:K=1,T=1e-9x3", "fopdt:K=1,T1=1,D=0"])
-def test_runs_faster_than_their_samples_end_within_the_work_budget(spec):
-    # before the budget these ran for minutes; now the loop stops and says why
+@pytest.mark.parametrize(("spec", "period"), [("circuit:R=10u,C=10u", 1.517e-9),
+                                               ("lags:K=1,T=1e-9x3", 3.628e-9),
+                                               ("fopdt:K=1,T1=1,D=0", None)])
+def test_runs_faster_than_their_samples_end_within_the_work_budget(spec, period):
+    # before the budget these ran for minutes; a single run with a relay period under two
+    # samples is refused before it starts, the others (no crossover) stop at the budget
     plant = parse_plant_spec(spec)
-    with contextlib.suppress(SimulationError):  # compiled, not timed
-        simulate_relay_experiment(plant, Relay(), dt=0.01, duration=0.05)
-    t0 = time.perf_counter()
-    with pytest.raises(SimulationError, match="far faster than `dt`"):
-        simulate_relay_experiment(plant, Relay(), dt=0.01, duration=20.0)
-    assert time.perf_counter() - t0 < 30.0  # a bound on a hang, not a speed claim
+    if period is not None:
+        with pytest.raises(InvalidParameterError,
+                           match=rf"period of about {period:.3g} s, shorter than two samples"):
+            simulate_relay_experiment(plant, Relay(), dt=0.01, duration=20.0)
+    else:
+        with contextlib.suppress(SimulationError):  # compiled, not timed
+            simulate_relay_experiment(plant, Relay(), dt=0.01, duration=0.05)
+        t0 = time.perf_counter()
+        with pytest.raises(SimulationError, match="far faster than `dt`"):
+            simulate_relay_experiment(plant, Relay(), dt=0.01, duration=20.0)
+        assert time.perf_counter() - t0 < 30.0  # a bound on a hang, not a speed claim
     # in a sweep the experiment is marked, not fatal
     res = simulate_limit_cycles([plant, FOPDT(1.0, 1.0, 1.0)], Relay(), dt=0.01, duration=20.0)
     assert bool(res.truncated[0])

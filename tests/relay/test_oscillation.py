@@ -7,7 +7,7 @@ import math
 import numpy as np
 import pytest
 
-from relaytune.exceptions import LimitCycleNotFoundError, SimulationError
+from relaytune.exceptions import InvalidParameterError, LimitCycleNotFoundError, SimulationError
 from relaytune.plants import (
     FOPDT,
     IPDT,
@@ -31,13 +31,20 @@ from relaytune.relay.oscillation import check_relay_oscillation, check_sustained
     (UnstableFOPDT(1.0, 5.0, 4.0), Relay(), {}, "D/T1 = 0.8"),
     (FOPDT(1.0, 5.0, 0.0), Relay(), {}, "-180 degrees"),
     (SOPDT(1.0, 5.0, 0.0, 1.0), Relay(), {}, "-180 degrees"),
-    (ReferenceCircuit(resistances=(10e-6,) * 8, capacitances=(10e-6,) * 8), Relay(),
-     {"dt": 0.01}, "two samples"),
-    (LagCascade(1.0, (1e-9,) * 3, 0.0), Relay(), {"dt": 0.01}, "two samples"),
 ])
 def test_predictable_failures_are_refused_with_a_reason(plant, relay, kwargs, needle):
     with pytest.raises(LimitCycleNotFoundError, match=needle):
         check_relay_oscillation(plant, relay, **kwargs)
+
+
+@pytest.mark.parametrize("plant", [
+    ReferenceCircuit(resistances=(10e-6,) * 8, capacitances=(10e-6,) * 8),
+    LagCascade(1.0, (1e-9,) * 3, 0.0),
+])
+def test_a_period_under_two_samples_is_refused_before_the_run(plant):
+    period = 2.0 * math.pi / plant.phase_crossover()
+    with pytest.raises(InvalidParameterError, match=rf"about {period:.3g} s, shorter than two samples"):
+        simulate_relay_experiment(plant, Relay(), dt=0.01, duration=1.0)
 
 
 @pytest.mark.parametrize(("plant", "relay", "kwargs"), [

@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import argparse
 import contextlib
+import re
 import signal
 import sys
 from collections.abc import Iterator
@@ -146,7 +147,8 @@ def _cli_names(message: str, *, levels: bool = False) -> str:
         names.update({"`amplitude`": "`--relay-levels`", "`bias`": "`--relay-levels`"})
     for param, option in names.items():
         message = message.replace(param, option)
-    return message
+    # "`dt` (--dt)" has become "`--dt` (--dt)": say the option once
+    return re.sub(r"`(--[a-z-]+)` \(\1\)", r"`\1`", message)
 
 
 def _simulate(args: argparse.Namespace) -> int:

@@ -113,7 +113,7 @@ class Fault:
             for item in filter(None, (o.strip() for o in opts.split(","))):
                 key, sep, value = item.partition("=")
                 if not sep or key not in ("end", "rate", "direction"):
-                    raise ValueError(item)
+                    raise InvalidParameterError(item)  # said in full below
                 kw[key] = value if key == "direction" else float(value)
         except ValueError:
             raise InvalidParameterError(

@@ -23,7 +23,7 @@ from collections.abc import Iterator
 from dataclasses import dataclass, field
 from typing import ClassVar
 
-from relaytune.exceptions import HardwareError
+from relaytune.exceptions import HardwareError, InvalidParameterError
 
 __all__ = [
     "CONFIG_FIELDS",
@@ -150,7 +150,7 @@ def cobs_decode(data: bytes) -> bytes | None:
 def encode_frame(payload: bytes) -> bytes:
     """One frame on the wire: COBS of payload + CRC (little-endian), then ``0x00``."""
     if not 0 < len(payload) <= MAX_PAYLOAD:
-        raise ValueError(f"payload of {len(payload)} bytes (1..{MAX_PAYLOAD})")
+        raise InvalidParameterError(f"`payload` of {len(payload)} bytes; a frame holds 1..{MAX_PAYLOAD}.")
     crc = crc16(payload)
     return cobs_encode(payload + bytes((crc & 0xFF, crc >> 8))) + b"\x00"
 
@@ -295,7 +295,8 @@ def config_offset(name: str) -> int:
         if n == name:
             return off
         off += struct.calcsize("<" + code)
-    raise KeyError(name)
+    raise InvalidParameterError(f"`name` {name!r} is not a CONFIGURE field; one of "
+                                f"{', '.join(n for n, _ in CONFIG_FIELDS)}.")
 
 
 @dataclass(frozen=True, slots=True)

@@ -16,7 +16,7 @@ import warnings
 from collections.abc import Callable
 from dataclasses import dataclass, replace
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
@@ -26,6 +26,9 @@ from relaytune.hardware.backend import Backend, RigConfig, RigInfo, RigRead, Rig
 from relaytune.hardware.protocol import REASONS
 from relaytune.hardware.recorder import ExperimentStream
 from relaytune.signals import measure_limit_cycle
+
+if TYPE_CHECKING:
+    from matplotlib.figure import Figure
 
 __all__ = ["STOP_REASONS", "Acquisition", "AcquisitionStatus", "acquire"]
 
@@ -96,7 +99,7 @@ class AcquisitionStatus:
             cyc = "waiting for two cycles"
         lost = f", {self.lost} lost" if self.lost else ""
         if self.converged:
-            goal = f"converged {self.settled}/{self.target} [100 %]"
+            goal = f"converged {min(self.settled, self.target)}/{self.target} [100 %]"
         elif self.target:
             goal = f"converging {self.settled}/{self.target} [{100 * self.progress:3.0f} %]"
         else:
@@ -164,7 +167,7 @@ class Acquisition:
                 "converged": self.converged, "lost_samples": self.lost_samples,
                 "status": self.status.to_dict()}
 
-    def plot(self, ax: Any = None) -> Any:
+    def plot(self, ax: Any = None) -> Figure:
         """Plot u and y of the file, the switches and where it stopped; returns the Figure."""
         from relaytune.hardware._plot import plot_acquisition
 
@@ -228,6 +231,8 @@ def acquire(backend: Backend, config: RigConfig | Callable[[RigInfo], RigConfig]
         (:func:`relaytune.signals.measure_limit_cycle`).
     on_status : callable, optional
         Called with an :class:`AcquisitionStatus` every `status_interval` wall seconds.
+    status_interval : float
+        Wall seconds between two calls of `on_status`.
     should_stop : callable, optional
         Polled; returning True ends the run ('stopped').
     clock : callable

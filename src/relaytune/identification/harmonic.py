@@ -32,7 +32,7 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from relaytune.exceptions import IdentificationError, InvalidDataError
-from relaytune.identification.inputs import input_steps, is_two_level, square_wave
+from relaytune.identification.inputs import input_steps, is_two_level, merged_before, square_wave
 from relaytune.identification.problem import Estimate, Problem
 from relaytune.identification.response import TIME_DOMAIN_STRUCTURES
 from relaytune.identification.structures import DOMAINS, from_free, get_structure, to_free
@@ -55,6 +55,8 @@ EXACT_BELOW_SAMPLES_PER_PERIOD = 400
 #: samples the exact refinement evaluates the model at (both data and model use the same ones,
 #: so a subset is still exact; it only averages less noise than all of them)
 _REFINE_SAMPLES = 20_000
+#: settled cycles the harmonics are pooled over, the last of the record
+MAX_CYCLES = 100
 
 
 @dataclass(frozen=True)
@@ -93,8 +95,18 @@ class CycleHarmonics:
 def _window(t: NDArray[np.float64], x: NDArray[np.float64], a: float, b: float) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
     i0, i1 = np.searchsorted(t, [a, b])
     tt = np.concatenate([[a], t[i0:i1], [b]])
-    xx = np.concatenate([[np.interp(a, t, x)], x[i0:i1], [np.interp(b, t, x)]])
+    xx = np.concatenate([[_at(t, x, a, i0)], x[i0:i1], [_at(t, x, b, i1)]])
     return tt, xx
+
+
+def _at(t: NDArray[np.float64], x: NDArray[np.float64], when: float, i: int) -> float:
+    """``x`` linearly interpolated at `when`, given ``i = searchsorted(t, when)``.
+
+    The same value as ``np.interp(when, t, x)`` from the two neighbouring samples only
+    (np.interp of a scalar still reads the whole record: O(N) per window end).
+    """
+    lo, hi = max(i - 1, 0), min(i + 1, t.size)
+    return float(np.interp(when, t[lo:hi], x[lo:hi]))
 
 
 def _square_wave(times: NDArray[np.float64], levels: NDArray[np.float64], initial: float, a: float, b: float, k: int, w: float) -> complex:
@@ -378,7 +390,7 @@ def _exact_refine(p: Problem, params: dict[str, float], ks: tuple[int, ...], noi
     """The harmonics of the model's exact sampled response fitted to the data's (see the module)."""
     rec, lc = p.recording, p.cycle
     assert rec is not None
-    starts = lc.cycle_starts
+    starts = _recent(lc.cycle_starts)
     rest = p.operating_point if p.at_rest else None  # a known rest point, (u0, y0)
     at_rest = rest is not None
     if not at_rest:
@@ -397,11 +409,20 @@ def _exact_refine(p: Problem, params: dict[str, float], ks: tuple[int, ...], noi
         raise IdentificationError("too few samples in the settled cycles for the harmonic method.")
     u0 = p.operating_point[0] if p.operating_point is not None else float(lc.relay_bias)
     proj = harmonic_projector(t, s0, period, n_periods, ks)
-    fit = fit_response(p.structure.name, t, y, input_steps(p, u0), params, gain=p.gain,
+    steps = input_steps(p, u0)
+    if not at_rest:  # the free state absorbs what the steps before the window leave
+        steps = merged_before(steps, s0 - float(lc.period))
+    fit = fit_response(p.structure.name, t, y, steps, params, gain=p.gain,
                        y0=rest[1] if rest is not None else None, free_state=not at_rest,
                        distinct_poles=p.distinct_poles, projector=proj, noise_var=noise_var,
                        max_evaluations=150)
     return fit.parameters, fit.residual, fit.chi2, fit.uncertainty
+
+
+def _recent(starts: NDArray[np.float64]) -> NDArray[np.float64]:
+    """The last `MAX_CYCLES` cycles' starts: the pooled harmonics' noise falls as 1/sqrt(cycles),
+    so more only multiply the time of a long log (thousands of per-cycle windows)."""
+    return starts[-(MAX_CYCLES + 1):]
 
 
 def harmonic_start(p: Problem) -> dict[str, float]:
@@ -410,7 +431,7 @@ def harmonic_start(p: Problem) -> dict[str, float]:
     if not p.has_waveform or rec is None or rec.u is None:
         raise IdentificationError("the harmonic start needs the recorded plant input `u`.")
     sw = square_wave(p) if is_two_level(p) and p.pid is None else None
-    ch = cycle_harmonics(rec.t, rec.y, rec.u, lc.cycle_starts, HARMONICS, switches=sw)
+    ch = cycle_harmonics(rec.t, rec.y, rec.u, _recent(lc.cycle_starts), HARMONICS, switches=sw)
     w, Y, U = ch.pooled()
     use = [i for i in range(len(HARMONICS)) if abs(U[i]) > 1e-6 * abs(U[0])]
     fixed = p.gain if not s.integrating else None
@@ -436,7 +457,8 @@ def run_harmonic(p: Problem) -> Estimate:
     assert rec is not None
     assert rec.u is not None
     sw = square_wave(p) if is_two_level(p) and p.pid is None else None
-    ch = cycle_harmonics(rec.t, rec.y, rec.u, lc.cycle_starts, HARMONICS, switches=sw)
+    starts = _recent(lc.cycle_starts)
+    ch = cycle_harmonics(rec.t, rec.y, rec.u, starts, HARMONICS, switches=sw)
     w, Y, U = ch.pooled()
     use = [i for i in range(len(HARMONICS)) if abs(U[i]) > 1e-6 * abs(U[0])]
     ks = tuple(HARMONICS[i] for i in use)
@@ -453,7 +475,7 @@ def run_harmonic(p: Problem) -> Estimate:
              and (p.switching == "sample" or p.samples_per_period < EXACT_BELOW_SAMPLES_PER_PERIOD))
     if exact:
         # noise per projected component: the pooled variance divided into (2/L)-normalised units
-        length = float(lc.cycle_starts[-1] - lc.cycle_starts[0])
+        length = float(starts[-1] - starts[0])
         nv = float(np.nanmean(var_k)) * (2.0 / length) ** 2 / 2.0 if n >= 2 else None
         try:
             params, residual, chi2, misfit = _exact_refine(p, params, ks, nv)

@@ -18,7 +18,7 @@ from numpy.typing import NDArray
 from relaytune.identification.problem import Problem
 from relaytune.identification.response import InputSteps
 
-__all__ = ["input_steps", "is_two_level", "square_wave", "switch_times"]
+__all__ = ["input_steps", "is_two_level", "merged_before", "square_wave", "switch_times"]
 
 
 def is_two_level(p: Problem) -> bool:
@@ -88,3 +88,18 @@ def input_steps(p: Problem, u0: float) -> InputSteps:
     order = np.argsort(times, kind="stable")
     keep = vals[order] != 0.0
     return InputSteps(times[order][keep], vals[order][keep])
+
+
+def merged_before(steps: InputSteps, cut: float) -> InputSteps:
+    """`steps` with those before `cut` summed into one step at `cut`.
+
+    Exact for a fit with a free initial state that starts a dead time or more after
+    `cut` (a relay's dead time is shorter than its half period): what the earlier steps
+    leave at the window is their summed level plus a sum of the model's own modes, and
+    the free state absorbs the modes. It keeps a long record's fit to the window's steps.
+    """
+    k = int(np.searchsorted(steps.times, cut))
+    if k <= 1:
+        return steps
+    return InputSteps(np.concatenate([[cut], steps.times[k:]]),
+                      np.concatenate([[float(steps.steps[:k].sum())], steps.steps[k:]]))

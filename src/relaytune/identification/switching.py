@@ -18,7 +18,7 @@ import math
 
 from relaytune.exceptions import IdentificationError
 from relaytune.identification.experiment import MeasuredExperiment
-from relaytune.identification.inputs import input_steps, is_two_level
+from relaytune.identification.inputs import input_steps, is_two_level, merged_before
 from relaytune.identification.structures import Structure, get_structure
 from relaytune.identification.waveform import fit_response
 from relaytune.relay import PID
@@ -33,6 +33,8 @@ _DENSE = 500.0
 _GOOD_FIT = 0.05
 #: samples enough to compare the two interpretations (the steps stay exact on any grid)
 _EVAL_SAMPLES = 6000
+#: settled cycles, the last of the record, over which they are compared
+_CYCLES = 12
 
 
 def _residual(m: MeasuredExperiment, structure: Structure, switching: str, start: dict,
@@ -40,14 +42,19 @@ def _residual(m: MeasuredExperiment, structure: Structure, switching: str, start
     p = m.problem(structure, switching=switching, distinct_poles=distinct)
     rec, lc = p.recording, p.cycle
     assert rec is not None
-    t0 = max(float(lc.cycle_starts[0]), float(rec.t[0]) + float(lc.period))
+    period = float(lc.period)
+    # the last few settled cycles, densely: the two interpretations differ within a sample of
+    # each switch, which a record thinned to a few samples a cycle would no longer show
+    t0 = max(float(lc.cycle_starts[0]), float(rec.t[0]) + period, float(rec.t[-1]) - _CYCLES * period)
     i0 = int(rec.t.searchsorted(t0))
     stride = max(1, (rec.n - i0) // _EVAL_SAMPLES + 1)
     t, y = rec.t[i0::stride], rec.y[i0::stride]
     u0 = p.operating_point[0] if p.operating_point is not None else float(lc.relay_bias)
-    fit = fit_response(structure.name, t, y, input_steps(p, u0), start, gain=None, y0=None,
+    steps = merged_before(input_steps(p, u0), t0 - period)
+    fit = fit_response(structure.name, t, y, steps, start, gain=None, y0=None,
                        free_state=True, distinct_poles=distinct, max_evaluations=80)
     return fit.residual
+
 
 
 def resolve_switching(m: MeasuredExperiment, structure: Structure, *, pid: PID | None = None) -> tuple[str, list[str]]:

@@ -22,15 +22,12 @@ import pandas as pd
 from numpy.typing import NDArray
 
 from relaytune.exceptions import DataWarning, InvalidDataError, InvalidParameterError
+from relaytune.io._csv import read_csv_table
 from relaytune.io._text import (
     PARQUET_MAGIC,
     RowLabels,
     check_finite,
-    decode_text,
     existing_file,
-    parse_columns,
-    sniff_delimiter,
-    split_fields,
 )
 from relaytune.io._time import (
     TIME_UNITS,
@@ -241,7 +238,7 @@ def read_experiment(path: str | os.PathLike[str], *, columns: Mapping[str, str] 
     else:
         fmt = "csv"
         raw = p.read_bytes()
-        names, getter, labels = _read_csv_table(raw, p.name, source, encoding)
+        names, getter, labels = read_csv_table(raw, p.name, source, encoding)
     roles = _resolve_columns(names, mapping, source)
     arrays = getter(roles)
     t, time_info = _seconds(arrays.pop("t"), roles["t"], unit, labels, source)
@@ -394,83 +391,59 @@ def _resolve_columns(names: list[str], mapping: dict[str, str], source: str) -> 
     return roles
 
 
-def _read_csv_table(raw: bytes, name: str, source: str, encoding: str | None) -> _Table:
-    text = decode_text(raw, name, encoding=encoding)
-    lines = text.splitlines()
-    k = 0
-    while k < len(lines) and (not lines[k].strip() or lines[k].lstrip().startswith("#")):
-        k += 1
-    if k == len(lines):
-        raise InvalidDataError(f"{source} has only comments and blank lines, no header row.")
-    delim = sniff_delimiter(lines[k])
-    names = split_fields(lines[k], delim)
-    header_line = k + 1
-    _check_header(names, header_line, source)
-    while lines and not lines[-1].strip():
-        lines.pop()
-    body = lines[k + 1:]
-    if len(body) == 0:
-        raise InvalidDataError(f"{source}: the header (line {header_line}) has no data rows after it.")
-    numbers = range(header_line + 1, header_line + 1 + len(body))
-    labels = RowLabels(numbers)
-
-    def getter(roles: dict[str, str]) -> dict[str, Any]:
-        wanted = {r: names.index(c) for r, c in roles.items()}
-        j = wanted["t"]
-        first = split_fields(body[0], delim)
-        if j < len(first) and looks_like_datetime(first[j]):
-            del wanted["t"]
-            cols, _ = parse_columns(body, numbers, delim, len(names), wanted, source)
-            cells = []
-            for line in body:
-                fields = split_fields(line, delim)
-                cells.append(fields[j] if j < len(fields) else "")
-            cols["t"] = np.array(cells, dtype=object)
-            return cols
-        cols, _ = parse_columns(body, numbers, delim, len(names), wanted, source)
-        return cols
-
-    return names, getter, labels
+def _unreadable_parquet(source: str, err: Exception) -> InvalidDataError:
+    first = str(err).strip().splitlines()[0][:200] if str(err).strip() else ""
+    return InvalidDataError(
+        f"{source} is not a readable Parquet file ({type(err).__name__}: {first}); write it again."
+    )
 
 
-def _check_header(names: list[str], line: int, source: str) -> None:
-    numeric = 0
-    for n in names:
-        try:
-            float(n)
-            numeric += 1
-        except ValueError:
-            pass
-    if numeric == len(names):
-        raise InvalidDataError(
-            f"{source}: line {line} is numbers, not a header; add a header row such as 't,u,y'."
-        )
-    seen: set[str] = set()
-    for n in names:
-        if n and n in seen:
-            raise InvalidDataError(f"{source}: the header (line {line}) repeats the column {n!r}.")
-        seen.add(n)
+def _is_plain_number(kind: Any) -> bool:
+    """An Arrow integer, float or boolean type (converted to float64 without pandas)."""
+    import pyarrow.types as pat
+
+    return bool(pat.is_integer(kind) or pat.is_floating(kind) or pat.is_boolean(kind))
 
 
 def _read_parquet_table(p: Path, source: str) -> _Table:
+    import pyarrow.parquet as pq
+
     try:
-        frame = pd.read_parquet(p)
+        parquet = pq.ParquetFile(p)
+        index = (parquet.schema_arrow.pandas_metadata or {}).get("index_columns", [])
+        # a pandas index stored as a column is the frame's index, not one of its columns
+        names = [str(c) for c in parquet.schema_arrow.names if c not in index]
+        n_rows = int(parquet.metadata.num_rows)
     except Exception as err:  # noqa: BLE001 - pyarrow raises many types for a corrupt file
-        first = str(err).strip().splitlines()[0][:200] if str(err).strip() else ""
-        raise InvalidDataError(
-            f"{source} is not a readable Parquet file ({type(err).__name__}: {first}); "
-            "write it again."
-        ) from None
-    names = [str(c) for c in frame.columns]
+        raise _unreadable_parquet(source, err) from None
     if len(set(names)) != len(names):
         dup = next(n for n in names if names.count(n) > 1)
         raise InvalidDataError(f"{source} has the column {dup!r} more than once.")
-    labels = RowLabels(None, len(frame))
+    labels = RowLabels(None, n_rows)
+
+    def columns(wanted: list[str]) -> Any:
+        # only the columns the roles use: a record's other columns never reach memory, and
+        # each column is converted on its own (peak: the Arrow column plus its array)
+        try:
+            table = parquet.read(columns=wanted)
+        except Exception as err:  # noqa: BLE001
+            raise _unreadable_parquet(source, err) from None
+        for name in wanted:
+            col = table.column(name)
+            table = table.drop_columns([name])
+            yield name, col
 
     def getter(roles: dict[str, str]) -> dict[str, Any]:
         out: dict[str, Any] = {}
-        for role, name in roles.items():
-            col = frame[frame.columns[names.index(name)]]
+        role_of = {name: role for role, name in roles.items()}
+        for name, arrow_col in columns(list(role_of)):
+            role = role_of[name]
+            if arrow_col.null_count == 0 and _is_plain_number(arrow_col.type):
+                out[role] = arrow_col.to_numpy().astype(np.float64, copy=False)
+                del arrow_col
+                continue
+            col = arrow_col.to_pandas()
+            del arrow_col
             if col.dtype.kind in "fiub":
                 out[role] = col.to_numpy(dtype=np.float64)
                 continue
@@ -490,6 +463,6 @@ def _read_parquet_table(p: Path, source: str) -> _Table:
             out[role] = values.to_numpy(dtype=np.float64, na_value=np.nan)
         return out
 
-    if len(frame) == 0:
+    if n_rows == 0:
         raise InvalidDataError(f"{source} has no rows.")
     return names, getter, labels

@@ -101,7 +101,7 @@ def prepare_jobs(
         job = prepare_job(plants[i], relay, dt=dts[i], duration=durs[i], noise_std=noises[i],
                           noise_correlation_time=noise_correlation_time,
                           quantization=quants[i], setpoint=setpoint, rng=seeds[i],
-                          max_switches=max_switches)
+                          max_switches=max_switches, check_resolved=False)
         templates[key] = {f.name: getattr(job, f.name) for f in fields(job)
                           if f.name not in _PER_PLANT}
         jobs.append(job)

@@ -24,6 +24,7 @@ from relaytune.plants._discretize import discretize
 from relaytune.relay._noise import NoiseSource
 from relaytune.relay._runner import run_single
 from relaytune.relay.elements import Relay
+from relaytune.relay.oscillation import MIN_SAMPLES_PER_PERIOD
 from relaytune.relay.pid import PID
 from relaytune.signals import Recording
 
@@ -421,17 +422,19 @@ class _Job:
 
 
 def _check_resolved(plant: Plant, dt: float) -> None:
-    """Refuse a `dt` over ten relay periods: the record could not show the cycle, and the exact
-    simulation would switch at least twenty times inside every step (millions for a
-    nanosecond plant sampled at 10 ms: no end in sight, and no Ctrl-C inside the kernel)."""
+    """Refuse a `dt` longer than half the relay period: the record could not show the cycle,
+    and the exact simulation would switch inside every step (millions of times for a
+    nanosecond plant sampled at 10 ms: no end in sight, and no Ctrl-C inside the kernel).
+    A batch leaves this to the kernels' work budget, which marks the experiment instead."""
     try:
-        period = 2.0 * math.pi / plant.phase_crossover()
+        with np.errstate(over="ignore", invalid="ignore", divide="ignore"):
+            period = 2.0 * math.pi / plant.phase_crossover()
     except (RelayTuneError, ArithmeticError):
         return  # no phase crossover: the relay's own checks (or the record) say so
-    if math.isfinite(period) and 10.0 * period < dt:
+    if math.isfinite(period) and period < MIN_SAMPLES_PER_PERIOD * dt:
         raise InvalidParameterError(
             f"`plant` {plant.spec} oscillates under a relay with a period of about {period:.3g} s, "
-            f"less than a tenth of `dt` ({dt:.6g} s): the record could not resolve the cycle; "
+            f"shorter than two samples of `dt` ({dt:.6g} s): the record could not show the cycle; "
             f"pass a `dt` (--dt) of at most {period / 20:.3g} s, or omit it (default: the period / "
             f"{SAMPLES_PER_PERIOD})."
         )
@@ -453,6 +456,7 @@ def prepare_job(
     operating_point: tuple[float, float] = (0.0, 0.0),
     rng: None | int | np.random.Generator | np.random.SeedSequence = None,
     max_switches: int | None = None,
+    check_resolved: bool = True,
 ) -> _Job:
     """Validate the arguments of :func:`simulate_relay_experiment` (private to the relay layer)."""
     plant = as_plant(plant)  # a python-control system (dead time: its `dead_time`) or a spec
@@ -470,7 +474,7 @@ def prepare_job(
                 f"the default `dt` (the estimated period / {SAMPLES_PER_PERIOD}) of `plant` {plant.spec} "
                 f"is {dt!r} s, outside double precision; pass `dt` (--dt) and `duration` (--duration)."
             )
-        if given_dt and relay is not None and pid is None:
+        if check_resolved and given_dt and relay is not None and pid is None:
             _check_resolved(plant, dt)
         if duration is None:
             duration = default_duration(plant, relay)

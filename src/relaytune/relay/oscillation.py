@@ -129,21 +129,14 @@ def check_relay_oscillation(plant: Plant, relay: Relay | None = None, *, dt: flo
     if eps == 0.0:
         try:
             with np.errstate(over="ignore", invalid="ignore", divide="ignore"):
-                w180 = plant.phase_crossover()  # a huge dead time overflows the search grid
+                plant.phase_crossover()  # a huge dead time overflows the search grid
         except InvalidParameterError:
             raise LimitCycleNotFoundError(
                 f"`plant` {spec} never reaches -180 degrees of phase (no dead time): an ideal relay "
                 "chatters at every sample instead of oscillating; give the relay `hysteresis` > 0 "
                 "or the plant a dead time `D` > 0."
             ) from None
-        period = 2.0 * math.pi / w180
-        if dt is not None and period < MIN_SAMPLES_PER_PERIOD * dt:
-            raise LimitCycleNotFoundError(
-                f"`plant` {spec} would oscillate with a period of about {period:.3g} s, shorter "
-                f"than two samples of `dt` ({dt:g} s): the record cannot show it; give `dt` of "
-                f"at most {period / 20:.3g} s (or none: the default resolves the period) and a "
-                f"`duration` of at most {period / 20 * 5e7:.3g} s (5e7 samples)."
-            )
+        # a period shorter than two samples of `dt`: refused by simulate_relay_experiment
 
 
 def _check_unstable(plant: UnstableFOPDT, a: float, b: float, thr_hi: float,
