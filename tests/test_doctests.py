@@ -20,15 +20,9 @@ import relaytune
 EXTRAS = {"sklearn": "ml", "xgboost": "ml", "skops": "ml", "serial": "hardware",
           "dask": "dist", "distributed": "dist"}
 
-#: Modules owned by the relay rewrite going on in another branch, whose examples are stale today
-#: (module -> what is wrong). The xfail is strict: once that branch fixes an entry, the run fails
-#: until the entry is deleted here.
-KNOWN_FAILING: dict[str, str] = {
-    "relaytune.relay.batch": "the periods shown are not the closed form quoted beside them "
-                             "(2 T1 ln(2 e^{D/T1} - 1) = 2.623, 3.327, 3.778; the code gives those)",
-    "relaytune.relay.experiment": "default_step's value predates the 250-samples-per-period default",
-    "relaytune.relay.summary": "numpy 2 prints np.float64(...) for the rounded amplitudes",
-}
+#: Modules whose examples are known to be stale (module -> what is wrong). The xfail is strict:
+#: once an entry is fixed, the run fails until the entry is deleted here. Empty today.
+KNOWN_FAILING: dict[str, str] = {}
 
 FLAGS = doctest.ELLIPSIS | doctest.NORMALIZE_WHITESPACE
 

@@ -74,7 +74,7 @@ def build_parser(command: str | None = None) -> argparse.ArgumentParser:
     --------
     >>> p = build_parser()
     >>> sorted(p._subparsers._group_actions[0].choices)[:3]
-    ['dataset', 'demo', 'examples']
+    ['acquire', 'dataset', 'demo']
     """
     parser = _Parser(
         prog="relaytune",
