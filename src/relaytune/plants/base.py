@@ -8,6 +8,7 @@ dead time. The dead time is always kept exact: frequency responses use
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass
 from typing import TYPE_CHECKING, Any, ClassVar
 
@@ -184,8 +185,6 @@ class Plant:
         NoCrossoverError
             If the phase never reaches ``-pi`` (e.g. a first-order plant without dead time).
         """
-        from scipy.optimize import brentq
-
         slow = self._slowest_time()
         w = np.geomspace(1e-4 / slow, 1e4 / self._fastest_time(), 6000)
         ph = self.phase(w) + np.pi
@@ -198,7 +197,8 @@ class Plant:
         i = int(idx[0])
         if i == 0:
             return float(w[0])
-        return float(brentq(lambda x: float(self.phase(x)[()]) + np.pi, w[i - 1], w[i], xtol=1e-14))
+        return bracketed_root(lambda x: float(self.phase(x)[()]) + np.pi, float(w[i - 1]),
+                              float(ph[i - 1]), float(w[i]), float(ph[i]))
 
     def ultimate_point(self) -> tuple[float, float]:
         """Exact ultimate gain ``Ku = 1/|G(j w180)|`` and period ``Pu = 2 pi / w180``."""
@@ -266,3 +266,38 @@ class Plant:
 
     def __str__(self) -> str:
         return self.spec
+
+
+def bracketed_root(f: Callable[[float], float], a: float, fa: float, b: float, fb: float) -> float:
+    """The root of `f` in ``[a, b]`` (``fa``, ``fb`` of opposite signs) to double precision.
+
+    Regula falsi with the Illinois step, bisecting when it stalls: what ``brentq``
+    does for a smooth bracketed function, without importing scipy.optimize (half a
+    second) into every command that asks a plant for its ultimate point.
+
+    Examples
+    --------
+    >>> round(bracketed_root(lambda x: x * x - 2.0, 1.0, -1.0, 2.0, 2.0), 15)
+    1.414213562373095
+    """
+    side = 0
+    for _ in range(200):
+        if fa == 0.0:
+            return a
+        if fb == 0.0 or abs(b - a) <= 1e-14 * abs(b) + 1e-300:
+            return b
+        c = b - fb * (b - a) / (fb - fa)
+        if not a < c < b and not b < c < a:
+            c = 0.5 * (a + b)
+        fc = f(c)
+        if (fc > 0.0) == (fb > 0.0):
+            b, fb = c, fc
+            if side == -1:
+                fa *= 0.5
+            side = -1
+        else:
+            a, fa = c, fc
+            if side == 1:
+                fb *= 0.5
+            side = 1
+    return b
