@@ -48,15 +48,15 @@ class _StageClock:
 
 def _demo_once(out: str) -> tuple[float, float, _StageClock]:
     clock = _StageClock()
-    original = demo_module._Bar.step
-    demo_module._Bar.step = lambda self, name: clock.step(name)  # type: ignore[method-assign]
+    original = demo_module.ProgressBar.step
+    demo_module.ProgressBar.step = lambda self, name: clock.step(name)  # type: ignore[method-assign]
     try:
         w, c = time.perf_counter(), time.process_time()
         demo_module.run_demo(out, progress=False, stream=io.StringIO())  # steps still reported
         clock.step("end")
         return time.perf_counter() - w, time.process_time() - c, clock
     finally:
-        demo_module._Bar.step = original  # type: ignore[method-assign]
+        demo_module.ProgressBar.step = original  # type: ignore[method-assign]
 
 
 def _minimal(csv: Path) -> tuple[float, float]:

@@ -116,8 +116,11 @@ def render_figures(analysis: Any, names: Sequence[str], dpi: int,
     (['nyquist', 'step'], {})
     """
     results: dict[str, tuple[bytes | None, str | None]] = {}
-    # a fork copies locks held by other Python threads: fork only a single-threaded caller
-    forks = (sys.platform.startswith("linux") and threading.active_count() == 1
+    # a fork copies locks held by other Python threads: fork only a caller without threads,
+    # tqdm's progress monitor aside (it only retunes the bar; the child never draws one)
+    others = [t for t in threading.enumerate()
+              if t is not threading.current_thread() and t.name != "tqdm_monitor"]
+    forks = (sys.platform.startswith("linux") and not others
              and "fork" in multiprocessing.get_all_start_methods())
     if _workers(jobs) > 1 and len(names) > 1 and forks:
         _render_two(analysis, names, dpi, step, results)
