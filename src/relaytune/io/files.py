@@ -235,9 +235,11 @@ def read_experiment(path: str | os.PathLike[str], *, columns: Mapping[str, str] 
     if magic == PARQUET_MAGIC:
         fmt = "parquet"
         names, getter, labels = _read_parquet_table(p, source)
+        _check_rows(len(labels), source)
     else:
         fmt = "csv"
         raw = p.read_bytes()
+        _check_rows(raw.count(b"\n") - 1, source)  # lines after the header, before parsing
         names, getter, labels = read_csv_table(raw, p.name, source, encoding)
     roles = _resolve_columns(names, mapping, source)
     arrays = getter(roles)
@@ -250,6 +252,18 @@ def read_experiment(path: str | os.PathLike[str], *, columns: Mapping[str, str] 
     return validated_recording(t, arrays, labels, source=source, name=p.name,
                                resample=resample, check_clipping=check_clipping,
                                metadata=metadata, read_info=read_info)
+
+
+#: most rows a record may have (as many as the simulator writes; about 2 GB of float columns)
+MAX_ROWS = 50_000_000
+
+
+def _check_rows(rows: int, source: str) -> None:
+    if rows > MAX_ROWS + 2:  # a header and a last line without its newline
+        raise InvalidDataError(
+            f"{source} has {rows:,} rows, more than the {MAX_ROWS:,} a record may have; keep the "
+            "relay test itself (its last few dozen cycles) or every k-th sample."
+        )
 
 
 def _seconds(values: Any, column: str, unit: str | None, labels: Sequence[str], source: str,
