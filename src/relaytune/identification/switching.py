@@ -33,7 +33,8 @@ _DENSE = 500.0
 _GOOD_FIT = 0.05
 #: samples enough to compare the two interpretations (the steps stay exact on any grid)
 _EVAL_SAMPLES = 6000
-#: settled cycles, the last of the record, over which they are compared
+#: settled cycles, the last of the record, over which they are compared at least (more when
+#: `_EVAL_SAMPLES` samples span more)
 _CYCLES = 12
 
 
@@ -45,7 +46,8 @@ def _residual(m: MeasuredExperiment, structure: Structure, switching: str, start
     period = float(lc.period)
     # the last few settled cycles, densely: the two interpretations differ within a sample of
     # each switch, which a record thinned to a few samples a cycle would no longer show
-    t0 = max(float(lc.cycle_starts[0]), float(rec.t[0]) + period, float(rec.t[-1]) - _CYCLES * period)
+    span = max(_CYCLES * period, _EVAL_SAMPLES * float(rec.dt))  # a short record: all of it
+    t0 = max(float(lc.cycle_starts[0]), float(rec.t[0]) + period, float(rec.t[-1]) - span)
     i0 = int(rec.t.searchsorted(t0))
     stride = max(1, (rec.n - i0) // _EVAL_SAMPLES + 1)
     t, y = rec.t[i0::stride], rec.y[i0::stride]
