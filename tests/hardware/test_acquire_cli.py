@@ -74,7 +74,8 @@ def test_fopdt_relay_test_identified_within_one_percent(make_emulator, tmp_path,
     assert amp == pytest.approx(a_exact, rel=0.01)
     assert 0 <= period_sd < 0.01 * period
     assert 0 <= amp_sd < 0.01 * amp
-    assert last.group(7, 8, 9, 10) == ("converged", str(int(settled)), "8", "100")
+    # at most the cycles asked for: a run that stops a cycle late still shows 8/8
+    assert last.group(7, 8, 9, 10) == ("converged", str(min(int(settled), 8)), "8", "100")
     meta = _check_sidecar(out, mode="relay")
     assert meta["stop"]["reason"] == "converged"
     assert meta["stop"]["safe_state"].startswith("confirmed by the board")

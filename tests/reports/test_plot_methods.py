@@ -30,7 +30,7 @@ def _classes_with_plot():
 
 
 @pytest.fixture(scope="module")
-def results(small_analysis):
+def results(small_analysis, tmp_path_factory):
     from relaytune.identification import predict_limit_cycle
     from relaytune.signals import measure_limit_cycle
 
@@ -51,7 +51,23 @@ def results(small_analysis):
         "relaytune.tuning.result.Tuning": lambda: tu.plot(),
         "relaytune.tuning.robustness.Margins": lambda: tu.margins.plot(plant, tu.pid),
         "relaytune.reports.analysis.Analysis": lambda: small_analysis.plot("nyquist"),
+        "relaytune.hardware.session.Acquisition": lambda: _acquisition(tmp_path_factory),
     }
+
+
+def _acquisition(tmp_path_factory):
+    """A finished acquisition over a recorded file (what `acquire` returns)."""
+    from relaytune.hardware.session import Acquisition, AcquisitionStatus
+    from relaytune.io import write_experiment
+
+    path = tmp_path_factory.mktemp("acq") / "run.csv"
+    rec = simulate_relay_experiment(FOPDT(1.0, 5.0, 1.0), Relay(), dt=0.01, duration=40.0)
+    data, side = write_experiment(rec.to_recording(), path)
+    info = type("Info", (), {"board": "emulator"})()
+    return Acquisition(path=data, sidecar=side, samples=rec.t.size, duration=float(rec.t[-1]),
+                       stop_reason="converged", limit=None, message="converged", safe_state="ok",
+                       converged=True, status=AcquisitionStatus(), lost_samples=0, info=info,
+                       setup=None, cycles=8).plot()
 
 
 def test_every_plot_method_is_covered_here(results):

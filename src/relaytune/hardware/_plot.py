@@ -7,13 +7,15 @@ from typing import Any
 
 def plot_acquisition(acq: Any, ax: Any = None) -> Any:
     """u and y of ``acq.path`` against time, with where and why the run stopped."""
-    import matplotlib.pyplot as plt
-
+    from relaytune._style import new_figure
     from relaytune.io import read_experiment
 
     rec = read_experiment(acq.path, check_clipping=False)
     if ax is None:
-        fig, (ay, au) = plt.subplots(2, 1, sharex=True, figsize=(7.0, 4.5), layout="constrained")
+        # a Figure of its own, not registered with pyplot (a notebook shows it once)
+        fig = new_figure("wide")
+        fig.set_layout_engine("constrained")
+        ay, au = fig.subplots(2, 1, sharex=True)
     else:
         ay, au = ax
         fig = ay.figure
