@@ -59,6 +59,8 @@ _FIELD_OPTIONS = {"mode": "--mode", "period_us": "--sample-period", "out_high": 
 _KEEPALIVE = 0.25   # seconds (sample time, or wall time when no samples come)
 _RETRY = 0.3        # seconds before a command is sent again
 _TRIES = 5
+_GAPS_PER_ROUND = 16  # RESEND requests in one round
+_DONE_GRACE = 2.0   # wall seconds after the board reports done to recover what is missing
 
 
 def _open_pyserial(port: str, baudrate: int) -> Any:
@@ -186,6 +188,11 @@ class SerialBackend:
         if (seen - self._status_at_sample) * period >= _KEEPALIVE or now - self._status_at >= _KEEPALIVE:
             self._request_status()
         self._pump(timeout)
+        if self._final is not None and self._done_at is None:
+            self._done_at = self._clock()
+        if self._running and self._done_at is not None and self._clock() - self._done_at > _DONE_GRACE:
+            # the board has ended and answers, but the gap never came back: it is lost, not late
+            self._give_up(max(self._final, self._highest + 1))
         self._request_missing()
         if self._running and self._clock() - self._last_frame > self.link_timeout:
             raise HardwareError(
@@ -248,11 +255,13 @@ class SerialBackend:
         self._out_y: list[int] = []
         self._events: list[RigEvent] = []
         self._final: int | None = None
+        self._done_at: float | None = None
         self._reason: str | None = None
         self._running = False
         self._lost = 0
         self._resend_at = -1.0
         self._resend_first = -1
+        self._resend_highest = -1
         self._resend_tries = 0
         self._status_at = -1.0
         self._status_at_sample = 0
@@ -310,6 +319,8 @@ class SerialBackend:
 
     def _drain_pending(self) -> None:
         p = self._pending
+        for i in [i for i in p if i < self._next]:
+            del p[i]  # already released or given up: a stale copy must not block the end
         while self._next in p:
             u, y = p.pop(self._next)
             self._out_idx.append(self._next)
@@ -345,7 +356,7 @@ class SerialBackend:
         self._status_at_sample = self._highest + 1
 
     def _request_missing(self) -> None:
-        """Ask the board again for a gap in the stream; give up on what it no longer has."""
+        """Ask the board again for the gaps in the stream; give up on what it no longer has."""
         if not self._running:
             return
         end = min(self._pending) if self._pending else (
@@ -358,7 +369,10 @@ class SerialBackend:
             self._give_up(self._highest + 1 - hist)
             return
         now = self._clock()
-        if self._resend_first == self._next and now - self._resend_at < 0.1:
+        # again after 0.1 wall s, or sooner in sample time: a board faster than real time (the
+        # emulator) must not outrun its history while the host waits on the wall clock
+        period = self._need_setup().config.sample_period
+        if now - self._resend_at < 0.1 and (self._highest - self._resend_highest) * period < _KEEPALIVE:
             return
         if self._resend_first == self._next:
             self._resend_tries += 1
@@ -367,17 +381,44 @@ class SerialBackend:
                 return
         else:
             self._resend_tries = 0
-        self._resend_first, self._resend_at = self._next, now
-        count = min(end - self._next, 512)
-        self._send(Resend(tag=self._next_tag(), first=self._next, count=count).payload())
+        self._resend_first, self._resend_at, self._resend_highest = self._next, now, self._highest
+        # every gap in one round, not only the first: one round trip per gap let a fast board
+        # run further ahead than its history on a noisy link, and those samples were lost
+        for first, count in self._gaps()[:_GAPS_PER_ROUND]:
+            self._send(Resend(tag=self._next_tag(), first=first, count=count).payload())
+
+    def _gaps(self) -> list[tuple[int, int]]:
+        """(first, count) of each missing span from the oldest missing sample on."""
+        stop = max(self._final if self._final is not None else 0, self._highest + 1)
+        have = sorted(self._pending)
+        gaps: list[tuple[int, int]] = []
+        at = self._next
+        for i in [*have, stop]:
+            while i > at:
+                count = min(i - at, 512)
+                gaps.append((at, count))
+                at += count
+            at = max(at, i + 1)
+        return gaps
 
     def _give_up(self, to: int | None = None) -> None:
         end = to if to is not None else (min(self._pending) if self._pending else (
             self._final if self._final is not None else self._highest + 1))
-        if end > self._next:
+        # received samples inside the skipped span are released, only the missing ones are lost
+        # (a skip past a pending sample once left it behind _next, and the run never ended)
+        if end > self._next and not self._pending:
             self._lost += end - self._next
             self._next = end
-            self._drain_pending()
+        while self._next < end:
+            pair = self._pending.pop(self._next, None)
+            if pair is None:
+                self._lost += 1
+            else:
+                self._out_idx.append(self._next)
+                self._out_u.append(pair[0])
+                self._out_y.append(pair[1])
+            self._next += 1
+        self._drain_pending()
         self._resend_tries = 0
 
     def _release(self) -> RigRead:

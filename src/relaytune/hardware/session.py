@@ -174,6 +174,12 @@ class Acquisition:
         return plot_acquisition(self, ax=ax)
 
 
+#: wall seconds without a new sample, past the maximum time, before the host ends the run
+_STALL = 5.0
+#: the same bound before the maximum time (a recoverable gap comes back within ~2 s)
+_STALL_RUNNING = 30.0
+
+
 class _Window:
     """The newest samples, in a fixed amount of memory."""
 
@@ -334,6 +340,7 @@ class _Run:
         max_time = self.setup.config.limits.max_time
         last_status = last_measure = -math.inf
         measured_at = -1
+        progress_at = self.clock()
         while True:
             r = self.backend.read(0.05)
             self.take(r)
@@ -341,6 +348,19 @@ class _Run:
                 self.rig_ended(r)
                 return
             now = self.clock()
+            if r.t.size or r.events:
+                progress_at = now
+            elif self.last_t >= max_time and now - progress_at > _STALL:
+                # past the maximum time and nothing new although the link is up (status replies):
+                # the board has ended, the host missed how; stop rather than wait for ever
+                self.end("max_time", f"no new samples for {_STALL:g} s after the maximum time; "
+                         "stopped by the host")
+                return
+            elif now - progress_at > max(_STALL_RUNNING, 20 * period):
+                # frames arrive (so the link timeout never fires) but no sample is released
+                self.end("error", f"no new samples for {now - progress_at:.0f} s although the "
+                         "board answers; stopped by the host (check the link and the board)")
+                return
             # the limit cycle is measured from two cycles on (the live view's period and
             # amplitude), at most once per new switch and twice per status interval
             if len(self.switch_samples) >= 4 and len(self.switch_samples) != measured_at and \
