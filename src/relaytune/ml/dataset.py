@@ -374,6 +374,11 @@ def _end_workers(pool: Any) -> None:
     # before 3.14 ProcessPoolExecutor offers no public way to stop a running task; shutdown()
     # drops the table of processes, so take it first
     procs = list((getattr(pool, "_processes", None) or {}).values())
+    # the queue's feeder thread may be blocked writing a chunk into the pipe of a worker that
+    # is about to die: never wait for it (the interpreter would hang at exit, joining it)
+    call_queue = getattr(pool, "_call_queue", None)
+    if call_queue is not None:
+        call_queue.cancel_join_thread()
     pool.shutdown(wait=False, cancel_futures=True)
     if stop is not None:
         stop()
