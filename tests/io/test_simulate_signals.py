@@ -10,16 +10,10 @@ import time
 
 import pytest
 
+from process_helpers import wait_until
+
 pytestmark = pytest.mark.skipif(sys.platform == "win32", reason="POSIX signals")
 
-
-def _wait_until(cond, timeout: float) -> bool:
-    end = time.monotonic() + timeout
-    while time.monotonic() < end:
-        if cond():
-            return True
-        time.sleep(0.02)
-    return cond()
 
 
 @pytest.mark.parametrize(("how", "status", "line"), [
@@ -39,7 +33,7 @@ def test_signal_during_the_write_keeps_the_earlier_run_and_leaves_no_temporary(t
         stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, start_new_session=True,
     )
     try:
-        writing = _wait_until(lambda: len(list(tmp_path.iterdir())) > 2, 120)
+        writing = wait_until(lambda: len(list(tmp_path.iterdir())) > 2, 120)
         assert writing, "no temporary file ever appeared"
         time.sleep(0.2)
         if how == "SIGINT-group":

@@ -10,6 +10,8 @@ from pathlib import Path
 
 import pytest
 
+from process_helpers import wait_until
+
 pytestmark = pytest.mark.skipif(not Path("/proc/self/stat").exists(), reason="needs /proc (Linux)")
 
 
@@ -36,14 +38,6 @@ def _running(pid: int) -> bool:
     return st is not None and st[0] not in ("Z", "X")
 
 
-def _wait_until(cond, timeout: float) -> bool:
-    end = time.monotonic() + timeout
-    while time.monotonic() < end:
-        if cond():
-            return True
-        time.sleep(0.05)
-    return cond()
-
 
 @pytest.mark.parametrize(("how", "status", "line"), [
     ("SIGTERM", 143, "relaytune dataset: terminated"),
@@ -58,7 +52,7 @@ def test_stopping_the_parent_ends_both_workers_and_leaves_no_file(tmp_path, how,
         stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, start_new_session=True,
     )
     try:
-        assert _wait_until(lambda: len(_children(proc.pid)) >= 2, 120), "the workers never started"
+        assert wait_until(lambda: len(_children(proc.pid)) >= 2, 120), "the workers never started"
         workers = _children(proc.pid)
         time.sleep(0.5)  # mid-chunk
         if how == "SIGINT-group":
@@ -75,7 +69,7 @@ def test_stopping_the_parent_ends_both_workers_and_leaves_no_file(tmp_path, how,
         if status > 0:
             assert took < 5, f"took {took:.1f} s to stop"
             assert err == [line]  # no traceback from the parent or the workers
-        assert _wait_until(lambda: not any(_running(w) for w in workers), 5), "a worker kept running"
+        assert wait_until(lambda: not any(_running(w) for w in workers), 5), "a worker kept running"
         assert list(tmp_path.iterdir()) == []
     finally:
         if proc.poll() is None:
