@@ -24,6 +24,7 @@ the features (a ``TransformedTargetRegressor`` function sees only ``y``).
 
 from __future__ import annotations
 
+import sys
 import warnings
 from collections.abc import Sequence
 from typing import Any
@@ -31,7 +32,6 @@ from typing import Any
 import numpy as np
 import pandas as pd
 from sklearn.base import BaseEstimator, RegressorMixin
-from sklearn.model_selection import GridSearchCV, GroupKFold
 
 from relaytune._validation import check_choice
 from relaytune.exceptions import (
@@ -86,76 +86,73 @@ def make_regressor(
     >>> sorted(grid)
     ['model__n_neighbors']
     """
-    from sklearn.ensemble import HistGradientBoostingRegressor, RandomForestRegressor
-    from sklearn.multioutput import MultiOutputRegressor
-    from sklearn.neighbors import KNeighborsRegressor
+    name = check_choice("model", name, MODEL_NAMES)
+    # each family imports only its own learner: loading one XGBoost model should not pay for
+    # scikit-learn's ensembles, SVMs and neighbours
+    return _BUILDERS[name](random_state, n_jobs)
+
+
+def _pipeline(*steps: tuple[str, Any]) -> Any:
     from sklearn.pipeline import Pipeline
-    from sklearn.preprocessing import StandardScaler
-    from sklearn.svm import SVR
+
+    return Pipeline(list(steps))
+
+
+def _dt(random_state: int, n_jobs: int) -> tuple[Any, dict[str, list]]:
     from sklearn.tree import DecisionTreeRegressor
 
-    name = check_choice("model", name, MODEL_NAMES)
-    if name == "dt":
-        est = Pipeline([("model", DecisionTreeRegressor(random_state=random_state))])
-        grid = {"model__max_depth": [8, 14, None], "model__min_samples_leaf": [2, 8]}
-    elif name == "rf":
-        est = Pipeline(
-            [
-                (
-                    "model",
-                    RandomForestRegressor(
-                        n_estimators=60, random_state=random_state, n_jobs=n_jobs
-                    ),
-                )
-            ]
-        )
-        grid = {"model__max_features": [0.4, 1.0], "model__min_samples_leaf": [1, 4]}
-    elif name == "svr":
-        est = Pipeline(
-            [("scale", StandardScaler()), ("model", MultiOutputRegressor(SVR(gamma="scale")))]
-        )
-        grid = {"model__estimator__C": [1.0, 10.0], "model__estimator__epsilon": [0.01, 0.05]}
-    elif name == "xgb":
-        from xgboost import XGBRegressor
+    return (_pipeline(("model", DecisionTreeRegressor(random_state=random_state))),
+            {"model__max_depth": [8, 14, None], "model__min_samples_leaf": [2, 8]})
 
-        est = Pipeline(
-            [
-                (
-                    "model",
-                    XGBRegressor(
-                        n_estimators=200,
-                        learning_rate=0.1,
-                        tree_method="hist",
-                        multi_strategy="one_output_per_tree",
-                        random_state=random_state,
-                        # OpenMP threads spin-wait: on a shared 2-core machine n_jobs=2 is 20x slower
-                        n_jobs=1,
-                    ),
-                )
-            ]
-        )
-        grid = {"model__max_depth": [4, 7]}
-    elif name == "gb":
-        # the histogram variant of gradient boosting: same method, minutes instead of hours at 100k rows
-        est = Pipeline(
-            [
-                (
-                    "model",
-                    MultiOutputRegressor(
-                        HistGradientBoostingRegressor(
-                            max_iter=300, learning_rate=0.08, random_state=random_state
-                        )
-                    ),
-                )
-            ]
-        )
-        grid = {"model__estimator__max_leaf_nodes": [15, 63]}
-    else:
-        est = Pipeline(
-            [("scale", StandardScaler()), ("model", KNeighborsRegressor(weights="distance"))]
-        )
-        grid = {"model__n_neighbors": [4, 8, 16]}
-    return est, grid
+
+def _rf(random_state: int, n_jobs: int) -> tuple[Any, dict[str, list]]:
+    from sklearn.ensemble import RandomForestRegressor
+
+    model = RandomForestRegressor(n_estimators=60, random_state=random_state, n_jobs=n_jobs)
+    return (_pipeline(("model", model)),
+            {"model__max_features": [0.4, 1.0], "model__min_samples_leaf": [1, 4]})
+
+
+def _svr(random_state: int, n_jobs: int) -> tuple[Any, dict[str, list]]:
+    from sklearn.multioutput import MultiOutputRegressor
+    from sklearn.preprocessing import StandardScaler
+    from sklearn.svm import SVR
+
+    return (_pipeline(("scale", StandardScaler()), ("model", MultiOutputRegressor(SVR(gamma="scale")))),
+            {"model__estimator__C": [1.0, 10.0], "model__estimator__epsilon": [0.01, 0.05]})
+
+
+def _xgb(random_state: int, n_jobs: int) -> tuple[Any, dict[str, list]]:
+    from xgboost import XGBRegressor
+
+    model = XGBRegressor(
+        n_estimators=200, learning_rate=0.1, tree_method="hist",
+        multi_strategy="one_output_per_tree", random_state=random_state,
+        # OpenMP threads spin-wait: on a shared 2-core machine n_jobs=2 is 20x slower
+        n_jobs=1,
+    )
+    return _pipeline(("model", model)), {"model__max_depth": [4, 7]}
+
+
+def _gb(random_state: int, n_jobs: int) -> tuple[Any, dict[str, list]]:
+    from sklearn.ensemble import HistGradientBoostingRegressor
+    from sklearn.multioutput import MultiOutputRegressor
+
+    # the histogram variant of gradient boosting: same method, minutes instead of hours at 100k rows
+    model = HistGradientBoostingRegressor(max_iter=300, learning_rate=0.08, random_state=random_state)
+    return (_pipeline(("model", MultiOutputRegressor(model))),
+            {"model__estimator__max_leaf_nodes": [15, 63]})
+
+
+def _knn(random_state: int, n_jobs: int) -> tuple[Any, dict[str, list]]:
+    from sklearn.neighbors import KNeighborsRegressor
+    from sklearn.preprocessing import StandardScaler
+
+    return (_pipeline(("scale", StandardScaler()), ("model", KNeighborsRegressor(weights="distance"))),
+            {"model__n_neighbors": [4, 8, 16]})
+
+
+_BUILDERS = {"dt": _dt, "rf": _rf, "svr": _svr, "xgb": _xgb, "gb": _gb, "knn": _knn}
 
 
 def plant_splits(groups: Any, n_splits: int) -> list[tuple[np.ndarray, np.ndarray]]:
@@ -167,6 +164,8 @@ def plant_splits(groups: Any, n_splits: int) -> list[tuple[np.ndarray, np.ndarra
     >>> sorted(sorted(int(i) for i in test) for _, test in splits)
     [[0, 1], [2, 3], [4, 5]]
     """
+    from sklearn.model_selection import GroupKFold
+
     g = np.asarray(groups)
     dummy = np.zeros((len(g), 1))
     return [(tr, te) for tr, te in GroupKFold(n_splits=n_splits).split(dummy, groups=g)]
@@ -185,11 +184,13 @@ def _predict(estimator: Any, Xm: np.ndarray) -> np.ndarray:
     float32 input and the same final division as ``RandomForestRegressor.predict``,
     so the result is identical (tested), about 10x sooner.
     """
-    from sklearn.ensemble import RandomForestRegressor
     from sklearn.pipeline import Pipeline
 
     final = estimator[-1] if isinstance(estimator, Pipeline) else estimator
-    if not isinstance(final, RandomForestRegressor) or len(Xm) > FAST_FOREST_ROWS:
+    # a forest exists only once sklearn.ensemble is loaded: do not import it to find out
+    ensemble = sys.modules.get("sklearn.ensemble")
+    if (ensemble is None or not isinstance(final, ensemble.RandomForestRegressor)
+            or len(Xm) > FAST_FOREST_ROWS):
         return estimator.predict(Xm)
     X = estimator[:-1].transform(Xm) if isinstance(estimator, Pipeline) and len(estimator) > 1 else Xm
     X = np.ascontiguousarray(X, dtype=np.float32)
@@ -398,6 +399,8 @@ class RelayModelRegressor(RegressorMixin, BaseEstimator):
                     uniq, max(self.cv, int(len(uniq) * self.cv_max_rows / len(rows))), replace=False
                 )
                 rows = rows[np.isin(groups[rows], keep)]
+            from sklearn.model_selection import GridSearchCV
+
             self.cv_splits_ = plant_splits(groups[rows], self.cv)
             search = GridSearchCV(
                 est,

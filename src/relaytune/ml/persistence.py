@@ -408,8 +408,6 @@ def _structure_of(estimator: Any) -> list[tuple[str, str, str]]:
 
 
 def _load_one(directory: Path, key: str, entry: Mapping[str, Any]) -> RelayModelRegressor:
-    import skops.io as sio
-
     fname, fmt, expected = str(entry["file"]), entry["format"], str(entry["sha256"])
     path = directory / fname
     if not path.is_file():
@@ -421,6 +419,9 @@ def _load_one(directory: Path, key: str, entry: Mapping[str, Any]) -> RelayModel
             f"{actual[:12]}...): the file was modified or truncated. Refusing to load it; retrain or restore it."
         )
     if fmt == "skops":
+        # only here: skops imports most of scikit-learn (a second), the XGBoost files need none of it
+        import skops.io as sio
+
         try:
             untrusted = sio.get_untrusted_types(file=path)
         except Exception as err:  # noqa: BLE001 - skops raises several types for a corrupt archive
