@@ -41,6 +41,29 @@ def test_firmware_heater_within_one_percent(spp, bits, noise):
         assert abs(res.parameters[name] - true) < 3 * res.uncertainty[name] + 1e-9 * true
 
 
+@pytest.mark.parametrize(("bits", "noise", "seed"), [(8, 0.03, 25), (12, 0.005, 26)])
+def test_two_lag_heater_at_twenty_samples_per_period_within_two_percent(bits, noise, seed):
+    # at 20 samples per period the stationary cycle hardly separates T2 from D; the start from
+    # rest does, so `auto` must see that the record starts at the operating point although its
+    # first ten samples already span half a period of the start-up
+    plant = SOPDT(3.0, 90.0, 6.0, time_constant2=15.0)
+    res = identify(firmware_log(plant, 20, bits=bits, noise=noise, seed=seed, setpoint=145.0),
+                   model="sopdt", distinct_poles=True, operating_point=(0.0, 25.0))
+    assert res.method == "fit"
+    for name, true in (("K", 3.0), ("T1", 90.0), ("T2", 15.0), ("D", 6.0)):
+        assert res.parameters[name] == pytest.approx(true, rel=0.02)
+        assert abs(res.parameters[name] - true) < 3 * res.uncertainty[name]
+
+
+def test_a_record_that_starts_mid_cycle_is_not_taken_for_a_start_from_rest():
+    log = firmware_log(HEATER, 20)
+    late = log.t > 10 * (log.t[-1] / 40)  # cut the first ten periods: no start-up left
+    mid = Recording(t=log.t[late] - log.t[late][0], y=log.y[late], u=log.u[late])
+    res = identify(mid, operating_point=(0.0, 25.0))
+    assert res.method != "fit"
+    assert res.parameters["K"] == pytest.approx(2.5, rel=0.02)
+
+
 @pytest.mark.parametrize("plant", [FOPDT(1.0, 1.0, 0.5), IPDT(0.7, 0.5), SOPDT(2.0, 1.5, 0.4)])
 def test_reverse_acting_sign_and_dead_time_exact(plant):
     # a reverse-acting process under a reversed relay is exactly -G under a direct one, y negated

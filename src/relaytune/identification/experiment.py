@@ -30,6 +30,7 @@ from relaytune.exceptions import InvalidParameterError, LimitCycleNotFoundError
 from relaytune.identification.problem import Problem
 from relaytune.identification.structures import Structure
 from relaytune.signals import SWITCHING, ExperimentInfo, LimitCycle, Recording, measure_limit_cycle
+from relaytune.signals.switching import estimate_quantization
 
 __all__ = ["MeasuredExperiment", "measure_experiment"]
 
@@ -186,9 +187,18 @@ def _rest_before_test(rec: Recording, lc: LimitCycle) -> tuple[float, float] | N
     return u_rest, y_rest
 
 
-def _starts_at(rec: Recording, y0: float, amplitude: float) -> bool:
-    head = rec.y[: max(2, min(10, rec.n // 100))]
-    return bool(abs(float(np.median(head)) - y0) < 0.05 * amplitude)
+def _starts_at(rec: Recording, y0: float, lc: LimitCycle) -> bool:
+    """Whether the record starts at the operating point's output `y0` (a test from rest).
+
+    The head is the first 5 % of a period (1 to 10 samples): at 20 samples per period
+    ten samples already span half a period of the start-up, which is no rest. The
+    tolerance covers the noise and an ADC's step as well as 5 % of the amplitude.
+    """
+    dt = float(rec.t[1] - rec.t[0]) if rec.n > 1 else math.inf
+    n = int(min(10, max(1, 0.05 * lc.period / dt))) if dt > 0 else 1
+    noise = float(lc.noise_std) if math.isfinite(lc.noise_std) else 0.0
+    tol = max(0.05 * float(lc.amplitude), 3.0 * noise, estimate_quantization(rec.y[:20000]))
+    return bool(abs(float(np.median(rec.y[:n])) - y0) < tol)
 
 
 def _pair(name: str, value: Any) -> tuple[float, float]:
@@ -296,7 +306,7 @@ def measure_experiment(
     elif rec is not None:
         op = _rest_before_test(rec, lc)
         op_source = "rest" if op is not None else None
-    at_rest = op is not None and rec is not None and (op_source == "rest" or _starts_at(rec, op[1], lc.amplitude))
+    at_rest = op is not None and rec is not None and (op_source == "rest" or _starts_at(rec, op[1], lc))
     bias = float(lc.relay_bias) - (op[0] if op is not None else float(lc.relay_bias))
     # the hysteresis: given, else the relay's setting from the sidecar, else measured; under noise
     # the closed forms need the effective (earlier-triggering) level the measurement found
