@@ -121,3 +121,30 @@ def test_run_csv_identify_then_tune(tmp_path, capsys):
     assert d["relay_zn"]["ku"] > 0
     # (a biased relay oscillates a little away from the ultimate frequency)
     assert d["relay_zn"]["pu"] == pytest.approx(2 * math.pi / plant.phase_crossover(), rel=0.1)
+
+
+def test_run_csv_of_a_non_minimum_phase_process_is_tuned_robustly(tmp_path, capsys):
+    # (1 - s)/(s + 1)^3 (Astrom-Hagglund's P8, alpha = 1): two models reproduce the relay test
+    # equally well; the PID tuned on the underdamped one would be fragile on the other, so the
+    # command tunes on the SOPDT with a zero and says why. Reference: the true plant's
+    # Ms-constrained optimum (python-control-checked margins, exact dead-time-free loop).
+    from relaytune.io import write_experiment
+    from relaytune.plants import TransferFunctionPlant
+    from relaytune.relay import PID, Relay, simulate_relay_experiment
+    from relaytune.tuning import evaluate_closed_loop, optimize_pid
+
+    plant = TransferFunctionPlant([-1.0, 1.0], [1.0, 3.0, 3.0, 1.0], 0.0)
+    pu = 2 * math.pi / plant.phase_crossover()
+    exp = simulate_relay_experiment(plant, Relay(amplitude=1.0, bias=0.3), dt=pu / 500)
+    path, _ = write_experiment(exp.to_recording(), tmp_path / "p8.csv")
+    d = _json(capsys, ["tune", str(path), "--json"])
+    check = d["identification"]["robustness_check"]
+    assert check["tuned_on"] == "sopdtz"
+    assert d["model"].startswith("sopdtz:")
+    assert set(check["on_models"]) == {"usopdt", "sopdtz"}
+    assert max(check["on_models"].values()) < 1.8
+    assert any("tuned on sopdtz instead" in w for w in d["warnings"])
+    pid = PID(kp=d["kp"], ki=d["ki"], kd=d["kd"], tf=d["tf"])
+    assert robustness(plant, pid).ms < 1.7
+    best = evaluate_closed_loop(plant, optimize_pid(plant, ms_max=1.6).pid()).iae_load
+    assert evaluate_closed_loop(plant, pid).iae_load < 1.3 * best

@@ -85,3 +85,32 @@ def test_a_first_order_process_needs_no_richer_structure():
     assert cmp.best.structure == "fopdt"
     assert "usopdt" not in cmp.results
     assert "sopdtz" not in cmp.results
+
+
+def test_a_non_minimum_phase_process_no_sopdt_reproduces_gets_the_sopdt_with_a_zero():
+    # (1 - 2s)/(s + 1)^3 under a biased relay: FOPDT and SOPDT miss the cycles by 27-30 %, the
+    # SOPDT with a zero reproduces them within 10 %, and its zero is the process's inverse response
+    plant = TransferFunctionPlant([-2.0, 1.0], [1.0, 3.0, 3.0, 1.0], 0.0)
+    pu = 2 * np.pi / plant.phase_crossover()
+    rec = simulate_relay_experiment(plant, Relay(amplitude=1.0, bias=0.3), dt=pu / 500).to_recording()
+    cmp = compare_models(rec)
+    assert min(cmp.misfits["fopdt"], cmp.misfits["sopdt"]) > 0.2
+    assert cmp.best.structure == "sopdtz"
+    assert cmp.reproduces_data
+    assert cmp.plausible[0] == "sopdtz"
+    p = cmp.best.parameters
+    assert p["K"] == pytest.approx(1.0, rel=1e-3)
+    assert p["T0"] > 1.0  # a right-half-plane zero (the model's zero is 1/T0)
+
+
+def test_models_the_data_cannot_tell_apart_are_listed_as_plausible():
+    # (1 - s)/(s + 1)^3: the underdamped SOPDT and the SOPDT with a zero fit within 20 % of each other
+    plant = TransferFunctionPlant([-1.0, 1.0], [1.0, 3.0, 3.0, 1.0], 0.0)
+    pu = 2 * np.pi / plant.phase_crossover()
+    rec = simulate_relay_experiment(plant, Relay(amplitude=1.0, bias=0.3), dt=pu / 500).to_recording()
+    cmp = compare_models(rec)
+    assert set(cmp.plausible) == {"usopdt", "sopdtz"}
+    lo, hi = sorted(cmp.misfits[k] for k in cmp.plausible)
+    assert hi <= 1.2 * lo + 0.005
+    assert hi <= 0.1
+    assert cmp.to_dict()["plausible"] == list(cmp.plausible)

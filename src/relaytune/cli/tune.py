@@ -195,9 +195,10 @@ def _read_json(path: str) -> dict[str, Any]:
     return data
 
 
-def _identify_run(args: argparse.Namespace) -> tuple[Any, dict[str, Any], list[str], Any]:
-    """Identify RUN.CSV; return the identification, its JSON part, its warnings and the recording."""
-    from relaytune.identification import DEFAULT_STRUCTURES, compare_models
+def _identify_run(args: argparse.Namespace) -> tuple[Any, dict[str, Any], list[str], Any, dict[str, Any]]:
+    """Identify RUN.CSV; return the identification, its JSON part, its warnings, the recording
+    and the models of every plausible structure (best first)."""
+    from relaytune.identification import DEFAULT_STRUCTURES, Identification, compare_models
 
     rec = read_recording(args, args.run)
     ident_kw = identify_kwargs(args)
@@ -223,8 +224,59 @@ def _identify_run(args: argparse.Namespace) -> tuple[Any, dict[str, Any], list[s
         "reason": best.reason, "selection": cmp.reason, "misfits": dict(cmp.misfits),
         "alternatives": {k: (v.model.spec if not isinstance(v, str) else {"error": v})
                          for k, v in cmp.results.items() if k != best.structure},
+        "plausible": list(cmp.plausible),
     }
-    return best, part, list(cmp.warnings), rec
+    plausible = {k: v.model for k in cmp.plausible if isinstance(v := cmp.results[k], Identification)}
+    return best, part, list(cmp.warnings), rec, plausible
+
+
+#: a design whose Ms on another plausible model exceeds its target by this factor is replaced
+#: by the plausible model's design that is robust on all of them
+_FRAGILE = 1.15
+
+
+def _robust_tuning(tuning: Any, plausible: dict[str, Any], design: Any) -> tuple[Any, dict[str, Any], list[str]]:
+    """The tuning to recommend when several models reproduce the data equally well.
+
+    A PID tuned on the best-fitting model is checked on the others; when it is fragile on
+    one (Ms beyond ``_FRAGILE`` times its target), each model's design is checked on all
+    and the one with the smallest worst-case Ms is used instead. Returns the tuning, the
+    check for the JSON (``{structure: Ms}`` of the tuning used, and what was replaced) and
+    warnings.
+    """
+    from relaytune.exceptions import RelayTuneError
+    from relaytune.tuning import ms_on_each
+
+    names = list(plausible)
+    if len(names) < 2:
+        return tuning, {}, []
+    sample_time = tuning.conditions.sample_time if tuning.conditions is not None else None
+    models = list(plausible.values())
+    worst = {names[0]: ms_on_each(tuning.pid, models, sample_time=sample_time)}
+    designs = {names[0]: tuning}
+    # fragile: far beyond what the design promised on its own model (its target, or a rule's Ms)
+    own = worst[names[0]][0]
+    target = max(tuning.ms_target if tuning.ms_target is not None else 0.0, own)
+    if max(worst[names[0]]) > _FRAGILE * target:
+        for name in names[1:]:
+            try:
+                designs[name] = design(plausible[name])
+            except RelayTuneError:
+                continue
+            worst[name] = ms_on_each(designs[name].pid, models, sample_time=sample_time)
+    used = min(worst, key=lambda k: max(worst[k]))
+    check = {"on_models": dict(zip(names, worst[used], strict=True)), "tuned_on": used}
+    notes: list[str] = []
+    fits = " and ".join(names)
+    if used != names[0]:
+        notes.append(f"{fits} reproduce the cycles about equally well, but the PID tuned on {names[0]} "
+                     f"reaches Ms {max(worst[names[0]]):.3g} on one of them: tuned on {used} instead, "
+                     f"whose PID keeps Ms <= {max(worst[used]):.3g} on all.")
+    if max(worst[used]) > _FRAGILE * target:
+        notes.append(f"{fits} reproduce the cycles about equally well and no PID tuned on one is robust on "
+                     f"all (worst Ms {max(worst[used]):.3g}): record a longer test or a step test to tell "
+                     "them apart, or tune a model you trust with --plant.")
+    return designs[used], check, notes
 
 
 def _relay_baseline(ident: Any) -> dict[str, Any] | None:
@@ -294,6 +346,7 @@ def run(args: argparse.Namespace) -> int:
         )
     ident, ident_part, rec = None, None, None
     notes: list[str] = []
+    plausible: dict[str, Any] = {}
     if args.plant is not None:
         model = parse_plant_spec(args.plant)
     elif args.from_json is not None:
@@ -301,14 +354,24 @@ def run(args: argparse.Namespace) -> int:
         model = ident.model
         notes.extend(ident.warnings)
     else:
-        ident, ident_part, notes, rec = _identify_run(args)
+        ident, ident_part, notes, rec, plausible = _identify_run(args)
         model = ident.model
     seen = _recorded_loop(rec, ident) if rec is not None else {}
+
+    def design(plant: Any) -> Any:
+        return tune_pid(plant, args.rule, controller=args.controller, ms_target=args.ms_target,
+                        closed_loop_time=args.closed_loop_time, **_tuning_kwargs(args, **seen))
+
     with warnings.catch_warnings(record=True) as caught:
         warnings.simplefilter("always")
-        tuning = tune_pid(model, args.rule, controller=args.controller, ms_target=args.ms_target,
-                          closed_loop_time=args.closed_loop_time, **_tuning_kwargs(args, **seen))
+        tuning = design(model)
+        tuning, check, robust_notes = _robust_tuning(tuning, plausible, design)
     notes.extend(f"tuning: {w.message}" for w in caught)
+    notes.extend(robust_notes)
+    if ident is not None and ident_part is not None and check:
+        ident_part["robustness_check"] = check
+        if check["tuned_on"] != ident.structure:
+            model = plausible[check["tuned_on"]]
     out = tuning.to_dict()
     out["schema_version"] = SCHEMA_VERSION
     out["identification"] = ident_part
@@ -361,6 +424,11 @@ def _print_human(d: dict[str, Any]) -> None:
     if ident is not None:
         print(f"identified {ident['structure']} by '{ident['method']}' (residual {_fmt(ident['residual'])}, "
               f"K from {ident['gain_source']}): {ident['selection']}")
+        check = ident.get("robustness_check")
+        if check:
+            on = ", ".join(f"{k} {_fmt(v)}" for k, v in check["on_models"].items())
+            print(f"plausible  the PID tuned on {check['tuned_on']} has Ms {on} on the models that "
+                  "reproduce the cycles about equally well")
     from relaytune.plants import parse_plant_spec
 
     print(f"model      {parse_plant_spec(d['model']).label()}")

@@ -100,6 +100,11 @@ class ModelComparison:
         Why that one.
     warnings : tuple of str
         What the comparison found (disagreements, a poor fit, an integrating process).
+    plausible : tuple of str
+        The best structure first, then every other one whose model reproduces the cycles
+        about as well (within 20 % + 0.5 % of the lowest misfit, and at most
+        :data:`MAX_MISFIT`): models the data cannot tell apart, on which a controller
+        should be checked.
     """
 
     experiment: MeasuredExperiment
@@ -108,6 +113,7 @@ class ModelComparison:
     best: Identification | None
     reason: str
     warnings: tuple[str, ...]
+    plausible: tuple[str, ...] = ()
 
     @property
     def reproduces_data(self) -> bool:
@@ -123,6 +129,7 @@ class ModelComparison:
             "best": None if self.best is None else self.best.structure,
             "reason": self.reason,
             "reproduces_data": self.reproduces_data,
+            "plausible": list(self.plausible),
             "misfits": dict(self.misfits),
             "results": {k: (v.to_dict() if isinstance(v, Identification) else {"error": v})
                         for k, v in self.results.items()},
@@ -212,12 +219,18 @@ def compare_models(
                 passed_over.add(name)
                 continue
             # a richer structure earns its place by explaining the cycles, not by fitting a little
-            # better: with the gain barely seen by a symmetric relay, a near miss is often far off
-            if not misfits[name] <= _RICHER_ABOVE:
+            # better: with the gain barely seen by a symmetric relay, a near miss is often far off.
+            # When no compared structure reproduces the data at all, one that does beats a refusal
+            # (a non-minimum-phase process: the SOPDT with a zero); the caller checks its advice
+            # against the other models that fit as well (`plausible`).
+            if not (misfits[name] <= _RICHER_ABOVE
+                    or (misfits[name] <= MAX_MISFIT and min(finite) > MAX_MISFIT)):
                 passed_over.add(name)
         notes.append(f"no compared structure reproduced the cycles closely (best misfit "
                      f"{100 * min(finite):.3g} %), so {' and '.join(extra)} were identified too.")
-    best, reason = _choose({k: v for k, v in results.items() if k not in passed_over}, misfits)
+    eligible = {k: v for k, v in results.items() if k not in passed_over}
+    best, reason = _choose(eligible, misfits)
+    plausible = _plausible(eligible, misfits, best)
     if best is not None:
         notes.extend(best.warnings)
         mis = misfits.get(best.structure, math.nan)
@@ -226,7 +239,23 @@ def compare_models(
                          f"with {best.structure}): a controller tuned on it may be wrong; record a longer, "
                          "cleaner test, or give the structure (--model).")
     return ModelComparison(experiment=m, results=results, misfits=misfits, best=best, reason=reason,
-                           warnings=tuple(dict.fromkeys(notes)))
+                           warnings=tuple(dict.fromkeys(notes)), plausible=plausible)
+
+
+def _plausible(eligible: dict[str, Identification | str], misfits: dict[str, float],
+               best: Identification | None) -> tuple[str, ...]:
+    """The best structure, then the others that reproduce the data about as well (the tie band
+    of `_choose`): models the data cannot tell apart, which advice must hold on."""
+    if best is None:
+        return ()
+    ok = {k: misfits.get(k, math.nan) for k, v in eligible.items() if isinstance(v, Identification)}
+    finite = {k: v for k, v in ok.items() if math.isfinite(v) and v <= MAX_MISFIT}
+    if best.structure not in finite:
+        return (best.structure,)
+    low = min(finite.values())
+    tied = sorted((k for k, v in finite.items() if v <= 1.2 * low + 0.005 and k != best.structure),
+                  key=lambda k: finite[k])
+    return (best.structure, *tied)
 
 
 def _distinct_sopdt(m: MeasuredExperiment, method: str, gain: Any, pid: Any, options: dict[str, Any] | None,

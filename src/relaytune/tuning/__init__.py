@@ -39,7 +39,7 @@ from relaytune.tuning.forms import (
 )
 from relaytune.tuning.optimize import OptimizationResult, optimize_pid
 from relaytune.tuning.result import SCHEMA_VERSION, Tuning
-from relaytune.tuning.robustness import Margins, frequency_grid, robustness
+from relaytune.tuning.robustness import Margins, frequency_grid, ms_on_each, robustness
 from relaytune.tuning.rules_model import MODEL_RULES, ProcessModel, reduce_model
 from relaytune.tuning.rules_ultimate import ULTIMATE_RULES, ultimate_from_relay
 from relaytune.tuning.sampled import sampled_frequency_response, u_noise_std
@@ -70,6 +70,7 @@ __all__ = [
     "frequency_grid",
     "ideal_to_parallel",
     "ideal_to_series",
+    "ms_on_each",
     "optimize_pid",
     "parallel_to_ideal",
     "recommend_rule",

@@ -14,6 +14,7 @@ not.
 from __future__ import annotations
 
 import math
+from collections.abc import Sequence
 from dataclasses import dataclass
 from typing import TYPE_CHECKING, Any
 
@@ -28,7 +29,7 @@ from relaytune.relay import PID
 if TYPE_CHECKING:
     from matplotlib.figure import Figure
 
-__all__ = ["LoopAnalysis", "Margins", "frequency_grid", "robustness"]
+__all__ = ["LoopAnalysis", "Margins", "frequency_grid", "ms_on_each", "robustness"]
 
 #: points per decade of the default grid
 POINTS_PER_DECADE = 600
@@ -353,3 +354,25 @@ def robustness(plant: Plant, pid: PID, *, omega: NDArray[np.float64] | None = No
     if sample_time is not None:
         sample_time = check_positive("sample_time", sample_time, unit="seconds")
     return LoopAnalysis(plant, sample_time, omega=omega).margins(pid)
+
+
+def ms_on_each(pid: PID, plants: Sequence[Plant], *, sample_time: float | None = None
+               ) -> tuple[float, ...]:
+    """Ms of `pid` on each of `plants` (inf where it does not stabilise one).
+
+    For advice that must hold on every model the data allow: a controller tuned on one of
+    several models that reproduce a relay test equally well can be fragile on another.
+
+    Examples
+    --------
+    >>> from relaytune.plants import FOPDT
+    >>> from relaytune.relay import PID
+    >>> ms = ms_on_each(PID(kp=0.5, ki=0.5), [FOPDT(1.0, 1.0, 1.0), FOPDT(1.0, 1.0, 4.0)])
+    >>> round(ms[0], 3), ms[1]
+    (1.59, inf)
+    """
+    out = []
+    for plant in plants:
+        m = robustness(plant, pid, sample_time=sample_time)
+        out.append(float(m.ms) if m.stable else math.inf)
+    return tuple(out)
