@@ -252,10 +252,14 @@ def _plausible(eligible: dict[str, Identification | str], misfits: dict[str, flo
     finite = {k: v for k, v in ok.items() if math.isfinite(v) and v <= MAX_MISFIT}
     if best.structure not in finite:
         return (best.structure,)
-    low = min(finite.values())
-    tied = sorted((k for k, v in finite.items() if v <= 1.2 * low + 0.005 and k != best.structure),
-                  key=lambda k: finite[k])
+    tied = sorted((k for k in _tied(finite) if k != best.structure), key=lambda k: finite[k])
     return (best.structure, *tied)
+
+
+def _tied(misfits: dict[str, float]) -> list[str]:
+    """The structures whose (finite) misfit is within 20 % + 0.5 % of the lowest: a tie."""
+    low = min(misfits.values())
+    return [k for k, v in misfits.items() if v <= 1.2 * low + 0.005]
 
 
 def _distinct_sopdt(m: MeasuredExperiment, method: str, gain: Any, pid: Any, options: dict[str, Any] | None,
@@ -306,9 +310,8 @@ def _choose(results: dict[str, Identification | str], misfits: dict[str, float]
     if not finite:
         key = min(ok, key=lambda k: ok[k].residual if math.isfinite(ok[k].residual) else math.inf)
         return ok[key], f"{key}: the smallest residual of its method ({ok[key].residual:.3g})"
-    low = min(finite.values())
     # the simplest structure whose misfit is within 20 % (or 0.5 % absolute) of the best
-    good = [k for k, v in finite.items() if v <= 1.2 * low + 0.005]
+    good = _tied(finite)
     key = min(good, key=lambda k: (_COMPLEXITY.get(k, 9), finite[k]))
     others = ", ".join(f"{k} {100 * v:.3g} %" for k, v in sorted(finite.items(), key=lambda kv: kv[1]))
     return ok[key], (f"{key}: its exact response reproduces the recorded cycles best for its simplicity "
