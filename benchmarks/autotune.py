@@ -267,7 +267,9 @@ def main(argv: list[str] | None = None) -> int:
          f"Verdict 'ok': ratio <= {IAE_RATIO_MAX} and Ms <= {MS_MAX_TRUE}; 'warned': outside "
          "that with a warning in the output; 'refused, says why': exit 2 with a one-line "
          "reason; FAIL otherwise (a silent miss). Relay tests are noise-free, sampled at Pu/500. "
-         "The command identifies the model itself (FOPDT and SOPDT, the smaller residual kept); "
+         "The command identifies the model itself (FOPDT and SOPDT, IPDT when the process integrates, the "
+         "underdamped SOPDT and the SOPDT with a zero when those miss the cycles; the simplest that reproduces the "
+         "cycles best, its PID checked on every model that fits as well); "
          "'auto on exact model' is the same tuning without identification error, and the IAE "
          "ratio 'unstable' means the PID does not stabilise the true plant.")
     emit()
