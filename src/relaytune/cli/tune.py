@@ -245,14 +245,14 @@ def _robust_tuning(tuning: Any, plausible: dict[str, Any], design: Any) -> tuple
     warnings.
     """
     from relaytune.exceptions import RelayTuneError
-    from relaytune.tuning import ms_on_each
+    from relaytune.tuning import evaluate_ms
 
     names = list(plausible)
     if len(names) < 2:
         return tuning, {}, []
     sample_time = tuning.conditions.sample_time if tuning.conditions is not None else None
     models = list(plausible.values())
-    worst = {names[0]: ms_on_each(tuning.pid, models, sample_time=sample_time)}
+    worst = {names[0]: evaluate_ms(tuning.pid, models, sample_time=sample_time)}
     designs = {names[0]: tuning}
     # fragile: far beyond what the design promised on its own model (its target, or a rule's Ms)
     own = worst[names[0]][0]
@@ -263,7 +263,7 @@ def _robust_tuning(tuning: Any, plausible: dict[str, Any], design: Any) -> tuple
                 designs[name] = design(plausible[name])
             except RelayTuneError:
                 continue
-            worst[name] = ms_on_each(designs[name].pid, models, sample_time=sample_time)
+            worst[name] = evaluate_ms(designs[name].pid, models, sample_time=sample_time)
     used = min(worst, key=lambda k: max(worst[k]))
     check = {"on_models": dict(zip(names, worst[used], strict=True)), "tuned_on": used}
     notes: list[str] = []

@@ -10,6 +10,7 @@
 :func:`optimize_pid`                least load IAE subject to Ms <= ms_max
 :func:`robustness`                  Ms, Mt, gain/phase/delay margins, stability (exact delay;
                                     of the sampled loop with ``sample_time``)
+:func:`evaluate_ms`                 Ms of one PID on each of several plausible models
 :func:`u_noise_std`                 std of u caused by measurement noise (sampled loop, exact)
 :func:`sampled_frequency_response`  the plant as a digital controller sees it (ZOH, exact)
 :data:`BENCHMARK_BATCH`             the Åström–Hägglund benchmark plants as specs
@@ -39,7 +40,7 @@ from relaytune.tuning.forms import (
 )
 from relaytune.tuning.optimize import OptimizationResult, optimize_pid
 from relaytune.tuning.result import SCHEMA_VERSION, Tuning
-from relaytune.tuning.robustness import Margins, frequency_grid, ms_on_each, robustness
+from relaytune.tuning.robustness import Margins, evaluate_ms, frequency_grid, robustness
 from relaytune.tuning.rules_model import MODEL_RULES, ProcessModel, reduce_model
 from relaytune.tuning.rules_ultimate import ULTIMATE_RULES, ultimate_from_relay
 from relaytune.tuning.sampled import sampled_frequency_response, u_noise_std
@@ -67,10 +68,10 @@ __all__ = [
     "Tuning",
     "convert_gains",
     "evaluate_closed_loop",
+    "evaluate_ms",
     "frequency_grid",
     "ideal_to_parallel",
     "ideal_to_series",
-    "ms_on_each",
     "optimize_pid",
     "parallel_to_ideal",
     "recommend_rule",

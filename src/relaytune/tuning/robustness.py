@@ -29,7 +29,7 @@ from relaytune.relay import PID
 if TYPE_CHECKING:
     from matplotlib.figure import Figure
 
-__all__ = ["LoopAnalysis", "Margins", "frequency_grid", "ms_on_each", "robustness"]
+__all__ = ["LoopAnalysis", "Margins", "evaluate_ms", "frequency_grid", "robustness"]
 
 #: points per decade of the default grid
 POINTS_PER_DECADE = 600
@@ -356,7 +356,7 @@ def robustness(plant: Plant, pid: PID, *, omega: NDArray[np.float64] | None = No
     return LoopAnalysis(plant, sample_time, omega=omega).margins(pid)
 
 
-def ms_on_each(pid: PID, plants: Sequence[Plant], *, sample_time: float | None = None
+def evaluate_ms(pid: PID, plants: Sequence[Plant], *, sample_time: float | None = None
                ) -> tuple[float, ...]:
     """Ms of `pid` on each of `plants` (inf where it does not stabilise one).
 
@@ -367,7 +367,7 @@ def ms_on_each(pid: PID, plants: Sequence[Plant], *, sample_time: float | None =
     --------
     >>> from relaytune.plants import FOPDT
     >>> from relaytune.relay import PID
-    >>> ms = ms_on_each(PID(kp=0.5, ki=0.5), [FOPDT(1.0, 1.0, 1.0), FOPDT(1.0, 1.0, 4.0)])
+    >>> ms = evaluate_ms(PID(kp=0.5, ki=0.5), [FOPDT(1.0, 1.0, 1.0), FOPDT(1.0, 1.0, 4.0)])
     >>> round(ms[0], 3), ms[1]
     (1.59, inf)
     """
