@@ -40,7 +40,12 @@ class _StageClock:
 
     def step(self, name: str) -> None:
         now = (time.perf_counter(), time.process_time())
-        group = self._name.split()[0] if not self._name.startswith("identify") else self._name
+        # analysis stages are announced as they start, figures as they are done: the time from
+        # the analysis' last step ('done') to the end is the report (figures and HTML)
+        if self._name == "done" or self._name.startswith("figure"):
+            group = "report"
+        else:
+            group = self._name.split()[0] if not self._name.startswith("identify") else self._name
         self.wall[group] = self.wall.get(group, 0.0) + now[0] - self._t[0]
         self.cpu[group] = self.cpu.get(group, 0.0) + now[1] - self._t[1]
         self._name, self._t = name, now
