@@ -217,6 +217,22 @@ def test_noise_harmonic_estimate_is_unbiased():
     assert abs(lc.harmonics[0].G - g) < 0.01 * abs(g)
 
 
+def test_an_ideal_relay_started_on_its_threshold_is_not_chatter():
+    # (1 + 5s)^-3-like lags from rest at y = 0 = the threshold: the first switches come fast while
+    # the oscillation builds up, noise-free; they lie before the settled cycles and are no chatter
+    from relaytune.plants import TransferFunctionPlant
+
+    plant = TransferFunctionPlant([1.0], [25.0, 32.0, 8.0, 1.0], 0.0)
+    pu = 2 * np.pi / plant.phase_crossover()
+    exp = simulate_relay_experiment(plant, Relay(amplitude=1.0, bias=0.3), dt=pu / 500)
+    gaps = np.diff(exp.switch_times)
+    assert gaps[0] < 0.05 * np.median(gaps)  # the start-up does switch in quick succession
+    lc = measure_limit_cycle(exp.to_recording())
+    assert not any("chattering" in w for w in lc.warnings)
+    # and the cycle measured is the biased relay's, near the ultimate period
+    assert lc.period == pytest.approx(pu, rel=0.1)
+
+
 def test_chattering_ideal_relay_under_noise():
     plant = FOPDT(1.0, 1.0, 1.0)
     exp, _ = _noisy(plant, lambda s: Relay(1.0), seed=21)

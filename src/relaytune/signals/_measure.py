@@ -320,7 +320,10 @@ def measure(
     m = _n_bins(n_valid, used, a0, sigma, 16)
     fold = _hm.fold_bins(phase[valid], yf[valid], uf[valid] if uf is not None else None, m)
     fold_times = ev.times
-    if (u is None or ev.n_bursts) and sigma > 1e-6 * a0:
+    # chatter that matters is chatter in the cycles used: an ideal relay started on its threshold
+    # switches in quick succession while the oscillation builds up, which is no noise
+    bursts = int(np.count_nonzero((ev.burst_times >= s0) & (ev.burst_times <= s1)))
+    if (u is None or bursts) and sigma > 1e-6 * a0:
         # y-only under noise: align each half cycle on the average, then fold again
         fold_times = _hm.register_events(tf, yf, ev.times, ev.direction, t_high, t_low, fold.y)
         phase, valid = _hm.fold_phase(tf, fold_times, ev.direction, t_high, t_low)
@@ -351,11 +354,11 @@ def measure(
     # effective switching levels -> hysteresis
     in_used = (ev.times >= s0) & (ev.times <= s1)
     used_ev = _sw.Events(ev.times[in_used], ev.direction[in_used], ev.after[in_used],
-                         ev.raw_times, ev.raw_direction, ev.n_bursts, ev.levels, ev.reverse)
+                         ev.raw_times, ev.raw_direction, bursts, ev.levels, ev.reverse)
     if hysteresis is not None:
         eps = hysteresis
     elif u is not None:
-        clean = sigma <= 1e-6 * max(amplitude, 1e-300) and ev.n_bursts == 0
+        clean = sigma <= 1e-6 * max(amplitude, 1e-300) and bursts == 0
         if clean and all(math.isfinite(v) for v in ev.levels):
             upper, lower = ev.levels  # noise-free: y at the switches is the level itself
         else:
@@ -369,8 +372,8 @@ def measure(
     y_mean = float(yc[0].real)
     u_mean = float(uc[0].real) if np.isfinite(uc[0]) else _NAN
 
-    if ev.n_bursts:
-        notes.append(f"{ev.n_bursts} chattering switch bursts (noise near the switching level) "
+    if bursts:
+        notes.append(f"{bursts} chattering switch bursts (noise near the switching level) "
                      "were merged into single switches; a relay hysteresis of 2-3 noise std "
                      "avoids chatter.")
     per_period = n_valid / used

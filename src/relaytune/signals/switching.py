@@ -49,7 +49,8 @@ class Events:
     sample after the event's last raw switch (noise there is independent of the
     switching decision). ``raw_times``/``raw_direction`` are all level changes of
     ``u`` (empty for y-only events), ``raw_index`` the first sample at each new level,
-    ``n_bursts`` counts events that merged chatter.
+    ``n_bursts`` counts events that merged chatter and ``burst_times`` gives their
+    instants (a caller measuring a window counts the bursts inside it).
     """
 
     times: NDArray[np.float64]
@@ -61,6 +62,7 @@ class Events:
     levels: tuple[float, float] = (float("nan"), float("nan"))  # (upper, lower) seen in y
     reverse: bool = False  # u goes low when y falls (a plant with negative gain)
     raw_index: NDArray[np.intp] = field(default_factory=lambda: np.zeros(0, dtype=np.intp))
+    burst_times: NDArray[np.float64] = field(default_factory=lambda: np.zeros(0))
 
 
 def estimate_quantization(y: NDArray[np.float64]) -> float:
@@ -385,11 +387,11 @@ def events_from_u(
     odd = count % 2 == 1  # even bursts return to the old level: a glitch, not a switch
     times, dirs = new_time[odd], direction[starts][odd]
     after = np.minimum(k[ends][odd] + 1, t.size - 1)
-    n_bursts = int(np.count_nonzero(count[odd] > 1))
+    burst_times = times[count[odd] > 1]
     times, dirs, after = _alternate(times, dirs, after)
     lv = (seen[1], seen[-1]) if reverse else (seen[-1], seen[1])
-    return Events(times, dirs.astype(np.int8), after.astype(np.intp), raw_t, direction, n_bursts,
-                  lv, reverse, (k + 1).astype(np.intp))
+    return Events(times, dirs.astype(np.int8), after.astype(np.intp), raw_t, direction,
+                  int(burst_times.size), lv, reverse, (k + 1).astype(np.intp), burst_times)
 
 
 def _fit_crossing(t: NDArray[np.float64], y: NDArray[np.float64], i0: int, i1: int,
