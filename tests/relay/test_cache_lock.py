@@ -87,7 +87,7 @@ import numpy as np
 from relaytune.plants import FOPDT
 from relaytune.relay import Relay, kernel_status, simulate_limit_cycles, simulate_relay_experiment
 
-names = ["zoh-1", "relay-1-signals", "relay-1", "summary"]
+names = ["zoh-1", "relay-1-signals", "relay-1"]
 folder = os.environ["NUMBA_CACHE_DIR"]
 def files():
     return sorted(os.path.join(r, f) for r, _, fs in os.walk(folder) for f in fs
@@ -102,11 +102,15 @@ analog = [(exp.y_true[mask].max() - exp.y_true[mask].min()) / 2, (sw[-1] - sw[-1
 sampled = simulate_relay_experiment(plant, Relay(switching="sample"), dt=dt, duration=60.0)
 # a digital relay without signals: the single-run kernel without signal arrays (relay-1)
 res = simulate_limit_cycles([plant, plant], Relay(switching="sample"), dt=dt, duration=60.0)
-mask = sampled.t >= sampled.switch_times[-13]
+# the batch's y_max: the mean over its settled cycles of each cycle's sampled maximum
+st = sampled.switch_times
+rising = st[sampled.u[np.minimum(np.searchsorted(sampled.t, st, side="right"), sampled.t.size - 1)] > 0]
+edges = np.searchsorted(sampled.t, rising[-int(res.cycles[0]) - 1:], side="left")
+peaks = [sampled.y_true[a:b].max() for a, b in zip(edges[:-1], edges[1:])]
 print(json.dumps({"cold": list(cold), "new_files": sorted(set(files()) - set(before)),
                   "analog": analog, "sampled_period": list(res.period),
                   "sampled_ymax": list(res.y_max),
-                  "sampled_signals_ymax": float(sampled.y_true[mask].max()),
+                  "sampled_signals_ymax": float(np.mean(peaks)),
                   "sampled_switches": int(sampled.switch_times.size),
                   "batch_switches": [int(n) for n in res.n_switches]}))
 """
@@ -117,7 +121,7 @@ def test_two_processes_compiling_variants_of_one_kernel_leave_a_cache_a_third_ca
     # signal arrays); saved at once without the lock, the index could name the other's code
     env = _env(tmp_path / "cache", tmp_path)
     procs = [_spawn(_COMPILE.format(names=names), env)
-             for names in (["zoh-1", "relay-1-signals"], ["zoh-1", "relay-1", "summary"])]
+             for names in (["zoh-1", "relay-1-signals"], ["zoh-1", "relay-1"])]
     for proc in procs:
         _, err = proc.communicate(timeout=600)
         assert proc.returncode == 0, err
@@ -132,5 +136,5 @@ def test_two_processes_compiling_variants_of_one_kernel_leave_a_cache_a_third_ca
     # a relay deciding at samples switches late by up to a step each half period
     for period in got["sampled_period"]:
         assert p_ref < period < p_ref + 4 * 0.01
-    assert got["sampled_ymax"] == [got["sampled_signals_ymax"]] * 2
+    assert got["sampled_ymax"] == pytest.approx([got["sampled_signals_ymax"]] * 2, rel=1e-12)
     assert got["batch_switches"] == [got["sampled_switches"]] * 2

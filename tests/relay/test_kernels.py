@@ -33,11 +33,9 @@ def test_simulation_kernels_name_what_a_call_runs():
     assert simulation_kernels(circuit, Relay()) == ("zoh-n", "relay-n-signals")
     assert simulation_kernels(fopdt, Relay(), pid=PID(kp=1, ki=0, kd=0)) == ("zoh-1", "loop-1")
     assert simulation_kernels(circuit, Relay(), load_disturbance=(1.0, 0.1)) == ("zoh-n", "loop-n")
-    assert simulation_kernels(fopdt, batch=True, signals=False) == ("zoh-1", "lanes", "relay-1",
-                                                                    "summary")
-    assert simulation_kernels(circuit, batch=True, signals=False) == ("zoh-n", "relay-n", "summary")
-    # a batch keeping its signals runs the single run's kernel: nothing more to compile
-    assert simulation_kernels(circuit, batch=True) == ("zoh-n", "relay-n-signals")
+    # a sweep keeping only limit cycles: the switches are segmented in numpy, nothing compiled
+    assert simulation_kernels(fopdt, signals=False) == ("zoh-1", "lanes", "relay-1")
+    assert simulation_kernels(circuit, signals=False) == ("zoh-n", "relay-n")
     with pytest.raises(InvalidParameterError, match="unknown kernel"):
         kernel_status(["relay-2"])
     assert set(KERNELS) == set(kernels.VARIANTS) == set(kernels.SECONDS)

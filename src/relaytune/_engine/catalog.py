@@ -33,7 +33,6 @@ WHAT: dict[str, str] = {
     "relay-1": "first-order relay experiments that keep their limit cycle, not the signals",
     "relay-n": "limit-cycle runs of plants with 2 or more states (cascades unrolled)",
     "lanes": "limit-cycle sweeps of first-order plants, four experiments at a time",
-    "summary": "limit-cycle summaries of a batch",
 }
 
 #: cold compile time of each variant (s) on the reference machine, compiled alone
@@ -42,7 +41,7 @@ SECONDS: dict[str, float] = {
     "relay-1-signals": 11.0, "relay-n-signals": 15.0,
     "relay-1": 10.0, "relay-n": 24.0,
     "loop-1": 8.0, "loop-n": 14.0,
-    "lanes": 24.0, "summary": 6.0,
+    "lanes": 24.0,
 }
 #: numba's own set-up before its first compilation in a process (s)
 STARTUP_SECONDS = 1.2

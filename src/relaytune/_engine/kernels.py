@@ -31,7 +31,6 @@ from relaytune._engine import runs
 from relaytune._engine.catalog import SECONDS, STARTUP_SECONDS, WHAT, estimate
 from relaytune._engine.lanes import lane_groups
 from relaytune._engine.layout import N_FST, N_IST
-from relaytune._engine.summary import summarise_batch
 
 __all__ = ["SECONDS", "STARTUP_SECONDS", "VARIANTS", "cold", "compile_variant", "estimate"]
 
@@ -77,12 +76,6 @@ def _probe_lanes() -> list[Call]:
     return [(lane_groups, (mats, ipar, fpar, ist, fst, sw, 0, 2))]
 
 
-def _probe_summary() -> list[Call]:
-    sw = np.arange(12.0).reshape(1, 12)
-    return [(summarise_batch, (sw, sw.copy(), sw.copy(), np.array([12]), np.array([True]),
-                               np.array([6.0]), 0.0, 3, np.empty((1, 6)), 0, 1))]
-
-
 #: probe calls of each variant
 _PROBES: dict[str, Callable[[], list[Call]]] = {
     "zoh-1": lambda: _probe_zoh(1),
@@ -94,7 +87,6 @@ _PROBES: dict[str, Callable[[], list[Call]]] = {
     "relay-1": lambda: _probe_run(1, general=False, signals=False),
     "relay-n": lambda: _probe_run(2, general=False, signals=False),
     "lanes": _probe_lanes,
-    "summary": _probe_summary,
 }
 #: variant name -> (what it serves, its probe calls)
 VARIANTS: dict[str, tuple[str, Callable[[], list[Call]]]] = {

@@ -63,7 +63,3 @@ N_IST = 21
 # ---- fst: float loop state ------------------------------------------------------------
 (LEVEL, YT_NEXT, X0, NK1, RUN_HI, RUN_LO, I_TERM, D_TERM, Y_PREV, R_PREV) = range(10)
 N_FST = 10
-
-# ---- columns of a limit-cycle summary row (relaytune._engine.summary) -----------------
-PERIOD, AMPLITUDE, YMAX, YMIN, THIGH, CYCLES = range(6)
-N_COLUMNS = 6

@@ -36,10 +36,9 @@ from relaytune._engine.lanes import LANES, lane_groups
 from relaytune._engine.loop import init_loop_state, loop_chunk
 from relaytune._engine.propagate import work_rows, zoh1_batch, zoh_batch
 from relaytune._engine.relay_loop import init_relay_state, relay_chunk
-from relaytune._engine.summary import N_COLUMNS, summarise_batch
 
-__all__ = ["Run", "as_mats", "batch_size", "in_threads", "loop_params", "run_batch",
-           "summarise_switches", "zoh", "zoh_call"]
+__all__ = ["Run", "as_mats", "batch_size", "in_threads", "loop_params", "run_batch", "zoh",
+           "zoh_call"]
 
 Mats = tuple[NDArray[np.float64], ...]
 
@@ -344,21 +343,6 @@ def in_threads(task: Callable[[int, int], None], count: int, *,
             for fut in futures:
                 fut.cancel()
             raise
-
-
-def summarise_switches(sw: NDArray[np.float64], ext_hi: NDArray[np.float64],
-                       ext_lo: NDArray[np.float64], nsw: NDArray[np.int64],
-                       high_end: NDArray[np.bool_], t_end: NDArray[np.float64], settle: float,
-                       min_cycles: int) -> NDArray[np.float64]:
-    """Limit-cycle rows (`relaytune._engine.summary` columns) of a batch of relay runs."""
-    out = np.full((sw.shape[0], N_COLUMNS), np.nan)
-    settle, min_cycles = float(settle), int(min_cycles)
-
-    def rows(j0: int, j1: int) -> None:
-        summarise_batch(sw, ext_hi, ext_lo, nsw, high_end, t_end, settle, min_cycles, out, j0, j1)
-
-    in_threads(rows, sw.shape[0])
-    return out
 
 
 def as_mats(arrays: Sequence[Any]) -> Mats:

@@ -94,8 +94,7 @@ class CompiledKernels:
 def simulation_kernels(
     plant: Plant, relay: Relay | None = None, *, pid: PID | None = None,
     load_disturbance: tuple[float, float] | None = None,
-    setpoint_step: tuple[float, float] | None = None, batch: bool = False,
-    signals: bool = True,
+    setpoint_step: tuple[float, float] | None = None, signals: bool = True,
 ) -> tuple[str, ...]:
     """The kernels a simulation of `plant` will use (names of :data:`KERNELS`).
 
@@ -105,11 +104,10 @@ def simulation_kernels(
     relay, pid, load_disturbance, setpoint_step
         As given to :func:`~relaytune.relay.simulate_relay_experiment` (or
         :func:`~relaytune.relay.stream_relay_experiment`).
-    batch : bool
-        For :func:`~relaytune.relay.simulate_relay_batch` (``signals=True``) or
-        :func:`~relaytune.relay.simulate_limit_cycles` (``signals=False``).
     signals : bool
-        Whether the signals are kept (False: the limit cycle only, as a sweep does).
+        Whether the signals are kept (False: the limit cycle only, as
+        :func:`~relaytune.relay.simulate_limit_cycles` does; a batch keeping its signals,
+        :func:`~relaytune.relay.simulate_relay_batch`, runs the single run's kernel).
     """
     ss = as_plant(plant).state_space()
     order = "1" if ss.A.shape[0] == 1 else "n"
@@ -124,8 +122,6 @@ def simulation_kernels(
     else:
         # first-order sweeps go four at a time unless noise or a sampled relay keeps them apart
         names += ["lanes", "relay-1"] if order == "1" else ["relay-n"]
-    if batch and not signals:
-        names.append("summary")
     return tuple(names)
 
 

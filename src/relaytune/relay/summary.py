@@ -9,15 +9,17 @@ until the next switch. Memory no longer grows with the record length and the
 simulation does no per-sample memory traffic, which is what a batch of 10 000
 experiments of 50 000 steps is bound by otherwise.
 
-The summary follows the definitions of :class:`relaytune.signals.LimitCycle`
-(and of the dataset's fast summary): switches that start no real half period
-(noise chatter: a dwell under 10 % of the 90th-percentile dwell) are dropped,
-runs of one direction merged, the first ``settle_fraction`` of the record is
-skipped, and period, high half period and amplitude ``(max - min)/2`` are the
-medians over whole cycles (rising switch to rising switch). Unlike the
-measurement of a recording, the extremes are those of the noise-free plant
-output ``y_true`` at the samples: the summary describes the oscillation of the
-process, the noise acting through the switching instants.
+The switch sequences are segmented by the rules of
+:func:`relaytune.signals.measure_limit_cycle`, from one home
+(:mod:`relaytune.signals.segmentation`): chatter bursts (switches closer than a
+quarter of the shorter half period) merged into one switch, whole cycles from a
+rising switch to the next, the settled cycles those whose period, amplitude and
+mean level are within `settle_tolerance` of the final cycles; the period is the
+span of the settled cycles over their count, the high half period and the
+extremes their means over the settled cycles, the amplitude ``(y_max - y_min)/2``.
+Unlike the measurement of a recording, the extremes are those of the noise-free
+plant output ``y_true`` at the samples: the summary describes the oscillation of
+the process, the noise acting through the switching instants.
 """
 
 from __future__ import annotations
@@ -30,20 +32,21 @@ import numpy as np
 from numpy.typing import NDArray
 
 from relaytune._engine import layout as slots
-from relaytune._engine.layout import AMPLITUDE, CYCLES, N_COLUMNS, PERIOD, THIGH, YMAX, YMIN
-from relaytune._validation import as_float, check_int
-from relaytune.exceptions import InvalidParameterError
+from relaytune._validation import check_int, check_positive
 from relaytune.plants import Plant
 from relaytune.plants._discretize import discretize
 from relaytune.relay._runner import limits, run_single
 from relaytune.relay.batch import group_jobs, kernel_inputs, prepare_jobs
 from relaytune.relay.elements import Relay
 from relaytune.relay.experiment import _Job
+from relaytune.signals.segmentation import SwitchCycles, summarise_cycles, switch_cycles
 
 __all__ = ["LimitCycleBatch", "simulate_limit_cycles"]
 
 #: bytes of switch buffers (times and extremes) held at once per kernel call
 CHUNK_BYTES = 128 * 2**20
+#: cycles of finished chunks held for one settling test (32 bytes each)
+PENDING_CYCLES = 2**20
 
 
 @dataclass(frozen=True, slots=True)
@@ -59,13 +62,13 @@ class LimitCycleBatch:
     plants : tuple of Plant
     relays : tuple of Relay
     period, half_period_high : ndarray
-        Median cycle period and median time the relay spends high (s).
+        Mean period and mean time the relay spends high over the settled cycles (s).
     amplitude : ndarray
-        Median over cycles of ``(max - min)/2`` of the true output.
+        ``(y_max - y_min)/2``.
     y_max, y_min : ndarray
-        Median per-cycle extremes of the true output.
+        Mean over the settled cycles of each cycle's extremes of the true output.
     cycles : ndarray of int
-        Whole settled cycles the medians use.
+        Whole settled cycles the means use.
     n_switches : ndarray of int
         Relay switches over the whole record.
     diverged, truncated : ndarray of bool
@@ -140,7 +143,7 @@ def simulate_limit_cycles(
     quantization: float | Sequence[float] = 0.0,
     setpoint: float = 0.0,
     rng: None | int | np.random.Generator | np.random.SeedSequence = None,
-    settle_fraction: float = 0.35,
+    settle_tolerance: float = 0.02,
     min_cycles: int = 3,
     max_switches: int = 4096,
     progress: Callable[[int], Any] | None = None,
@@ -149,14 +152,18 @@ def simulate_limit_cycles(
 
     The experiments are those of :func:`simulate_relay_batch` with the same
     arguments (same seeds, same switching instants); see the module docstring
-    for what is measured.
+    for what is measured. The cycles are segmented, and judged settled, by the
+    rules of :func:`~relaytune.signals.measure_limit_cycle` (its Notes 1 and 2).
 
     Parameters
     ----------
     plants, relays, dt, duration, noise_std, noise_correlation_time, quantization, setpoint, rng
         As for :func:`~relaytune.relay.simulate_relay_batch`.
-    settle_fraction : float
-        Leading fraction of each record skipped as transient, in [0, 1).
+    settle_tolerance : float
+        Relative change of period and amplitude (and mean level, relative to the
+        amplitude) below which a cycle counts as settled, as for
+        :func:`~relaytune.signals.measure_limit_cycle`; default 0.02. (This replaces
+        ``settle_fraction``, a fixed leading share of the record skipped as transient.)
     min_cycles : int
         Settled whole cycles needed for an entry (else it is NaN).
     max_switches : int
@@ -183,11 +190,7 @@ def simulate_limit_cycles(
     >>> [round(float(a), 4) for a in res.amplitude]   # exact: 1 - e^{-D/T1}
     [0.8645, 0.3934, 0.1175]
     """
-    settle = as_float("settle_fraction", settle_fraction)
-    if not 0.0 <= settle < 1.0:
-        raise InvalidParameterError(
-            f"`settle_fraction` must be in [0, 1); got {settle_fraction!r}."
-        )
+    tol = check_positive("settle_tolerance", settle_tolerance)
     min_cycles = check_int("min_cycles", min_cycles, minimum=1)
     max_switches = check_int("max_switches", max_switches, minimum=2 * min_cycles + 2)
     jobs = prepare_jobs(plants, relays, dt=dt, duration=duration, noise_std=noise_std,
@@ -196,39 +199,54 @@ def simulate_limit_cycles(
     from relaytune._engine import runs  # numba only once a kernel runs
 
     n = len(jobs)
-    rows = np.full((n, N_COLUMNS), np.nan)
+    out = {name: np.full(n, np.nan) for name in _FIELDS}
+    cycles = np.zeros(n, dtype=np.int64)
     nsw = np.zeros(n, dtype=np.int64)
     status = np.zeros(n, dtype=np.int64)
     per_chunk = max(16, CHUNK_BYTES // (24 * max_switches))
     # one set of switch buffers for every chunk: fresh ones fault in new pages each time
     buffers = np.empty((3, min(per_chunk, n), max_switches))
+    pending: list[tuple[NDArray[np.intp], SwitchCycles]] = []
+
+    def settle() -> None:
+        # the settling test runs once per cycle count over every pending experiment
+        rows = np.concatenate([r for r, _ in pending])
+        summary = summarise_cycles(SwitchCycles.concatenate([c for _, c in pending]),
+                                   dt=np.array([jobs[i].dt for i in rows]), tol=tol,
+                                   min_cycles=min_cycles)
+        for name in _FIELDS:
+            out[name][rows] = getattr(summary, name)
+        cycles[rows] = summary.cycles
+        pending.clear()
+
     for key, idx in group_jobs(jobs).items():
         # kernel calls of bounded work, so that Ctrl-C is honoured between them
         step = per_chunk if key[0] < 0 else min(per_chunk, runs.batch_size(key[0], key[1]))
         for c0 in range(0, len(idx), step):
-            chunk = idx[c0: c0 + step]
+            chunk = np.asarray(idx[c0: c0 + step], dtype=np.intp)
             if key[0] < 0:
                 sw, hi, lo, ns, st, high = _signals_path(jobs[chunk[0]], max_switches)
             else:
                 sw, hi, lo, ns, st, high = _kernel_path([jobs[i] for i in chunk],
                                                         buffers[:, :len(chunk)])
-            t_end = np.array([(jobs[i].n_steps - 1) * jobs[i].dt for i in chunk])
-            out = runs.summarise_switches(sw, hi, lo, ns, high, t_end, settle, min_cycles)
-            rows[chunk] = out
+            pending.append((chunk, _cycles(sw, hi, lo, ns, high)))
+            if sum(c.cycles.start.size for _, c in pending) > PENDING_CYCLES:
+                settle()
             nsw[chunk] = ns
             status[chunk] = st
             if progress is not None:
                 progress(len(chunk))
+    if pending:
+        settle()
     diverged = status == slots.DIVERGED
     # a run that outran its samples stopped early: its switches are too few to trust
     truncated = (nsw > max_switches) | (status == slots.UNRESOLVED)
-    rows[diverged | truncated] = np.nan
-    cycles = np.where(np.isfinite(rows[:, CYCLES]), rows[:, CYCLES], 0).astype(np.int64)
-    rows[cycles < min_cycles] = np.nan
+    lost = diverged | truncated
+    for name in _FIELDS:
+        out[name][lost] = np.nan
+    cycles[lost] = 0
     arrays = {
-        "period": rows[:, PERIOD], "half_period_high": rows[:, THIGH],
-        "amplitude": rows[:, AMPLITUDE], "y_max": rows[:, YMAX], "y_min": rows[:, YMIN],
-        "cycles": cycles, "n_switches": nsw, "diverged": diverged, "truncated": truncated,
+        **out, "cycles": cycles, "n_switches": nsw, "diverged": diverged, "truncated": truncated,
         "dt": np.array([j.dt for j in jobs]),
         "duration": np.array([(j.n_steps - 1) * j.dt for j in jobs]),
     }
@@ -238,6 +256,36 @@ def simulate_limit_cycles(
     return LimitCycleBatch(plants=tuple(j.plant for j in jobs),
                            relays=tuple(j.relay for j in jobs),  # type: ignore[misc]
                            **arrays)
+
+
+#: the float fields of a LimitCycleBatch that the segmentation gives
+_FIELDS = ("period", "half_period_high", "amplitude", "y_max", "y_min")
+
+
+def _cycles(sw: NDArray[np.float64], hi: NDArray[np.float64], lo: NDArray[np.float64],
+            nsw: NDArray[np.int64], high_end: NDArray[np.bool_]) -> SwitchCycles:
+    """The cycles of a chunk from its switch buffers (one row per experiment).
+
+    Row ``j`` holds ``min(nsw[j], width)`` switching instants and the extremes of the true
+    output from each to the next; every switch toggles the relay, so the direction of
+    each follows from the relay state at the end (`high_end`).
+    """
+    rows, width = sw.shape
+    # a truncated run (more switches than kept) is NaN whatever its cycles: none segmented
+    k = np.where(nsw > width, 0, nsw)
+    cols = np.arange(int(k.max()) if rows else 0)
+    valid = cols[None, :] < k[:, None]
+    group = np.repeat(np.arange(rows, dtype=np.intp), k)
+    # switch j of n went high if the relay ended high and n - 1 - j is even (or low and odd)
+    up = (((nsw[:, None] - 1 - cols[None, :]) & 1) == 1) != high_end[:, None]
+    direction = np.where(up, 1, -1).astype(np.int8)[valid]
+    # the interval after the last switch has no recorded extremes (it never ended)
+    last = np.minimum(k, nsw - 1)
+    ext = cols[None, :] < last[:, None]
+    span = slice(0, cols.size)
+    ext_hi = np.where(ext, hi[:, span], np.nan)[valid]
+    ext_lo = np.where(ext, lo[:, span], np.nan)[valid]
+    return switch_cycles(sw[:, span][valid], direction, ext_hi, ext_lo, group, rows)
 
 
 def _kernel_path(jobs: list[_Job], buffers: NDArray[np.float64]) -> tuple[Any, ...]:

@@ -9,6 +9,7 @@ from numpy.typing import NDArray
 
 from relaytune.exceptions import LimitCycleNotFoundError
 from relaytune.signals import harmonics as _hm
+from relaytune.signals import segmentation as _seg
 from relaytune.signals import switching as _sw
 from relaytune.signals.limit_cycle import (
     HARMONIC_ORDERS,
@@ -38,50 +39,6 @@ def _n_bins(n_samples: int, n_cycles: int, amplitude: float, sigma: float, floor
     if sigma > 1e-9 * amplitude and amplitude > 0:
         m = min(m, int((8.0 * amplitude * math.sqrt(n_samples) / sigma) ** (2.0 / 3.0)))
     return int(min(max(m, min(floor, n_samples)), _MAX_BINS))
-
-
-def _settled_from(periods: NDArray, amps: NDArray, means: NDArray, tol: float,
-                  resolution: float = 0.0) -> int:
-    """Index of the first settled cycle, or -1 if the final cycles still drift.
-
-    See measure_limit_cycle, Notes 2. The reference is the median of the last
-    half of the cycles; the tolerance is widened to 3 robust std of their
-    scatter (noise makes single cycles wander); a drift across the last half
-    larger than ``2 tol`` (and than 4 standard errors) means not settled.
-    """
-    n = periods.size
-    h = max((n + 1) // 2, 1)
-    bad = np.zeros(n, dtype=bool)
-    ref_a = float(np.median(amps[-h:]))
-    # the mean (relative to the amplitude) is held 4x tighter: the static gain from a
-    # biased relay, mean(y)/mean(u), needs the slow drift of the mean to have died out
-    tol_q = max(tol, 2.5 * resolution)
-    tol_a = max(tol, 2.0 * math.pi * resolution)
-    for x, scale, tol_x in ((periods, float(np.median(periods[-h:])), tol_q), (amps, ref_a, tol_a),
-                            (means, ref_a, max(tol / 4.0, math.pi * resolution))):
-        if not scale > 0:
-            return -1
-        tail = x[-h:]
-        ref = float(np.median(tail))
-        if h >= 4 and x is not means:
-            k = np.arange(h) - (h - 1) / 2.0
-            slope = float(np.dot(k, tail - tail.mean()) / np.dot(k, k))
-            resid = tail - tail.mean() - slope * k
-            se = math.sqrt(float(np.dot(resid, resid)) / (h - 2) / float(np.dot(k, k)))
-            change = abs(slope) * (h - 1) / scale
-            if change > max(2.0 * tol, 4.0 * se * (h - 1) / scale):
-                return -1
-        dev = np.abs(x - ref) / scale
-        spread = 1.4826 * float(np.median(np.abs(tail - ref))) / scale
-        if n >= 5:
-            # median of 5 ignores single noisy cycles; the left edge repeats, so a
-            # leading transient stays flagged; the right edge reflects, so one noisy
-            # last cycle does not reject the record
-            padded = np.concatenate([[dev[0]] * 2, dev, dev[-2:-4:-1]])
-            dev = np.median(np.stack([padded[i:i + n] for i in range(5)]), axis=0)
-        bad |= ~(dev <= max(tol_x, 3.0 * spread))
-    idx = np.flatnonzero(bad)
-    return int(idx[-1] + 1) if idx.size else 0
 
 
 def _square_wave(edges_in: NDArray, dirs_in: NDArray, t0: float, t1: float, high: float,
@@ -233,12 +190,9 @@ def measure(
     dt = float(np.median(np.diff(t)))
     sigma = _sw.estimate_noise_std(y)
     levels, ev = _find_events(t, y, u, r, sigma, hysteresis, notes, switching)
-    up_pos = np.flatnonzero(ev.direction > 0)
-    up_pos = up_pos[up_pos + 1 < ev.times.size]  # a cycle needs the down switch after its start
+    cyc = _seg.find_cycles(ev.times, ev.direction)
     n_switch = int(ev.times.size)
-    starts_all = ev.times[up_pos]
-    # complete cycles: consecutive up events two events apart (alternation guarantees it)
-    if up_pos.size < 2:
+    if cyc.start.size == 0:
         span_s = t[-1] - t[0]
         raise LimitCycleNotFoundError(
             f"No sustained oscillation: found {n_switch} relay switch(es) "
@@ -246,11 +200,8 @@ def measure(
             f"i.e. no complete cycle (need >= {min_cycles}). Record longer, check that the "
             "relay actually oscillates, or reduce its hysteresis."
         )
-    starts = starts_all
-    downs = ev.times[up_pos[:-1] + 1]
-    periods = np.diff(starts)
-    t_high_c = downs - starts[:-1]
-    t_low_c = starts[1:] - downs
+    starts = np.concatenate([cyc.start, cyc.end[-1:]])
+    periods = cyc.period
     n_total = periods.size
 
     # per-cycle fundamental amplitude and mean (robust to noise) for the settling test
@@ -285,7 +236,8 @@ def measure(
             f"{sigma:.3g}). Check that `y` is this relay test's process output, raise the relay "
             "height, or record with a finer sensor range."
         )
-    first = _settled_from(periods, amp1, means, settle_tolerance, dt / float(np.median(periods)))
+    first = int(_seg.settled_from(periods, amp1, means, settle_tolerance,
+                                  dt / float(np.median(periods)))[0])
     used = n_total - first if first >= 0 else 0
     if used < min_cycles:
         raise LimitCycleNotFoundError(
@@ -295,10 +247,9 @@ def measure(
             "or raise `settle_tolerance` (--settle-tolerance)."
         )
     s0, s1 = float(starts[first]), float(starts[-1])
-    period = (s1 - s0) / used
+    p_used, _, (t_high_m, t_low_m) = _seg.settled_means(cyc, np.array([first]), cyc.high, cyc.low)
+    period, t_high, t_low = float(p_used[0]), float(t_high_m[0]), float(t_low_m[0])
     period_std = float(np.std(periods[first:], ddof=1)) if used > 1 else 0.0
-    t_high = float(np.mean(t_high_c[first:]))
-    t_low = float(np.mean(t_low_c[first:]))
     omega = 2.0 * math.pi / period
 
     # Fourier coefficients over the whole used periods

@@ -12,6 +12,8 @@ from dataclasses import dataclass, field
 import numpy as np
 from numpy.typing import NDArray
 
+from relaytune.signals.segmentation import half_period_scale, merge_bursts
+
 __all__ = [
     "Events",
     "RelayLevels",
@@ -27,8 +29,6 @@ __all__ = [
 
 # 1.4826 * MAD is the std of a normal sample; a second difference of white noise has std sqrt(6) sigma
 _MAD_TO_STD = 1.482602218505602
-# gaps shorter than this fraction of the shorter half period are chatter within one switch
-BURST_FRACTION = 0.25
 
 
 @dataclass(frozen=True, slots=True)
@@ -290,11 +290,11 @@ def _raw_switches_from_u(
 
 
 def burst_scale(t: NDArray[np.float64], y: NDArray[np.float64], sigma: float,
-                raw_times: NDArray[np.float64]) -> float:
+                raw_times: NDArray[np.float64], raw_direction: NDArray[np.int8]) -> float:
     """Time scale of a half period, robust to chatter: from a noise-band Schmitt trigger on `y`.
 
-    Falls back to the time-weighted median gap between raw switches (chatter
-    gaps hold little time) when `y` crosses its median too rarely.
+    Falls back to the switches alone (:func:`~relaytune.signals.segmentation.half_period_scale`,
+    as for a switch sequence without signals) when `y` crosses its median too rarely.
     """
     second = y[y.size // 2:]
     centre = float(np.median(second))
@@ -304,12 +304,8 @@ def burst_scale(t: NDArray[np.float64], y: NDArray[np.float64], sigma: float,
     if k.size >= 5:
         gaps = np.diff(t[k])
         return float(min(np.median(gaps[0::2]), np.median(gaps[1::2])))
-    gaps = np.diff(raw_times)
-    if gaps.size == 0:
-        return float(t[-1] - t[0])
-    order = np.argsort(gaps)
-    cum = np.cumsum(gaps[order])
-    return float(gaps[order][np.searchsorted(cum, 0.5 * cum[-1])])
+    scale = float(half_period_scale(raw_times, raw_direction)[0])
+    return scale if np.isfinite(scale) else float(t[-1] - t[0])
 
 
 def events_from_u(
@@ -327,8 +323,7 @@ def events_from_u(
     the samples) the change happened at the first sample that shows the new
     level, exactly. A burst (switches closer than
     ``BURST_FRACTION`` of the shorter half period) becomes one event at its
-    area-equivalent instant: the clean switch that gives the plant the same
-    input integral over the burst.
+    area-equivalent instant (:func:`~relaytune.signals.segmentation.merge_bursts`).
     """
     k, direction = _raw_switches_from_u(u, levels)
     if k.size == 0:
@@ -368,28 +363,11 @@ def events_from_u(
         frac = _cubic_crossings(t, y, k, frac, crossing_level, sigma)
     raw_t = t[k] + frac * (t[k + 1] - t[k]) if switching == "analog" else t[k + 1]
 
-    scale = burst_scale(t, y, sigma, raw_t)
-    gaps = np.diff(raw_t)
-    new_burst = np.concatenate([[True], gaps >= BURST_FRACTION * scale])
-    starts = np.flatnonzero(new_burst)
-    ends = np.concatenate([starts[1:], [raw_t.size]]) - 1
-    count = ends - starts + 1
-    # area-equivalent instant: last switch minus the time already spent at the new level
-    # (segments after the burst's 1st, 3rd, ... switch); alternating sums via cumsum
-    sign = np.where(np.arange(raw_t.size) % 2 == 0, -1.0, 1.0)
-    alt = np.concatenate([[0.0], np.cumsum(sign * raw_t)])
-    seg = alt[ends] - alt[starts]  # sum over switches starts..ends-1 of +-t
-    par = np.where(starts % 2 == 0, 1.0, -1.0)
-    # for a burst t1..tm: sum_{i odd} (t_{i+1} - t_i) over i = 1, 3, .., m-2
-    new_time = raw_t[ends] - par * seg
-    odd = count % 2 == 1  # even bursts return to the old level: a glitch, not a switch
-    times, dirs = new_time[odd], direction[starts][odd]
-    after = np.minimum(k[ends][odd] + 1, t.size - 1)
-    n_bursts = int(np.count_nonzero(count[odd] > 1))
-    times, dirs, after = _alternate(times, dirs, after)
+    bursts = merge_bursts(raw_t, direction, burst_scale(t, y, sigma, raw_t, direction))
+    after = np.minimum(k[bursts.last] + 1, t.size - 1)
     lv = (seen[1], seen[-1]) if reverse else (seen[-1], seen[1])
-    return Events(times, dirs.astype(np.int8), after.astype(np.intp), raw_t, direction, n_bursts,
-                  lv, reverse, (k + 1).astype(np.intp))
+    return Events(bursts.times, bursts.direction, after.astype(np.intp), raw_t, direction,
+                  bursts.n_merged, lv, reverse, (k + 1).astype(np.intp))
 
 
 def _fit_crossing(t: NDArray[np.float64], y: NDArray[np.float64], i0: int, i1: int,
