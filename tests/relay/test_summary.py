@@ -9,7 +9,7 @@ import numpy as np
 import pytest
 
 from closed_forms import fopdt_asymmetric, fopdt_hysteresis, fopdt_ideal, sopdt_ideal
-from relaytune.exceptions import InvalidParameterError
+from relaytune.exceptions import InvalidParameterError, LimitCycleNotFoundError
 from relaytune.plants import (
     FOPDT,
     SOPDT,
@@ -260,12 +260,23 @@ def test_no_cycle_divergence_and_full_buffers_give_nan_not_errors():
     assert res.plot().axes[0].get_xlabel() == "period T [s]"
 
 
-def test_a_record_still_drifting_is_nan():
-    # a lag of 200 s under a 1 s dead time: 60 s hold the start of the approach only
-    res = simulate_limit_cycles([FOPDT(1.0, 200.0, 1.0), FOPDT(1.0, 2.0, 1.0)],
-                                Relay(hysteresis=0.5), dt=0.01, duration=60.0)
-    assert np.isnan(res.period[0])
-    assert res.found.tolist() == [False, True]
+@pytest.mark.parametrize(("duration", "settled"), [(8.0, 0), (10.0, 3), (12.0, 4)])
+def test_a_record_still_converging_keeps_the_cycles_the_measurement_keeps(duration, settled):
+    # a slow second lag under a biased relay: cycle periods 1.07, 1.48, 1.66, 1.72, 1.74, ...
+    # s; the settling rule is measure_limit_cycle's, so both keep the same cycles, and both
+    # refuse (NaN here) the record too short to hold three settled ones
+    plant, relay = SOPDT(1.0, 1.0, 0.05, time_constant2=100.0), Relay(bias=0.5)
+    res = simulate_limit_cycles([plant], relay, dt=0.01, duration=duration)
+    exp = simulate_relay_experiment(plant, relay, dt=0.01, duration=duration)
+    if not settled:
+        assert np.isnan(res.period[0])
+        assert res.cycles[0] < 3
+        with pytest.raises(LimitCycleNotFoundError, match="has not settled"):
+            measure_limit_cycle(exp.to_recording())
+        return
+    lc = measure_limit_cycle(exp.to_recording())
+    assert res.cycles[0] == lc.cycles_used == settled
+    assert res.period[0] == pytest.approx(lc.period, rel=1e-6)
 
 
 def test_bad_arguments_are_refused_with_the_parameter_named():

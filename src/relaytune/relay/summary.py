@@ -13,8 +13,8 @@ The switch sequences are segmented by the rules of
 :func:`relaytune.signals.measure_limit_cycle`, from one home
 (:mod:`relaytune.signals.segmentation`): chatter bursts (switches closer than a
 quarter of the shorter half period) merged into one switch, whole cycles from a
-rising switch to the next, the settled cycles those whose period, amplitude and
-mean level are within `settle_tolerance` of the final cycles; the period is the
+rising switch to the next, the settled cycles those whose period and amplitude
+are within `settle_tolerance` of the final cycles; the period is the
 span of the settled cycles over their count, the high half period and the
 extremes their means over the settled cycles, the amplitude ``(y_max - y_min)/2``.
 Unlike the measurement of a recording, the extremes are those of the noise-free
@@ -54,8 +54,8 @@ class LimitCycleBatch:
     """Settled limit cycles of a batch of relay experiments (one entry per plant).
 
     Entries without ``min_cycles`` settled cycles (no oscillation, a record too
-    short, a diverging loop, switch buffers too small) are NaN, with the reason
-    in `cycles`, `diverged` and `truncated`.
+    short or still drifting, a diverging loop, switch buffers too small) are NaN,
+    with the reason in `cycles`, `diverged` and `truncated`.
 
     Attributes
     ----------
@@ -160,10 +160,13 @@ def simulate_limit_cycles(
     plants, relays, dt, duration, noise_std, noise_correlation_time, quantization, setpoint, rng
         As for :func:`~relaytune.relay.simulate_relay_batch`.
     settle_tolerance : float
-        Relative change of period and amplitude (and mean level, relative to the
-        amplitude) below which a cycle counts as settled, as for
-        :func:`~relaytune.signals.measure_limit_cycle`; default 0.02. (This replaces
-        ``settle_fraction``, a fixed leading share of the record skipped as transient.)
+        Relative change of period and amplitude below which a cycle counts as
+        settled, as for :func:`~relaytune.signals.measure_limit_cycle` (which also
+        holds the mean of a recording); default 0.02. A record whose final cycles
+        still drift, or scatter by more than that under noise with few cycles, is
+        NaN. (This replaces ``settle_fraction``, a fixed leading share of the record
+        skipped as transient, whose medians were reported whether the rest had
+        settled or not.)
     min_cycles : int
         Settled whole cycles needed for an entry (else it is NaN).
     max_switches : int

@@ -9,8 +9,8 @@ kernel records (no signals stored), so both decide alike
   than ``BURST_FRACTION`` of the shorter half period are chatter of one switch);
 * the complete cycles, rising switch (the relay goes high) to rising switch
   (:func:`find_cycles`);
-* which cycles are settled (:func:`settled_from`: period, amplitude and mean
-  within a tolerance of the final cycles);
+* which cycles are settled (:func:`settled_from`: period and amplitude, and the
+  mean where one is measured, within a tolerance of the final cycles);
 * the summary of the settled cycles (:func:`settled_means`: the period is the
   span of the settled cycles over their count, other quantities their means).
 
@@ -224,7 +224,7 @@ def _median5(a: NDArray[np.float64], b: NDArray[np.float64], c: NDArray[np.float
 
 
 def settled_from(periods: NDArray[np.float64], amps: NDArray[np.float64],
-                 means: NDArray[np.float64], tol: float,
+                 means: NDArray[np.float64] | None, tol: float,
                  resolution: NDArray[np.float64] | float = 0.0) -> NDArray[np.intp]:
     """Index of the first settled cycle of each row, or -1 where the final cycles still drift.
 
@@ -234,11 +234,12 @@ def settled_from(periods: NDArray[np.float64], amps: NDArray[np.float64],
     `resolution` (the sample interval over the period), to what the sampling can
     resolve; a median of 5 cycles ignores single outliers; a drift across the last
     half larger than ``2 tol`` (and than 4 standard errors) means not settled. The
-    mean (relative to the amplitude) is held 4x tighter: the static gain from a
-    biased relay, mean(y)/mean(u), needs the slow drift of the mean to have died out.
+    mean (relative to the amplitude), where one is measured (`means` not None), is
+    held 4x tighter: the static gain from a biased relay, mean(y)/mean(u), needs the
+    slow drift of the mean to have died out.
     See :func:`relaytune.signals.measure_limit_cycle`, Notes 2.
     """
-    P, A, M = (np.atleast_2d(x) for x in (periods, amps, means))
+    P, A = np.atleast_2d(periods), np.atleast_2d(amps)
     rows, n = P.shape
     res = np.broadcast_to(np.asarray(resolution, dtype=np.float64), (rows,))
     h = max((n + 1) // 2, 1)
@@ -248,8 +249,10 @@ def settled_from(periods: NDArray[np.float64], amps: NDArray[np.float64],
     tol_q = np.maximum(tol, 2.5 * res)
     tol_a = np.maximum(tol, 2.0 * math.pi * res)
     tol_m = np.maximum(tol / 4.0, math.pi * res)
-    for x, scale, tol_x, trend in ((P, np.median(P[:, -h:], axis=1), tol_q, True),
-                                   (A, ref_a, tol_a, True), (M, ref_a, tol_m, False)):
+    tests = [(P, np.median(P[:, -h:], axis=1), tol_q, True), (A, ref_a, tol_a, True)]
+    if means is not None:
+        tests.append((np.atleast_2d(means), ref_a, tol_m, False))
+    for x, scale, tol_x, trend in tests:
         failed |= ~(scale > 0)
         scale = np.where(scale > 0, scale, 1.0)
         tail = x[:, -h:]
@@ -277,12 +280,12 @@ def settled_from(periods: NDArray[np.float64], amps: NDArray[np.float64],
     return np.where(failed, -1, first).astype(np.intp)
 
 
-def settled_cycles(cycles: Cycles, amps: NDArray[np.float64], means: NDArray[np.float64],
+def settled_cycles(cycles: Cycles, amps: NDArray[np.float64], means: NDArray[np.float64] | None,
                    tol: float, dt: NDArray[np.float64] | float, min_cycles: int = 1
                    ) -> NDArray[np.intp]:
     """:func:`settled_from` of every sequence: its first settled cycle (local index), or -1.
 
-    `amps` and `means` hold one value per cycle; `dt` the sample interval of each
+    `amps` and `means` (or None) hold one value per cycle; `dt` the sample interval of each
     sequence (s). Sequences with fewer than `min_cycles` cycles get -1. Sequences of
     one cycle count are tested together (one vectorised call per count).
     """
@@ -297,7 +300,8 @@ def settled_cycles(cycles: Cycles, amps: NDArray[np.float64], means: NDArray[np.
         rows = np.flatnonzero(cycles.count == n)
         idx = offset[rows, None] + np.arange(n)
         p = period[idx]
-        out[rows] = settled_from(p, amps[idx], means[idx], tol, dts[rows] / np.median(p, axis=1))
+        out[rows] = settled_from(p, amps[idx], None if means is None else means[idx], tol,
+                                 dts[rows] / np.median(p, axis=1))
     return out
 
 
@@ -394,14 +398,14 @@ def summarise_cycles(sc: SwitchCycles, *, dt: NDArray[np.float64] | float, tol: 
                      min_cycles: int) -> SwitchSummary:
     """Settled limit cycles of switch sequences from their cycles' extremes.
 
-    The settled cycles (:func:`settled_cycles`, each cycle's mean level taken as the
-    midpoint of its extremes) give the period, the mean high half period and the
-    mean extremes; the amplitude is half their difference. Sequences with fewer
-    than `min_cycles` settled cycles are NaN.
+    The settled cycles (:func:`settled_cycles` on the periods and the amplitudes
+    ``(max - min)/2``; no mean level is measured from extremes, so none is tested)
+    give the period, the mean high half period and the mean extremes; the
+    amplitude is half their difference. Sequences with fewer than `min_cycles`
+    settled cycles are NaN.
     """
     cyc = sc.cycles
-    first = settled_cycles(cyc, 0.5 * (sc.y_max - sc.y_min), 0.5 * (sc.y_max + sc.y_min), tol,
-                           dt, min_cycles)
+    first = settled_cycles(cyc, 0.5 * (sc.y_max - sc.y_min), None, tol, dt, min_cycles)
     period, used, (t_high, y_max, y_min) = settled_means(cyc, first, cyc.high, sc.y_max,
                                                          sc.y_min)
     nan = np.where(used < min_cycles, np.nan, 1.0)
