@@ -199,13 +199,13 @@ def find_cycles(times: NDArray[np.float64], direction: NDArray[np.int8],
 
     A cycle runs from a rising event to the next rising event of its sequence, the
     falling event between them (alternation guarantees one) ending its high part.
+    The closing rising event must be followed by another event: a record can end
+    inside a chatter burst, so its last event may start no real half period.
     """
     g = _groups(times.size, group)
     up = np.flatnonzero(direction > 0)
-    # a cycle needs the next rising event two events later, in the same sequence
-    ok = up + 2 < times.size
-    up = up[ok]
-    ok = (g[up + 2] == g[up]) & (direction[up + 2] > 0)
+    up = up[up + 3 < times.size]
+    ok = (g[up + 3] == g[up]) & (direction[up + 2] > 0)
     i = up[ok]
     gi = g[i]
     return Cycles(index=i.astype(np.intp), start=times[i], down=times[i + 1], end=times[i + 2],
