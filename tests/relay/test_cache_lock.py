@@ -102,8 +102,9 @@ analog = [(exp.y_true[mask].max() - exp.y_true[mask].min()) / 2, (sw[-1] - sw[-1
 sampled = simulate_relay_experiment(plant, Relay(switching="sample"), dt=dt, duration=60.0)
 # a digital relay without signals: the single-run kernel without signal arrays (relay-1)
 res = simulate_limit_cycles([plant, plant], Relay(switching="sample"), dt=dt, duration=60.0)
-# the batch's y_max: the mean over its settled cycles of each cycle's sampled maximum
-st = sampled.switch_times
+# the batch's y_max: the mean over its settled cycles of each cycle's sampled maximum (cycles
+# close at a rising switch that another switch follows)
+st = sampled.switch_times[:-1]
 rising = st[sampled.u[np.minimum(np.searchsorted(sampled.t, st, side="right"), sampled.t.size - 1)] > 0]
 edges = np.searchsorted(sampled.t, rising[-int(res.cycles[0]) - 1:], side="left")
 peaks = [sampled.y_true[a:b].max() for a, b in zip(edges[:-1], edges[1:])]
