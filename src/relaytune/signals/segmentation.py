@@ -107,7 +107,8 @@ class Bursts:
     """Switching events after chatter is merged: alternating in direction within a sequence.
 
     ``first``/``last`` are the indices of each event's first and last raw switch,
-    ``group`` its sequence; ``n_merged`` counts events that merged several raw switches.
+    ``group`` its sequence; ``merged_times`` the instants of the switches that merged
+    several raw ones (before repeats of a direction are dropped), ``n_merged`` their count.
     """
 
     times: NDArray[np.float64]
@@ -115,7 +116,12 @@ class Bursts:
     first: NDArray[np.intp]
     last: NDArray[np.intp]
     group: NDArray[np.intp]
-    n_merged: int
+    merged_times: NDArray[np.float64]
+
+    @property
+    def n_merged(self) -> int:
+        """Switches that merged several raw ones."""
+        return int(self.merged_times.size)
 
 
 def merge_bursts(times: NDArray[np.float64], direction: NDArray[np.int8],
@@ -134,7 +140,7 @@ def merge_bursts(times: NDArray[np.float64], direction: NDArray[np.int8],
     n = times.size
     if n == 0:
         empty = np.zeros(0, dtype=np.intp)
-        return Bursts(np.zeros(0), np.zeros(0, dtype=np.int8), empty, empty, empty, 0)
+        return Bursts(np.zeros(0), np.zeros(0, dtype=np.int8), empty, empty, empty, np.zeros(0))
     floor = BURST_FRACTION * np.asarray(scale, dtype=np.float64)
     gaps = np.diff(times)
     if floor.ndim:
@@ -154,11 +160,11 @@ def merge_bursts(times: NDArray[np.float64], direction: NDArray[np.int8],
     odd = count % 2 == 1  # even bursts return to the old level: a glitch, not a switch
     ev_t, ev_d, ev_g = new_time[odd], direction[starts][odd], g[starts][odd]
     ev_first, ev_last = starts[odd], ends[odd]
-    n_merged = int(np.count_nonzero(count[odd] > 1))
+    merged_times = ev_t[count[odd] > 1]
     keep = np.ones(ev_t.size, dtype=bool)
     keep[1:] = (ev_d[1:] != ev_d[:-1]) | (ev_g[1:] != ev_g[:-1])
     return Bursts(ev_t[keep], ev_d[keep].astype(np.int8), ev_first[keep].astype(np.intp),
-                  ev_last[keep].astype(np.intp), ev_g[keep].astype(np.intp), n_merged)
+                  ev_last[keep].astype(np.intp), ev_g[keep].astype(np.intp), merged_times)
 
 
 @dataclass(frozen=True, slots=True)

@@ -49,7 +49,8 @@ class Events:
     sample after the event's last raw switch (noise there is independent of the
     switching decision). ``raw_times``/``raw_direction`` are all level changes of
     ``u`` (empty for y-only events), ``raw_index`` the first sample at each new level,
-    ``n_bursts`` counts events that merged chatter.
+    ``n_bursts`` counts events that merged chatter and ``burst_times`` gives their
+    instants (a caller measuring a window counts the bursts inside it).
     """
 
     times: NDArray[np.float64]
@@ -61,6 +62,7 @@ class Events:
     levels: tuple[float, float] = (float("nan"), float("nan"))  # (upper, lower) seen in y
     reverse: bool = False  # u goes low when y falls (a plant with negative gain)
     raw_index: NDArray[np.intp] = field(default_factory=lambda: np.zeros(0, dtype=np.intp))
+    burst_times: NDArray[np.float64] = field(default_factory=lambda: np.zeros(0))
 
 
 def estimate_quantization(y: NDArray[np.float64]) -> float:
@@ -367,7 +369,8 @@ def events_from_u(
     after = np.minimum(k[bursts.last] + 1, t.size - 1)
     lv = (seen[1], seen[-1]) if reverse else (seen[-1], seen[1])
     return Events(bursts.times, bursts.direction, after.astype(np.intp), raw_t, direction,
-                  bursts.n_merged, lv, reverse, (k + 1).astype(np.intp))
+                  int(bursts.merged_times.size), lv, reverse, (k + 1).astype(np.intp),
+                  bursts.merged_times)
 
 
 def _fit_crossing(t: NDArray[np.float64], y: NDArray[np.float64], i0: int, i1: int,
