@@ -81,6 +81,21 @@ def test_smooth_and_quantised_signals_are_not_clipped():
     assert not detect_clipping(np.round(np.sin(t) / q) * q).clipped
 
 
+def test_a_periodic_log_sampled_in_step_with_its_period_is_not_clipped():
+    # a relay decided at the samples locks the cycle to the sample grid: with 19 samples a period
+    # the quantised peak value recurs once a cycle, and the record starts flat at the rest level
+    k = np.arange(19 * 30)
+    y = 25.0 + 28.0 * (1.0 - np.cos(2 * np.pi * k / 19))
+    y = np.concatenate([np.full(6, 25.0), y])
+    y = np.round(y / 0.3) * 0.3
+    rep = detect_clipping(y, action="report")
+    assert not rep.clipped
+    assert rep.severity == "none"
+    # the same log clipped at 80 % of its swing is found: the level is held for samples in a row
+    c = np.minimum(y, 25.0 + 0.8 * 56.0)
+    assert detect_clipping(c, action="report").high_clipped
+
+
 @pytest.mark.parametrize("quantum", [0.0, 0.01])
 def test_clipped_sine_is_refused(quantum):
     t = np.linspace(0, 20 * np.pi, 4000)

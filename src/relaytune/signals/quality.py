@@ -353,7 +353,7 @@ def detect_clipping(y: ArrayLike, *, name: str = "y", warn_fraction: float = 0.0
     if span <= 0.0:
         if action == "raise":
             raise InvalidDataError(
-                f"`{name}` is constant ({hi!r} in all {arr.size} samples): nothing was recorded "
+                f"`{name}` is constant ({hi:.6g} in all {arr.size} samples): nothing was recorded "
                 "or the channel is saturated. Check the channel mapping and the probe."
             )
         return ClippingReport(1.0, 1.0, 1.0, True, True, hi, lo, "severe", True)
@@ -408,9 +408,18 @@ def _flat_extreme(arr: NDArray[np.float64], level: float, step: float) -> tuple[
     q = abs(step)
     dist = np.abs(arr - level)
     on_mask = dist <= 0.5 * q
+    # the rest before the test (a run from the first sample) is the operating point, not a clip
+    if on_mask[0]:
+        on_mask = on_mask.copy()
+        on_mask[: int(np.argmin(on_mask)) if not on_mask.all() else on_mask.size] = False
     on = int(np.count_nonzero(on_mask))
     nxt = int(np.count_nonzero((dist > 0.5 * q) & (dist <= 1.5 * q)))
-    flat = on >= 3 and on > 4 * max(nxt, 1)
+    # a clip holds its level for samples in a row; a quantised periodic signal sampled in step
+    # with its period (a relay decided at the samples) meets its peak value in one or two
+    # samples a cycle (two where they straddle the peak and round alike)
+    runs = int(np.count_nonzero(np.diff(on_mask.astype(np.int8)) == 1)) + int(on_mask[0])
+    held = on >= 2.5 * max(runs, 1)
+    flat = on >= 3 and on > 4 * max(nxt, 1) and held
     return on, bool(flat and _abrupt(arr, on_mask, level, 1.0 if step < 0 else -1.0, q))
 
 
