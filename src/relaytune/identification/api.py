@@ -161,12 +161,12 @@ def identify_measured(m: MeasuredExperiment, structure: Structure, method: str, 
         notes.append(
             f"the given gain {gain:.4g} has the opposite sign to the relay's action in the data "
             f"({'reverse' if sign < 0 else 'direct'}-acting loop): the data's sign is used. If the "
-            "process is direct-acting, a channel is inverted (check --y-scale/--u-scale or the wiring).")
+            "process is direct-acting, a channel is inverted (check the wiring and the probes' polarity; `import-scope` has --y-scale/--u-scale).")
     elif gain is not None and m.from_values:
         sign = 1 if gain > 0 else -1
     if sign < 0 and gain is None and not m.from_values:
         notes.append("the relay acts in reverse (u rises with y): a reverse-acting process, K < 0. If "
-                     "the process is direct-acting, a channel is inverted (check --y-scale/--u-scale).")
+                     "the process is direct-acting, a channel is inverted (check the wiring and the probes' polarity; `import-scope` has --y-scale/--u-scale).")
     k_abs = abs(gain) if gain is not None else None
     sw, sw_notes = resolve_switching(m, structure, pid=pid)
     notes.extend(sw_notes)

@@ -107,7 +107,7 @@ def _find_events(
         levels = _sw.cluster_levels(u)
         if levels is None:
             raise LimitCycleNotFoundError(
-                f"`u` is constant ({u[0]!r}) over the {t[-1] - t[0]:.6g} s record: the relay "
+                f"`u` is constant ({float(u[0]):.6g}) over the {t[-1] - t[0]:.6g} s record: the relay "
                 "never switched. Check the relay wiring and sign, or reduce its hysteresis."
             )
         r_hint = float(np.median(r)) if r is not None and np.ptp(r) == 0 else None
