@@ -138,3 +138,17 @@ def test_identify_a_dataframe_as_a_recording():
     res = identify(stamped, gain=1.0)
     assert res.parameters["T1"] == pytest.approx(2.0, rel=1e-4)
     assert res.parameters["D"] == pytest.approx(1.0, rel=1e-4)
+
+
+def test_an_operating_point_the_recorded_rest_contradicts_is_reported():
+    log = firmware_log(HEATER, 50)  # starts from rest at 25 degC, the heater on from t = 0
+    res = identify(log, operating_point=(0.0, 20.0))
+    note = [w for w in res.warnings if "starts flat at y =" in w]
+    assert len(note) == 1
+    # the rest read off the record: 25 degC to within the 10-bit ADC's step of 0.29
+    y_rest = float(note[0].split("--operating-point U0,")[1].split(";")[0])
+    assert y_rest == pytest.approx(25.0, abs=0.3)
+    # with the rest given right, nothing to report, and K is the true one
+    right = identify(log, operating_point=(0.0, 25.0))
+    assert not any("starts flat" in w for w in right.warnings)
+    assert right.parameters["K"] == pytest.approx(2.5, rel=0.01)

@@ -76,6 +76,9 @@ def test_a_richer_structure_that_only_fits_a_little_better_is_not_chosen():
     assert cmp.misfits["usopdt"] < cmp.misfits["sopdt"]
     k, sk = cmp.best.parameters["K"], cmp.best.uncertainty["K"]
     assert abs(k - 1.0) <= 2.0 * sk
+    # passed over for the choice, it is still a model the data allow: advice is checked on it
+    assert cmp.plausible[0] == "sopdt"
+    assert "usopdt" in cmp.plausible
 
 
 def test_a_first_order_process_needs_no_richer_structure():

@@ -18,6 +18,7 @@ from dataclasses import dataclass, field, replace
 from typing import Any
 
 import numpy as np
+from numpy.typing import NDArray
 
 from relaytune._validation import (
     as_float,
@@ -187,18 +188,36 @@ def _rest_before_test(rec: Recording, lc: LimitCycle) -> tuple[float, float] | N
     return u_rest, y_rest
 
 
-def _starts_at(rec: Recording, y0: float, lc: LimitCycle) -> bool:
-    """Whether the record starts at the operating point's output `y0` (a test from rest).
+def _head(rec: Recording, lc: LimitCycle) -> tuple[NDArray[np.float64], float]:
+    """The record's first 5 % of a period (1 to 10 samples) and the tolerance of a level there.
 
-    The head is the first 5 % of a period (1 to 10 samples): at 20 samples per period
-    ten samples already span half a period of the start-up, which is no rest. The
-    tolerance covers the noise and an ADC's step as well as 5 % of the amplitude.
+    At 20 samples per period ten samples already span half a period of the start-up,
+    which is no rest. The tolerance covers the noise and an ADC's step as well as 5 %
+    of the amplitude.
     """
     dt = float(rec.t[1] - rec.t[0]) if rec.n > 1 else math.inf
     n = int(min(10, max(1, 0.05 * lc.period / dt))) if dt > 0 else 1
     noise = float(lc.noise_std) if math.isfinite(lc.noise_std) else 0.0
     tol = max(0.05 * float(lc.amplitude), 3.0 * noise, estimate_quantization(rec.y[:20000]))
-    return bool(abs(float(np.median(rec.y[:n])) - y0) < tol)
+    return rec.y[:n], tol
+
+
+def _starts_at(rec: Recording, y0: float, lc: LimitCycle) -> bool:
+    """Whether the record starts at the operating point's output `y0` (a test from rest)."""
+    head, tol = _head(rec, lc)
+    return bool(abs(float(np.median(head)) - y0) < tol)
+
+
+def _rest_contradiction(rec: Recording, y0: float, lc: LimitCycle) -> str | None:
+    """A note when the record starts flat, as from rest, at another output than the given `y0`."""
+    head, tol = _head(rec, lc)
+    first = rec.y[: max(3, head.size)]
+    y_start = float(np.median(first))
+    if np.ptp(first) > tol or abs(y_start - y0) < tol:
+        return None
+    return (f"the record starts flat at y = {y_start:.6g}, not at the given operating point's "
+            f"y0 = {y0:.6g}: if the test started from rest there, give --operating-point "
+            f"U0,{y_start:.6g}; the given value is used (K, taken against it, moves with it).")
 
 
 def _pair(name: str, value: Any) -> tuple[float, float]:
@@ -307,6 +326,10 @@ def measure_experiment(
         op = _rest_before_test(rec, lc)
         op_source = "rest" if op is not None else None
     at_rest = op is not None and rec is not None and (op_source == "rest" or _starts_at(rec, op[1], lc))
+    if op is not None and rec is not None and not at_rest and op_source == "given":
+        contradiction = _rest_contradiction(rec, op[1], lc)
+        if contradiction is not None:
+            notes.append(contradiction)
     bias = float(lc.relay_bias) - (op[0] if op is not None else float(lc.relay_bias))
     # the hysteresis: given, else the relay's setting from the sidecar, else measured; under noise
     # the closed forms need the effective (earlier-triggering) level the measurement found

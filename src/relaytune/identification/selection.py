@@ -102,9 +102,9 @@ class ModelComparison:
         What the comparison found (disagreements, a poor fit, an integrating process).
     plausible : tuple of str
         The best structure first, then every other one whose model reproduces the cycles
-        about as well (within 20 % + 0.5 % of the lowest misfit, and at most
-        :data:`MAX_MISFIT`): models the data cannot tell apart, on which a controller
-        should be checked.
+        about as well or better (misfit at most 20 % + 0.5 % above the best's, and at most
+        :data:`MAX_MISFIT`; richer structures passed over for the choice included): models
+        the data cannot tell apart, on which a controller should be checked.
     """
 
     experiment: MeasuredExperiment
@@ -230,7 +230,8 @@ def compare_models(
                      f"{100 * min(finite):.3g} %), so {' and '.join(extra)} were identified too.")
     eligible = {k: v for k, v in results.items() if k not in passed_over}
     best, reason = _choose(eligible, misfits)
-    plausible = _plausible(eligible, misfits, best)
+    # a richer structure passed over for the choice still counts as a model the data allow
+    plausible = _plausible(results, misfits, best)
     if best is not None:
         notes.extend(best.warnings)
         mis = misfits.get(best.structure, math.nan)
@@ -242,24 +243,32 @@ def compare_models(
                            warnings=tuple(dict.fromkeys(notes)), plausible=plausible)
 
 
-def _plausible(eligible: dict[str, Identification | str], misfits: dict[str, float],
+def _plausible(results: dict[str, Identification | str], misfits: dict[str, float],
                best: Identification | None) -> tuple[str, ...]:
-    """The best structure, then the others that reproduce the data about as well (the tie band
-    of `_choose`): models the data cannot tell apart, which advice must hold on."""
+    """The best structure, then the others that reproduce the data about as well as it or
+    better (up to the tie band of `_choose` above it): models the data cannot tell apart,
+    which advice must hold on."""
     if best is None:
         return ()
-    ok = {k: misfits.get(k, math.nan) for k, v in eligible.items() if isinstance(v, Identification)}
+    ok = {k: misfits.get(k, math.nan) for k, v in results.items() if isinstance(v, Identification)}
     finite = {k: v for k, v in ok.items() if math.isfinite(v) and v <= MAX_MISFIT}
     if best.structure not in finite:
         return (best.structure,)
-    tied = sorted((k for k in _tied(finite) if k != best.structure), key=lambda k: finite[k])
-    return (best.structure, *tied)
+    ref = finite[best.structure]
+    others = sorted((k for k, v in finite.items() if _ties(v, ref) and k != best.structure),
+                    key=lambda k: finite[k])
+    return (best.structure, *others)
+
+
+def _ties(misfit: float, reference: float) -> bool:
+    """Whether `misfit` is within 20 % + 0.5 % of `reference`: a tie, the data cannot decide."""
+    return misfit <= 1.2 * reference + 0.005
 
 
 def _tied(misfits: dict[str, float]) -> list[str]:
-    """The structures whose (finite) misfit is within 20 % + 0.5 % of the lowest: a tie."""
+    """The structures whose (finite) misfit ties with the lowest."""
     low = min(misfits.values())
-    return [k for k, v in misfits.items() if v <= 1.2 * low + 0.005]
+    return [k for k, v in misfits.items() if _ties(v, low)]
 
 
 def _distinct_sopdt(m: MeasuredExperiment, method: str, gain: Any, pid: Any, options: dict[str, Any] | None,
