@@ -152,3 +152,24 @@ def test_an_operating_point_the_recorded_rest_contradicts_is_reported():
     right = identify(log, operating_point=(0.0, 25.0))
     assert not any("starts flat" in w for w in right.warnings)
     assert right.parameters["K"] == pytest.approx(2.5, rel=0.01)
+
+
+def test_a_log_with_jittered_timestamps_keeps_its_relay_levels(tmp_path):
+    # Arduino-style millis() timestamps: resampling onto a uniform grid smears each switch over
+    # one sample, which is a switch caught mid-way, not a third relay level
+    from relaytune.io import read_experiment, write_experiment
+    from relaytune.signals import measure_limit_cycle
+
+    exp = simulate_relay_experiment(FOPDT(2.0, 5.0, 1.0), Relay(amplitude=1.0, bias=0.3), dt=0.02,
+                                    duration=120.0)
+    rng = np.random.default_rng(3)
+    t = exp.t + rng.uniform(-0.004, 0.004, exp.t.size) * (np.arange(exp.t.size) > 0)
+    path, _ = write_experiment(Recording(t=t, y=exp.y, u=exp.u), tmp_path / "millis.csv")
+    with pytest.warns(UserWarning, match="resampled"):
+        rec = read_experiment(path)
+    lc = measure_limit_cycle(rec)
+    assert (lc.u_high, lc.u_low) == pytest.approx((1.3, -0.7), abs=1e-9)
+    assert not any("two-level" in w for w in lc.warnings)
+    res = identify(rec)
+    for name, true in (("K", 2.0), ("T1", 5.0), ("D", 1.0)):
+        assert res.parameters[name] == pytest.approx(true, rel=0.01)

@@ -118,8 +118,13 @@ def cluster_levels(u: NDArray[np.float64]) -> RelayLevels | None:
         lo, hi = new_lo, new_hi
     if not hi > lo:
         return None
-    dist = np.minimum(np.abs(u - lo), np.abs(u - hi))
-    two_level = bool(np.count_nonzero(dist > 0.02 * (hi - lo)) <= 0.005 * u.size)
+    tol = 0.02 * (hi - lo)
+    near_lo, near_hi = np.abs(u - lo) <= tol, np.abs(u - hi) <= tol
+    off = ~(near_lo | near_hi)
+    # a lone sample between one level and the other is a switch caught mid-way (an analog
+    # sampler, or a log resampled onto a uniform grid), not a third level
+    passing = off[1:-1] & ((near_lo[:-2] & near_hi[2:]) | (near_hi[:-2] & near_lo[2:]))
+    two_level = bool(np.count_nonzero(off) - np.count_nonzero(passing) <= 0.005 * u.size)
     return RelayLevels(high=hi, low=lo, two_level=two_level)
 
 
