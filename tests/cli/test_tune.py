@@ -148,3 +148,21 @@ def test_run_csv_of_a_non_minimum_phase_process_is_tuned_robustly(tmp_path, caps
     assert robustness(plant, pid).ms < 1.7
     best = evaluate_closed_loop(plant, optimize_pid(plant, ms_max=1.6).pid()).iae_load
     assert evaluate_closed_loop(plant, pid).iae_load < 1.3 * best
+
+
+def test_what_reading_the_file_warned_of_is_in_the_json_warnings(tmp_path, capsys):
+    # an irregularly sampled log is resampled: identify and tune say so in --json, not only on stderr
+    import numpy as np
+
+    from relaytune.io import write_experiment
+    from relaytune.relay import Relay, simulate_relay_experiment
+    from relaytune.signals import Recording
+
+    exp = simulate_relay_experiment(FOPDT(2.0, 5.0, 1.0), Relay(amplitude=1.0, bias=0.3), dt=0.02,
+                                    duration=120.0)
+    rng = np.random.default_rng(3)
+    t = exp.t + rng.uniform(-0.004, 0.004, exp.t.size) * (np.arange(exp.t.size) > 0)
+    path, _ = write_experiment(Recording(t=t, y=exp.y, u=exp.u), tmp_path / "jitter.csv")
+    for argv in (["identify", str(path), "--json"], ["tune", str(path), "--json"]):
+        d = _json(capsys, argv)
+        assert any("resampled" in w for w in d["warnings"]), argv[0]

@@ -102,14 +102,21 @@ def add_identify_options(p: argparse.ArgumentParser, *, model_choices: tuple[str
                    help="model directory for --method ml (default: the model shipped with relaytune)")
 
 
-def read_recording(args: argparse.Namespace, path: str) -> Any:
-    """The recording named by `path`, read with the file options of `args`."""
+def read_recording(args: argparse.Namespace, path: str) -> tuple[Any, list[str]]:
+    """The recording named by `path`, read with the file options of `args`, and what reading
+    it warned of (resampling, mild clipping, units): the command's output carries those, in
+    its text and its ``--json`` warnings alike."""
+    import warnings
+
     from relaytune.io import read_experiment
 
     kwargs: dict[str, Any] = {"columns": columns(args.columns), "check_clipping": not args.no_clip_check}
     if args.time_unit is not None:
         kwargs["time_unit"] = args.time_unit
-    return read_experiment(path, **kwargs)
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        rec = read_experiment(path, **kwargs)
+    return rec, [str(w.message) for w in caught]
 
 
 def _pid(args: argparse.Namespace) -> Any:

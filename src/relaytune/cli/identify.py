@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import argparse
 import math
+from dataclasses import replace
 from typing import Any
 
 from relaytune.cli._common import emit_json, positive_float
@@ -79,8 +80,10 @@ def run(args: argparse.Namespace) -> int:
             )
         from relaytune.identification import identify
 
-        rec = read_recording(args, args.file)
+        rec, read_notes = read_recording(args, args.file)
         res = identify(rec, model=args.model, **measure_kwargs(args), **identify_kwargs(args))
+        if read_notes:
+            res = replace(res, warnings=tuple(dict.fromkeys([*read_notes, *res.warnings])))
     if args.json:
         emit_json(res.to_dict())
     else:

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import argparse
+import warnings
 from pathlib import Path
 from typing import Any
 
@@ -15,7 +16,7 @@ from relaytune.cli._identify_options import (
     read_recording,
 )
 from relaytune.cli._registry import summary
-from relaytune.exceptions import InvalidParameterError
+from relaytune.exceptions import DataWarning, InvalidParameterError
 
 __all__ = ["register", "run"]
 
@@ -98,7 +99,9 @@ def run(args: argparse.Namespace) -> int:
     rules = None
     if args.rules:
         rules = tuple(r.strip() for r in args.rules.split(",") if r.strip())
-    rec = read_recording(args, args.file)
+    rec, read_notes = read_recording(args, args.file)
+    for note in read_notes:  # the report's own warnings start at the analysis: say these here
+        warnings.warn(note, DataWarning, stacklevel=1)
     if units:
         rec = with_units(rec, units)
     n_rules = len(RULES) if rules is None else len({"auto", *rules})

@@ -200,7 +200,7 @@ def _identify_run(args: argparse.Namespace) -> tuple[Any, dict[str, Any], list[s
     and the models of every plausible structure (best first)."""
     from relaytune.identification import DEFAULT_STRUCTURES, Identification, compare_models
 
-    rec = read_recording(args, args.run)
+    rec, read_notes = read_recording(args, args.run)
     ident_kw = identify_kwargs(args)
     method = ident_kw.pop("method")
     structures = DEFAULT_STRUCTURES if args.model == "best" else (args.model,)
@@ -227,7 +227,7 @@ def _identify_run(args: argparse.Namespace) -> tuple[Any, dict[str, Any], list[s
         "plausible": list(cmp.plausible),
     }
     plausible = {k: v.model for k in cmp.plausible if isinstance(v := cmp.results[k], Identification)}
-    return best, part, list(cmp.warnings), rec, plausible
+    return best, part, list(dict.fromkeys([*read_notes, *cmp.warnings])), rec, plausible
 
 
 #: a design whose Ms on another plausible model exceeds its target by this factor is replaced
