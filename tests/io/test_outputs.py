@@ -242,6 +242,18 @@ def test_old_sidecar_of_another_file_is_ignored(tmp_path):
     assert "rig" not in rec.metadata
 
 
+@pytest.mark.parametrize("text", ['{"schema_version": 2, "kp": 1.5, "relay_zn": null}', "not json {"])
+def test_a_json_beside_the_data_that_is_no_sidecar_is_ignored(tmp_path, text):
+    # `relaytune tune run.csv --json > run.json` writes where the old sidecar name was
+    data, _ = write_experiment(_rec(0), tmp_path / "run.csv")
+    (tmp_path / "run.csv.json").unlink()
+    (tmp_path / "run.json").write_text(text)
+    with pytest.warns(DataWarning, match=r"'run.json' beside it is not its sidecar"):
+        rec = read_experiment(data)
+    assert rec.metadata["read"]["sidecar"] is None
+    assert "kp" not in rec.metadata
+
+
 def test_old_sidecar_shared_by_two_data_files_is_ambiguous(tmp_path):
     data, _ = _legacy(tmp_path, rig="B")
     write_experiment(_rec(3), tmp_path / "run.parquet")

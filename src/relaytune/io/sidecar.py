@@ -171,7 +171,22 @@ def read_sidecar(data_path: Path, columns: Sequence[str], *, data: bytes | None 
             DataWarning, stacklevel=3,
         )
         return {}, {"sidecar": None, "sidecar_ignored": old.name}
-    meta = _load(old)
+    # the old name is any X.json beside X.csv (a tune --json > X.json, say): only a file that
+    # reads as a relaytune sidecar is one
+    try:
+        meta = _load(old)
+    except InvalidDataError as err:
+        meta, why_not = {}, str(err).rstrip(".")
+    else:
+        why_not = None if isinstance(meta, dict) and set(meta) & _SIDECAR_KEYS else (
+            "it has no columns, relay, settings or relaytune_version entry")
+    if why_not is not None:
+        warnings.warn(
+            f"{data_path.name}: {old.name!r} beside it is not its sidecar ({why_not}): it is "
+            "ignored, so no relay settings or operating point come from it.",
+            DataWarning, stacklevel=3,
+        )
+        return {}, {"sidecar": None, "sidecar_ignored": old.name}
     listed = meta.get("columns")
     if listed is not None and (not isinstance(listed, list) or list(listed) != list(columns)):
         warnings.warn(
@@ -189,6 +204,10 @@ def read_sidecar(data_path: Path, columns: Sequence[str], *, data: bytes | None 
     )
     meta.pop("data_file", None)
     return meta, {"sidecar": old.name, "sidecar_legacy": True}
+
+
+#: entries every sidecar relaytune writes has at least one of (old and new naming alike)
+_SIDECAR_KEYS = frozenset({"columns", "relay", "settings", "relaytune_version"})
 
 
 def _legacy_conflict(data_path: Path) -> str | None:
