@@ -226,8 +226,10 @@ def compare_models(
             if not (misfits[name] <= _RICHER_ABOVE
                     or (misfits[name] <= MAX_MISFIT and min(finite) > MAX_MISFIT)):
                 passed_over.add(name)
-        notes.append(f"no compared structure reproduced the cycles closely (best misfit "
-                     f"{100 * min(finite):.3g} %), so {' and '.join(extra)} were identified too.")
+        # said of the first comparison: a distinct-pole SOPDT found afterwards may fit closely
+        first = ", ".join(k for k in misfits if k not in extra)
+        notes.append(f"at first no compared structure ({first}) reproduced the cycles closely (best "
+                     f"misfit {100 * min(finite):.3g} %), so {' and '.join(extra)} were identified too.")
     eligible = {k: v for k, v in results.items() if k not in passed_over}
     best, reason = _choose(eligible, misfits)
     # a richer structure passed over for the choice still counts as a model the data allow
