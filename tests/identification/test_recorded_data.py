@@ -109,6 +109,25 @@ def test_one_clean_cycle_is_enough_with_a_warning():
     assert any("one more would cut" in w for w in res.warnings)
 
 
+@pytest.mark.parametrize("method", ["harmonic", "fit"])
+def test_a_gain_from_one_cycle_claims_no_precision_it_cannot_have(method):
+    # the biased relay's gain is the mean of y over u's: one cycle has no spread to size its error
+    log = firmware_log(HEATER, 20)
+    short = Recording(t=log.t[:61], y=log.y[:61], u=log.u[:61])  # three periods from rest
+    res = identify(short, operating_point=(0.0, 25.0), min_cycles=1, method=method)
+    assert res.gain_source == "biased-relay"
+    assert res.limit_cycle.cycles_used == 1
+    assert math.isnan(res.uncertainty["K"])  # unknown, shown as '-', never a confident 0
+    assert any("only 1 settled cycle" in w for w in res.warnings)
+
+
+def test_exact_on_a_relay_that_drives_one_way_says_which_methods_do():
+    from relaytune.exceptions import IdentificationError
+
+    with pytest.raises(IdentificationError, match="low level is at the operating input u0 = 0.*harmonic or fit"):
+        identify(firmware_log(HEATER, 50), operating_point=(0.0, 25.0), method="exact")
+
+
 def test_contradicting_sidecar_hysteresis_is_reported_with_the_value_used():
     exp = simulate_relay_experiment(FOPDT(1.0, 2.0, 1.0), Relay(hysteresis=0.02), dt=0.01, duration=60.0)
     meta = exp.metadata()

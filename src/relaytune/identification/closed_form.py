@@ -146,6 +146,12 @@ def _biased_exact(p: Problem, k: float, sa: float, sp: float
                                     start=start, half_period_low=lc.half_period_low)
         return params, dict.fromkeys(params, math.nan)
     h1, h2 = h + p.bias, h - p.bias
+    if not (h1 > 0 and h2 > 0):
+        u0 = p.operating_point[0] if p.operating_point is not None else math.nan
+        raise IdentificationError(
+            f"the relay's {'low' if h2 <= 0 else 'high'} level is at the operating input u0 = {u0:.6g} "
+            "(a heater switched off at ambient, say): the exact biased-relay formula needs a relay that "
+            "drives both ways about u0; use --method harmonic or fit, which are exact for this relay.")
 
     def fn(y_max: float, t_off: float) -> dict[str, float]:
         t1, d = ex.exact_fopdt_asymmetric(h1, h2, y_max, t_off, k, hysteresis=eps)

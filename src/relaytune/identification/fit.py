@@ -127,6 +127,8 @@ def run_fit(p: Problem) -> Estimate:
                 if name != "K":
                     unc[name] = float(np.hypot(unc[name], moved[name] - value))
             unc["K"] = sk
+    elif fixed is not None and p.gain_source == "biased-relay":
+        unc["K"] = float("nan")  # one cycle's mean has no spread to tell its error by
     if p.at_rest:
         _structure_check(p, s.name, t, rec.y, steps, fit.parameters, fixed, per_period, unc, notes)
     source = None if fixed is not None else "fit"

@@ -506,6 +506,8 @@ def run_harmonic(p: Problem) -> Estimate:
         _add_gain_uncertainty(p, ch, use, ks, params, unc, w, Y, U)
     if fixed is not None:
         unc["K"] = 0.0 if p.gain_source == "given" else unc.get("K", 0.0)
+        if p.gain_source == "biased-relay" and (p.gain_cycles is None or p.gain_cycles.size < 2):
+            unc["K"] = math.nan  # one cycle's mean has no spread to tell its error by
     source = None if fixed is not None else "fit"
     return Estimate(params, unc, residual=residual, gain_source=source, notes=tuple(notes),
                     detail=detail, extra={"chi2": chi2})
