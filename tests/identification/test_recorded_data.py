@@ -124,7 +124,7 @@ def test_a_gain_from_one_cycle_claims_no_precision_it_cannot_have(method):
 def test_exact_on_a_relay_that_drives_one_way_says_which_methods_do():
     from relaytune.exceptions import IdentificationError
 
-    with pytest.raises(IdentificationError, match="low level is at the operating input u0 = 0.*harmonic or fit"):
+    with pytest.raises(IdentificationError, match=r"low level is at the operating input u0 = 0.*harmonic or fit"):
         identify(firmware_log(HEATER, 50), operating_point=(0.0, 25.0), method="exact")
 
 
