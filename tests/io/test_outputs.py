@@ -270,3 +270,20 @@ def test_sidecar_nested_too_deeply_is_a_data_error(tmp_path):
     side.write_text("[" * 100000 + "]" * 100000)
     with pytest.raises(InvalidDataError, match="nested too deeply"):
         read_experiment(data)
+
+
+@pytest.mark.parametrize("value", [9999.0, -273.0])
+def test_a_one_sample_spike_in_y_is_refused_naming_its_row(tmp_path, value):
+    from relaytune.exceptions import InvalidDataError
+
+    data, _ = write_experiment(_rec(0), tmp_path / "run.csv")
+    lines = data.read_text().splitlines()
+    cells = lines[101].split(",")
+    cells[2] = repr(value)  # y of data row 101 (line 102)
+    lines[101] = ",".join(cells)
+    data.write_text("\n".join(lines) + "\n")
+    (tmp_path / "run.csv.json").unlink()
+    with pytest.raises(InvalidDataError, match=rf"1 isolated spike \(row 101 \(line 102\): {value:g}\)"):
+        read_experiment(data)
+    # the record is read as it is when asked
+    assert read_experiment(data, check_clipping=False).y[100] == value

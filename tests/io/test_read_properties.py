@@ -94,7 +94,8 @@ def test_random_arrays_with_nan_duplicates_and_shuffled_time(y, n_dup, shuffle, 
 @given(hnp.arrays(np.float64, st.integers(20, 80),
                   elements=st.floats(-1e6, 1e6, allow_nan=False, width=64)))
 def test_valid_data_round_trips(y):
-    # finite values on a uniform grid: accepted unless y is constant or clipped; exact when read
+    # finite values on a uniform grid: accepted unless y is constant, clipped or has a one-sample
+    # spike; exact when read
     t = np.arange(y.size) * 0.5
     text = "t,y\n" + "\n".join(f"{float(a)!r},{float(b)!r}" for a, b in zip(t, y, strict=True))
     with tempfile.TemporaryDirectory() as d:
@@ -108,7 +109,7 @@ def test_valid_data_round_trips(y):
             except RelayTuneError as err:
                 rec, message = None, str(err)
     if rec is None:
-        assert "clipped" in message or "constant" in message
+        assert "clipped" in message or "constant" in message or "isolated spike" in message
         return
     assert np.array_equal(rec.y, y)
     assert np.array_equal(rec.t, t)

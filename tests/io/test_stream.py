@@ -47,7 +47,8 @@ def test_windows_read_back_bit_for_bit(tmp_path, rng, suffix):
     umask = os.umask(0)
     os.umask(umask)
     assert stat.S_IMODE(path.stat().st_mode) == 0o666 & ~umask  # as open() would make it
-    assert read_experiment(path).t.size == 25004
+    # every exponent range is no process signal: read it as it is
+    assert read_experiment(path, check_clipping=False).t.size == 25004
     assert sorted(p.name for p in tmp_path.iterdir()) == sorted([path.name, side.name])
 
 

@@ -61,7 +61,7 @@ def add_recording_options(p: argparse.ArgumentParser) -> None:
                    help="unit of the time column; default the header's (e.g. 't (ms)', 'time[s]'), "
                    "else seconds")
     g.add_argument("--no-clip-check", action="store_true",
-                   help="accept a flat-topped y (strongly dead-time-dominant processes)")
+                   help="accept a flat-topped y (strongly dead-time-dominant processes) and one-sample spikes in it")
 
 
 def add_identify_options(p: argparse.ArgumentParser, *, model_choices: tuple[str, ...],

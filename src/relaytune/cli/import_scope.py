@@ -51,7 +51,7 @@ def register(sub: Any) -> argparse.ArgumentParser:
     p.add_argument("--no-resample", action="store_true",
                    help="refuse irregular sampling instead of resampling it")
     p.add_argument("--no-clip-check", action="store_true",
-                   help="accept a flat-topped y (a process that truly settles between switches)")
+                   help="accept a flat-topped y (a process that truly settles between switches) and one-sample spikes in it")
     p.add_argument("--encoding", default=None, metavar="ENC",
                    help="text encoding of the export; default UTF-8 (e.g. cp1252)")
     p.add_argument("--out", required=True, metavar="FILE",

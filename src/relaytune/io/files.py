@@ -40,7 +40,12 @@ from relaytune.io._time import (
 from relaytune.io.atomic import atomic_paths, check_output
 from relaytune.io.sidecar import fingerprint, read_sidecar, sidecar_path
 from relaytune.signals import Recording
-from relaytune.signals.quality import check_sampling, detect_clipping, resample_uniform
+from relaytune.signals.quality import (
+    check_sampling,
+    check_spikes,
+    detect_clipping,
+    resample_uniform,
+)
 
 __all__ = ["TIME_UNITS", "read_experiment", "sidecar_path", "write_experiment"]
 
@@ -180,8 +185,9 @@ def read_experiment(path: str | os.PathLike[str], *, columns: Mapping[str, str] 
         with False, irregular sampling is an error.
     check_clipping : bool, default True
         Refuse a clipped (flat-topped) `y`, warn when mildly clipped (see
-        :func:`relaytune.signals.quality.detect_clipping`). Turn off for a process that really
-        settles flat between switches (strongly dead-time dominant) recorded coarsely.
+        :func:`relaytune.signals.quality.detect_clipping`), and refuse isolated one-sample
+        spikes (:func:`relaytune.signals.quality.check_spikes`). Turn off for a process that
+        really settles flat between switches (strongly dead-time dominant) recorded coarsely.
     encoding : str, optional
         Text encoding of a CSV; default UTF-8 (UTF-16/32 recognised by their byte-order
         mark; a file that is not UTF-8 is read as cp1252 with a DataWarning).
@@ -325,6 +331,11 @@ def validated_recording(t: NDArray[np.float64], signals: dict[str, NDArray[np.fl
         read_info.update(resampled=True, samples=int(t.size), original_samples=rep.n,
                          original_dt_min=rep.dt_min, original_dt_max=rep.dt_max)
     if check_clipping:
+        try:
+            check_spikes(signals["y"], name="y", row_labels=None if read_info.get("resampled") else labels)
+        except InvalidDataError as err:
+            raise InvalidDataError(f"{source}: {err} (--no-clip-check, check_clipping=False, reads it as "
+                                   "it is)") from None
         with warnings.catch_warnings(record=True) as caught:
             warnings.simplefilter("always", DataWarning)
             try:

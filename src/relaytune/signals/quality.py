@@ -6,6 +6,7 @@ limit-cycle measurement, so that a trace gets the same verdict wherever it enter
 
 from __future__ import annotations
 
+import math
 import warnings
 from collections.abc import Sequence
 from dataclasses import dataclass
@@ -21,6 +22,7 @@ __all__ = [
     "ClippingReport",
     "SamplingReport",
     "check_sampling",
+    "check_spikes",
     "detect_clipping",
     "resample_uniform",
 ]
@@ -393,6 +395,60 @@ def detect_clipping(y: ArrayLike, *, name: str = "y", warn_fraction: float = 0.0
                 DataWarning, stacklevel=2,
             )
     return report
+
+
+def check_spikes(y: ArrayLike, *, name: str = "y", row_labels: Sequence[str] | None = None) -> None:
+    """Refuse isolated one-sample spikes (a logger's glitch, a bad conversion) in `y`.
+
+    A sample counts as a spike when it departs from the median of its four neighbours by
+    more than the whole signal's robust range (0.1 to 99.9 percentiles) and by more than
+    20 times its noise (from second differences), while those neighbours agree among
+    themselves: a sampled process output cannot jump that far and back within one sample,
+    and such a value would be read as clipping or noise. (A record of white noise has no
+    such samples: its noise is a good part of its range.)
+
+    Raises
+    ------
+    InvalidDataError
+        Naming the first spikes (row, value) and what to do.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> y = np.sin(np.linspace(0, 20, 400))
+    >>> check_spikes(y)
+    >>> y[100] = 9999.0
+    >>> check_spikes(y)
+    Traceback (most recent call last):
+    ...
+    relaytune.exceptions.InvalidDataError: `y` has 1 isolated spike (index 100: 9999); ...
+    """
+    arr = as_signal(name, y)
+    n = arr.size
+    if n < 5:
+        return
+    lo, hi = np.percentile(arr, [0.1, 99.9])
+    span = float(hi - lo)
+    if not span > 0:
+        return
+    pad = np.pad(arr, 2, mode="edge")
+    neigh = np.stack([pad[0:n], pad[1:n + 1], pad[3:n + 3], pad[4:n + 4]])
+    dev = np.abs(arr - np.median(neigh, axis=0))
+    d2 = np.diff(arr, 2)
+    noise = 1.4826 * float(np.median(np.abs(d2 - np.median(d2)))) / math.sqrt(6.0)
+    spikes = np.flatnonzero((dev > span) & (dev > 20.0 * noise) & (np.ptp(neigh, axis=0) < 0.5 * dev))
+    if not spikes.size:
+        return
+    rest = np.delete(arr, spikes)
+    lo, hi = float(rest.min()), float(rest.max())
+    at = (lambda i: row_labels[i]) if row_labels is not None else (lambda i: f"index {i}")
+    shown = ", ".join(f"{at(int(i))}: {arr[i]:.6g}" for i in spikes[:3])
+    more = f" and {spikes.size - 3} more" if spikes.size > 3 else ""
+    raise InvalidDataError(
+        f"`{name}` has {spikes.size} isolated spike{'s' if spikes.size > 1 else ''} ({shown}{more}); "
+        f"the rest of it lies within {lo:.6g} .. {hi:.6g}. Remove or repair those rows (a logger "
+        "glitch or a bad conversion) and read the file again."
+    )
 
 
 def _quantum(arr: NDArray[np.float64], span: float) -> float:
