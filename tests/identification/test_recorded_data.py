@@ -165,7 +165,7 @@ def test_an_operating_point_the_recorded_rest_contradicts_is_reported():
     note = [w for w in res.warnings if "starts flat at y =" in w]
     assert len(note) == 1
     # the rest read off the record: 25 degC to within the 10-bit ADC's step of 0.29
-    y_rest = float(note[0].split("--operating-point U0,")[1].split(";")[0])
+    y_rest = float(note[0].split("--operating-point 0,")[1].split(";")[0])
     assert y_rest == pytest.approx(25.0, abs=0.3)
     # with the rest given right, nothing to report, and K is the true one
     right = identify(log, operating_point=(0.0, 25.0))

@@ -208,7 +208,7 @@ def _starts_at(rec: Recording, y0: float, lc: LimitCycle) -> bool:
     return bool(abs(float(np.median(head)) - y0) < tol)
 
 
-def _rest_contradiction(rec: Recording, y0: float, lc: LimitCycle) -> str | None:
+def _rest_contradiction(rec: Recording, u0: float, y0: float, lc: LimitCycle) -> str | None:
     """A note when the record starts flat, as from rest, at another output than the given `y0`."""
     head, tol = _head(rec, lc)
     first = rec.y[: max(3, head.size)]
@@ -217,7 +217,7 @@ def _rest_contradiction(rec: Recording, y0: float, lc: LimitCycle) -> str | None
         return None
     return (f"the record starts flat at y = {y_start:.6g}, not at the given operating point's "
             f"y0 = {y0:.6g}: if the test started from rest there, give --operating-point "
-            f"U0,{y_start:.6g}; the given value is used (K, taken against it, moves with it).")
+            f"{u0:.6g},{y_start:.6g}; the given value is used (K, taken against it, moves with it).")
 
 
 def _pair(name: str, value: Any) -> tuple[float, float]:
@@ -327,7 +327,7 @@ def measure_experiment(
         op_source = "rest" if op is not None else None
     at_rest = op is not None and rec is not None and (op_source == "rest" or _starts_at(rec, op[1], lc))
     if op is not None and rec is not None and not at_rest and op_source == "given":
-        contradiction = _rest_contradiction(rec, op[1], lc)
+        contradiction = _rest_contradiction(rec, op[0], op[1], lc)
         if contradiction is not None:
             notes.append(contradiction)
     bias = float(lc.relay_bias) - (op[0] if op is not None else float(lc.relay_bias))
