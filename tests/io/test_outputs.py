@@ -5,6 +5,7 @@ from __future__ import annotations
 import json
 import os
 import signal
+import warnings
 
 import numpy as np
 import pytest
@@ -287,3 +288,18 @@ def test_a_one_sample_spike_in_y_is_refused_naming_its_row(tmp_path, value):
         read_experiment(data)
     # the record is read as it is when asked
     assert read_experiment(data, check_clipping=False).y[100] == value
+
+
+def test_whole_milliseconds_read_as_seconds_are_pointed_out(tmp_path):
+    # an Arduino log of millis() every 20 ms for 100 s, with a bare 't' header: read as seconds
+    # (over a day), with a hint
+    p = tmp_path / "log.csv"
+    k = np.arange(5000)
+    p.write_text("t,u,y\n" + "\n".join(f"{20 * i},{1 if (i // 25) % 2 else -1},{np.sin(i / 8):.6f}"
+                                        for i in k) + "\n")
+    with pytest.warns(DataWarning, match=r"whole numbers 20 apart, read as seconds.*--time-unit ms"):
+        rec = read_experiment(p)
+    assert rec.dt == pytest.approx(20.0)
+    with warnings.catch_warnings():
+        warnings.simplefilter("error", DataWarning)
+        assert read_experiment(p, time_unit="ms").dt == pytest.approx(0.02)

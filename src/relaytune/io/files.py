@@ -303,7 +303,31 @@ def _seconds(values: Any, column: str, unit: str | None, labels: Sequence[str], 
                 "time column and its unit (--time-unit)."
             )
         t = seconds
+    if where == "default":
+        _hint_milliseconds(t, column, source)
     return t, {"time_unit": used, "time_unit_from": where}
+
+
+#: whole-number time stamps this far apart (read as seconds) look like millis() counts, and
+#: already from a tenth of it when the record would last longer than a day
+_MS_LIKE_STEP = 100.0
+_DAY = 86400.0
+
+
+def _hint_milliseconds(t: NDArray[np.float64], column: str, source: str) -> None:
+    """Warn when a time column without a unit looks like milliseconds read as seconds."""
+    finite = t[np.isfinite(t)]
+    if finite.size < 3 or not np.all(finite == np.round(finite)):
+        return
+    step = float(np.median(np.diff(finite)))
+    span = float(finite[-1] - finite[0])
+    if step >= _MS_LIKE_STEP or (step >= 0.1 * _MS_LIKE_STEP and span > _DAY):
+        warnings.warn(
+            f"{source}: the time column {column!r} holds whole numbers {step:g} apart, read as "
+            f"seconds (a sample every {step / 60:.3g} min); if they are milliseconds (Arduino's "
+            "millis()), give --time-unit ms (time_unit='ms') or name the column 't (ms)'.",
+            DataWarning, stacklevel=4,
+        )
 
 
 def validated_recording(t: NDArray[np.float64], signals: dict[str, NDArray[np.float64]],
