@@ -122,6 +122,21 @@ class ExperimentStream:
             os.fsync(self._fd)
             self._synced = now
 
+    def seal(self) -> int:
+        """Close the partial file with whole lines only; returns the samples it holds.
+
+        A Ctrl-C can land between a write and its count, or in the middle of a long
+        write: the file, not the count, says what was recorded, and a torn last line is cut.
+        """
+        self._close()
+        with open(self.partial, "rb+") as f:
+            data = f.read()
+            end = data.rfind(b"\n") + 1
+            if end < len(data):
+                f.truncate(end)
+        self.samples = data.count(b"\n", 0, end) - 1
+        return self.samples
+
     def finish(self, metadata: dict[str, Any]) -> tuple[Path, Path]:
         """Close, write the final sidecar and move the data into place; returns both paths."""
         self._close()

@@ -479,6 +479,8 @@ class _Run:
                         self.rig_ended(r)
                     break
         _quietly(self.backend.close)
+        # what the file holds is what was recorded (an interrupt can fall between a write and its count)
+        self.samples = self.stream.seal()
         if not self.status.converged and self.samples > 0:
             self.measure()
         self.status = replace(self.status, elapsed=self.last_t, samples=self.samples,
