@@ -6,7 +6,6 @@ limit-cycle measurement, so that a trace gets the same verdict wherever it enter
 
 from __future__ import annotations
 
-import math
 import warnings
 from collections.abc import Sequence
 from dataclasses import dataclass
@@ -16,6 +15,7 @@ from numpy.typing import ArrayLike, NDArray
 
 from relaytune._validation import as_float, as_signal, check_int
 from relaytune.exceptions import DataWarning, InvalidDataError, InvalidParameterError
+from relaytune.signals.switching import estimate_noise_std
 
 __all__ = [
     "MIN_SAMPLES",
@@ -434,8 +434,7 @@ def check_spikes(y: ArrayLike, *, name: str = "y", row_labels: Sequence[str] | N
     pad = np.pad(arr, 2, mode="edge")
     neigh = np.stack([pad[0:n], pad[1:n + 1], pad[3:n + 3], pad[4:n + 4]])
     dev = np.abs(arr - np.median(neigh, axis=0))
-    d2 = np.diff(arr, 2)
-    noise = 1.4826 * float(np.median(np.abs(d2 - np.median(d2)))) / math.sqrt(6.0)
+    noise = estimate_noise_std(arr)
     spikes = np.flatnonzero((dev > span) & (dev > 20.0 * noise) & (np.ptp(neigh, axis=0) < 0.5 * dev))
     if not spikes.size:
         return
