@@ -20,6 +20,7 @@ import os
 import pkgutil
 import subprocess
 import sys
+import tomllib
 import types
 from collections.abc import Iterator
 from pathlib import Path
@@ -177,6 +178,18 @@ def plots_not_returning_figure(root: Path, skip: dict[str, str]) -> list[str]:
     return out
 
 
+def silenced_type_checks(pyproject: Path) -> list[str]:
+    """mypy overrides that hide a module's errors or skip the bodies of its functions."""
+    config = tomllib.loads(pyproject.read_text(encoding="utf-8")).get("tool", {}).get("mypy", {})
+    out = []
+    for override in config.get("overrides", []):
+        modules = override.get("module", [])
+        modules = [modules] if isinstance(modules, str) else modules
+        if override.get("ignore_errors") or override.get("check_untyped_defs") is False:
+            out += [f"{pyproject.name}: {m} is not type-checked" for m in modules]
+    return out
+
+
 def public_functions(module: types.ModuleType) -> dict[str, types.FunctionType]:
     """The functions `module` exports in ``__all__``."""
     return {n: getattr(module, n) for n in getattr(module, "__all__", ())
@@ -293,6 +306,11 @@ def test_public_functions_are_verb_noun():
     assert non_verb_functions(_all_public_functions(), NOUN_FUNCTIONS) == []
 
 
+def test_the_type_checker_checks_every_module():
+    """`make lint` runs mypy on src/; no override may hide a module's errors from it."""
+    assert silenced_type_checks(SRC.parents[1] / "pyproject.toml") == []
+
+
 def test_documented_parameters_match_signatures():
     assert undocumented_parameters(_all_public_functions()) == []
 
@@ -336,6 +354,8 @@ BAD = {
     "tuple": ("sample_api.py", ("__all__ = ['measure_pair']\n"
                                "def measure_pair(x) -> tuple[float, float]:\n    return x, x\n")),
     "cli": ("sample_cmd.py", "import argparse\nimport numpy\n\ndef run(args):\n    return 0\n"),
+    "mypy": ("pyproject.toml", ("[[tool.mypy.overrides]]\nmodule = ['relaytune.io.*']\n"
+                                "ignore_errors = true\n")),
     "parameters": ("sample_api.py", ("__all__ = ['measure_gap']\n"
                                     "def measure_gap(x, y):\n    \"\"\"Gap.\n\n    Parameters\n    ----------\n"
                                     "    x : float\n        First.\n    \"\"\"\n    return x - y\n")),
@@ -353,6 +373,8 @@ GOOD = {
     "tuple": ("sample_api.py", ("__all__ = ['measure_all']\n"
                                "def measure_all(x) -> tuple[float, ...]:\n    return x, x\n")),
     "cli": ("sample_cmd.py", "import argparse\n\ndef run(args):\n    import numpy\n    return 0\n"),
+    "mypy": ("pyproject.toml", ("[[tool.mypy.overrides]]\nmodule = ['relaytune._engine.loop']\n"
+                                "disallow_untyped_defs = false\n")),
     "parameters": ("sample_api.py", ("__all__ = ['measure_gap']\n"
                                     "def measure_gap(x, y):\n    \"\"\"Gap.\n\n    Parameters\n    ----------\n"
                                     "    x, y : float\n        The two values.\n    \"\"\"\n"
@@ -369,6 +391,8 @@ def _check(rule: str, root: Path, name: str) -> list[str]:
         return foreign_exceptions(root, {})
     if rule == "plot":
         return plots_not_returning_figure(root, {})
+    if rule == "mypy":
+        return silenced_type_checks(root / name)
     if rule == "cli":
         return heavy_imports_at_start(Path(name).stem, CLI_LIGHT, path=str(root))
     sys.path.insert(0, str(root))

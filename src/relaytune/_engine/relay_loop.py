@@ -290,7 +290,9 @@ def lean_cascade(sig, work, lean_ok, k, n_steps, x, Phi, G1, G2, C, ring, mask, 
     raise NotImplementedError("a numba overload: call it from compiled code")
 
 
-@overload(lean_cascade, jit_options={"_nrt": False})
+# numba's type stubs list only its public jit options; `_nrt` (no reference counting, as
+# `inner(_nrt=False)`) is internal, hence the ignores
+@overload(lean_cascade, jit_options={"_nrt": False})  # type: ignore[typeddict-unknown-key]
 def _lean_cascade(sig, work, lean_ok, k, n_steps, x, Phi, G1, G2, C, ring, mask, m, level, v,
                   thr, sgn, y0, yt_next, k_lean, run_hi, run_lo):
     if isinstance(sig, types.NoneType) and not isinstance(work, types.NoneType):
@@ -320,7 +322,7 @@ def lean_scalar(sig, work, lean_ok, k, n_steps, x0, ring, mask, m, level, v, thr
     raise NotImplementedError("a numba overload: call it from compiled code")
 
 
-@overload(lean_scalar, jit_options={"_nrt": False})
+@overload(lean_scalar, jit_options={"_nrt": False})  # type: ignore[typeddict-unknown-key]
 def _lean_scalar(sig, work, lean_ok, k, n_steps, x0, ring, mask, m, level, v, thr, sgn, g10, g20,
                  phi0, c0, y0, yt_next, k_lean, run_hi, run_lo):
     if isinstance(sig, types.NoneType) and isinstance(work, types.NoneType):

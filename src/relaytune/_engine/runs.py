@@ -321,7 +321,7 @@ def in_threads(task: Callable[[int, int], None], count: int, *,
     import numba
 
     if threads is None:
-        threads = int(numba.config.NUMBA_NUM_THREADS)
+        threads = int(numba.config.NUMBA_NUM_THREADS)  # type: ignore[attr-defined]  # set at import
     threads = max(1, min(threads, count))
     if threads == 1:
         task(0, count)

@@ -10,7 +10,7 @@ from typing import Any
 
 from relaytune.exceptions import InvalidParameterError
 
-__all__ = ["emit_json", "jsonable", "nonnegative_float", "parse_floats", "positive_float"]
+__all__ = ["emit_json", "jsonable", "nonnegative_float", "parse_floats", "parse_pair", "positive_float"]
 
 
 def jsonable(obj: Any) -> Any:
@@ -87,3 +87,9 @@ def parse_floats(name: str, text: str, count: int) -> tuple[float, ...]:
             f"`{name}` must be {count} comma-separated numbers; got {text!r}."
         )
     return values
+
+
+def parse_pair(name: str, text: str) -> tuple[float, float]:
+    """Parse ``'a,b'`` into two finite floats (limits, calibrations, operating points)."""
+    a, b = parse_floats(name, text, 2)
+    return a, b

@@ -12,7 +12,7 @@ import argparse
 import math
 from typing import Any
 
-from relaytune.cli._common import nonnegative_float, parse_floats, positive_float
+from relaytune.cli._common import nonnegative_float, parse_floats, parse_pair, positive_float
 from relaytune.exceptions import InvalidParameterError
 
 __all__ = ["add_identify_options", "add_recording_options", "columns", "identify_kwargs",
@@ -132,7 +132,7 @@ def measure_kwargs(args: argparse.Namespace) -> dict[str, Any]:
     """Keyword arguments of :func:`relaytune.identification.measure_experiment`."""
     if args.min_cycles < 1:
         raise InvalidParameterError(f"`--min-cycles` must be >= 1; got {args.min_cycles}.")
-    op = parse_floats("--operating-point", args.operating_point, 2) if args.operating_point else None
+    op = parse_pair("--operating-point", args.operating_point) if args.operating_point else None
     return {"relay_height": args.relay_height, "hysteresis": args.hysteresis, "operating_point": op,
             "switching": args.switching, "settle_tolerance": args.settle_tolerance,
             "min_cycles": args.min_cycles}

@@ -7,7 +7,13 @@ import math
 import sys
 from typing import Any
 
-from relaytune.cli._common import emit_json, nonnegative_float, parse_floats, positive_float
+from relaytune.cli._common import (
+    emit_json,
+    nonnegative_float,
+    parse_floats,
+    parse_pair,
+    positive_float,
+)
 from relaytune.cli._registry import summary
 
 __all__ = ["register", "run"]
@@ -112,7 +118,7 @@ def _config(args: argparse.Namespace, info: Any) -> Any:
 
     lo, hi = info.output_range
     if args.output_limits is not None:
-        lo, hi = parse_floats("--output-limits", args.output_limits, 2)
+        lo, hi = parse_pair("--output-limits", args.output_limits)
     h = args.relay_height if args.relay_height is not None else (hi - lo) / 2
     bias = args.bias if args.bias is not None else (lo + hi) / 2
     pid = None
@@ -124,11 +130,11 @@ def _config(args: argparse.Namespace, info: Any) -> Any:
     elif args.pid is not None:
         raise InvalidParameterError("`--pid` applies to `--mode online` only.")
     limits = Limits(
-        output=parse_floats("--output-limits", args.output_limits, 2) if args.output_limits else None,
+        output=parse_pair("--output-limits", args.output_limits) if args.output_limits else None,
         safe_output=args.safe_output,
-        process_value=parse_floats("--pv-limits", args.pv_limits, 2) if args.pv_limits else None,
+        process_value=parse_pair("--pv-limits", args.pv_limits) if args.pv_limits else None,
         max_time=args.max_time, watchdog=args.watchdog,
-        watch=parse_floats("--watch", args.watch, 2) if args.watch else None,
+        watch=parse_pair("--watch", args.watch) if args.watch else None,
         cycle_timeout=args.cycle_timeout, saturation=args.saturation, frozen=args.frozen,
     )
     return RigConfig(mode=args.mode, sample_period=args.sample_period,
@@ -191,8 +197,8 @@ def run(args: argparse.Namespace) -> int:
         raise InvalidParameterError(f"`--baud` must be > 0; got {args.baud}.")
     backend = SerialBackend(
         args.port, baudrate=args.baud,
-        y_calibration=parse_floats("--y-calibration", args.y_calibration, 2),
-        u_calibration=parse_floats("--u-calibration", args.u_calibration, 2),
+        y_calibration=parse_pair("--y-calibration", args.y_calibration),
+        u_calibration=parse_pair("--u-calibration", args.u_calibration),
         connect_timeout=args.connect_timeout)
     progress = _Progress(not args.no_progress and not args.json)
     acq = None

@@ -8,7 +8,7 @@ import subprocess
 import sys
 from typing import Any
 
-from relaytune.cli._common import nonnegative_float, parse_floats, positive_float
+from relaytune.cli._common import nonnegative_float, parse_floats, parse_pair, positive_float
 from relaytune.cli._registry import summary
 
 __all__ = ["register", "run"]
@@ -156,5 +156,5 @@ def _background() -> int:
 
 
 def _pair(name: str, text: str) -> tuple[float, float]:
-    a, b = parse_floats(name, text, 2)
+    a, b = parse_pair(name, text)
     return a, b

@@ -16,7 +16,13 @@ import sys
 from collections.abc import Iterator
 from typing import Any
 
-from relaytune.cli._common import emit_json, nonnegative_float, parse_floats, positive_float
+from relaytune.cli._common import (
+    emit_json,
+    nonnegative_float,
+    parse_floats,
+    parse_pair,
+    positive_float,
+)
 from relaytune.cli._registry import summary
 
 __all__ = ["register", "run"]
@@ -131,7 +137,7 @@ def _relay_height_bias(args: argparse.Namespace, u0: float) -> tuple[float, floa
         raise InvalidParameterError(
             f"`--relay-levels` gives the relay's two inputs; drop {' and '.join(given)} "
             f"(got both --relay-levels {args.relay_levels} and {given[0]}).")
-    lo, hi = parse_floats("--relay-levels", args.relay_levels, 2)
+    lo, hi = parse_pair("--relay-levels", args.relay_levels)
     if not hi > lo:
         hint = (f"give the lower level first: --relay-levels {hi:g},{lo:g}" if lo > hi
                 else "the two levels must differ")
@@ -165,7 +171,7 @@ def _simulate(args: argparse.Namespace) -> int:
     from relaytune.relay.oscillation import check_relay_oscillation, check_sustained_oscillation
 
     plant = parse_plant_spec(args.plant)
-    u0, y0 = (parse_floats("--operating-point", args.operating_point, 2)
+    u0, y0 = (parse_pair("--operating-point", args.operating_point)
               if args.operating_point is not None else (0.0, 0.0))
     height, bias = _relay_height_bias(args, u0)
     setpoint = y0 if args.setpoint is None else args.setpoint
@@ -179,7 +185,7 @@ def _simulate(args: argparse.Namespace) -> int:
         pid = PID(kp=kp, ki=ki, kd=kd, tf=args.pid_tf)
     elif args.pid is not None:
         raise InvalidParameterError("`--pid` is only used with `--scheme online`; add `--scheme online`.")
-    load = parse_floats("--load-step", args.load_step, 2) if args.load_step else None
+    load = parse_pair("--load-step", args.load_step) if args.load_step else None
     if pid is None:
         # refuse what cannot oscillate before any work (or a compile)
         check_relay_oscillation(plant, relay, dt=args.dt, setpoint=setpoint,

@@ -16,7 +16,7 @@ import math
 from pathlib import Path
 from typing import Any
 
-from relaytune.cli._common import emit_json, nonnegative_float, parse_floats, positive_float
+from relaytune.cli._common import emit_json, nonnegative_float, parse_pair, positive_float
 from relaytune.cli._identify_options import (
     add_identify_options,
     add_recording_options,
@@ -142,7 +142,7 @@ def _tuning_kwargs(args: argparse.Namespace, *, sample_time: float | None = None
     """
     limits = output_limits
     if args.output_limits is not None:
-        lo, hi = parse_floats("--output-limits", args.output_limits, 2)
+        lo, hi = parse_pair("--output-limits", args.output_limits)
         limits = (lo, hi)
     if args.setpoint_weight is not None and args.setpoint_weight > 1:
         raise InvalidParameterError(

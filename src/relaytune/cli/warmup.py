@@ -48,14 +48,14 @@ def run(args: argparse.Namespace) -> int:
     status = kernel_status(args.kernels)
     cold = status.cold
     if args.list:
-        rows = {name: {"serves": KERNELS[name], "compiled": None if cold is None else name not in cold}
-                for name in status.kernels}
+        compiled = {name: None if cold is None else name not in cold for name in status.kernels}
         if args.json:
-            emit_json({"kernels": rows})
+            emit_json({"kernels": {name: {"serves": KERNELS[name], "compiled": c}
+                                   for name, c in compiled.items()}})
             return 0
-        for name, row in rows.items():
-            state = {True: "compiled", False: "not compiled", None: "unknown"}[row["compiled"]]
-            print(f"{name:<17} {state:<13} {row['serves']}")
+        for name, c in compiled.items():
+            state = {True: "compiled", False: "not compiled", None: "unknown"}[c]
+            print(f"{name:<17} {state:<13} {KERNELS[name]}")
         return 0
     jobs = args.jobs if args.jobs is not None else min(2, os.cpu_count() or 1)
     if jobs < 1:
@@ -65,7 +65,7 @@ def run(args: argparse.Namespace) -> int:
     # what is cached
     todo = status.kernels if cold is None else cold
     if not todo:
-        result = {"kernels": [], "seconds": [], "total_seconds": 0.0, "jobs": jobs,
+        result: dict[str, Any] = {"kernels": [], "seconds": [], "total_seconds": 0.0, "jobs": jobs,
                   "compiled": []}
         if args.json:
             emit_json(result)

@@ -132,10 +132,11 @@ def plan_configuration(c: RigConfig, info: HelloAck, *, ycal: tuple[float, float
             (ya + yb * pv_min, ya + yb * pv_max)),
         "watch": None if not lim.watch else [watch * period, watch_delta * abs(yb)],
     }
+    out_lo, out_hi = sorted((oa + ob * omin, oa + ob * omax))  # a negative scale swaps the ends
     setup = RigSetup(
         config=c, high=high, low=low, hysteresis=hyst_q8 / 256 * abs(yb),
         setpoint=None if c.setpoint is None else ya + yb * sp_q8 / 256, safe_output=oa + ob * safe,
-        output=tuple(sorted((oa + ob * omin, oa + ob * omax))),
+        output=(out_lo, out_hi),
         switching="exact" if mode == "logger" else "sample", limits=applied,
         wire=dict(wire), u_threshold=ua + ub * u_mid,
     )

@@ -334,7 +334,7 @@ class Emulator:
             self.run_started = t  # this tick makes sample 0 of a run
         out = self.core.tick(y_code, u_code)
         if self.external_relay is not None:
-            self._analog_interval(t)
+            self._analog_interval(t, self.external_relay)
         else:
             u = self._u.value(out)
             if self._active("runaway"):
@@ -358,9 +358,8 @@ class Emulator:
             return self._frozen_code
         return code
 
-    def _analog_interval(self, t: float) -> None:
+    def _analog_interval(self, t: float, relay: Relay) -> None:
         """The comparator switches at the exact crossing inside the interval."""
-        relay = self.external_relay
         s = self._stepper
         r, eps = self.setpoint, relay.hysteresis
         level = (lambda high: self.u0 + (relay.high if high else relay.low))

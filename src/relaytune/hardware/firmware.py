@@ -16,6 +16,7 @@ import shutil
 import subprocess
 from dataclasses import dataclass
 from pathlib import Path
+from typing import IO, Any
 
 from relaytune.exceptions import ExternalToolError, InvalidParameterError
 
@@ -104,7 +105,7 @@ def build_firmware_library(source: str | os.PathLike[str] | None = None, *,
     return lib
 
 
-def _lock(fh) -> None:
+def _lock(fh: IO[Any]) -> None:
     with contextlib.suppress(ImportError):
         import fcntl
 

@@ -100,7 +100,7 @@ class HostRelay:
         self._u: list[float] = []
         self._y: list[float] = []
         self._watch_dir = 0
-        self._watch_start = 0
+        self._watch_start = 0.0
         self._watch_ref = self._watch_worst = self._watch_best = 0.0
         self._watch_ok = False
         self._last_switch_t = 0.0
@@ -125,7 +125,9 @@ class HostRelay:
                 if self.setpoint is None:
                     self.setpoint = y
                 self._last_switch_t = elapsed
-            e = (y - self.setpoint) if self.reverse else (self.setpoint - y)
+            sp = self.setpoint
+            assert sp is not None  # set at the first sample after the rest at the latest
+            e = (y - sp) if self.reverse else (sp - y)
             high = self.high
             eps = self.relay.hysteresis
             if first:
@@ -258,7 +260,8 @@ class HostRelayBackend:
         self.safe = as_float("safe_output", safe_output)
         if not lo <= self.safe <= hi:
             raise InvalidParameterError(f"`safe_output` {self.safe:g} lies outside `output_range`.")
-        self.y_range = tuple(y_range) if y_range is not None else (-math.inf, math.inf)
+        self.y_range = ((float(y_range[0]), float(y_range[1])) if y_range is not None
+                        else (-math.inf, math.inf))
         self.name = name
         self._clock, self._sleep = clock, sleep
         self._relay: HostRelay | None = None
@@ -290,20 +293,21 @@ class HostRelayBackend:
                    "saturation": None}
         self._setup = RigSetup(config=config, high=config.relay.high, low=config.relay.low,
                                hysteresis=config.relay.hysteresis, setpoint=config.setpoint,
-                               safe_output=safe, output=tuple(out), switching="sample",
+                               safe_output=safe, output=(float(out[0]), float(out[1])), switching="sample",
                                limits=applied, u_threshold=(config.relay.high + config.relay.low) / 2)
         return self._setup
 
     def start(self) -> None:
-        c = self._need().config
+        setup = self._need()
+        c = setup.config
         lim = c.limits
         self._relay = HostRelay(c.relay, setpoint=c.setpoint, reverse=c.reverse,
-                                limits=Limits(output=lim.output, safe_output=self._setup.safe_output,
+                                limits=Limits(output=lim.output, safe_output=setup.safe_output,
                                               process_value=lim.process_value, max_time=lim.max_time,
                                               watchdog=0.0, watch=lim.watch,
                                               cycle_timeout=lim.cycle_timeout, saturation=None,
                                               frozen=lim.frozen),
-                                rest=c.rest, safe_output=self._setup.safe_output)
+                                rest=c.rest, safe_output=setup.safe_output)
         self._t0 = self._clock()
         self._k = 0
         self._events_seen = 0

@@ -104,6 +104,27 @@ class SerialBackend:
         ``in_waiting``, ``timeout``, ``reset_input_buffer`` and ``close`` (tests).
     """
 
+    # the state of one run, (re)set by _reset_run
+    _next: int
+    _pending: dict[int, tuple[int, int]]
+    _out_idx: list[int]
+    _out_u: list[int]
+    _out_y: list[int]
+    _events: list[RigEvent]
+    _final: int | None
+    _done_at: float | None
+    _reason: str | None
+    _running: bool
+    _lost: int
+    _resend_at: float
+    _resend_first: int
+    _resend_highest: int
+    _resend_tries: int
+    _status_at: float
+    _status_at_sample: int
+    _last_frame: float
+    _highest: int
+
     def __init__(self, port: str, *, baudrate: int = 500_000,
                  y_calibration: tuple[float, float] = (1.0, 0.0),
                  u_calibration: tuple[float, float] = (1.0, 0.0), connect_timeout: float = 3.0,
@@ -161,10 +182,10 @@ class SerialBackend:
             reply = self._command(lambda tag: Configure(**{**_fields(msg), "tag": tag}).payload(),
                                   T_CONFIGURE)
         self._check(reply, "CONFIGURE")
-        if config.mode == "online":
-            pid = config.pid
+        pid = config.pid
+        if pid is not None:  # mode 'online' (RigConfig requires its PID)
             k = self._ycal_total()[1] / self._ocal_total()[1]  # (u counts per y count) per (u per y)
-            gains = (pid.kp * k, pid.ki * k, pid.kd * k, pid.tf, pid.effective_tracking_time)
+            gains = (pid.kp * k, pid.ki * k, pid.kd * k, pid.filter_time, pid.effective_tracking_time)
             reply = self._command(lambda tag: PidGains(tag, *gains).payload(), 0x08)
             self._check(reply, "PID")
             setup.wire["pid_counts"] = list(gains)
@@ -188,11 +209,13 @@ class SerialBackend:
         if (seen - self._status_at_sample) * period >= _KEEPALIVE or now - self._status_at >= _KEEPALIVE:
             self._request_status()
         self._pump(timeout)
-        if self._final is not None and self._done_at is None:
+        final = self._final
+        if final is not None and self._done_at is None:
             self._done_at = self._clock()
-        if self._running and self._done_at is not None and self._clock() - self._done_at > _DONE_GRACE:
+        if (self._running and final is not None and self._done_at is not None
+                and self._clock() - self._done_at > _DONE_GRACE):
             # the board has ended and answers, but the gap never came back: it is lost, not late
-            self._give_up(max(self._final, self._highest + 1))
+            self._give_up(max(final, self._highest + 1))
         self._request_missing()
         if self._running and self._clock() - self._last_frame > self.link_timeout:
             raise HardwareError(
@@ -235,28 +258,28 @@ class SerialBackend:
 
     # ---- calibration: process units per code ----------------------------------------------------
     def _ycal_total(self) -> tuple[float, float]:
-        (bs, bo), (us, uo) = self.info.y_calibration, self._ycal
+        (bs, bo), (us, uo) = self._need_info().y_calibration, self._ycal
         return uo + us * bo, us * bs
 
     def _ocal_total(self) -> tuple[float, float]:
-        (bs, bo), (us, uo) = self.info.out_calibration, self._ucal
+        (bs, bo), (us, uo) = self._need_info().out_calibration, self._ucal
         return uo + us * bo, us * bs
 
     def _uacal_total(self) -> tuple[float, float]:
-        (bs, bo), (us, uo) = self.info.ua_calibration, self._ucal
+        (bs, bo), (us, uo) = self._need_info().ua_calibration, self._ucal
         return uo + us * bo, us * bs
 
     # ---- the stream ---------------------------------------------------------------------------
     def _reset_run(self) -> None:
         self._next = 0
-        self._pending: dict[int, tuple[int, int]] = {}
-        self._out_idx: list[int] = []
-        self._out_u: list[int] = []
-        self._out_y: list[int] = []
-        self._events: list[RigEvent] = []
-        self._final: int | None = None
-        self._done_at: float | None = None
-        self._reason: str | None = None
+        self._pending = {}
+        self._out_idx = []
+        self._out_u = []
+        self._out_y = []
+        self._events = []
+        self._final = None
+        self._done_at = None
+        self._reason = None
         self._running = False
         self._lost = 0
         self._resend_at = -1.0
@@ -437,7 +460,7 @@ class SerialBackend:
         done = self._final is not None and self._next >= self._final and not self._pending
         if done:
             self._running = False
-        return RigRead(index=idx, t=idx * period, u=u, y=y, events=events,
+        return RigRead(index=idx, t=idx.astype(np.float64) * period, u=u, y=y, events=events,
                        state="done" if done else "running", reason=self._reason if done else None,
                        lost=self._lost)
 
@@ -471,7 +494,7 @@ class SerialBackend:
         tag = self._next_tag()
         for _ in range(_TRIES):
             self._send(build(tag))  # a retry keeps the tag: the board answers, not re-runs
-            reply = self._wait(lambda m, tag=tag: isinstance(m, (Ack, Nak)) and m.tag == tag
+            reply = self._wait(lambda m: isinstance(m, (Ack, Nak)) and m.tag == tag
                                and m.command == command, _RETRY)
             if reply is not None:
                 return reply
@@ -515,12 +538,13 @@ class SerialBackend:
     def _rig_info(self, a: HelloAck) -> RigInfo:
         oa, ob = self._ocal_total()
         ya, yb = self._ycal_total()
+        out_lo, out_hi = sorted((oa, oa + ob * a.out_max))  # a negative scale swaps the ends
+        y_lo, y_hi = sorted((ya, ya + yb * a.y_max))
         return RigInfo(
             rig=f"serial:{self.port}", board=a.board,
             firmware_version=".".join(map(str, a.firmware_version)),
             protocol_version=a.protocol_version, features=a.features,
-            output_range=tuple(sorted((oa, oa + ob * a.out_max))),
-            y_range=tuple(sorted((ya, ya + yb * a.y_max))),
+            output_range=(out_lo, out_hi), y_range=(y_lo, y_hi),
             min_period=a.min_period_us * 1e-6, max_period=a.max_period_us * 1e-6,
             safe_output=oa + ob * a.safe_default, history=a.history,
             extra={"port": self.port, "baudrate": self.baudrate,

@@ -335,7 +335,8 @@ class _Run:
             self.level = None
         self.was_high: bool | None = None
 
-    def loop(self, on_status, interval: float, should_stop) -> None:
+    def loop(self, on_status: Callable[[AcquisitionStatus], object] | None, interval: float,
+             should_stop: Callable[[], bool] | None) -> None:
         period = self.setup.config.sample_period
         max_time = self.setup.config.limits.max_time
         last_status = last_measure = -math.inf
@@ -497,6 +498,7 @@ class _Run:
         final["lost_samples"] = self.lost
         final["limit_cycle"] = self.status.to_dict()
         path, side = self.stream.finish(final)
+        assert self.reason is not None  # set by end() above at the latest
         return Acquisition(path=path, sidecar=side, samples=self.samples, duration=self.last_t,
                            stop_reason=self.reason, limit=self.limit, message=self.message,
                            safe_state=self.safe_note, converged=self.status.converged,

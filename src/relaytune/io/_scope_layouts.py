@@ -101,7 +101,7 @@ def _parse_generic(lines: list[str], source: str) -> Table:
     header: list[str] | None = None
     units: list[str] | None = None
     k = start - 1
-    candidates = []
+    candidates: list[tuple[int, list[str]]] = []
     while k >= 0 and len(candidates) < 2:
         if lines[k].strip():
             candidates.append((k, split_fields(lines[k].lstrip("#"), delim)))
@@ -122,7 +122,7 @@ def _parse_generic(lines: list[str], source: str) -> Table:
                   if key in _TIME_NAMES or re.sub(r"\s*[(\[].*$", "", key) in _TIME_NAMES), 0)
     names = {j: channel_key(h) for j, h in enumerate(header) if j != t_col and h != ""}
     wanted = {"__t": t_col, **{names[j]: j for j in names}}
-    numbers = range(start + 1, len(lines) + 1)
+    numbers: Sequence[int] = range(start + 1, len(lines) + 1)
     body = lines[start:]
     while body and not body[-1].strip():
         body.pop()
@@ -219,7 +219,7 @@ def _parse_rigol(lines: list[str], source: str) -> Table:
     units = {names[j]: (meta[j] if j < len(meta) else "") for j in names}
     wanted = {"__x": 0, **{names[j]: j for j in names}}
     body = lines[2:]
-    numbers = range(3, len(lines) + 1)
+    numbers: Sequence[int] = range(3, len(lines) + 1)
     while body and not body[-1].strip():
         body.pop()
     numbers = numbers[:len(body)]
@@ -244,7 +244,7 @@ def _parse_keysight(lines: list[str], source: str) -> Table:
     names = {j: channel_key(head[j]) for j in range(1, len(head)) if head[j]}
     wanted = {"__t": 0, **{names[j]: j for j in names}}
     body = lines[2:]
-    numbers = range(3, len(lines) + 1)
+    numbers: Sequence[int] = range(3, len(lines) + 1)
     while body and not body[-1].strip():
         body.pop()
     numbers = numbers[:len(body)]
@@ -270,7 +270,7 @@ def _parse_tek_classic(lines: list[str], source: str) -> Table:
     n_fields = len(split_fields(lines[0], delim))
     blocks = max(1, (n_fields + 1) // 6)
     body = list(lines)
-    numbers = range(1, len(lines) + 1)
+    numbers: Sequence[int] = range(1, len(lines) + 1)
     while body and not body[-1].strip():
         body.pop()
     numbers = numbers[:len(body)]
@@ -320,7 +320,7 @@ def _parse_tek_mdo(lines: list[str], source: str) -> Table:
     units = {names[j]: (vunits[j - 1] if j - 1 < len(vunits) else vunits[0]) for j in names}
     wanted = {"__t": 0, **{names[j]: j for j in names}}
     body = lines[k + 1:]
-    numbers = range(k + 2, len(lines) + 1)
+    numbers: Sequence[int] = range(k + 2, len(lines) + 1)
     while body and not body[-1].strip():
         body.pop()
     numbers = numbers[:len(body)]

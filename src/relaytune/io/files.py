@@ -15,7 +15,7 @@ import os
 import warnings
 from collections.abc import Callable, Mapping, Sequence
 from pathlib import Path
-from typing import Any
+from typing import Any, cast
 
 import numpy as np
 import pandas as pd
@@ -348,7 +348,9 @@ def validated_recording(t: NDArray[np.float64], signals: dict[str, NDArray[np.fl
         order = list(signals)
         with warnings.catch_warnings(record=True) as caught:
             warnings.simplefilter("always", DataWarning)
-            t, *vals = resample_uniform(t, *(signals[r] for r in order))
+            # every signal here is an array, so none comes back None
+            t, *vals = cast("list[NDArray[np.float64]]",
+                            resample_uniform(t, *(signals[r] for r in order)))
         signals = dict(zip(order, vals, strict=True))
         for w in caught:
             warnings.warn(f"{name}: {w.message}", DataWarning, stacklevel=3)
@@ -425,10 +427,10 @@ def _resolve_columns(names: list[str], mapping: dict[str, str], source: str) -> 
             continue
         free = [n for n in names if n not in roles.values()]
         # an exact name beats a name with a unit ('y' before 'y (V)' wherever they stand)
-        hit = next((n for n in free if n.strip().lower() in aliases), None) or next(
+        found = next((n for n in free if n.strip().lower() in aliases), None) or next(
             (n for n in free if split_unit(n)[0].lower() in aliases), None)
-        if hit is not None:
-            roles[role] = hit
+        if found is not None:
+            roles[role] = found
     for role in ("t", "y"):
         if role not in roles:
             what = "time" if role == "t" else "the process output"

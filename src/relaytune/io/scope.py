@@ -232,12 +232,13 @@ def _check_channels(channels: Mapping[str, str | None] | None) -> dict[str, str 
                 f"`channels[{role!r}]` must be a channel name such as 'CH1'; got {name!r}."
             )
         out[role] = name
-    if out.get("y") is None:
+    y = out.get("y")
+    if y is None:
         raise InvalidParameterError("`channels` must name the channel of `y`, the process output.")
-    out.setdefault("u", None)
-    if out["u"] is not None and channel_key(out["u"]) == channel_key(out["y"]):
+    u = out.setdefault("u", None)
+    if u is not None and channel_key(u) == channel_key(y):
         raise InvalidParameterError(
-            f"`channels` maps `u` and `y` to the same channel {out['y']!r}; they must differ."
+            f"`channels` maps `u` and `y` to the same channel {y!r}; they must differ."
         )
     return out
 

@@ -173,6 +173,7 @@ def read_sidecar(data_path: Path, columns: Sequence[str], *, data: bytes | None 
         return {}, {"sidecar": None, "sidecar_ignored": old.name}
     # the old name is any X.json beside X.csv (a tune --json > X.json, say): only a file that
     # reads as a relaytune sidecar is one
+    why_not: str | None
     try:
         meta = _load(old)
     except InvalidDataError as err:

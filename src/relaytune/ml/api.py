@@ -19,6 +19,7 @@ from relaytune._validation import check_choice
 from relaytune.exceptions import IdentificationError, ModelFileError, OutOfDomainWarning
 from relaytune.identification import Estimate, Identification, Method, Problem, identify
 from relaytune.ml.features import experiment_features
+from relaytune.ml.models import RelayModelRegressor
 from relaytune.ml.persistence import load_models, read_manifest
 
 __all__ = ["ML_METHOD", "default_model_dir", "identify_ml", "predict_from_features", "run_ml"]
@@ -38,7 +39,7 @@ def default_model_dir() -> Path:
     return Path(str(resources.files("relaytune") / "data" / "default_model"))
 
 
-def _pick(model_dir: Path, structure: str):
+def _pick(model_dir: Path, structure: str) -> tuple[str, RelayModelRegressor]:
     manifest = read_manifest(model_dir)
     names = [k for k, e in manifest["models"].items() if e.get("structure") == structure]
     if not names:
@@ -53,7 +54,7 @@ def _pick(model_dir: Path, structure: str):
 
 def predict_from_features(
     features: dict[str, float], *, model: str = "fopdt", model_dir: str | Path | None = None
-):
+) -> tuple[float, float]:
     """``(T1, D)`` in seconds of one feature row (:func:`~relaytune.ml.features.extract_features`).
 
     Warns :class:`~relaytune.exceptions.OutOfDomainWarning` outside the training domain.

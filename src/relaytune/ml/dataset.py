@@ -20,7 +20,7 @@ import os
 import warnings
 from collections.abc import Sequence
 from dataclasses import dataclass
-from typing import Any
+from typing import Any, Literal
 
 import numpy as np
 import pandas as pd
@@ -148,7 +148,7 @@ def _settings(draws: np.ndarray, ku: float, pu: float) -> tuple[Relay, float, fl
     a_est = 4.0 * h / (math.pi * ku)  # DF amplitude of the ideal relay
     eps = 0.3 * draws[2] * a_est if draws[1] < 0.4 else 0.0
     bias = (-0.15 + 0.3 * draws[4]) * h if draws[3] < 0.3 else 0.0
-    switching = "sample" if draws[5] < 0.25 else "exact"
+    switching: Literal["exact", "sample"] = "sample" if draws[5] < 0.25 else "exact"
     relay = Relay(amplitude=h, hysteresis=eps, bias=bias, switching=switching)
     stretch = 1.0 + 3.0 * eps / a_est + 2.0 * abs(bias) / h  # hysteresis and bias slow the cycle
     lo, hi = SAMPLES_PER_PERIOD
@@ -343,7 +343,7 @@ def generate_dataset(
     return df
 
 
-def _bar(total: int, progress: bool):
+def _bar(total: int, progress: bool) -> Any:
     from tqdm.auto import tqdm
 
     return tqdm(total=total, disable=not progress, desc="experiments", unit="exp")

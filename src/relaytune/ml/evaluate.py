@@ -13,7 +13,7 @@ from __future__ import annotations
 
 from collections.abc import Mapping, Sequence
 from itertools import pairwise
-from typing import Any
+from typing import Any, cast
 
 import numpy as np
 import pandas as pd
@@ -39,7 +39,9 @@ RATIO_BINS = (0.0, 0.5, 2.0, 10.0, np.inf)
 STANDARD_FAMILIES = ("fopdt", "sopdt")
 
 
-def split_by_plant(df: pd.DataFrame, *, test_fraction: float = 0.2, rng: Any = 0):
+def split_by_plant(
+    df: pd.DataFrame, *, test_fraction: float = 0.2, rng: Any = 0
+) -> tuple[pd.DataFrame, pd.DataFrame]:
     """Split rows into train and test so that every plant is on one side only.
 
     Examples
@@ -152,7 +154,7 @@ def _fit_estimates(rows: pd.DataFrame, structure: str, n_jobs: int = 1) -> np.nd
     """``identify(method='fit')`` on re-simulated rows (slow: about a second per row)."""
     from joblib import Parallel, delayed
 
-    records = rows.to_dict("records")
+    records = cast("list[dict[str, Any]]", rows.to_dict("records"))  # column names are str
     if n_jobs == 1:
         out = [_fit_row(r, structure) for r in records]
     else:
@@ -238,7 +240,7 @@ def compare_methods(
                     row[(g, label, t)] = float(np.median(rel[m, j])) if m.any() else np.nan
         table[method] = row
     out = pd.DataFrame.from_dict(table, orient="index")
-    out.columns = pd.MultiIndex.from_tuples(out.columns, names=["group", "T1/D", "target"])
+    out.columns = pd.MultiIndex.from_tuples([tuple(c) for c in out.columns], names=["group", "T1/D", "target"])
     out.index.name = "method"
     return out
 

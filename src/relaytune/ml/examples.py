@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 import pandas as pd
@@ -98,7 +99,12 @@ def run_thesis_examples(*, model_dir: str | Path | None = None) -> pd.DataFrame:
         base = {"example": ex, "structure": structure, "plant": spec, "h": h}
 
         def row(
-            source: str, t1: float, d: float, a: float = np.nan, t: float = np.nan, base=base
+            source: str,
+            t1: float,
+            d: float,
+            a: float = np.nan,
+            t: float = np.nan,
+            base: dict[str, Any] = base,
         ) -> None:
             rows.append({**base, "source": source, "T1": t1, "D": d, "A": a, "T": t})
 

@@ -379,10 +379,11 @@ class RelayModelRegressor(RegressorMixin, BaseEstimator):
                 errs = {
                     m: float(np.mean(np.log(ym / self._base_values(X, m)) ** 2)) for m in methods
                 }
-                self.base_ = min(errs, key=errs.get)
+                base = min(errs, key=errs.__getitem__)
             else:
-                self.base_ = check_choice("base", self.base, methods)
-            target = np.log(ym / self._base_values(X, self.base_))
+                base = check_choice("base", self.base, methods)
+            self.base_: str | None = base
+            target = np.log(ym / self._base_values(X, base))
         else:
             self.base_ = None
             target = np.log(ym)
@@ -449,7 +450,7 @@ class RelayModelRegressor(RegressorMixin, BaseEstimator):
                 )
         # no threadpool_limits here: entering it costs milliseconds, more than one prediction
         pred = np.asarray(_predict(self.estimator_, Xm), dtype=np.float64).reshape(len(Xm), -1)
-        if self.residual:
+        if self.base_ is not None:  # a residual model
             return self._base_values(X, self.base_) * np.exp(pred)
         return np.exp(pred)
 

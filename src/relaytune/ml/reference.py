@@ -55,7 +55,7 @@ def reference_frequencies(plant: Plant, *, w180: float | None = None) -> NDArray
 
 def _model_response(
     params: NDArray[np.float64], gain: float, w: NDArray[np.float64], structure: str
-):
+) -> NDArray[np.complex128]:
     s = 1j * w
     if structure == "fopdt":
         t1, d = params
@@ -107,7 +107,7 @@ def _starts(g180: complex, w180: float, gain: float, structure: str) -> list[NDA
 
 def reference_model(
     plant: Plant, structure: str = "fopdt", *, double_pole: bool = False, w180: float | None = None
-) -> Plant:
+) -> FOPDT | SOPDT:
     """The reference FOPDT or SOPDT of `plant` (the label definition of the ML layer).
 
     Parameters
@@ -207,6 +207,7 @@ def reference_model(
         )
         if best is None or sol.cost < best.cost:
             best = sol
+    assert best is not None  # _starts always gives starts
     best_x = np.clip(best.x, lo, hi)
     p = np.exp(best_x)
     if kind == "fopdt":

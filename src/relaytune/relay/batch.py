@@ -285,7 +285,7 @@ def _run_group(jobs: list[_Job], *, exact: bool) -> list[RelayExperiment]:
     for i, job in enumerate(jobs):
         t = shared_t.get(job.dt)
         if t is None:
-            t = shared_t[job.dt] = np.arange(n_steps) * job.dt
+            t = shared_t[job.dt] = np.arange(n_steps, dtype=np.float64) * job.dt
         r = shared_r.get((job.dt, job.setpoint))
         if r is None:
             r = shared_r[(job.dt, job.setpoint)] = time_setpoint(t, job.setpoint, None, job.dt)

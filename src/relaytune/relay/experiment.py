@@ -526,7 +526,7 @@ def assemble_experiment(job: _Job, y: NDArray[np.float64], y_true: NDArray[np.fl
     check_status(job, status, n_sw)
     n_steps = job.n_steps
     if t is None:
-        t = np.arange(n_steps) * job.dt
+        t = np.arange(n_steps, dtype=np.float64) * job.dt
     if r is None:
         r = time_setpoint(t, job.setpoint, job.setpoint_step, job.dt)
     settings = job.settings(float(t[-1]))

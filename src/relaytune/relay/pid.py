@@ -99,6 +99,12 @@ class PID:
             object.__setattr__(self, "output_limits", (lo, hi))
 
     @property
+    def filter_time(self) -> float:
+        """The derivative filter's time constant as used (seconds; ``tf=None`` resolves to
+        ``|kd / (10 kp)|``, or 0 without derivative action)."""
+        return float(self.tf or 0.0)  # resolved to a float when constructed
+
+    @property
     def effective_tracking_time(self) -> float:
         """The anti-windup tracking time actually used (seconds; 0 disables it)."""
         if self.tracking_time is not None:
@@ -112,7 +118,8 @@ class PID:
     def frequency_response(self, omega: ArrayLike) -> NDArray[np.complex128]:
         """``C(j w)`` of the continuous-time controller (filter included)."""
         s = 1j * np.asarray(omega, dtype=np.float64)
-        return self.kp + self.ki / s + self.kd * s / (self.tf * s + 1.0)
+        tf = self.filter_time
+        return np.asarray(self.kp + self.ki / s + self.kd * s / (tf * s + 1.0), dtype=np.complex128)
 
     def to_control(self, *, sample_time: float | None = None) -> control.TransferFunction:
         """The controller as a python-control ``TransferFunction`` from error to output.
@@ -146,7 +153,7 @@ class PID:
         """
         import control
 
-        kp, ki, kd, tf = self.kp, self.ki, self.kd, float(self.tf or 0.0)
+        kp, ki, kd, tf = self.kp, self.ki, self.kd, self.filter_time
         if sample_time is not None:
             h = check_positive("sample_time", sample_time, unit="seconds")
             P = np.polynomial.polynomial
@@ -164,7 +171,6 @@ class PID:
         if tf == 0.0:
             return control.tf([kd, kp, ki], [1.0, 0.0]) if ki else control.tf([kd, kp], [1.0])
         # (kp s + ki)(tf s + 1) + kd s^2 over s (tf s + 1)
-        num = [kp * tf + kd, kp + ki * tf, ki]
         if ki == 0.0:
             return control.tf([kp * tf + kd, kp], [tf, 1.0])
-        return control.tf(num, [tf, 1.0, 0.0])
+        return control.tf([kp * tf + kd, kp + ki * tf, ki], [tf, 1.0, 0.0])

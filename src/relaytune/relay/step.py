@@ -83,7 +83,7 @@ class ClosedLoopSimulator:
         self.plant = plant
         self._disc = discretize(plant.state_space(), self.dt)
         self._empty = np.zeros(0)
-        self._t = np.arange(self.n_steps) * self.dt
+        self._t = np.arange(self.n_steps, dtype=np.float64) * self.dt
         self._t.setflags(write=False)
 
     @property

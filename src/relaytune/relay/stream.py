@@ -115,7 +115,7 @@ class ExperimentStream:
             y, y_true, u = np.empty(k1 - k0), np.empty(k1 - k0), np.empty(k1 - k0)
             run.advance(k1, noise=noise.window(k0, k1), sig=(y, y_true, u), base=k0)
             check_status(job, run.status, run.n_switches)
-            t = np.arange(k0, k1) * job.dt
+            t = np.arange(k0, k1, dtype=np.float64) * job.dt
             r = time_setpoint(t, job.setpoint, job.setpoint_step, job.dt)
             for arr in (t, u, y, y_true, r):
                 arr.setflags(write=False)

@@ -399,7 +399,7 @@ def optimize_pid(
     if not ok:
         msg = "no local search ended feasible; returned the feasible start"
     return OptimizationResult(
-        kp=pid.kp, ki=pid.ki, kd=pid.kd, tf=float(pid.tf or 0.0),
+        kp=pid.kp, ki=pid.ki, kd=pid.kd, tf=pid.filter_time,
         iae=prob.objective_value(c), ms=c.ms, ms_max=ms_max, controller=controller,
         success=ok, evaluations=evaluations, message=msg,
         setpoint_weight=pid.setpoint_weight, iae_load=c.iae_load, iae_setpoint=c.iae_setpoint,

@@ -162,7 +162,7 @@ def sampled_controller_response(pid: PID, sample_time: float,
     """
     h = check_positive("sample_time", sample_time, unit="seconds")
     z = np.exp(1j * np.asarray(omega, dtype=np.float64) * h)
-    tf = float(pid.tf or 0.0)
+    tf = pid.filter_time
     out = pid.kp + pid.kd * (z - 1.0) / ((tf + h) * z - tf)
     if pid.ki:
         out = out + pid.ki * h / (z - 1.0)
