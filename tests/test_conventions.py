@@ -62,7 +62,7 @@ NOUN_FUNCTIONS = {
                      "atomic_write_text"],
                     "a context manager"),
     # quantities of the field, named as python-control names step_response and stability_margins
-    **dict.fromkeys(["step_response", "sampled_frequency_response", "robustness", "relay_ultimate",
+    **dict.fromkeys(["step_response", "sampled_frequency_response", "robustness",
                      "ultimate_point", "frequency_grid", "waveform_misfit", "u_noise_std",
                      "closed_form_estimates", "data_statistics", "reference_model", "reference_targets",
                      "default_duration", "default_step", "default_model_dir", "sidecar_path",
@@ -70,19 +70,9 @@ NOUN_FUNCTIONS = {
                      "structure_of"], "a quantity of the field, named for what it returns"),
 }
 
-#: public functions that still return a bare fixed-size tuple (a NamedTuple unpacks the same way
-#: and names its fields); why each one stays for now
+#: public functions that return a bare fixed-size tuple (a NamedTuple unpacks the same way and
+#: names its fields), and why
 TUPLE_RETURNS = {
-    **dict.fromkeys(["df_fopdt", "df_ifopdt", "df_ipdt", "df_sopdt", "df_thesis_sopdt", "df_ufopdt",
-                     "exact_fopdt", "exact_fopdt_asymmetric", "exact_fopdt_unknown_gain", "exact_ifopdt",
-                     "exact_ipdt", "exact_sopdt", "exact_ufopdt"],
-                    "the closed forms move into the structure registry (issue 12, item 1, another "
-                    "branch), which gives them one parameter record"),
-    **dict.fromkeys(["relay_ultimate", "ultimate_from_relay"],
-                    "the relay's (Ku, Pu) estimate has two homes (identification and tuning); "
-                    "one record comes with merging them"),
-    "write_experiment": "io/ is being rewritten on another branch",
-    "make_regressor": "ml/ is being rewritten on another branch",
     "parse_wrdata": "mirrors ngspice's wrdata columns (time, then one column per vector)",
 }
 

@@ -9,6 +9,7 @@
 :func:`method_names`, `get_method`    identification methods (:mod:`.methods`)
 :mod:`.describing`                    describing-function formulas (reference eqs.)
 :mod:`.exact`                         exact limit-cycle relations (closed forms)
+:mod:`.relations`                     what they return: `LagDelay`, `GainDelay`, `GainLagDelay`
 :mod:`.forward`                       exact forward model ``predict_limit_cycle``
 :mod:`.harmonic`                      fit to measured harmonics ``G(j k w)``
 :mod:`.fit`                           least-squares fit of the whole waveform
@@ -41,6 +42,7 @@ from relaytune.identification.experiment import MeasuredExperiment, measure_expe
 from relaytune.identification.forward import PredictedLimitCycle, predict_limit_cycle
 from relaytune.identification.methods import Method, get_method, method_names
 from relaytune.identification.problem import Estimate, Problem
+from relaytune.identification.relations import GainDelay, GainLagDelay, LagDelay
 from relaytune.identification.result import Identification
 from relaytune.identification.selection import (
     DEFAULT_STRUCTURES,
@@ -49,7 +51,7 @@ from relaytune.identification.selection import (
     waveform_misfit,
 )
 from relaytune.identification.structures import STRUCTURES, Structure, get_structure, structure_of
-from relaytune.identification.ultimate import UltimatePoint, relay_ultimate, ultimate_point
+from relaytune.identification.ultimate import UltimatePoint, ultimate_point
 
 __all__ = [
     "DEFAULT_STRUCTURES",
@@ -57,7 +59,10 @@ __all__ = [
     "STRUCTURES",
     "THESIS_PI",
     "Estimate",
+    "GainDelay",
+    "GainLagDelay",
     "Identification",
+    "LagDelay",
     "MeasuredExperiment",
     "Method",
     "ModelComparison",
@@ -87,7 +92,6 @@ __all__ = [
     "measure_experiment",
     "method_names",
     "predict_limit_cycle",
-    "relay_ultimate",
     "structure_of",
     "ultimate_point",
     "waveform_misfit",

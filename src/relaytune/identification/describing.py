@@ -28,6 +28,7 @@ import math
 from relaytune._validation import check_nonnegative, check_positive
 from relaytune.exceptions import IdentificationError
 from relaytune.identification._edges import closed_form
+from relaytune.identification.relations import GainDelay, LagDelay
 
 __all__ = [
     "THESIS_PI",
@@ -103,7 +104,7 @@ def df_fopdt(
     *,
     hysteresis: float = 0.0,
     pi: float = math.pi,
-) -> tuple[float, float]:
+) -> LagDelay:
     """FOPDT ``K e^{-Ds}/(T1 s+1)`` from the DF balance: reference eqs. 3.5 and 3.6.
 
     ``T1 = sqrt((4hK/(pi a))^2 - 1)/w`` and ``D = (pi - asin(eps/a) - atan(w T1))/w``
@@ -126,7 +127,8 @@ def df_fopdt(
 
     Returns
     -------
-    (T1, D) : tuple of float
+    LagDelay
+        ``(time_constant, dead_time)``, the ``T1`` and ``D`` of the model (a tuple).
 
     Raises
     ------
@@ -150,13 +152,13 @@ def df_fopdt(
         )
     t1 = math.sqrt(ratio * ratio - 1.0) / w
     d = (-phase - math.atan(w * t1)) / w
-    return t1, d
+    return LagDelay(t1, d)
 
 
 @closed_form("DF SOPDT")
 def df_sopdt(
     h: float, a: float, period: float, gain: float = 1.0, *, hysteresis: float = 0.0
-) -> tuple[float, float]:
+) -> LagDelay:
     """SOPDT ``K e^{-Ds}/(T1 s+1)^2`` from the DF balance, derived consistently.
 
     ``K/(1 + w^2 T1^2) = pi a/(4h)`` and ``w D + 2 atan(w T1) = pi - asin(eps/a)``.
@@ -184,13 +186,13 @@ def df_sopdt(
             f"the DF SOPDT formula gives a negative dead time ({d:.6g} s): the oscillation is "
             "faster than a double lag alone allows; try `model='fopdt'` or `method='exact'`."
         )
-    return t1, d
+    return LagDelay(t1, d)
 
 
 @closed_form("reference's SOPDT (eqs. 3.12-3.13)")
 def df_thesis_sopdt(
     h: float, a: float, period: float, gain: float = 1.0, *, pi: float = math.pi
-) -> tuple[float, float]:
+) -> LagDelay:
     """SOPDT from the reference's eqs. 3.12 and 3.13, exactly as printed.
 
     ``D = T asin(1 - pi A_p/(2Kh))/pi`` and ``T1 = -T tan((pi D/T - pi)/2)/pi`` with
@@ -202,7 +204,8 @@ def df_thesis_sopdt(
 
     Returns
     -------
-    (T1, D) : tuple of float
+    LagDelay
+        ``(time_constant, dead_time)``, the ``T1`` and ``D`` of the model (a tuple).
 
     Examples
     --------
@@ -218,16 +221,17 @@ def df_thesis_sopdt(
         )
     d = period * math.asin(arg) / pi
     t1 = -period * math.tan((pi * d / period - pi) / 2.0) / pi
-    return t1, d
+    return LagDelay(t1, d)
 
 
 @closed_form("DF IPDT")
-def df_ipdt(h: float, a: float, period: float, *, hysteresis: float = 0.0) -> tuple[float, float]:
+def df_ipdt(h: float, a: float, period: float, *, hysteresis: float = 0.0) -> GainDelay:
     """IPDT ``K e^{-Ds}/s`` from the DF balance: ``K = w pi a/(4h)``, ``D = (pi/2 - asin(eps/a))/w``.
 
     Returns
     -------
-    (K, D) : tuple of float
+    GainDelay
+        ``(gain, dead_time)``, the ``K`` and ``D`` of the model (a tuple).
 
     Examples
     --------
@@ -238,13 +242,13 @@ def df_ipdt(h: float, a: float, period: float, *, hysteresis: float = 0.0) -> tu
     h, a, period, _, eps = _check(h, a, period, None, hysteresis)
     mag, phase = _magnitude_and_phase(h, a, eps, math.pi)
     w = 2.0 * math.pi / period
-    return mag * w, (-phase - math.pi / 2.0) / w
+    return GainDelay(mag * w, (-phase - math.pi / 2.0) / w)
 
 
 @closed_form("DF IFOPDT")
 def df_ifopdt(
     h: float, a: float, period: float, gain: float = 1.0, *, hysteresis: float = 0.0
-) -> tuple[float, float]:
+) -> LagDelay:
     """IFOPDT ``K e^{-Ds}/(s(T1 s+1))`` from the DF balance (K known).
 
     ``K/(w sqrt(1 + w^2 T1^2)) = pi a/(4h)``, ``w D + atan(w T1) = pi/2 - asin(eps/a)``.
@@ -268,13 +272,13 @@ def df_ifopdt(
     d = (-phase - math.pi / 2.0 - math.atan(w * t1)) / w
     if d < 0:
         raise IdentificationError(f"the DF IFOPDT formula gives a negative dead time ({d:.6g} s).")
-    return t1, d
+    return LagDelay(t1, d)
 
 
 @closed_form("DF unstable-FOPDT")
 def df_ufopdt(
     h: float, a: float, period: float, gain: float = 1.0, *, hysteresis: float = 0.0
-) -> tuple[float, float]:
+) -> LagDelay:
     """Unstable FOPDT ``K e^{-Ds}/(T1 s-1)`` from the DF balance (K known).
 
     ``K/sqrt(1 + w^2 T1^2) = pi a/(4h)`` and ``w D = atan(w T1) - asin(eps/a)``.
@@ -298,4 +302,4 @@ def df_ufopdt(
     d = (math.atan(w * t1) - (math.pi + phase)) / w
     if d < 0:
         raise IdentificationError(f"the DF unstable-FOPDT formula gives a negative dead time ({d:.6g} s).")
-    return t1, d
+    return LagDelay(t1, d)

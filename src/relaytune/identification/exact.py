@@ -29,6 +29,7 @@ import numpy as np
 from relaytune._validation import check_nonnegative, check_positive
 from relaytune.exceptions import IdentificationError
 from relaytune.identification._edges import closed_form
+from relaytune.identification.relations import GainDelay, GainLagDelay, LagDelay
 
 __all__ = [
     "exact_fopdt",
@@ -75,7 +76,7 @@ def _root(f: Callable[[float], float], lo: float, hi: float, what: str, xtol: fl
 @closed_form("exact FOPDT")
 def exact_fopdt(
     h: float, a: float, period: float, gain: float = 1.0, *, hysteresis: float = 0.0
-) -> tuple[float, float]:
+) -> LagDelay:
     """FOPDT ``K e^{-Ds}/(T1 s+1)`` from the exact symmetric limit cycle (K known).
 
     ``a = K h tanh(P/(4 T1))`` holds for any symmetric relay, so
@@ -97,7 +98,8 @@ def exact_fopdt(
 
     Returns
     -------
-    (T1, D) : tuple of float
+    LagDelay
+        ``(time_constant, dead_time)``, the ``T1`` and ``D`` of the model (a tuple).
 
     Examples
     --------
@@ -116,18 +118,19 @@ def exact_fopdt(
     _need(eps < a, f"`hysteresis` ({eps}) must be smaller than the amplitude ({a}).")
     t1 = period / (4.0 * math.atanh(a / kh))
     d = t1 * math.log((kh - eps) / (kh - a))
-    return t1, d
+    return LagDelay(t1, d)
 
 
 @closed_form("exact FOPDT (unknown gain)")
-def exact_fopdt_unknown_gain(h: float, a: float, period: float, time_to_peak: float) -> tuple[float, float, float]:
+def exact_fopdt_unknown_gain(h: float, a: float, period: float, time_to_peak: float) -> GainLagDelay:
     """FOPDT with unknown K from an ideal relay: ``D`` = switch-to-peak time.
 
     Solves ``P/2 = T1 ln(2 e^{D/T1} - 1)`` for ``T1`` and gives ``K = a/(h(1-e^{-D/T1}))``.
 
     Returns
     -------
-    (K, T1, D) : tuple of float
+    GainLagDelay
+        ``(gain, time_constant, dead_time)``, the ``K``, ``T1`` and ``D`` of the model (a tuple).
 
     Examples
     --------
@@ -151,7 +154,7 @@ def exact_fopdt_unknown_gain(h: float, a: float, period: float, time_to_peak: fl
     _need(f(lo) * f(hi) < 0, "no FOPDT lag fits the half period and the time to peak.")
     t1 = _root(f, lo, hi, "FOPDT lag", xtol=1e-15 * d)
     k = a / (h * (1.0 - math.exp(-d / t1)))
-    return k, t1, d
+    return GainLagDelay(k, t1, d)
 
 
 @closed_form("exact biased-relay FOPDT")
@@ -163,7 +166,7 @@ def exact_fopdt_asymmetric(
     gain: float,
     *,
     hysteresis: float = 0.0,
-) -> tuple[float, float]:
+) -> LagDelay:
     """FOPDT from a biased relay's limit cycle (K known, e.g. from the bias integral).
 
     With the relay at ``+h1`` (``h_high``) and ``-h2`` (``-h_low``) about the
@@ -186,7 +189,8 @@ def exact_fopdt_asymmetric(
 
     Returns
     -------
-    (T1, D) : tuple of float
+    LagDelay
+        ``(time_constant, dead_time)``, the ``T1`` and ``D`` of the model (a tuple).
 
     Examples
     --------
@@ -207,11 +211,11 @@ def exact_fopdt_asymmetric(
     _need(eps < k * h2, f"`hysteresis` ({eps}) must be below K h2 = {k * h2}.")
     theta = math.log((k * h1 - eps) / (k * h1 - y_max))
     t1 = t_off / (theta + math.log((y_max + k * h2) / (k * h2 - eps)))
-    return t1, theta * t1
+    return LagDelay(t1, theta * t1)
 
 
 @closed_form("exact SOPDT")
-def exact_sopdt(h: float, a: float, period: float, gain: float = 1.0) -> tuple[float, float]:
+def exact_sopdt(h: float, a: float, period: float, gain: float = 1.0) -> LagDelay:
     """SOPDT ``K e^{-Ds}/(T1 s+1)^2`` from the exact ideal-relay limit cycle (K known).
 
     With ``p = (P/2)/T1``, ``q = e^{-p}``, ``c = p q/(1+q)``: the amplitude
@@ -252,34 +256,35 @@ def exact_sopdt(h: float, a: float, period: float, gain: float = 1.0) -> tuple[f
           "the SOPDT switching condition has no root: the data are not from this structure.")
     x = p if switch(p) >= 0 else _root(switch, c, p, "SOPDT dead time")
     t1 = ph / p
-    return t1, (p - x) * t1
+    return LagDelay(t1, (p - x) * t1)
 
 
 @closed_form("exact IPDT")
-def exact_ipdt(h: float, a: float, period: float, *, hysteresis: float = 0.0) -> tuple[float, float]:
+def exact_ipdt(h: float, a: float, period: float, *, hysteresis: float = 0.0) -> GainDelay:
     """IPDT ``K e^{-Ds}/s``: ``D = P (a - eps)/(4 a)``, ``K = (a - eps)/(h D)``.
 
     The output ramps at ``+-K h``; it peaks ``D`` after each switch.
 
     Returns
     -------
-    (K, D) : tuple of float
+    GainDelay
+        ``(gain, dead_time)``, the ``K`` and ``D`` of the model (a tuple).
 
     Examples
     --------
     >>> from relaytune.identification import exact_ipdt
     >>> exact_ipdt(1.0, 0.5, 4.0)
-    (0.5, 1.0)
+    GainDelay(gain=0.5, dead_time=1.0)
     """
     h, a, period = _base(h, a, period)
     eps = check_nonnegative("hysteresis", hysteresis)
     _need(eps < a, f"`hysteresis` ({eps}) must be smaller than the amplitude ({a}).")
     d = period * (a - eps) / (4.0 * a)
-    return (a - eps) / (h * d), d
+    return GainDelay((a - eps) / (h * d), d)
 
 
 @closed_form("exact IFOPDT")
-def exact_ifopdt(h: float, a: float, period: float, gain: float = 1.0) -> tuple[float, float]:
+def exact_ifopdt(h: float, a: float, period: float, gain: float = 1.0) -> LagDelay:
     """IFOPDT ``K e^{-Ds}/(s(T1 s+1))`` from the exact ideal-relay limit cycle (K known).
 
     ``a = K h T1 ln cosh(P/(4 T1))`` gives ``T1``; the switching condition
@@ -317,11 +322,11 @@ def exact_ifopdt(h: float, a: float, period: float, gain: float = 1.0) -> tuple[
 
     # switch(0) = -rhs < 0 and switch(p) = p/2 - tanh(p/2) > 0: one root in (0, p)
     x = _root(switch, 0.0, p, "IFOPDT dead time")
-    return t1, (p - x) * t1
+    return LagDelay(t1, (p - x) * t1)
 
 
 @closed_form("exact unstable-FOPDT")
-def exact_ufopdt(h: float, a: float, period: float, gain: float = 1.0) -> tuple[float, float]:
+def exact_ufopdt(h: float, a: float, period: float, gain: float = 1.0) -> LagDelay:
     """Unstable FOPDT ``K e^{-Ds}/(T1 s-1)`` from the exact ideal-relay limit cycle (K known).
 
     ``theta = D/T1 = ln(1 + a/(K h))`` and ``T1 = (P/2)/(theta - ln(2 - e^theta))``;
@@ -341,4 +346,4 @@ def exact_ufopdt(h: float, a: float, period: float, gain: float = 1.0) -> tuple[
     _need(theta < math.log(2.0), f"an unstable FOPDT limit cycle needs a < K h; got a={a}, "
                                  f"K h={k * h}: check `gain`.")
     t1 = (period / 2.0) / (theta - math.log(2.0 - math.exp(theta)))
-    return t1, theta * t1
+    return LagDelay(t1, theta * t1)

@@ -12,11 +12,11 @@ from __future__ import annotations
 import math
 from dataclasses import asdict, dataclass
 
-from relaytune._validation import check_positive
 from relaytune.exceptions import InvalidParameterError, NoCrossoverError
 from relaytune.plants import Plant
+from relaytune.relay import ultimate_from_relay
 
-__all__ = ["UltimatePoint", "relay_ultimate", "ultimate_point"]
+__all__ = ["UltimatePoint", "ultimate_point"]
 
 
 @dataclass(frozen=True)
@@ -42,21 +42,6 @@ class UltimatePoint:
         return asdict(self)
 
 
-def relay_ultimate(h: float, a: float, period: float) -> tuple[float, float]:
-    """Classic relay estimate of the ultimate point: ``(4h/(pi a), P)`` (Åström & Hägglund 1984).
-
-    Examples
-    --------
-    >>> from relaytune.identification.ultimate import relay_ultimate
-    >>> ku, pu = relay_ultimate(1.0, 4 / 3.141592653589793, 3.0)
-    >>> round(ku, 12), pu
-    (1.0, 3.0)
-    """
-    h = check_positive("relay_height", h)
-    a = check_positive("amplitude", a)
-    return 4.0 * h / (math.pi * a), check_positive("period", period, unit="seconds")
-
-
 def ultimate_point(model: Plant, h: float, a: float, period: float) -> UltimatePoint:
     """Both ultimate-point estimates for an identified `model` and a measured cycle.
 
@@ -70,7 +55,7 @@ def ultimate_point(model: Plant, h: float, a: float, period: float) -> UltimateP
     """
     if not isinstance(model, Plant):
         raise InvalidParameterError(f"`model` must be a relaytune Plant; got {type(model).__name__}.")
-    ku_relay, pu_relay = relay_ultimate(h, a, period)
+    ku_relay, pu_relay = ultimate_from_relay(a, period, h)
     try:
         ku, pu = model.ultimate_point()
     except NoCrossoverError:

@@ -11,11 +11,12 @@ from relaytune.io.atomic import (
 )
 from relaytune.io.files import read_experiment, write_experiment
 from relaytune.io.scope import detect_scope_style, read_scope
-from relaytune.io.sidecar import sidecar_path
+from relaytune.io.sidecar import ExperimentFiles, sidecar_path
 from relaytune.io.stream import ExperimentWriter, open_experiment_writer
 from relaytune.io.tables import load_thesis_table, read_reference_table, write_reference_table
 
 __all__ = [
+    "ExperimentFiles",
     "ExperimentWriter",
     "atomic_directory",
     "atomic_path",

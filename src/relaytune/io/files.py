@@ -38,7 +38,7 @@ from relaytune.io._time import (
     time_factor,
 )
 from relaytune.io.atomic import atomic_paths, check_output
-from relaytune.io.sidecar import fingerprint, read_sidecar, sidecar_path
+from relaytune.io.sidecar import ExperimentFiles, fingerprint, read_sidecar, sidecar_path
 from relaytune.signals import Recording
 from relaytune.signals.quality import (
     check_sampling,
@@ -66,7 +66,7 @@ def _format_of(path: Path) -> str:
 
 
 def write_experiment(recording: Recording, path: str | os.PathLike[str],
-                     *, metadata: dict[str, Any] | None = None) -> tuple[Path, Path]:
+                     *, metadata: dict[str, Any] | None = None) -> ExperimentFiles:
     """Write `recording` to CSV or Parquet (by suffix) and its metadata to a JSON sidecar.
 
     The two files are one set: both are written to temporaries first and renamed into
@@ -86,7 +86,8 @@ def write_experiment(recording: Recording, path: str | os.PathLike[str],
 
     Returns
     -------
-    (data_path, sidecar_path)
+    ExperimentFiles
+        ``(data, sidecar)``: the two paths written (a tuple).
 
     Raises
     ------
@@ -128,7 +129,7 @@ def write_experiment(recording: Recording, path: str | os.PathLike[str],
             meta["data_file"] = fingerprint(target.name, path=data_tmp)
         text = json.dumps(meta, indent=2, sort_keys=True, default=_json_default)
         side_tmp.write_text(text + "\n", encoding="utf-8")
-    return target, side
+    return ExperimentFiles(target, side)
 
 
 def _json_default(obj: Any) -> Any:

@@ -27,11 +27,23 @@ import os
 import warnings
 from collections.abc import Sequence
 from pathlib import Path
-from typing import Any
+from typing import Any, NamedTuple
 
 from relaytune.exceptions import DataWarning, InvalidDataError, InvalidParameterError
 
-__all__ = ["DATA_SUFFIXES", "fingerprint", "legacy_sidecar_path", "read_sidecar", "sidecar_path"]
+__all__ = [
+    "DATA_SUFFIXES", "ExperimentFiles", "fingerprint", "legacy_sidecar_path", "read_sidecar",
+    "sidecar_path",
+]
+
+
+
+class ExperimentFiles(NamedTuple):
+    """The two files of one written experiment: the data and its JSON sidecar."""
+
+    data: Path
+    sidecar: Path
+
 
 #: suffixes of experiment data files (lower case)
 DATA_SUFFIXES = (".csv", ".txt", ".parquet", ".pq")

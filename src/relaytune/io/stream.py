@@ -28,6 +28,7 @@ from numpy.typing import ArrayLike
 
 from relaytune.exceptions import InvalidParameterError
 from relaytune.io.files import COLUMNS, _format_of, _json_default, sidecar_path
+from relaytune.io.sidecar import ExperimentFiles
 
 __all__ = ["ExperimentWriter", "open_experiment_writer"]
 
@@ -105,11 +106,11 @@ class ExperimentWriter:
         self._writer.write(pa.record_batch(arrays, names=list(self.columns)))
         self.rows += n
 
-    def commit(self, metadata: Mapping[str, Any]) -> tuple[Path, Path]:
+    def commit(self, metadata: Mapping[str, Any]) -> ExperimentFiles:
         """Finish the data file, write the sidecar, and rename both into place.
 
         `metadata` goes to the sidecar, with ``columns`` and ``time_unit`` (``'s'``) added
-        when absent. Returns ``(data_path, sidecar_path)``.
+        when absent. Returns the :class:`~relaytune.io.sidecar.ExperimentFiles` written.
         """
         if self._writer is None or self._tmp is None:
             raise InvalidParameterError("the writer is not open (or already committed): use it "
@@ -144,7 +145,7 @@ class ExperimentWriter:
             raise
         self._committed = True
         self._tmp = None
-        return self.path, side
+        return ExperimentFiles(self.path, side)
 
     def abort(self) -> None:
         """Close and delete the temporary file (the target is left as it was)."""

@@ -28,7 +28,13 @@ from relaytune.ml.features import (
     closed_form_estimates,
     extract_features,
 )
-from relaytune.ml.models import MODEL_NAMES, RelayModelRegressor, make_regressor, plant_splits
+from relaytune.ml.models import (
+    MODEL_NAMES,
+    Learner,
+    RelayModelRegressor,
+    make_regressor,
+    plant_splits,
+)
 from relaytune.ml.persistence import SCHEMA_VERSION, load_models, save_models
 from relaytune.ml.reference import reference_model, reference_targets
 
@@ -39,6 +45,7 @@ __all__ = [
     "SCHEMA_VERSION",
     "TARGET_NAMES",
     "THESIS_FEATURES",
+    "Learner",
     "RelayModelRegressor",
     "closed_form_estimates",
     "compare_methods",

@@ -17,7 +17,7 @@ import pandas as pd
 
 from relaytune._validation import check_choice
 from relaytune.exceptions import IdentificationError, ModelFileError, OutOfDomainWarning
-from relaytune.identification import Estimate, Identification, Method, Problem, identify
+from relaytune.identification import Estimate, Identification, LagDelay, Method, Problem, identify
 from relaytune.ml.features import experiment_features
 from relaytune.ml.models import RelayModelRegressor
 from relaytune.ml.persistence import load_models, read_manifest
@@ -54,8 +54,8 @@ def _pick(model_dir: Path, structure: str) -> tuple[str, RelayModelRegressor]:
 
 def predict_from_features(
     features: dict[str, float], *, model: str = "fopdt", model_dir: str | Path | None = None
-) -> tuple[float, float]:
-    """``(T1, D)`` in seconds of one feature row (:func:`~relaytune.ml.features.extract_features`).
+) -> LagDelay:
+    """``LagDelay(T1, D)`` in seconds of one feature row (:func:`~relaytune.ml.features.extract_features`).
 
     Warns :class:`~relaytune.exceptions.OutOfDomainWarning` outside the training domain.
     """
@@ -64,7 +64,7 @@ def predict_from_features(
     _, est = _pick(directory, structure)
     row = pd.DataFrame([features])
     t1, d = est.predict(row)[0]
-    return float(t1), float(d)
+    return LagDelay(float(t1), float(d))
 
 
 def run_ml(p: Problem) -> Estimate:

@@ -13,7 +13,7 @@ from __future__ import annotations
 
 from collections.abc import Mapping, Sequence
 from itertools import pairwise
-from typing import Any, cast
+from typing import Any, NamedTuple, cast
 
 import numpy as np
 import pandas as pd
@@ -24,6 +24,7 @@ from relaytune.ml.models import MODEL_LABELS, RelayModelRegressor
 
 __all__ = [
     "RATIO_BINS",
+    "PlantSplit",
     "compare_methods",
     "data_statistics",
     "format_markdown",
@@ -39,9 +40,16 @@ RATIO_BINS = (0.0, 0.5, 2.0, 10.0, np.inf)
 STANDARD_FAMILIES = ("fopdt", "sopdt")
 
 
+class PlantSplit(NamedTuple):
+    """The rows of a data set split so that each plant is on one side only."""
+
+    train: pd.DataFrame
+    test: pd.DataFrame
+
+
 def split_by_plant(
     df: pd.DataFrame, *, test_fraction: float = 0.2, rng: Any = 0
-) -> tuple[pd.DataFrame, pd.DataFrame]:
+) -> PlantSplit:
     """Split rows into train and test so that every plant is on one side only.
 
     Examples
@@ -61,7 +69,7 @@ def split_by_plant(
     n_test = max(1, round(test_fraction * len(plants)))
     test_plants = gen.choice(plants, n_test, replace=False)
     mask = df.plant_id.isin(test_plants).to_numpy()
-    return df[~mask], df[mask]
+    return PlantSplit(df[~mask], df[mask])
 
 
 def _targets(structure: str) -> list[str]:

@@ -27,7 +27,7 @@ from __future__ import annotations
 import sys
 import warnings
 from collections.abc import Sequence
-from typing import Any
+from typing import Any, NamedTuple
 
 import numpy as np
 import pandas as pd
@@ -42,7 +42,9 @@ from relaytune.exceptions import (
 )
 from relaytune.ml.features import CLOSED_FORM_METHODS, FEATURE_NAMES, THESIS_FEATURES
 
-__all__ = ["MODEL_LABELS", "MODEL_NAMES", "RelayModelRegressor", "make_regressor", "plant_splits"]
+__all__ = [
+    "MODEL_LABELS", "MODEL_NAMES", "Learner", "RelayModelRegressor", "make_regressor", "plant_splits",
+]
 
 #: short names of the six families, in the reference document's order
 MODEL_NAMES = ("dt", "rf", "svr", "xgb", "gb", "knn")
@@ -61,9 +63,16 @@ STRUCTURE_TARGETS = {"fopdt": ("T1", "D"), "sopdt": ("T1", "D")}
 SVR_MAX_ROWS = 8000
 
 
+class Learner(NamedTuple):
+    """An unfitted learner of one family and its hyperparameter grid."""
+
+    estimator: Any
+    grid: dict[str, list[Any]]
+
+
 def make_regressor(
     name: str, *, random_state: int = 0, n_jobs: int = 1
-) -> tuple[Any, dict[str, list]]:
+) -> Learner:
     """The unfitted multi-output pipeline of family `name` and its hyperparameter grid.
 
     Parameters
@@ -76,9 +85,9 @@ def make_regressor(
 
     Returns
     -------
-    estimator, dict
-        A scikit-learn estimator accepting a 2-D target, and the grid for
-        :class:`~sklearn.model_selection.GridSearchCV`.
+    Learner
+        ``(estimator, grid)``: a scikit-learn estimator accepting a 2-D target, and the
+        grid for :class:`~sklearn.model_selection.GridSearchCV` (a tuple).
 
     Examples
     --------
@@ -98,31 +107,31 @@ def _pipeline(*steps: tuple[str, Any]) -> Any:
     return Pipeline(list(steps))
 
 
-def _dt(random_state: int, n_jobs: int) -> tuple[Any, dict[str, list]]:
+def _dt(random_state: int, n_jobs: int) -> Learner:
     from sklearn.tree import DecisionTreeRegressor
 
-    return (_pipeline(("model", DecisionTreeRegressor(random_state=random_state))),
+    return Learner(_pipeline(("model", DecisionTreeRegressor(random_state=random_state))),
             {"model__max_depth": [8, 14, None], "model__min_samples_leaf": [2, 8]})
 
 
-def _rf(random_state: int, n_jobs: int) -> tuple[Any, dict[str, list]]:
+def _rf(random_state: int, n_jobs: int) -> Learner:
     from sklearn.ensemble import RandomForestRegressor
 
     model = RandomForestRegressor(n_estimators=60, random_state=random_state, n_jobs=n_jobs)
-    return (_pipeline(("model", model)),
+    return Learner(_pipeline(("model", model)),
             {"model__max_features": [0.4, 1.0], "model__min_samples_leaf": [1, 4]})
 
 
-def _svr(random_state: int, n_jobs: int) -> tuple[Any, dict[str, list]]:
+def _svr(random_state: int, n_jobs: int) -> Learner:
     from sklearn.multioutput import MultiOutputRegressor
     from sklearn.preprocessing import StandardScaler
     from sklearn.svm import SVR
 
-    return (_pipeline(("scale", StandardScaler()), ("model", MultiOutputRegressor(SVR(gamma="scale")))),
+    return Learner(_pipeline(("scale", StandardScaler()), ("model", MultiOutputRegressor(SVR(gamma="scale")))),
             {"model__estimator__C": [1.0, 10.0], "model__estimator__epsilon": [0.01, 0.05]})
 
 
-def _xgb(random_state: int, n_jobs: int) -> tuple[Any, dict[str, list]]:
+def _xgb(random_state: int, n_jobs: int) -> Learner:
     from xgboost import XGBRegressor
 
     model = XGBRegressor(
@@ -131,24 +140,24 @@ def _xgb(random_state: int, n_jobs: int) -> tuple[Any, dict[str, list]]:
         # OpenMP threads spin-wait: on a shared 2-core machine n_jobs=2 is 20x slower
         n_jobs=1,
     )
-    return _pipeline(("model", model)), {"model__max_depth": [4, 7]}
+    return Learner(_pipeline(("model", model)), {"model__max_depth": [4, 7]})
 
 
-def _gb(random_state: int, n_jobs: int) -> tuple[Any, dict[str, list]]:
+def _gb(random_state: int, n_jobs: int) -> Learner:
     from sklearn.ensemble import HistGradientBoostingRegressor
     from sklearn.multioutput import MultiOutputRegressor
 
     # the histogram variant of gradient boosting: same method, minutes instead of hours at 100k rows
     model = HistGradientBoostingRegressor(max_iter=300, learning_rate=0.08, random_state=random_state)
-    return (_pipeline(("model", MultiOutputRegressor(model))),
+    return Learner(_pipeline(("model", MultiOutputRegressor(model))),
             {"model__estimator__max_leaf_nodes": [15, 63]})
 
 
-def _knn(random_state: int, n_jobs: int) -> tuple[Any, dict[str, list]]:
+def _knn(random_state: int, n_jobs: int) -> Learner:
     from sklearn.neighbors import KNeighborsRegressor
     from sklearn.preprocessing import StandardScaler
 
-    return (_pipeline(("scale", StandardScaler()), ("model", KNeighborsRegressor(weights="distance"))),
+    return Learner(_pipeline(("scale", StandardScaler()), ("model", KNeighborsRegressor(weights="distance"))),
             {"model__n_neighbors": [4, 8, 16]})
 
 

@@ -12,6 +12,7 @@
 :class:`ClosedLoopSimulator`        PID step tests of one plant, discretised once
 :func:`kernel_status`               which compiled kernels a call needs are not cached yet
 :func:`compile_kernels`             compile the simulation kernels ahead
+:func:`ultimate_from_relay`         the classic estimate of Ku and Pu from a relay test
 ==================================  ==================================================
 """
 
@@ -37,6 +38,7 @@ from relaytune.relay.pid import PID
 from relaytune.relay.step import ClosedLoopSimulator, StepTest
 from relaytune.relay.stream import ExperimentChunk, ExperimentStream, stream_relay_experiment
 from relaytune.relay.summary import LimitCycleBatch, simulate_limit_cycles
+from relaytune.relay.ultimate import RelayUltimate, ultimate_from_relay
 
 __all__ = [
     "KERNELS",
@@ -52,6 +54,7 @@ __all__ = [
     "LimitCycleBatch",
     "Relay",
     "RelayExperiment",
+    "RelayUltimate",
     "StepTest",
     "compile_kernels",
     "default_duration",
@@ -62,4 +65,5 @@ __all__ = [
     "simulate_relay_experiment",
     "simulation_kernels",
     "stream_relay_experiment",
+    "ultimate_from_relay",
 ]

@@ -259,6 +259,7 @@ def thesis_labels(h: float, a: float, period: float) -> dict[str, float]:
     """
     out: dict[str, float] = {}
     for names, fn in ((("T_1", "D"), df_fopdt), (("T_1_sopdt", "D_sopdt"), df_thesis_sopdt)):
+        values: tuple[float, float]
         try:
             values = fn(h, a, period)
         except IdentificationError:

@@ -7,6 +7,7 @@
 :func:`tune_all`                    every applicable rule on one model (reports)
 :func:`tune_from_ultimate`          ZN / TL / Pessen / overshoot rules from (Ku, Pu)
 :func:`ultimate_from_relay`         Ku = 4h/(pi sqrt(a^2 - eps^2)), Pu from a relay test
+                                    (defined in :mod:`relaytune.relay`)
 :func:`optimize_pid`                least load IAE subject to Ms <= ms_max
 :func:`robustness`                  Ms, Mt, gain/phase/delay margins, stability (exact delay;
                                     of the sampled loop with ``sample_time``)
@@ -21,6 +22,7 @@
 ==================================  ====================================================
 """
 
+from relaytune.relay import ultimate_from_relay
 from relaytune.tuning.api import CONTROLLERS, RULES, tune_all, tune_from_ultimate, tune_pid
 from relaytune.tuning.auto import AutoChoice, recommend_rule
 from relaytune.tuning.benchmark_batch import BENCHMARK_BATCH
@@ -42,7 +44,7 @@ from relaytune.tuning.optimize import OptimizationResult, optimize_pid
 from relaytune.tuning.result import SCHEMA_VERSION, Tuning
 from relaytune.tuning.robustness import Margins, evaluate_ms, frequency_grid, robustness
 from relaytune.tuning.rules_model import MODEL_RULES, ProcessModel, reduce_model
-from relaytune.tuning.rules_ultimate import ULTIMATE_RULES, ultimate_from_relay
+from relaytune.tuning.rules_ultimate import ULTIMATE_RULES
 from relaytune.tuning.sampled import sampled_frequency_response, u_noise_std
 
 __all__ = [

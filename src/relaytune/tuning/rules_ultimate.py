@@ -24,13 +24,11 @@ Godfrey, IEEE TCST 6(1) (1998), and in the osPID/Arduino PID AutoTune libraries.
 
 from __future__ import annotations
 
-import math
-
-from relaytune._validation import check_choice, check_nonnegative, check_positive
+from relaytune._validation import check_choice, check_positive
 from relaytune.exceptions import InvalidParameterError
 from relaytune.tuning._gains import INF, RuleGains
 
-__all__ = ["ULTIMATE_RULES", "ultimate_from_relay", "ultimate_rule_gains"]
+__all__ = ["ULTIMATE_RULES", "ultimate_rule_gains"]
 
 #: rule -> controller -> (kc/Ku, ti/Pu, td/Pu)
 ULTIMATE_RULES: dict[str, dict[str, tuple[float, float, float]]] = {
@@ -67,46 +65,3 @@ def ultimate_rule_gains(rule: str, ultimate_gain: float, ultimate_period: float,
         kc=a * ku, ti=b * pu, td=c * pu, form="ideal", source=_SOURCES[rule],
         parameters={"ultimate_gain": ku, "ultimate_period": pu},
     )
-
-
-def ultimate_from_relay(oscillation_amplitude: float, period: float, relay_amplitude: float,
-                        *, hysteresis: float = 0.0) -> tuple[float, float]:
-    """Ultimate point from a relay limit cycle by the describing function.
-
-    ``Ku = 4 h / (pi sqrt(a^2 - eps^2))`` and ``Pu = period``: the classic estimate
-    (Åström & Hägglund, Automatica 20 (1984) 645) with the hysteresis correction. With
-    hysteresis the oscillation is at the frequency where the plant phase is
-    ``-pi + asin(eps/a)``, not exactly at the ultimate frequency.
-
-    Parameters
-    ----------
-    oscillation_amplitude : float
-        Half the peak-to-peak output amplitude ``a`` (output units); > `hysteresis`.
-    period : float
-        Oscillation period in seconds.
-    relay_amplitude : float
-        Relay output amplitude ``h`` (input units).
-    hysteresis : float
-        Relay hysteresis ``eps`` (output units), >= 0.
-
-    Returns
-    -------
-    (float, float)
-        ``(Ku, Pu)``.
-
-    Examples
-    --------
-    >>> ku, pu = ultimate_from_relay(1.0, 4.0, 1.0)
-    >>> round(ku, 6), pu
-    (1.27324, 4.0)
-    """
-    a = check_positive("oscillation_amplitude", oscillation_amplitude)
-    p = check_positive("period", period, unit="seconds")
-    h = check_positive("relay_amplitude", relay_amplitude)
-    eps = check_nonnegative("hysteresis", hysteresis)
-    if eps >= a:
-        raise InvalidParameterError(
-            f"`hysteresis` ({eps}) must be smaller than `oscillation_amplitude` ({a}); "
-            "check the units of both."
-        )
-    return 4.0 * h / (math.pi * math.sqrt(a * a - eps * eps)), p
