@@ -79,21 +79,19 @@ TUPLE_RETURNS = {
 #: modules that may raise a built-in exception class, and why
 BUILTIN_RAISES = {
     "io/files.py": "json's default= hook must raise TypeError (its protocol)",
-    "io/atomic.py": "io/ is being rewritten on another branch",
+    "io/atomic.py": "no free backup name beside a file is a file-system error (FileExistsError, "
+                    "which the CLI reports as one)",
     "hardware/recorder.py": "json's default= hook must raise TypeError (its protocol)",
 }
 
 #: classes whose plot() annotation is not checked here (tests/reports/test_plot_methods.py still
 #: checks at run time that they return a Figure)
-PLOT_UNANNOTATED = {
-    "relay/experiment.py": "relay/ is being rewritten on another branch",
-    "relay/summary.py": "relay/ is being rewritten on another branch",
-}
+PLOT_UNANNOTATED: dict[str, str] = {}
 
 #: what a CLI sub-command module may import at its top: the standard library and these
 CLI_LIGHT = ("relaytune", "relaytune.cli", "relaytune.cli._common", "relaytune.cli._registry",
              "relaytune.cli._identify_options", "relaytune.exceptions")
-#: the sub-commands being rewritten on other branches (their heavy imports move into run() there)
+#: sub-commands allowed a heavy import at their top, and why (none: each imports in run())
 CLI_UNCHECKED: dict[str, str] = {}
 
 

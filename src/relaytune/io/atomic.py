@@ -327,7 +327,7 @@ def atomic_directory(path: str | os.PathLike[str]) -> Iterator[Path]:
 def atomic_write(path: str | os.PathLike[str], mode: str = "w", **kwargs: Any) -> Iterator[IO[Any]]:
     """Open a temporary file for writing; it replaces `path` only when the block succeeds."""
     if "w" not in mode:
-        raise ValueError(f"atomic_write needs a write mode, got {mode!r}")
+        raise InvalidParameterError(f"`mode` of atomic_write must be a write mode such as 'w' or 'wb'; got {mode!r}.")
     with atomic_path(path) as tmp, open(tmp, mode, **kwargs) as fh:
         yield fh
 

@@ -3,7 +3,7 @@
 from __future__ import annotations
 
 from collections.abc import Mapping
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 from relaytune._style import (
     MEASURED_COLOR,
@@ -17,8 +17,11 @@ from relaytune._style import (
     units_of,
 )
 
+if TYPE_CHECKING:
+    from matplotlib.figure import Figure
 
-def plot_experiment(exp: Any, *, ax: Any = None, units: Mapping[str, str] | None = None) -> Any:
+
+def plot_experiment(exp: Any, *, ax: Any = None, units: Mapping[str, str] | None = None) -> Figure:
     """``y`` (measured, over the noise-free ``y_true``) and the setpoint above ``u``; the Figure.
 
     `ax` is one Axes (``u`` then goes on a twin axis) or two (``y``, ``u``).

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import asdict, dataclass, field
-from typing import Any, Literal
+from typing import TYPE_CHECKING, Any, Literal
 
 import numpy as np
 from numpy.typing import NDArray
@@ -27,6 +27,9 @@ from relaytune.relay.elements import Relay
 from relaytune.relay.oscillation import MIN_SAMPLES_PER_PERIOD
 from relaytune.relay.pid import PID
 from relaytune.signals import Recording
+
+if TYPE_CHECKING:
+    from matplotlib.figure import Figure
 
 __all__ = [
     "ExperimentSettings",
@@ -139,7 +142,7 @@ class RelayExperiment:
         return Recording(t=self.t, y=self.y, u=self.u, r=self.r, y_true=self.y_true,
                          metadata=self.metadata())
 
-    def plot(self, ax: Any = None) -> Any:
+    def plot(self, ax: Any = None) -> Figure:
         """Plot ``u`` and ``y`` against time; returns the matplotlib figure."""
         from relaytune.relay._plot import plot_experiment
 

@@ -26,7 +26,7 @@ from __future__ import annotations
 
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 from numpy.typing import NDArray
@@ -40,6 +40,9 @@ from relaytune.relay.batch import group_jobs, kernel_inputs, prepare_jobs
 from relaytune.relay.elements import Relay
 from relaytune.relay.experiment import _Job
 from relaytune.signals.segmentation import SwitchCycles, summarise_cycles, switch_cycles
+
+if TYPE_CHECKING:
+    from matplotlib.figure import Figure
 
 __all__ = ["LimitCycleBatch", "simulate_limit_cycles"]
 
@@ -114,7 +117,7 @@ class LimitCycleBatch:
             "truncated": self.truncated, "dt": self.dt, "duration": self.duration,
         })
 
-    def plot(self, ax: Any = None) -> Any:
+    def plot(self, ax: Any = None) -> Figure:
         """Scatter of amplitude against period, one point per experiment; the Figure."""
         from relaytune._style import MEASURED_COLOR, axis_label, figure_with_axes
 
