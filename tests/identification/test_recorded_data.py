@@ -12,6 +12,7 @@ import math
 import numpy as np
 import pytest
 
+from firmware_logs import firmware_log
 from relaytune.exceptions import LimitCycleNotFoundError
 from relaytune.identification import compare_models, identify
 from relaytune.plants import FOPDT, IPDT, SOPDT, parse_plant_spec
@@ -19,16 +20,6 @@ from relaytune.relay import Relay, simulate_relay_experiment
 from relaytune.signals import Recording
 
 HEATER = FOPDT(2.5, 60.0, 15.0)  # degC per % of heater power
-
-
-def firmware_log(plant, samples_per_period, *, bits=10, noise=0.01, seed=1, setpoint=125.0):
-    """A 0/100 % heater relay decided at the samples, logged without a sidecar."""
-    period = 2 * math.pi / plant.phase_crossover()
-    exp = simulate_relay_experiment(
-        plant, Relay.asymmetric(high=100.0, low=0.0, switching="sample"),
-        dt=period / samples_per_period, duration=40 * period, noise_std=noise * 5.0,
-        quantization=300.0 / 2**bits, setpoint=setpoint, operating_point=(0.0, 25.0), rng=seed)
-    return Recording(t=exp.t, y=exp.y, u=exp.u)
 
 
 @pytest.mark.parametrize(("spp", "bits", "noise"), [(20, 8, 0.03), (50, 10, 0.01), (100, 12, 0.005)])

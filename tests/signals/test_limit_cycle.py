@@ -196,8 +196,8 @@ def test_noise_5_percent_hysteresis_relay(plant, seed):
     # the raw max-min of the noisy samples is biased far beyond that
     m = (exp.t >= lc.cycle_starts[0]) & (exp.t < lc.cycle_starts[-1])
     assert np.ptp(exp.y[m]) / 2 > lc.amplitude + 2 * sigma
-    # the residual about the folded cycle: the noise plus a little cycle-to-cycle jitter
-    assert sigma < lc.noise_std < 1.2 * sigma
+    # the noise itself (not the residual about the fold, which adds the cycle-to-cycle jitter)
+    assert lc.noise_std == pytest.approx(sigma, rel=0.03)
     assert lc.cycles_used >= 20
     # noise lowers the effective switching level below the nominal 3 sigma (first passage);
     # the estimate follows the noise-free output at the simulator's switching instants

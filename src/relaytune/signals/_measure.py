@@ -9,6 +9,7 @@ from numpy.typing import NDArray
 
 from relaytune.exceptions import LimitCycleNotFoundError
 from relaytune.signals import harmonics as _hm
+from relaytune.signals import noise as _noise
 from relaytune.signals import segmentation as _seg
 from relaytune.signals import switching as _sw
 from relaytune.signals.limit_cycle import (
@@ -281,9 +282,14 @@ def measure(
         n_valid = int(np.count_nonzero(valid))
         fold = _hm.fold_bins(phase[valid], yf[valid], uf[valid] if uf is not None else None, m)
     resid = yf[valid] - _hm.interp_periodic(phase[valid], fold.y)
-    noise_std = float(np.std(resid) * math.sqrt(n_valid / max(n_valid - m, 1)))
+    resid_std = float(np.std(resid) * math.sqrt(n_valid / max(n_valid - m, 1)))
     # white-noise level of a bin mean (the residual also holds within-bin signal change)
-    noise_bin = min(sigma, noise_std) * math.sqrt(m / n_valid)
+    noise_bin = min(sigma, resid_std) * math.sqrt(m / n_valid)
+    # the noise itself not from that residual: at coarse sampling it holds the interpolation
+    # error of the fold (up to 70x the noise at 12-40 samples per period)
+    in_used = (ev.times >= s0) & (ev.times <= s1)
+    noise_std = _noise.cycle_noise_std(y, i0, i1, phase, valid, ev.after[in_used],
+                                       _sw.estimate_quantization(yf))
     y_max, ph_max = _hm.fit_extremum(fold.phase, fold.y, fold.counts, 1.0, noise_bin)
     y_min, ph_min = _hm.fit_extremum(fold.phase, fold.y, fold.counts, -1.0, noise_bin)
     amplitude = 0.5 * (y_max - y_min)
@@ -303,7 +309,6 @@ def measure(
     cycle_amps = np.concatenate([amp1[:first] * 0 + _NAN, amps_c])
 
     # effective switching levels -> hysteresis
-    in_used = (ev.times >= s0) & (ev.times <= s1)
     used_ev = _sw.Events(ev.times[in_used], ev.direction[in_used], ev.after[in_used],
                          ev.raw_times, ev.raw_direction, bursts, ev.levels, ev.reverse)
     if hysteresis is not None:
