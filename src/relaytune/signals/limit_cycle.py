@@ -151,7 +151,11 @@ class LimitCycle:
     settled_at : float
         Start (s) of the first used cycle.
     noise_std : float
-        Std of the residual ``y`` minus the folded waveform.
+        White-noise std of one sample of ``y`` over the used cycles, the ADC's rounding
+        (``LSB/sqrt(12)``) included: the smallest of three differences that cancel the
+        cycle (of consecutive samples, of phase neighbours across cycles, and of two half
+        cycles sample by sample after their switches), none interpolating the fold, so
+        it holds at 12 samples per period and on a cycle locked to the sample grid.
     time_to_peak : float
         Mean time (s) from a switch to the following extremum of the folded waveform
         (the dead time, for a FOPDT plant).

@@ -1,4 +1,4 @@
-"""The white-noise level of a limit-cycle record, from three estimates that cannot underread it.
+"""The white-noise level of a limit-cycle record: the least of three difference estimates.
 
 Private helper of :func:`relaytune.signals.measure_limit_cycle`; vectorised over
 samples, trusting its inputs.
@@ -9,8 +9,8 @@ over three samples, the change of the cycle between neighbouring phases, or the 
 of the difference of two half cycles over three samples. Each leakage vanishes in a
 different regime, and the smallest estimate is the one with the least (see
 :func:`cycle_noise_std`). None interpolates a folded waveform: at 12-40 samples per
-period the residual about an interpolated fold held the fold's own interpolation error,
-2-70x the noise.
+period the residual about an interpolated fold held the fold's own interpolation error
+(bin centres taken for the samples' phases), up to 70x the noise.
 """
 
 from __future__ import annotations
