@@ -15,6 +15,9 @@ True
 ... except RelayTuneError as err:
 ...     print(err)
 `dead_time` must be >= 0 seconds; got -0.5.
+>>> from relaytune.exceptions import NotApplicableError
+>>> issubclass(NotApplicableError, InvalidParameterError)   # users catch either
+True
 """
 
 from __future__ import annotations
@@ -30,6 +33,7 @@ __all__ = [
     "ModelFileError",
     "NoCrossoverError",
     "NoisySignalWarning",
+    "NotApplicableError",
     "NotFittedError",
     "OutOfDomainWarning",
     "RelayTuneError",
@@ -46,7 +50,18 @@ class InvalidParameterError(RelayTuneError, ValueError, TypeError):
     """A parameter or option has a wrong type or a value outside its domain."""
 
 
-class NoCrossoverError(InvalidParameterError):
+class NotApplicableError(InvalidParameterError):
+    """A tuning rule, bound or method does not apply to this model.
+
+    The arguments are well formed, but the model rules them out: a model-based rule on a
+    plant of another structure or without dead time, a rule that does not define the
+    controller asked for, an Ms or overshoot bound no controller meets. Code that falls
+    back on something else for such a model catches this, not the general
+    :class:`InvalidParameterError` (which would also hide a wrong argument).
+    """
+
+
+class NoCrossoverError(NotApplicableError):
     """The plant's phase never reaches -180 degrees: it has no ultimate point.
 
     Code that treats such a plant differently catches this, not the general

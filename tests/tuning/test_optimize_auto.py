@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 from scipy.optimize import brentq, minimize_scalar
 
-from relaytune.exceptions import InvalidParameterError
+from relaytune.exceptions import InvalidParameterError, NotApplicableError
 from relaytune.plants import FOPDT, IPDT, SOPDT
 from relaytune.relay import PID
 from relaytune.tuning import (
@@ -16,6 +16,7 @@ from relaytune.tuning import (
     optimize_pid,
     recommend_rule,
     robustness,
+    tune_all,
     tune_pid,
 )
 
@@ -84,7 +85,7 @@ def test_auto_falls_back_to_simc(monkeypatch):
     from relaytune.tuning import _designer
 
     def fail(*args, **kwargs):
-        raise InvalidParameterError("no feasible start")
+        raise NotApplicableError("no feasible start")
 
     monkeypatch.setattr(_designer, "optimize_pid", fail)
     t = tune_pid(PLANT, controller="pi", evaluate=False)
@@ -93,6 +94,51 @@ def test_auto_falls_back_to_simc(monkeypatch):
     assert (t.kp, t.ki) == pytest.approx((0.5, 0.5))
     with pytest.raises(InvalidParameterError, match=r"'optimal' found no controller.*exists"):
         tune_pid(PLANT, "optimal", evaluate=False)
+
+
+def test_a_wrong_argument_inside_a_design_is_not_taken_for_an_inapplicable_rule(monkeypatch):
+    # only NotApplicableError means "fall back / try the next rule": a plain
+    # InvalidParameterError from our own call (a bug) must surface unchanged, not be
+    # replaced by the SIMC fallback, decorated with suggestions or skipped by tune_all
+    from relaytune.tuning import _designer
+
+    def wrong(*args, **kwargs):
+        raise InvalidParameterError("`ms_max` must be > 1; got 0.5.")
+
+    monkeypatch.setattr(_designer, "optimize_pid", wrong)
+    for call in (lambda: tune_pid(PLANT, controller="pi", evaluate=False),
+                 lambda: tune_all(PLANT, controller="pi", evaluate=False, rules=("simc", "auto"))):
+        with pytest.raises(InvalidParameterError) as info:
+            call()
+        assert type(info.value) is InvalidParameterError
+        assert str(info.value) == "`ms_max` must be > 1; got 0.5."
+
+
+def test_refusals_by_the_model_are_not_applicable_errors():
+    from relaytune.plants import UnstableFOPDT
+    from relaytune.tuning.design import assumed_dead_time
+    from relaytune.tuning.rules_model import reduce_model
+
+    refusals = [
+        lambda: reduce_model(UnstableFOPDT(gain=1.0, time_constant=2.0, dead_time=0.5)),
+        lambda: tune_pid(IPDT(gain=1.0, dead_time=1.0), "imc", evaluate=False),
+        lambda: tune_pid(PLANT, "pessen", controller="pi", evaluate=False),
+        lambda: tune_pid(PLANT, "auto", controller="p", evaluate=False),
+        lambda: tune_pid(FOPDT(gain=1.0, time_constant=1.0), "amigo", evaluate=False),
+        lambda: optimize_pid(UnstableFOPDT(gain=1.0, time_constant=1.0, dead_time=1.5),
+                             controller="pi", ms_max=1.2),
+        lambda: assumed_dead_time(IPDT(gain=1.0), None),
+        lambda: FOPDT(gain=1.0, time_constant=1.0).ultimate_point(),   # NoCrossoverError
+    ]
+    for refuse in refusals:
+        with pytest.raises(NotApplicableError):
+            refuse()
+    # a bad argument stays a plain InvalidParameterError
+    for bad in (lambda: tune_pid(PLANT, "simc", controller="pd"),
+                lambda: tune_pid(PLANT, "simc", closed_loop_time=-1.0)):
+        with pytest.raises(InvalidParameterError) as info:
+            bad()
+        assert not isinstance(info.value, NotApplicableError)
 
 
 def test_tuning_to_dict_is_json_and_consistent():

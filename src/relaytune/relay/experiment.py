@@ -18,7 +18,12 @@ from relaytune._validation import (
     check_positive,
     check_rng,
 )
-from relaytune.exceptions import InvalidParameterError, RelayTuneError, SimulationError
+from relaytune.exceptions import (
+    InvalidParameterError,
+    NoCrossoverError,
+    RelayTuneError,
+    SimulationError,
+)
 from relaytune.plants import Plant, StateSpaceRealization, as_plant
 from relaytune.plants._discretize import discretize
 from relaytune.relay._noise import NoiseSource
@@ -224,7 +229,7 @@ def _estimated_period(plant: Plant) -> float:
         # a dead time of 1e308 s overflows the phase on the search grid: judged just below
         with np.errstate(over="ignore", invalid="ignore", divide="ignore"):
             period = 2.0 * np.pi / plant.phase_crossover()
-    except InvalidParameterError:
+    except NoCrossoverError:
         raise InvalidParameterError(
             f"`plant` {plant.spec} never reaches -180 degrees of phase (no dead time), so no "
             "default record length and sample interval follow from it; give `dt` and `duration` "

@@ -37,7 +37,7 @@ import numpy as np
 from numpy.typing import ArrayLike
 
 from relaytune._validation import as_float, check_positive
-from relaytune.exceptions import InvalidParameterError, LimitCycleNotFoundError
+from relaytune.exceptions import LimitCycleNotFoundError, NoCrossoverError
 from relaytune.plants import (
     FOPDT,
     IFOPDT,
@@ -130,7 +130,7 @@ def check_relay_oscillation(plant: Plant, relay: Relay | None = None, *, dt: flo
         try:
             with np.errstate(over="ignore", invalid="ignore", divide="ignore"):
                 plant.phase_crossover()  # a huge dead time overflows the search grid
-        except InvalidParameterError:
+        except NoCrossoverError:
             raise LimitCycleNotFoundError(
                 f"`plant` {spec} never reaches -180 degrees of phase (no dead time): an ideal relay "
                 "chatters at every sample instead of oscillating; give the relay `hysteresis` > 0 "

@@ -15,7 +15,7 @@ import math
 from dataclasses import dataclass, replace
 from typing import Any
 
-from relaytune.exceptions import InvalidParameterError
+from relaytune.exceptions import NotApplicableError
 from relaytune.plants import Plant
 from relaytune.relay import PID
 from relaytune.tuning._gains import RuleGains
@@ -133,7 +133,7 @@ def design_gains(model: Plant, rule: str, controller: str, ms_target: float,
         try:
             res = optimize_pid(design, ms_max=bound, controller=controller,
                                filter_ratio=filter_ratio, conditions=cond)
-        except InvalidParameterError:
+        except NotApplicableError:
             failure = f"no stabilising controller with Ms <= {bound:.4g} was found"
         else:
             if res.success:
@@ -156,7 +156,7 @@ def design_gains(model: Plant, rule: str, controller: str, ms_target: float,
             # SIMC as the fallback, only if it meets the target on the model
             try:
                 fb = design_gains(model, "simc", controller, ms_target, tau_c, filter_ratio, cond)
-            except InvalidParameterError:
+            except NotApplicableError:
                 fb = None
             else:
                 fb_ms = robustness(model, PID(kp=fb.kp, ki=fb.ki, kd=fb.kd, tf=fb.tf),
@@ -258,13 +258,13 @@ def collect_warnings(d: Design, cond: LoopConditions, margins: Margins | None,
     return out
 
 
-class TargetError(InvalidParameterError):
+class TargetError(NotApplicableError):
     """A target (Ms, overshoot, noise) no controller met: the advice is in the message."""
 
 
-def with_suggestions(rule: str, err: InvalidParameterError, model: Plant, controller: str,
+def with_suggestions(rule: str, err: NotApplicableError, model: Plant, controller: str,
              ms_target: float, tau_c: float | None, filter_ratio: float,
-             cond: LoopConditions) -> InvalidParameterError:
+             cond: LoopConditions) -> NotApplicableError:
     """`err` with the rules that do work on `model` appended.
 
     Each rule is tried on the model; for 'auto' (an optimisation, seconds) only its
@@ -273,15 +273,18 @@ def with_suggestions(rule: str, err: InvalidParameterError, model: Plant, contro
     from relaytune.tuning.optimize import _initial_gains
 
     if isinstance(err, TargetError):
-        return InvalidParameterError(str(err))
+        return NotApplicableError(str(err))
     works: list[str] = []
-    probe = 0.2 * model._slowest_time()
+    # a time parameter to try for the rules that have one (none if not a valid time: the
+    # rule's own check would refuse it as a bad `closed_loop_time`, not as inapplicable)
+    slowest = 0.2 * model._slowest_time()
+    probe = slowest if math.isfinite(slowest) and slowest > 0 else None
     if rule not in ("auto", "optimal") and controller != "p":
         try:
             extra, _ = assumed_dead_time(model, cond.sample_time)
             _initial_gains(with_dead_time(model, model.dead_time + extra), controller)
             works.append("'auto'")
-        except InvalidParameterError:
+        except NotApplicableError:
             pass
     for r in RULES:
         if r in (rule, "auto", "optimal"):
@@ -289,14 +292,14 @@ def with_suggestions(rule: str, err: InvalidParameterError, model: Plant, contro
         try:
             design_gains(model, r, controller, ms_target, tau_c, filter_ratio, cond)
             works.append(repr(r))
-        except InvalidParameterError:
-            if r in TIME_PARAMETER_RULES and tau_c is None:
+        except NotApplicableError:
+            if r in TIME_PARAMETER_RULES and tau_c is None and probe is not None:
                 try:
                     design_gains(model, r, controller, ms_target, probe, filter_ratio, cond)
                     works.append(f"{r!r} with `closed_loop_time` (--closed-loop-time)")
-                except InvalidParameterError:
+                except NotApplicableError:
                     pass
     msg = str(err).rstrip(".")
     tail = (f"rules that work for this model: {', '.join(works)}." if works
             else f"no rule applies to this model as a {controller.upper()}.")
-    return InvalidParameterError(f"{msg}. {tail}")
+    return NotApplicableError(f"{msg}. {tail}")

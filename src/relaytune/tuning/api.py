@@ -8,7 +8,7 @@ from dataclasses import replace
 from typing import Any
 
 from relaytune._validation import check_choice, check_positive
-from relaytune.exceptions import InvalidParameterError
+from relaytune.exceptions import InvalidParameterError, NotApplicableError
 from relaytune.plants import Plant
 from relaytune.tuning import _designer as d_
 from relaytune.tuning.conditions import LoopConditions
@@ -124,8 +124,10 @@ def tune_pid(
     Raises
     ------
     InvalidParameterError
-        Unknown rule or controller, a bad value, or a rule that does not apply to the
-        model (the message names the rules that do), or an Ms target that cannot be met.
+        Unknown rule or controller, or a bad value.
+    NotApplicableError
+        A rule that does not apply to the model or controller (the message names the rules
+        that do), or an Ms target that cannot be met.
 
     Examples
     --------
@@ -161,14 +163,14 @@ def _tune_pid(model: Plant, rule: str, controller: str, ms_target: float,
               cond: LoopConditions, *, suggest: bool) -> Tuning:
     """:func:`tune_pid` on validated arguments; `suggest`: name working rules on failure."""
     if rule in ("auto", "optimal") and controller == "p":
-        raise InvalidParameterError(f"rule {rule!r} tunes 'pi' or 'pid' controllers; got 'p'.")
+        raise NotApplicableError(f"rule {rule!r} tunes 'pi' or 'pid' controllers; got 'p'.")
     reverse = plant_sign(model) < 0
     design_model, design_cond = ((mirrored(model), mirrored_conditions(cond)) if reverse
                                  else (model, cond))
     try:
         d = d_.design_gains(design_model, rule, controller, ms_target, closed_loop_time, filter_ratio,
                     design_cond)
-    except InvalidParameterError as err:
+    except NotApplicableError as err:
         if not suggest:
             raise
         raise d_.with_suggestions(rule, err, design_model, controller, ms_target, closed_loop_time,
@@ -183,7 +185,7 @@ def _tune_pid(model: Plant, rule: str, controller: str, ms_target: float,
                                         f"{cond.output_limits} (anti-windup active)")))
     if (d.ms_target is not None and margins is not None
             and not margins.ms <= d.ms_target * (1.0 + 1e-3)):
-        raise InvalidParameterError(
+        raise NotApplicableError(
             f"rule {d.rule!r} reached Ms = {margins.ms:.4g} on `model` {model.spec}, above the "
             f"{d.ms_target:g} target; raise `ms_target`."
         )
@@ -284,8 +286,9 @@ def tune_all(
 ) -> dict[str, Tuning]:
     """Every applicable rule on one model (for reports and side-by-side comparison).
 
-    Rules that do not apply to the model or controller (e.g. 'imc' on an integrating
-    model, 'pessen' as a PI) are left out rather than raising.
+    Rules that do not apply to the model or controller (those :func:`tune_pid` refuses with
+    :class:`~relaytune.exceptions.NotApplicableError`, e.g. 'imc' on an integrating model,
+    'pessen' as a PI) are left out rather than raising.
 
     Parameters
     ----------
@@ -331,6 +334,6 @@ def tune_all(
             # (a rule that does not apply is left out: no need to find the ones that do)
             out[r] = _tune_pid(model, r, controller, ms_target, None, FILTER_RATIO, evaluate,
                                cond, suggest=False)
-        except InvalidParameterError:
+        except NotApplicableError:
             continue
     return out

@@ -20,7 +20,7 @@ import math
 from dataclasses import dataclass
 
 from relaytune._validation import check_choice
-from relaytune.exceptions import InvalidParameterError
+from relaytune.exceptions import NotApplicableError
 from relaytune.plants import Plant
 from relaytune.tuning.rules_model import reduce_model
 
@@ -69,7 +69,7 @@ class AutoChoice:
 def _regime(model: Plant) -> tuple[str, float]:
     try:
         m = reduce_model(model)
-    except InvalidParameterError:
+    except NotApplicableError:
         return "unknown", math.nan
     if m.integrating:
         return "integrating", 1.0 if m.L > 0 else math.nan

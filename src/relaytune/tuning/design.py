@@ -26,7 +26,7 @@ import dataclasses
 import math
 from dataclasses import replace
 
-from relaytune.exceptions import InvalidParameterError, NoCrossoverError
+from relaytune.exceptions import NoCrossoverError, NotApplicableError
 from relaytune.plants import Plant, TransferFunctionPlant
 from relaytune.tuning.conditions import LoopConditions
 
@@ -109,7 +109,7 @@ def assumed_dead_time(plant: Plant, sample_time: float | None) -> tuple[float, s
 
     Raises
     ------
-    InvalidParameterError
+    NotApplicableError
         For a delay-free model with no lag at all (a pure integrator has no time scale).
 
     Examples
@@ -122,7 +122,7 @@ def assumed_dead_time(plant: Plant, sample_time: float | None) -> tuple[float, s
         return 0.0, None
     lags = sum(t for t in plant._time_constants() if t > 0 and math.isfinite(t))
     if lags <= 0:
-        raise InvalidParameterError(
+        raise NotApplicableError(
             f"`model` {plant.spec} has neither dead time nor a lag: it has no time scale to "
             "design for. Give the dead time the loop has (e.g. the sample time)."
         )

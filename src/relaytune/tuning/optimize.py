@@ -24,7 +24,7 @@ from dataclasses import dataclass, replace
 import numpy as np
 
 from relaytune._validation import check_choice, check_positive
-from relaytune.exceptions import InvalidParameterError, NoCrossoverError
+from relaytune.exceptions import InvalidParameterError, NoCrossoverError, NotApplicableError
 from relaytune.plants import Plant, UnstableFOPDT
 from relaytune.relay import PID
 from relaytune.tuning.closed_loop import loop_horizon
@@ -241,7 +241,7 @@ def least_ms(plant: Plant, *, controller: str = "pid", filter_ratio: float = FIL
     """
     try:
         kp, ki, kd = _initial_gains(plant, controller)
-    except InvalidParameterError:
+    except NotApplicableError:
         return math.inf
     horizon = loop_horizon(plant, PID(kp=kp, ki=ki, kd=kd if controller == "pid" else 0.0))
     prob = DesignProblem(plant, LoopConditions(sample_time=sample_time), controller,
@@ -312,8 +312,11 @@ def optimize_pid(
     Raises
     ------
     InvalidParameterError
-        For bad arguments, or when no stabilising controller meeting the constraints was
-        found from the start.
+        For bad arguments.
+    NotApplicableError
+        When no stabilising controller meeting the constraints was found from the start,
+        or `plant` has neither a standard model form nor a phase crossover to start from
+        (pass `initial`).
 
     Notes
     -----
@@ -362,7 +365,7 @@ def optimize_pid(
         _, xr = _most_robust(prob, xs)
         x0 = xr if prob.feasible(xr, rtol=0.0) else None
     if x0 is None:
-        raise InvalidParameterError(
+        raise NotApplicableError(
             f"no stabilising starting controller with Ms <= {ms_max} was found for `plant` "
             f"{plant.spec}; pass `initial=(kp, ki, kd)` or relax `ms_max`."
         )
@@ -384,7 +387,7 @@ def optimize_pid(
             if not final.feasible(xf, rtol=0.0):
                 start_f = _scaled_start(final, xf)
                 if start_f is None:
-                    raise InvalidParameterError(
+                    raise NotApplicableError(
                         f"no controller meets the set-point overshoot bound "
                         f"{100 * (final.overshoot_max or 0):g} % with Ms <= {ms_max:g} on "
                         f"`plant` {plant.spec}; raise `max_overshoot` or use goal='load'."
@@ -414,7 +417,7 @@ def _initial_gains(plant: Plant, controller: str) -> tuple[float, float, float]:
     try:
         g = model_rule_gains("amigo", plant, controller).parallel()
         return g.kp, g.ki, g.kd
-    except InvalidParameterError:
+    except NotApplicableError:
         pass
     if isinstance(plant, UnstableFOPDT):
         # Skogestad (2003) treats an unstable lag as an integrator k' = K/T1 at the crossover
@@ -424,7 +427,7 @@ def _initial_gains(plant: Plant, controller: str) -> tuple[float, float, float]:
     try:
         ku, pu = plant.ultimate_point()
     except NoCrossoverError:
-        raise InvalidParameterError(
+        raise NotApplicableError(
             f"`plant` {plant.spec} has no phase crossover and no standard model form; pass "
             "`initial=(kp, ki, kd)`."
         ) from None

@@ -29,9 +29,9 @@ from collections.abc import Callable
 from dataclasses import dataclass
 
 from relaytune._validation import check_positive
-from relaytune.exceptions import InvalidParameterError
+from relaytune.exceptions import NotApplicableError
 from relaytune.plants import FOPDT, IFOPDT, IPDT, SOPDT, Plant
-from relaytune.tuning._gains import INF, RuleGains, pi_only
+from relaytune.tuning._gains import INF, RuleGains, pi_only, undefined_controller
 
 __all__ = ["MODEL_RULES", "ProcessModel", "model_rule_gains", "reduce_model"]
 
@@ -58,7 +58,7 @@ def reduce_model(model: Plant) -> ProcessModel:
 
     Raises
     ------
-    InvalidParameterError
+    NotApplicableError
         For any other plant type (identify an FOPDT/SOPDT model first, or tune with
         ``rule='optimal'``, which works on any plant).
 
@@ -77,7 +77,7 @@ def reduce_model(model: Plant) -> ProcessModel:
         return ProcessModel(model.gain, INF, 0.0, model.dead_time, True, "ipdt")
     if isinstance(model, IFOPDT):
         return ProcessModel(model.gain, INF, model.time_constant, model.dead_time, True, "ifopdt")
-    raise InvalidParameterError(
+    raise NotApplicableError(
         f"model-based rules need an FOPDT, SOPDT, IPDT or IFOPDT `model`; got {model!r}. "
         "Identify such a model first, or use rule='optimal' (works on any plant)."
     )
@@ -95,7 +95,7 @@ def _half_rule(m: ProcessModel) -> tuple[float, float, list[str]]:
 def _need_dead_time(rule: str, L: float, tau_c: float | None = None) -> None:
     """Refuse a delay-free model unless the rule's time parameter stands in for ``L``."""
     if L <= 0.0 and tau_c is None:
-        raise InvalidParameterError(
+        raise NotApplicableError(
             f"rule {rule!r} needs a model with dead time `L` > 0 seconds; got {L}"
             + (" (or a `closed_loop_time`)" if rule in ("simc", "simc-improved") else "")
             + "."
@@ -178,7 +178,7 @@ def imc(m: ProcessModel, controller: str, tau_c: float | None = None) -> RuleGai
     The default ``lambda`` is at least ``0.2 T``, so a delay-free model is tuned too.
     """
     if m.integrating:
-        raise InvalidParameterError(
+        raise NotApplicableError(
             "rule 'imc' is stated for self-regulating models; for an integrating `model` use "
             "'simc', 'amigo' or 'lambda'."
         )
@@ -230,7 +230,7 @@ def cohen_coon(m: ProcessModel, controller: str, tau_c: float | None = None) -> 
     del tau_c
     _need_dead_time("cohen-coon", m.L)
     if m.integrating:
-        raise InvalidParameterError(
+        raise NotApplicableError(
             "rule 'cohen-coon' is stated for self-regulating models; for an integrating `model` "
             "use 'simc', 'amigo' or 'lambda'."
         )
@@ -264,11 +264,8 @@ def model_rule_gains(rule: str, model: Plant, controller: str = "pid",
     """Gains of a model-based rule (private record; see :func:`relaytune.tuning.tune_pid`)."""
     fn, controllers = MODEL_RULES[rule]
     if controller not in controllers:
-        raise InvalidParameterError(
-            f"`controller` {controller!r} is not defined by rule {rule!r}; it defines "
-            f"{', '.join(repr(c) for c in controllers)}."
-        )
+        raise undefined_controller(rule, controller, controllers)
     m = reduce_model(model)
     if m.K == 0:
-        raise InvalidParameterError("`model` gain must be non-zero.")
+        raise NotApplicableError("`model` gain must be non-zero.")
     return fn(m, controller, closed_loop_time)

@@ -25,8 +25,7 @@ Godfrey, IEEE TCST 6(1) (1998), and in the osPID/Arduino PID AutoTune libraries.
 from __future__ import annotations
 
 from relaytune._validation import check_choice, check_positive
-from relaytune.exceptions import InvalidParameterError
-from relaytune.tuning._gains import INF, RuleGains
+from relaytune.tuning._gains import INF, RuleGains, undefined_controller
 
 __all__ = ["ULTIMATE_RULES", "ultimate_rule_gains"]
 
@@ -56,10 +55,7 @@ def ultimate_rule_gains(rule: str, ultimate_gain: float, ultimate_period: float,
     pu = check_positive("ultimate_period", ultimate_period, unit="seconds")
     table = ULTIMATE_RULES[rule]
     if controller not in table:
-        raise InvalidParameterError(
-            f"`controller` {controller!r} is not defined by rule {rule!r}; it defines "
-            f"{', '.join(repr(c) for c in table)}."
-        )
+        raise undefined_controller(rule, controller, table)
     a, b, c = table[controller]
     return RuleGains(
         kc=a * ku, ti=b * pu, td=c * pu, form="ideal", source=_SOURCES[rule],
