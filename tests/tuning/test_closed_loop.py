@@ -8,8 +8,8 @@ import control
 import numpy as np
 import pytest
 
-from relaytune.exceptions import InvalidParameterError
-from relaytune.plants import FOPDT, LagCascade
+from relaytune.exceptions import InvalidParameterError, NotApplicableError
+from relaytune.plants import FOPDT, IPDT, LagCascade
 from relaytune.relay import PID, simulate_relay_experiment
 from relaytune.tuning import evaluate_closed_loop
 
@@ -100,3 +100,23 @@ def test_plots_and_bad_inputs():
         evaluate_closed_loop(FOPDT(gain=1.0, time_constant=1.0), PID(kp=1.0), duration=-1.0)
     with pytest.raises(InvalidParameterError, match="`pid` must be a relaytune PID"):
         evaluate_closed_loop(FOPDT(gain=1.0, time_constant=1.0), 1.0)
+
+
+def test_a_sample_time_that_does_not_fit_the_loops_own_test_does_not_apply():
+    # no lag, dead time or integral action: the default test is 1e-9 s long, so a sample
+    # time cannot be simulated on it; tune_all leaves such a rule out (tune_pid says why)
+    from relaytune.tuning import LoopConditions, tune_all, tune_pid
+
+    plant, pid = IPDT(gain=0.5), PID(kp=1.0)
+    with pytest.raises(NotApplicableError, match=r"no time scale of its own"):
+        evaluate_closed_loop(plant, pid, sample_time=0.05)
+    m = evaluate_closed_loop(plant, pid, sample_time=0.05, duration=1.0)
+    assert m.stable
+    assert m.setpoint.t[1] == pytest.approx(0.05)
+    with pytest.raises(InvalidParameterError) as info:   # a duration given too short is bad input
+        evaluate_closed_loop(plant, pid, sample_time=0.05, duration=0.05)
+    assert not isinstance(info.value, NotApplicableError)
+    cond = LoopConditions(sample_time=0.05)
+    with pytest.raises(NotApplicableError, match=r"no time scale of its own"):
+        tune_pid(plant, "zn", controller="p", conditions=cond)
+    assert "zn" not in tune_all(plant, controller="p", conditions=cond)

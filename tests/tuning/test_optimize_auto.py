@@ -9,7 +9,7 @@ import pytest
 from scipy.optimize import brentq, minimize_scalar
 
 from relaytune.exceptions import InvalidParameterError, NotApplicableError
-from relaytune.plants import FOPDT, IPDT, SOPDT
+from relaytune.plants import FOPDT, IFOPDT, IPDT, SOPDT
 from relaytune.relay import PID
 from relaytune.tuning import (
     evaluate_closed_loop,
@@ -129,10 +129,14 @@ def test_refusals_by_the_model_are_not_applicable_errors():
                              controller="pi", ms_max=1.2),
         lambda: assumed_dead_time(IPDT(gain=1.0), None),
         lambda: FOPDT(gain=1.0, time_constant=1.0).ultimate_point(),   # NoCrossoverError
+        # a PID keeps the lag of a delay-free IFOPDT: no dead time for lambda's default
+        # (was a ZeroDivisionError, also inside every suggestion list for this model)
+        lambda: tune_pid(IFOPDT(gain=1.0, time_constant=1.0), "lambda", evaluate=False),
     ]
     for refuse in refusals:
         with pytest.raises(NotApplicableError):
             refuse()
+    assert set(tune_all(IFOPDT(gain=1.0, time_constant=1.0), evaluate=False)) == {"auto"}
     # a bad argument stays a plain InvalidParameterError
     for bad in (lambda: tune_pid(PLANT, "simc", controller="pd"),
                 lambda: tune_pid(PLANT, "simc", closed_loop_time=-1.0)):

@@ -17,7 +17,12 @@ import numpy as np
 from numpy.typing import NDArray
 
 from relaytune._validation import as_float, check_limits, check_positive
-from relaytune.exceptions import InvalidParameterError, NoCrossoverError, SimulationError
+from relaytune.exceptions import (
+    InvalidParameterError,
+    NoCrossoverError,
+    NotApplicableError,
+    SimulationError,
+)
 from relaytune.plants import Plant
 from relaytune.relay import PID
 from relaytune.tuning._fastsim import StepSimulator
@@ -266,6 +271,9 @@ def evaluate_closed_loop(
     ------
     InvalidParameterError
         For a bad argument.
+    NotApplicableError
+        When `duration` is left out and the loop's own test length does not fit
+        `sample_time` (more than ``MAX_SAMPLED_STEPS`` samples, or fewer than two).
 
     Notes
     -----
@@ -322,11 +330,20 @@ def evaluate_closed_loop(
         for _ in range(3):
             if sample_time is not None:
                 step = sample_time
+                # the default test's length comes from the loop, not from an argument: a
+                # sample time that does not fit it does not apply to this loop
+                refusal = InvalidParameterError if fixed else NotApplicableError
                 if horizon / step > MAX_SAMPLED_STEPS:
-                    raise InvalidParameterError(
+                    raise refusal(
                         f"`sample_time` {step:g} s is {horizon / step:.3g} samples of the "
                         f"{horizon:.3g} s test; give a longer `sample_time` or none (a "
                         "continuous controller)."
+                    )
+                if not fixed and horizon < 2.0 * step:
+                    raise NotApplicableError(
+                        f"`sample_time` {step:g} s is longer than half of the {horizon:.3g} s "
+                        f"test of this loop on `plant` {plant.spec}, which has no time scale "
+                        "of its own (no lag, dead time or integral action); give `duration`."
                     )
             else:
                 step = check_positive("dt", dt, unit="seconds") if dt is not None else horizon / STEPS

@@ -204,8 +204,9 @@ def lambda_tuning(m: ProcessModel, controller: str, tau_c: float | None = None) 
     """Lambda (Dahlin) tuning: pole cancellation, closed-loop time constant ``lam``."""
     src = "lambda tuning, Dahlin (1968)"
     if m.integrating:
-        _need_dead_time("lambda", m.L + m.T2, tau_c)
+        # the PID keeps the lag (td = T2), so only the PI has the half rule's delay
         L = m.L + m.T2 / 2.0 if controller == "pi" else m.L
+        _need_dead_time("lambda", L, tau_c)
         lam = _tau_c(tau_c, 3.0 * L)
         kc, ti = (2 * lam + L) / (m.K * (lam + L) ** 2), 2 * lam + L
         td = m.T2 if controller == "pid" else 0.0
