@@ -106,7 +106,7 @@ def _table(res: Any) -> str:
     for name, val in res.parameters.items():
         lines.append(f"{name:<10} {_fmt(val):>14} {_fmt(res.uncertainty.get(name)):>12}")
     lines.append("1-sigma covers the noise, the structure's misfit to the data and any disagreement "
-                 "between methods; '-' where two numbers carry no spread")
+                 "between methods; '-' where it is unknown (from two numbers alone, or an assumed K)")
     up = res.ultimate
     lines += ["", f"{'ultimate':<10} {'model':>14} {'relay 4h/(pi a)':>16}",
               f"{'Ku':<10} {_fmt(up.ku_model):>14} {_fmt(up.ku_relay):>16}",

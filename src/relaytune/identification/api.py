@@ -272,6 +272,8 @@ def _result(m: MeasuredExperiment, p: Problem, method: str, reason: str, est: Es
     source = est.gain_source or p.gain_source or "fit"
     if source == "given":
         unc["K"] = 0.0
+    elif source == "assumed":
+        unc["K"] = math.nan  # an assumed value has no measured spread: it must not look exact
     if sign < 0:
         params["K"] = -params["K"]
     notes.extend(est.notes)

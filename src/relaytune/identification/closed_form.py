@@ -54,9 +54,28 @@ def _gain(p: Problem) -> tuple[float, str | None, tuple[str, ...]]:
         return p.gain, None, ()
     if p.structure.name == "ipdt":
         return 1.0, "fit", ()
-    return 1.0, "assumed", (
-        ("static gain unknown (symmetric relay, none given): K = 1 assumed; give `gain` "
-        "(--gain), use a biased relay, or the fit method on a record that starts at rest."),)
+    return 1.0, "assumed", (_assumed_gain_note(p),)
+
+
+def _assumed_gain_note(p: Problem) -> str:
+    """Why K could not be measured, that K = 1 is assumed, and the option that gives it."""
+    assumed = ("K = 1 is assumed, not measured (its uncertainty is unknown, and the "
+               "lags and dead time hold for K = 1 only)")
+    if p.from_values:
+        return (f"the static gain cannot be measured from the limit cycle's values alone: {assumed}; "
+                "give `gain` (--gain) from a steady-state test.")
+    if p.recording is None or p.recording.u is None:
+        return (f"the record has no plant input `u`, so the static gain cannot be measured: {assumed}; "
+                "give `gain` (--gain) from a steady-state test, or record u too: a biased relay (a "
+                "0/100 % heater) about a known rest, `operating_point` (--operating-point U0,Y0), "
+                "measures K.")
+    if p.symmetric:
+        return (f"a relay symmetric about the rest input does not show the static gain: {assumed}; "
+                "give `gain` (--gain), use a biased relay, or the fit method on a record that starts "
+                "at rest.")
+    return (f"the relay is biased, but its rest point (u0, y0) is unknown (the record does not start "
+            f"at rest): {assumed}; give `operating_point` (--operating-point U0,Y0) for K from the "
+            "biased relay, or `gain` (--gain).")
 
 
 def _sampled(p: Problem, params: dict[str, float], unc: dict[str, float]) -> tuple[str, ...]:
