@@ -174,11 +174,11 @@ def identify_measured(m: MeasuredExperiment, structure: Structure, method: str, 
                   pid=pid, distinct_poles=distinct_poles, switching=sw)
     p = replace(p, method_options=dict(method_options or {}))
     if k_abs is None:
-        kb, per, note = biased_relay_gain(p)
+        kb, per, sk, note = biased_relay_gain(p)
         if note:
             notes.append(note)
         if kb is not None:
-            p = replace(p, gain=kb, gain_source="biased-relay", gain_cycles=per)
+            p = replace(p, gain=kb, gain_source="biased-relay", gain_cycles=per, gain_error=sk)
     if method == "auto":
         chosen, reason = choose_method(p)
     else:

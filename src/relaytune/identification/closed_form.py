@@ -69,13 +69,16 @@ def _assumed_gain_note(p: Problem) -> str:
                 "give `gain` (--gain) from a steady-state test, or record u too: a biased relay (a "
                 "0/100 % heater) about a known rest, `operating_point` (--operating-point U0,Y0), "
                 "measures K.")
+    if p.operating_point is None:
+        return (f"the rest point (u0, y0) is unknown (the record does not start at rest), so a biased "
+                f"relay cannot show the static gain: {assumed}; give `operating_point` (--operating-point "
+                "U0,Y0) for K from a biased relay (a 0/100 % heater), or `gain` (--gain).")
     if p.symmetric:
         return (f"a relay symmetric about the rest input does not show the static gain: {assumed}; "
                 "give `gain` (--gain), use a biased relay, or the fit method on a record that starts "
                 "at rest.")
-    return (f"the relay is biased, but its rest point (u0, y0) is unknown (the record does not start "
-            f"at rest): {assumed}; give `operating_point` (--operating-point U0,Y0) for K from the "
-            "biased relay, or `gain` (--gain).")
+    return (f"the biased-relay gain is undefined for these data (see the warning above): {assumed}; "
+            "give `gain` (--gain).")
 
 
 def _sampled(p: Problem, params: dict[str, float], unc: dict[str, float]) -> tuple[str, ...]:

@@ -120,7 +120,7 @@ def run_fit(p: Problem) -> Estimate:
     if fixed is not None and p.gain_source == "biased-relay" and p.gain_cycles is not None \
             and p.gain_cycles.size >= 2:
         # the biased-relay gain's standard error, carried into the other parameters
-        sk = float(np.std(p.gain_cycles, ddof=1) / np.sqrt(p.gain_cycles.size))
+        sk = p.gain_error
         if sk > 0 and np.isfinite(sk):
             moved = run(fixed + sk, fit.parameters).parameters
             for name, value in fit.parameters.items():

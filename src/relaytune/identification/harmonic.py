@@ -25,7 +25,9 @@ harmonics against the per-cycle noise) and by the gain's own uncertainty.
 
 from __future__ import annotations
 
+import contextlib
 import math
+from collections.abc import Callable
 from dataclasses import dataclass
 
 import numpy as np
@@ -36,7 +38,14 @@ from relaytune.identification.inputs import input_steps, is_two_level, merged_be
 from relaytune.identification.problem import Estimate, Problem
 from relaytune.identification.response import TIME_DOMAIN_STRUCTURES
 from relaytune.identification.structures import DOMAINS, from_free, get_structure, to_free
-from relaytune.identification.waveform import fit_response, harmonic_projector
+from relaytune.identification.waveform import (
+    WaveformFit,
+    fit_response,
+    harmonic_projector,
+    profile_gain_sigma,
+    quantization_variance,
+    split_lags,
+)
 
 __all__ = [
     "HARMONICS",
@@ -385,7 +394,8 @@ def _eval_grid(t: NDArray[np.float64], start: float, end: float, most: int) -> N
     return np.arange(int(i0), int(i1), stride)
 
 
-def _exact_refine(p: Problem, params: dict[str, float], ks: tuple[int, ...], noise_var: float | None
+def _exact_refine(p: Problem, params: dict[str, float], ks: tuple[int, ...], noise_var: float | None,
+                  start_at: Callable[[float], dict[str, float]] | None = None,
                   ) -> tuple[dict[str, float], float, float, dict[str, float]]:
     """The harmonics of the model's exact sampled response fitted to the data's (see the module)."""
     rec, lc = p.recording, p.cycle
@@ -412,11 +422,23 @@ def _exact_refine(p: Problem, params: dict[str, float], ks: tuple[int, ...], noi
     steps = input_steps(p, u0)
     if not at_rest:  # the free state absorbs what the steps before the window leave
         steps = merged_before(steps, s0 - float(lc.period))
-    fit = fit_response(p.structure.name, t, y, steps, params, gain=p.gain,
-                       y0=rest[1] if rest is not None else None, free_state=not at_rest,
-                       distinct_poles=p.distinct_poles, projector=proj, noise_var=noise_var,
-                       max_evaluations=150)
-    return fit.parameters, fit.residual, fit.chi2, fit.uncertainty
+    def run(gain: float | None, begin: dict[str, float]) -> WaveformFit:
+        others: tuple[dict[str, float], ...] = ()
+        if gain is not None and p.gain is None:  # K held for its profile: start from that K too
+            others = split_lags(begin)
+            if start_at is not None:
+                with contextlib.suppress(IdentificationError):
+                    others = (*others, start_at(gain))
+        return fit_response(p.structure.name, t, y, steps, begin, gain=gain,
+                            y0=rest[1] if rest is not None else None, free_state=not at_rest,
+                            distinct_poles=p.distinct_poles, projector=proj, noise_var=noise_var,
+                            max_evaluations=150, other_starts=others)
+
+    fit = run(p.gain, params)
+    unc = dict(fit.uncertainty)
+    if p.gain is None and not at_rest:
+        unc["K"] = profile_gain_sigma(fit, run)
+    return fit.parameters, fit.residual, fit.chi2, unc
 
 
 def _recent(starts: NDArray[np.float64]) -> NDArray[np.float64]:
@@ -477,8 +499,14 @@ def run_harmonic(p: Problem) -> Estimate:
         # noise per projected component: the pooled variance divided into (2/L)-normalised units
         length = float(starts[-1] - starts[0])
         nv = float(np.nanmean(var_k)) * (2.0 / length) ** 2 / 2.0 if n >= 2 else None
+        nv_q = quantization_variance(rec.y, float(lc.period), float(rec.t[1] - rec.t[0]))
+        if nv_q > 0:
+            nv = nv_q if nv is None or not math.isfinite(nv) else nv + nv_q
         try:
-            params, residual, chi2, misfit = _exact_refine(p, params, ks, nv)
+            def start_at(k: float) -> dict[str, float]:  # the classic fit with K held at k
+                return fit_harmonics(s.name, w, Y[use], U[use], ks, gain=k, distinct_poles=p.distinct_poles)[0]
+
+            params, residual, chi2, misfit = _exact_refine(p, params, ks, nv, start_at)
             detail = (f" Exact sampled-data harmonics ({p.samples_per_period:.0f} samples per period, "
                       f"relay switching {'at the samples' if p.switching == 'sample' else 'between them'}).")
         except IdentificationError as exc:
@@ -583,7 +611,7 @@ def _add_gain_uncertainty(p: Problem, ch: CycleHarmonics, use: list[int], ks: tu
     """Carry the biased-relay gain's standard error into the lags and dead time."""
     assert p.gain_cycles is not None
     assert p.gain is not None
-    sk = float(np.std(p.gain_cycles, ddof=1) / math.sqrt(p.gain_cycles.size))
+    sk = p.gain_error
     if not (sk > 0 and math.isfinite(sk)):
         return
     try:

@@ -57,7 +57,10 @@ class Problem:
     gain_source : str or None
         'given' or 'biased-relay' (None: the method finds K, or assumes it).
     gain_cycles : ndarray or None
-        Per-cycle biased-relay gains (their spread is the gain's uncertainty).
+        Per-cycle biased-relay gains.
+    gain_error : float
+        One-sigma of a biased-relay gain (their spread and the quantisation of y;
+        NaN from one cycle, or when K is not from a biased relay).
     pid : PID or None
         The PID in parallel with the relay (online scheme).
     distinct_poles : bool
@@ -81,6 +84,7 @@ class Problem:
     gain: float | None = None
     gain_source: str | None = None
     gain_cycles: NDArray[np.float64] | None = None
+    gain_error: float = math.nan
     pid: PID | None = None
     distinct_poles: bool = False
     from_values: bool = False

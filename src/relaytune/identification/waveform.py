@@ -35,8 +35,17 @@ from numpy.typing import NDArray
 from relaytune.exceptions import IdentificationError
 from relaytune.identification.response import InputSteps, free_response_basis, step_response_sum
 from relaytune.identification.structures import from_free, get_structure, to_free
+from relaytune.signals.switching import estimate_quantization
 
-__all__ = ["MAX_EVAL_SAMPLES", "WaveformFit", "fit_response", "harmonic_projector"]
+__all__ = [
+    "MAX_EVAL_SAMPLES",
+    "WaveformFit",
+    "fit_response",
+    "harmonic_projector",
+    "profile_gain_sigma",
+    "quantization_variance",
+    "split_lags",
+]
 
 #: samples the residual is evaluated at (a uniform subset of a longer record; the steps stay exact)
 MAX_EVAL_SAMPLES = 60_000
@@ -56,12 +65,19 @@ class WaveformFit:
         RMS residual relative to the RMS of the signal it fits.
     chi2 : float
         Residual variance over the noise variance, when the noise is known (NaN otherwise).
+    cost : float
+        Sum of the squared residual components, in the units of ``y`` squared.
+    variance : float
+        Variance of one residual component the uncertainty was scaled by (the residual's,
+        at least the noise's).
     """
 
     parameters: dict[str, float]
     uncertainty: dict[str, float]
     residual: float
     chi2: float
+    cost: float = math.nan
+    variance: float = math.nan
 
 
 def harmonic_projector(t: NDArray[np.float64], start: float, period: float, n_periods: int,
@@ -298,8 +314,12 @@ def fit_response(
     if noise_var is not None and noise_var > 0:
         chi2 = float(np.dot(r, r) * scale**2 / max(r.size - len(nonlin) - coef.size, 1) / noise_var)
     ordered = {n: params[n] for n in names_all}
+    rss = float(np.dot(r, r)) * scale**2
+    variance = rss / max(r.size - len(nonlin) - coef.size, 1)
+    if noise_var is not None and noise_var > 0:
+        variance = max(variance, noise_var)
     return WaveformFit(parameters=ordered, uncertainty={n: unc[n] for n in names_all}, residual=rel,
-                       chi2=chi2)
+                       chi2=chi2, cost=rss, variance=variance)
 
 
 def _uncertainty(
@@ -346,3 +366,61 @@ def _uncertainty(
         v = float(cov[i, i])
         unc[name] = math.sqrt(v) if math.isfinite(v) and v >= 0 else math.nan
     return unc
+
+
+def split_lags(q: dict[str, float]) -> tuple[dict[str, float], ...]:
+    """Starts with two lags 3:1 apart, beside two (nearly) equal ones.
+
+    Two equal lags are a saddle of the distinct-pole fit (swapping them changes
+    nothing), where the optimiser can stay.
+    """
+    t1, t2 = q.get("T1"), q.get("T2")
+    if t1 is None or t2 is None or not (t1 > 0 and t2 > 0) or abs(t1 - t2) > 0.1 * max(t1, t2):
+        return ()
+    total = t1 + t2
+    return ({**q, "T1": 0.75 * total, "T2": 0.25 * total},)
+
+
+def profile_gain_sigma(fit: WaveformFit, run: Callable[[float, dict[str, float]], WaveformFit]) -> float:
+    """K's one-sigma from the profile of the cost, at least the linearised one.
+
+    With K unknown and no rest, K rests on the harmonics' shape alone; the valley of
+    the cost along K can be far flatter (and more curved) than the Gauss-Newton
+    covariance at the optimum says. The fit is repeated with K held at
+    ``K +- 2 sigma`` and ``+- 4 sigma``; where the cost rises by less than the
+    quadratic ``(dK/sigma)^2`` variances, sigma is widened to the ``dK`` whose rise
+    is one variance (a side where the cost falls is a better fit the optimiser
+    missed: sigma then covers that ``dK`` too).
+    """
+    k, sigma = fit.parameters["K"], fit.uncertainty["K"]
+    s2 = fit.variance
+    if not (math.isfinite(sigma) and sigma > 0 and math.isfinite(s2) and s2 > 0 and k > 0):
+        return sigma
+    widest = sigma
+    for m in (2.0, 4.0):
+        for side in (-1.0, 1.0):
+            k_held = k + side * m * sigma
+            if not k_held > 0:
+                continue
+            try:
+                held = run(k_held, fit.parameters)
+            except IdentificationError:
+                continue
+            rise = (held.cost - fit.cost) / s2
+            delta = abs(k_held - k)
+            widest = max(widest, delta / math.sqrt(rise) if rise > 1.0 else delta)
+    return widest
+
+
+def quantization_variance(y: NDArray[np.float64], period: float, dt: float) -> float:
+    """Variance of one projected harmonic component from a quantised `y` (0 if not quantised).
+
+    The quantisation error of a cycle sampled in step with the grid repeats every
+    cycle, so unlike noise it does not average out over the cycles, and the cycles'
+    scatter does not show it: each component keeps the error of one period,
+    ``2 (q^2/12) dt / period`` for an ADC step ``q``.
+    """
+    q = estimate_quantization(y[:200_000])
+    if not (q > 0 and period > 0 and dt > 0):
+        return 0.0
+    return 2.0 * (q * q / 12.0) * dt / period
