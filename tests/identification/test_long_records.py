@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from relaytune.identification.harmonic import _at
+from relaytune.identification.cycle_harmonics import _at
 
 
 def test_window_ends_equal_np_interp_on_the_whole_record():

@@ -20,7 +20,7 @@ import math
 import numpy as np
 from numpy.typing import NDArray
 
-from relaytune.identification.harmonic import cycle_harmonics
+from relaytune.identification.cycle_harmonics import cycle_harmonics
 from relaytune.identification.inputs import is_two_level, square_wave
 from relaytune.identification.problem import Problem
 from relaytune.signals.switching import estimate_quantization
