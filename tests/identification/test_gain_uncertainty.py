@@ -13,7 +13,7 @@ import warnings
 import numpy as np
 import pytest
 
-from relaytune.identification import identify
+from relaytune.identification import compare_models, identify
 from relaytune.plants import parse_plant_spec
 from relaytune.relay import Relay, simulate_relay_experiment
 from relaytune.signals import Recording
@@ -105,3 +105,32 @@ def test_exact_on_a_biased_relay_with_no_rest_point_says_which_option_gives_k():
     assert math.isnan(res.uncertainty["K"])
     note = next(w for w in res.warnings if "K = 1 is assumed" in w)
     assert "--operating-point" in note
+
+
+# what `relaytune tune RUN.CSV` identifies on: before, the repeated-pole SOPDT of these two-lag
+# heaters gave K 47 % and 29 % low at -20.6 and -8.0 sigma
+@pytest.mark.parametrize(("spec", "spp", "bits", "noise", "duty", "cut", "seed"), [
+    ("sopdt:K=3,T1=90,T2=15,D=6", 50, 10, 0.002, 0.5615, 0.8144, 1018),
+    ("sopdt:K=2,T1=40,T2=10,D=8", 30, 12, 0.005, 0.5762, 0.6257, 1033),
+])
+def test_the_structure_comparison_cut_mid_test_covers_the_gain_every_fitting_structure_reads(
+        spec, spp, bits, noise, duty, cut, seed):
+    rec, k_true = heater_log(spec, spp, bits, noise, duty, cut, seed)
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        best = compare_models(rec).best
+    assert best is not None
+    k, sigma = abs(best.parameters["K"]), best.uncertainty["K"]
+    assert abs(k - k_true) > 0.2 * k_true  # the chosen structure reads K far off...
+    assert abs(k - k_true) < 2.0 * sigma  # ...and its uncertainty now says so
+    assert any("K rests on the cycles' shape alone" in w for w in best.warnings)
+
+
+def test_the_structure_comparison_keeps_a_well_determined_gain_tight():
+    rec, k_true = heater_log("fopdt:K=4,T1=30,D=20", 25, 10, 0.01, 0.5729, 0.7472, 1023)
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        best = compare_models(rec).best
+    assert best is not None
+    assert abs(abs(best.parameters["K"]) / k_true - 1) < 0.005
+    assert best.uncertainty["K"] < 0.01 * k_true

@@ -13,7 +13,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from typing import Any
 
 import numpy as np
@@ -234,6 +234,9 @@ def compare_models(
     best, reason = _choose(eligible, misfits)
     # a richer structure passed over for the choice still counts as a model the data allow
     plausible = _plausible(results, misfits, best)
+    if best is not None and best.gain_source == "fit" and not m.at_rest:
+        best = _gain_across_structures(m, best, results, misfits, plausible, (method, gain, pid, method_options))
+        results[best.structure] = best
     if best is not None:
         notes.extend(best.warnings)
         mis = misfits.get(best.structure, math.nan)
@@ -260,6 +263,45 @@ def _plausible(results: dict[str, Identification | str], misfits: dict[str, floa
     others = sorted((k for k, v in finite.items() if _ties(v, ref) and k != best.structure),
                     key=lambda k: finite[k])
     return (best.structure, *others)
+
+
+def _gain_across_structures(m: MeasuredExperiment, best: Identification,
+                            results: dict[str, Identification | str], misfits: dict[str, float],
+                            plausible: tuple[str, ...], how: tuple[Any, Any, Any, Any]) -> Identification:
+    """`best` with K's uncertainty covering the K of every structure that fits the cycles as well.
+
+    With no rest point and K unknown, K rests on the shape of the cycles alone, and
+    each structure reads a different K from the same shape (a repeated-pole SOPDT of
+    a heater with two distinct lags can be 50 % low and tight). The SOPDT with two
+    distinct lags, which nests FOPDT and the repeated-pole SOPDT, is identified too.
+    K's one-sigma becomes the larger of its own combined with the spread of those K
+    and their own one-sigma (a structure assumed, not confirmed, must not narrow K).
+    """
+    method, gain, pid, options = how
+    others = [results[k] for k in plausible if k != best.structure]
+    sop = results.get("sopdt")
+    if isinstance(sop, Identification) and "T2" not in sop.parameters:
+        alt = _one(m, "sopdt", method, gain, pid, True, options)
+        if isinstance(alt, Identification) and _ties(waveform_misfit(m, alt), misfits[best.structure]):
+            others.append(alt)
+    fits = [o for o in others if isinstance(o, Identification)
+            and not get_structure(o.structure).integrating and o.gain_source == "fit"]
+    ks = [abs(o.parameters["K"]) for o in fits]
+    k = abs(best.parameters["K"])
+    sigma = best.uncertainty.get("K", math.nan)
+    sigma = sigma if math.isfinite(sigma) else 0.0
+    spread = max((abs(x - k) for x in ks), default=0.0)
+    theirs = max((s for o in fits if math.isfinite(s := o.uncertainty.get("K", math.nan))), default=0.0)
+    widened = max(math.hypot(sigma, spread), theirs)
+    if not (math.isfinite(widened) and widened > 1.05 * sigma):
+        return best
+    low, high = min([k, *ks]), max([k, *ks])
+    note = (f"K rests on the cycles' shape alone (no rest point): the structures that reproduce them "
+            f"as well give K from {low:.4g} to {high:.4g} (one-sigma up to {theirs:.3g}); the "
+            "uncertainty covers that. Give --operating-point U0,Y0 (a biased relay) or --gain for a "
+            "measured K.")
+    unc = {**best.uncertainty, "K": widened}
+    return replace(best, uncertainty=unc, warnings=tuple(dict.fromkeys([*best.warnings, note])))
 
 
 def _ties(misfit: float, reference: float) -> bool:

@@ -255,6 +255,9 @@ def fit_response(
         a, b = system(z)
         if a is None:
             return b / scale, np.zeros(0)
+        if not (np.all(np.isfinite(a)) and np.all(np.isfinite(b))):
+            # an overflowing model: no solution (LAPACK would print to the terminal, or stall on inf)
+            return np.full(b.size, np.nan), np.full(a.shape[1], np.nan)
         coef, *_ = np.linalg.lstsq(a, b, rcond=None)
         return (b - a @ coef) / scale, coef
 
