@@ -8,7 +8,7 @@ same variance for every ``k``, so the least-squares fit minimises
 ``sum_k |Y_k - G(j k w; theta) U_k|^2`` (the ``U_k``-weighted fit of G).
 
 =============================  ===================================================
-:func:`cycle_harmonics`        per-cycle Fourier coefficients of y and u
+:func:`cycle_harmonics`        per-cycle Fourier coefficients of y and u (:mod:`.cycle_harmonics`)
 :func:`model_response`         ``G(j w)`` of a structure for a parameter vector
 :func:`fit_harmonics`          weighted least-squares fit of a structure to G(j k w)
 :func:`run_harmonic`           the ``harmonic`` method on a measured experiment
@@ -25,18 +25,27 @@ harmonics against the per-cycle noise) and by the gain's own uncertainty.
 
 from __future__ import annotations
 
+import contextlib
 import math
-from dataclasses import dataclass
+from collections.abc import Callable
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from relaytune.exceptions import IdentificationError, InvalidDataError
+from relaytune.exceptions import IdentificationError
+from relaytune.identification.cycle_harmonics import CycleHarmonics, cycle_harmonics
 from relaytune.identification.inputs import input_steps, is_two_level, merged_before, square_wave
 from relaytune.identification.problem import Estimate, Problem
 from relaytune.identification.response import TIME_DOMAIN_STRUCTURES
 from relaytune.identification.structures import DOMAINS, from_free, get_structure, to_free
-from relaytune.identification.waveform import fit_response, harmonic_projector
+from relaytune.identification.waveform import (
+    WaveformFit,
+    fit_response,
+    harmonic_projector,
+    profile_gain_sigma,
+    quantization_variance,
+    split_lags,
+)
 
 __all__ = [
     "HARMONICS",
@@ -57,147 +66,6 @@ EXACT_BELOW_SAMPLES_PER_PERIOD = 400
 _REFINE_SAMPLES = 20_000
 #: settled cycles the harmonics are pooled over, the last of the record
 MAX_CYCLES = 100
-
-
-@dataclass(frozen=True)
-class CycleHarmonics:
-    """Fourier coefficients over individual periods.
-
-    Attributes
-    ----------
-    ks : tuple of int
-        Harmonic numbers.
-    omega : ndarray, shape (n_cycles,)
-        Fundamental angular frequency of each cycle (rad/s).
-    Y, U : ndarray, shape (n_cycles, len(ks))
-        ``int y e^{-j k w t} dt`` and the same of u over each period.
-    y_mean, u_mean : ndarray, shape (n_cycles,)
-        Means of y and u over each period (the k = 0 terms, divided by the period).
-    """
-
-    ks: tuple[int, ...]
-    omega: NDArray[np.float64]
-    Y: NDArray[np.complex128]
-    U: NDArray[np.complex128]
-    y_mean: NDArray[np.float64]
-    u_mean: NDArray[np.float64]
-
-    @property
-    def n_cycles(self) -> int:
-        """Number of periods."""
-        return int(self.omega.size)
-
-    def pooled(self) -> tuple[float, NDArray[np.complex128], NDArray[np.complex128]]:
-        """Mean frequency and the coefficients summed over all cycles."""
-        return float(self.omega.mean()), self.Y.sum(axis=0), self.U.sum(axis=0)
-
-
-def _window(t: NDArray[np.float64], x: NDArray[np.float64], a: float, b: float) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
-    i0, i1 = np.searchsorted(t, [a, b])
-    tt = np.concatenate([[a], t[i0:i1], [b]])
-    xx = np.concatenate([[_at(t, x, a, i0)], x[i0:i1], [_at(t, x, b, i1)]])
-    return tt, xx
-
-
-def _at(t: NDArray[np.float64], x: NDArray[np.float64], when: float, i: int) -> float:
-    """``x`` linearly interpolated at `when`, given ``i = searchsorted(t, when)``.
-
-    The same value as ``np.interp(when, t, x)`` from the two neighbouring samples only
-    (np.interp of a scalar still reads the whole record: O(N) per window end).
-    """
-    lo, hi = max(i - 1, 0), min(i + 1, t.size)
-    return float(np.interp(when, t[lo:hi], x[lo:hi]))
-
-
-def _square_wave(times: NDArray[np.float64], levels: NDArray[np.float64], initial: float, a: float, b: float, k: int, w: float) -> complex:
-    """Exact ``int_a^b u e^{-j k w (t-a)} dt`` of a piecewise-constant signal (k = 0: plain integral)."""
-    i0, i1 = np.searchsorted(times, [a, b])
-    level0 = levels[i0 - 1] if i0 > 0 else initial
-    edges = np.concatenate([[a], times[i0:i1], [b]])
-    levs = np.concatenate([[level0], levels[i0:i1]])
-    if k == 0:
-        return complex(np.sum(levs * np.diff(edges)))
-    e = np.exp(-1j * k * w * (edges - a))
-    return complex(np.sum(levs * (e[:-1] - e[1:])) / (1j * k * w))
-
-
-def cycle_harmonics(
-    t: ArrayLike,
-    y: ArrayLike,
-    u: ArrayLike,
-    cycle_starts: ArrayLike,
-    ks: tuple[int, ...] = (1, 3, 5),
-    *,
-    switches: tuple[NDArray[np.float64], NDArray[np.float64], float] | None = None,
-) -> CycleHarmonics:
-    """Fourier coefficients of `y` and `u` over each period between `cycle_starts`.
-
-    Each window is shifted by a quarter period from the cycle start (a relay
-    switch), so that the window ends do not fall on a jump of `u`; for a
-    periodic signal any one-period window gives the same harmonics.
-
-    Parameters
-    ----------
-    t, y, u : array_like
-        Sample times and signals (same length).
-    cycle_starts : array_like
-        Start times of consecutive periods (at least two values).
-    ks : tuple of int
-        Harmonic numbers to compute.
-    switches : tuple, optional
-        ``(times, level after each change, level before the first)`` of a
-        two-level ``u`` (:func:`relaytune.identification.inputs.square_wave`); if
-        given, the coefficients of ``u`` are integrated exactly from the switches.
-
-    Returns
-    -------
-    CycleHarmonics
-
-    Examples
-    --------
-    >>> import numpy as np
-    >>> from relaytune.identification.harmonic import cycle_harmonics
-    >>> t = np.linspace(0, 10, 10001)
-    >>> u = np.sin(2 * np.pi * t); y = 0.5 * np.sin(2 * np.pi * t - 1.0)
-    >>> ch = cycle_harmonics(t, y, u, np.arange(0.0, 9.5, 1.0), ks=(1,))
-    >>> g = ch.Y[:, 0] / ch.U[:, 0]
-    >>> bool(np.allclose(g, 0.5 * np.exp(-1j), atol=1e-6))
-    True
-    """
-    t = np.asarray(t, dtype=np.float64)
-    y = np.asarray(y, dtype=np.float64)
-    u = np.asarray(u, dtype=np.float64)
-    starts = np.asarray(cycle_starts, dtype=np.float64)
-    if starts.size < 2:
-        raise InvalidDataError(f"`cycle_starts` must hold at least two times; got {starts.size}.")
-    lengths = np.diff(starts)
-    if np.any(lengths <= 0):
-        raise InvalidDataError("`cycle_starts` must be strictly increasing.")
-    n, nk = lengths.size, len(ks)
-    omega = 2.0 * np.pi / lengths
-    Y = np.empty((n, nk), dtype=np.complex128)
-    U = np.empty((n, nk), dtype=np.complex128)
-    ym = np.empty(n)
-    um = np.empty(n)
-    for i in range(n):
-        a = starts[i] + 0.25 * lengths[i]
-        b = a + lengths[i]
-        if b > t[-1]:
-            a, b = starts[i], starts[i + 1]
-        ty, yy = _window(t, y, a, b)
-        _, uu = _window(t, u, a, b)
-        ym[i] = np.trapezoid(yy, ty) / lengths[i]
-        yy = yy - ym[i]  # a large operating level must not leak into the harmonics
-        if switches is None:
-            um[i] = np.trapezoid(uu, ty) / lengths[i]
-        else:
-            um[i] = _square_wave(*switches, a, b, 0, omega[i]).real / lengths[i]
-        for j, k in enumerate(ks):
-            e = np.exp(-1j * k * omega[i] * (ty - a))
-            Y[i, j] = np.trapezoid(yy * e, ty)
-            U[i, j] = (np.trapezoid(uu * e, ty) if switches is None
-                       else _square_wave(*switches, a, b, k, omega[i]))
-    return CycleHarmonics(ks=tuple(int(k) for k in ks), omega=omega, Y=Y, U=U, y_mean=ym, u_mean=um)
 
 
 def model_response(structure: str, p: dict[str, float], w: ArrayLike) -> NDArray[np.complex128]:
@@ -385,7 +253,8 @@ def _eval_grid(t: NDArray[np.float64], start: float, end: float, most: int) -> N
     return np.arange(int(i0), int(i1), stride)
 
 
-def _exact_refine(p: Problem, params: dict[str, float], ks: tuple[int, ...], noise_var: float | None
+def _exact_refine(p: Problem, params: dict[str, float], ks: tuple[int, ...], noise_var: float | None,
+                  start_at: Callable[[float], dict[str, float]] | None = None,
                   ) -> tuple[dict[str, float], float, float, dict[str, float]]:
     """The harmonics of the model's exact sampled response fitted to the data's (see the module)."""
     rec, lc = p.recording, p.cycle
@@ -412,11 +281,23 @@ def _exact_refine(p: Problem, params: dict[str, float], ks: tuple[int, ...], noi
     steps = input_steps(p, u0)
     if not at_rest:  # the free state absorbs what the steps before the window leave
         steps = merged_before(steps, s0 - float(lc.period))
-    fit = fit_response(p.structure.name, t, y, steps, params, gain=p.gain,
-                       y0=rest[1] if rest is not None else None, free_state=not at_rest,
-                       distinct_poles=p.distinct_poles, projector=proj, noise_var=noise_var,
-                       max_evaluations=150)
-    return fit.parameters, fit.residual, fit.chi2, fit.uncertainty
+    def run(gain: float | None, begin: dict[str, float]) -> WaveformFit:
+        others: tuple[dict[str, float], ...] = ()
+        if gain is not None and p.gain is None:  # K held for its profile: start from that K too
+            others = split_lags(begin)
+            if start_at is not None:
+                with contextlib.suppress(IdentificationError):
+                    others = (*others, start_at(gain))
+        return fit_response(p.structure.name, t, y, steps, begin, gain=gain,
+                            y0=rest[1] if rest is not None else None, free_state=not at_rest,
+                            distinct_poles=p.distinct_poles, projector=proj, noise_var=noise_var,
+                            max_evaluations=150, other_starts=others)
+
+    fit = run(p.gain, params)
+    unc = dict(fit.uncertainty)
+    if p.gain is None and not at_rest:
+        unc["K"] = profile_gain_sigma(fit, run)
+    return fit.parameters, fit.residual, fit.chi2, unc
 
 
 def _recent(starts: NDArray[np.float64]) -> NDArray[np.float64]:
@@ -477,8 +358,14 @@ def run_harmonic(p: Problem) -> Estimate:
         # noise per projected component: the pooled variance divided into (2/L)-normalised units
         length = float(starts[-1] - starts[0])
         nv = float(np.nanmean(var_k)) * (2.0 / length) ** 2 / 2.0 if n >= 2 else None
+        nv_q = quantization_variance(rec.y, float(lc.period), float(rec.t[1] - rec.t[0]))
+        if nv_q > 0:
+            nv = nv_q if nv is None or not math.isfinite(nv) else nv + nv_q
         try:
-            params, residual, chi2, misfit = _exact_refine(p, params, ks, nv)
+            def start_at(k: float) -> dict[str, float]:  # the classic fit with K held at k
+                return fit_harmonics(s.name, w, Y[use], U[use], ks, gain=k, distinct_poles=p.distinct_poles)[0]
+
+            params, residual, chi2, misfit = _exact_refine(p, params, ks, nv, start_at)
             detail = (f" Exact sampled-data harmonics ({p.samples_per_period:.0f} samples per period, "
                       f"relay switching {'at the samples' if p.switching == 'sample' else 'between them'}).")
         except IdentificationError as exc:
@@ -583,7 +470,7 @@ def _add_gain_uncertainty(p: Problem, ch: CycleHarmonics, use: list[int], ks: tu
     """Carry the biased-relay gain's standard error into the lags and dead time."""
     assert p.gain_cycles is not None
     assert p.gain is not None
-    sk = float(np.std(p.gain_cycles, ddof=1) / math.sqrt(p.gain_cycles.size))
+    sk = p.gain_error
     if not (sk > 0 and math.isfinite(sk)):
         return
     try:
