@@ -70,11 +70,9 @@ NOUN_FUNCTIONS = {
                      "structure_of"], "a quantity of the field, named for what it returns"),
 }
 
-#: public functions that return a bare fixed-size tuple (a NamedTuple unpacks the same way and
-#: names its fields), and why
-TUPLE_RETURNS = {
-    "parse_wrdata": "mirrors ngspice's wrdata columns (time, then one column per vector)",
-}
+#: public functions allowed to return a bare fixed-size tuple, and why (none: a NamedTuple unpacks
+#: the same way and names its fields)
+TUPLE_RETURNS: dict[str, str] = {}
 
 #: modules that may raise a built-in exception class, and why
 BUILTIN_RAISES = {

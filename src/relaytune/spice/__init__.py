@@ -15,6 +15,7 @@
 
 from relaytune.spice.netlist import CircuitParameters, netlist_text, write_netlist
 from relaytune.spice.run import (
+    SpiceTrace,
     compare_with_simulation,
     find_ngspice,
     parse_wrdata,
@@ -32,6 +33,7 @@ from relaytune.spice.sweep import (
 __all__ = [
     "THESIS_TABLE_STATISTICS",
     "CircuitParameters",
+    "SpiceTrace",
     "compare_table_statistics",
     "compare_with_simulation",
     "find_ngspice",

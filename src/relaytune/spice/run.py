@@ -15,7 +15,7 @@ import shutil
 import subprocess
 import tempfile
 from pathlib import Path
-from typing import Any
+from typing import Any, NamedTuple
 
 import numpy as np
 from numpy.typing import NDArray
@@ -33,6 +33,7 @@ from relaytune.spice.netlist import CircuitParameters, netlist_text
 __all__ = [
     "DEFAULT_PERIODS",
     "STEPS_PER_PERIOD",
+    "SpiceTrace",
     "compare_with_simulation",
     "default_spice_settings",
     "find_ngspice",
@@ -83,9 +84,16 @@ def default_spice_settings(params: CircuitParameters) -> tuple[float, float]:
     return float(duration), float(step)
 
 
-def parse_wrdata(path: str | Path) -> tuple[NDArray[np.float64], NDArray[np.float64],
-                                            NDArray[np.float64]]:
-    """Read an ngspice ``wrdata`` file with columns ``time v(u) v(y)`` -> ``(t, u, y)``.
+class SpiceTrace(NamedTuple):
+    """The relay input and circuit output ngspice wrote, on its time steps (seconds, volts)."""
+
+    t: NDArray[np.float64]
+    u: NDArray[np.float64]
+    y: NDArray[np.float64]
+
+
+def parse_wrdata(path: str | Path) -> SpiceTrace:
+    """Read an ngspice ``wrdata`` file with columns ``time v(u) v(y)`` -> ``SpiceTrace(t, u, y)``.
 
     Accepts the single-scale form (``set wr_singlescale``) and the default
     paired form (``t u t y``), with or without the header line. Repeated time
@@ -142,7 +150,7 @@ def parse_wrdata(path: str | Path) -> tuple[NDArray[np.float64], NDArray[np.floa
     t, u, y = t[keep], u[keep], y[keep]
     if t.size < 2 or np.any(np.diff(t) <= 0):
         raise ExternalToolError(f"ngspice output {path.name!r} has no increasing time column.")
-    return t, u, y
+    return SpiceTrace(t, u, y)
 
 
 def _ngspice_version(log: str) -> str:
