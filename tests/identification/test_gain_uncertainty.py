@@ -108,7 +108,8 @@ def test_exact_on_a_biased_relay_with_no_rest_point_says_which_option_gives_k():
 
 
 # what `relaytune tune RUN.CSV` identifies on: before, the repeated-pole SOPDT of these two-lag
-# heaters gave K 47 % and 29 % low at -20.6 and -8.0 sigma
+# heaters gave K 47 % and 29 % low at -20.6 and -8.0 sigma (9 % and more low since the peak fit
+# no longer overshoots the highest bin)
 @pytest.mark.parametrize(("spec", "spp", "bits", "noise", "duty", "cut", "seed"), [
     ("sopdt:K=3,T1=90,T2=15,D=6", 50, 10, 0.002, 0.5615, 0.8144, 1018),
     ("sopdt:K=2,T1=40,T2=10,D=8", 30, 12, 0.005, 0.5762, 0.6257, 1033),
@@ -121,7 +122,7 @@ def test_the_structure_comparison_cut_mid_test_covers_the_gain_every_fitting_str
         best = compare_models(rec).best
     assert best is not None
     k, sigma = abs(best.parameters["K"]), best.uncertainty["K"]
-    assert abs(k - k_true) > 0.2 * k_true  # the chosen structure reads K far off...
+    assert abs(k - k_true) > 0.05 * k_true  # the chosen structure reads K well off...
     assert abs(k - k_true) < 2.0 * sigma  # ...and its uncertainty now says so
     assert any("K rests on the cycles' shape alone" in w for w in best.warnings)
 

@@ -397,3 +397,20 @@ def test_random_signals_measure_or_raise_relaytune_errors(period, amplitude, off
     assert lc.period > 0
     assert math.isfinite(lc.amplitude)
     assert lc.cycles_used >= 3
+
+
+def test_the_peak_of_a_plateau_is_not_overshot():
+    """FOPDT T1/D = 0.2: y creeps up to its plateau and turns a dead time after the switch. A
+    quadratic through that approach read the peak 0.4 % above the true one (the exact relation
+    then gave T1 8 % low)."""
+    from relaytune.identification import exact_fopdt
+    from relaytune.identification.forward import predict_limit_cycle
+
+    plant = FOPDT(1.0, 0.2, 1.0)
+    exact = predict_limit_cycle(plant)
+    exp = simulate_relay_experiment(plant, Relay(1.0), dt=exact.period / 487,
+                                    duration=20 * exact.period + 5.0)
+    lc = measure_limit_cycle(exp.to_recording())
+    assert abs(lc.y_max - exact.amplitude) < 5e-4  # the true peak (the cycle is symmetric)
+    assert lc.amplitude == pytest.approx(exact.amplitude, rel=1e-3)
+    assert exact_fopdt(1.0, lc.amplitude, lc.period).time_constant == pytest.approx(0.2, rel=0.05)

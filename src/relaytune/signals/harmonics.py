@@ -193,6 +193,18 @@ def fit_extremum(phase: NDArray[np.float64], yb: NDArray[np.float64], counts: ND
         left, right = cap_l, cap_r
         if 10.0 * noise_bin < 0.02 * rng:  # noise negligible: the tighter model wins
             value = v_cap
+    # an extremum between bins exceeds the highest bin by less than the drop over two bins on
+    # either side (a corner: by at most the gentler slope times a bin; a smooth peak: by a
+    # quarter of its curvature's drop over one). A quadratic through an exponential's approach
+    # to a plateau overshot that by 0.4 % of the amplitude at T1/D = 0.2, which the exact FOPDT
+    # relation turned into -8 % in T1. Bins that hold samples only: a cycle locked to the
+    # sample grid leaves the others empty
+    filled = np.flatnonzero(counts > 0)
+    if filled.size >= 5:
+        j = int(np.argmax(z[filled]))
+        top = float(z[filled[j]])
+        drop = min(top - z[filled[j - 2]], top - z[filled[(j + 2) % filled.size]])
+        value = min(value, top + max(float(drop), 0.0) + 3.0 * noise_bin)
     if noise_bin <= 1e-7 * rng:  # clean: the finest bins locate the extremum best
         return float(sign * value), float(phase[int(np.argmax(z))])
     # a corner (the kink explains far more than the noise across the window) sits at the
