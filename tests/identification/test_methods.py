@@ -206,3 +206,23 @@ def test_relay_switches_tolerate_a_slightly_noisy_logged_relay_output(rng):
     n = min(times.size, exp.switch_times.size)
     assert np.max(np.abs(times[:n] - exp.switch_times[:n])) < 0.05 * 0.0173
     assert np.allclose(np.unique(levels), [-1.0, 1.0], atol=1e-3)
+
+
+def test_a_describing_function_estimate_says_how_far_the_exact_relation_is():
+    """FOPDT T1/D = 0.1 from a clean record: DF reads T1 +168 % with a 1-sigma of 1e-6 from the
+    cycles' spread alone. The exact relation of the same cycle is the truth here; the DF
+    uncertainty now covers the difference and a warning gives it."""
+    import warnings as _w
+
+    plant = FOPDT(1.0, 0.1, 1.0)
+    rec = simulate_relay_experiment(plant, Relay(1.0), dt=0.004, duration=60.0).to_recording()
+    with _w.catch_warnings():
+        _w.simplefilter("ignore")
+        res = identify(rec, model="fopdt", method="df", gain=1.0)
+        exact = identify(rec, model="fopdt", method="exact", gain=1.0)
+    t1, sigma = res.parameters["T1"], res.uncertainty["T1"]
+    assert t1 / 0.1 - 1 > 1.5  # the DF formula's known error on a delay-dominant process
+    assert exact.parameters["T1"] == pytest.approx(0.1, rel=0.05)
+    assert abs(t1 - exact.parameters["T1"]) <= sigma <= 1.01 * abs(t1 - 0.1) + 1e-3
+    assert abs(res.parameters["D"] - 1.0) <= 1.01 * res.uncertainty["D"]
+    assert any("exact limit-cycle relation" in w and "% in T1" in w for w in res.warnings)

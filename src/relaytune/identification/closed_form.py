@@ -17,7 +17,7 @@ from __future__ import annotations
 import math
 from collections.abc import Callable
 
-from relaytune.exceptions import IdentificationError, InvalidParameterError
+from relaytune.exceptions import IdentificationError, InvalidParameterError, RelayTuneError
 from relaytune.identification import describing as df
 from relaytune.identification import exact as ex
 from relaytune.identification.invert import invert_limit_cycle
@@ -147,11 +147,40 @@ def _run(method: str, p: Problem) -> Estimate:
         fn = _symmetric_form(method, p, k)
         params = fn(a=a, period=period)
         unc = _propagate(fn, {"a": a, "period": period}, {"a": sa, "period": sp})
+        if method in ("df", "df-thesis"):
+            notes = (*notes, *_against_exact(p, k, params, unc))
     notes = (*notes, *_sampled(p, params, unc))
     if method == "df-thesis":
         notes = (*notes, ("df-thesis reproduces the reference's Table 5.2 but is not a valid SOPDT "
                          "inversion; use 'exact' or 'df' for identification."))
     return Estimate(params, unc, gain_source=source, notes=notes)
+
+
+def _against_exact(p: Problem, k: float, params: dict[str, float], unc: dict[str, float]
+                   ) -> tuple[str, ...]:
+    """Widen a describing-function estimate to the exact relation of the same cycle, and say so.
+
+    The DF formulas neglect the relay's harmonics: on a delay-dominant process T1 can be off
+    by +168 % with a 1-sigma of 1e-6 from the cycle's spread alone. The exact relation of the
+    same amplitude and period is the reference the uncertainty must cover.
+    """
+    try:
+        exact = _symmetric_form("exact", p, k)(a=float(p.cycle.amplitude), period=float(p.cycle.period))
+    except RelayTuneError:
+        return ()
+    off = {n: exact[n] / params[n] - 1.0 for n in params
+           if n in exact and params[n] != 0 and math.isfinite(exact[n])}
+    for n in off:
+        own = unc.get(n, math.nan)
+        if math.isfinite(own):  # an unknown one (an assumed K, values alone) stays unknown
+            unc[n] = math.hypot(own, exact[n] - params[n])
+    big = {n: v for n, v in off.items() if abs(v) > 0.02}
+    if not big:
+        return ()
+    by = " and ".join(f"{100 * (-v / (1 + v)):+.3g} % in {n}" for n, v in big.items())
+    return ((f"the describing-function result differs from the exact limit-cycle relation of the "
+             f"same cycle by {by} (DF neglects the relay's harmonics); its uncertainty covers the "
+             "difference. Method 'exact' (or 'auto') is exact for this structure."),)
 
 
 def _biased_exact(p: Problem, k: float, sa: float, sp: float
