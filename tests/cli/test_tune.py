@@ -150,6 +150,33 @@ def test_run_csv_of_a_non_minimum_phase_process_is_tuned_robustly(tmp_path, caps
     assert evaluate_closed_loop(plant, pid).iae_load < 1.3 * best
 
 
+def test_a_named_structure_is_the_one_tuned_on(tmp_path, capsys):
+    # an FOPDT heater logged by firmware: `--model sopdt` (a double pole) misfits it by 15 %. It
+    # was replaced by a richer structure, a pole-zero-cancelled SOPDT with a zero that the rule
+    # then refused with its repr; it is now refused as what was asked for, with the ways out
+    from relaytune.io import write_experiment
+    from relaytune.relay import Relay, simulate_relay_experiment
+
+    plant = FOPDT(2.5, 60.0, 15.0)
+    exp = simulate_relay_experiment(plant, Relay(amplitude=50.0, bias=0.0, switching="sample"),
+                                    dt=3.0, duration=2000.0, noise_std=0.05, quantization=0.3,
+                                    setpoint=125.0, operating_point=(50.0, 25.0), rng=1)
+    path, _ = write_experiment(exp.to_recording(), tmp_path / "heater.csv")
+    code = main(["tune", str(path), "--model", "sopdt", "--rule", "amigo", "--controller", "pi"])
+    err = capsys.readouterr().err.strip().splitlines()
+    assert code == 2
+    assert len(err) == 1
+    assert "best: sopdt" in err[0]
+    assert "--model best" in err[0]
+    assert "--distinct-poles" in err[0]
+    d = _json(capsys, ["tune", str(path), "--model", "fopdt", "--rule", "amigo", "--controller",
+                       "pi", "--json"])
+    assert d["identification"]["structure"] == "fopdt"
+    assert d["model"].startswith("fopdt:")
+    ident = d["identification"]["parameters"]
+    assert (ident["K"], ident["T1"], ident["D"]) == pytest.approx((2.5, 60.0, 15.0), rel=0.02)
+
+
 def test_what_reading_the_file_warned_of_is_in_the_json_warnings(tmp_path, capsys):
     # an irregularly sampled log is resampled: identify and tune say so in --json, not only on stderr
     import numpy as np

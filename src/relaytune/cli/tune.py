@@ -67,7 +67,8 @@ def register(sub: Any) -> argparse.ArgumentParser:
         p, model_choices=(*STRUCTURES, "best"), model_default="best",
         model_help="model structure identified from RUN.CSV; 'best' (default) identifies FOPDT and "
         "SOPDT (and IPDT when the process integrates over the test) independently and tunes the one "
-        "whose exact response reproduces the recorded cycles best")
+        "whose exact response reproduces the recorded cycles best (a richer structure when neither "
+        "does); a named structure is the one tuned on, refused if it does not reproduce them")
     g = p.add_argument_group("tuning")
     g.add_argument("--rule", choices=tuple(RULES), default="auto",
                    help="tuning rule; default auto (Ms-constrained IAE optimisation with the "
@@ -203,9 +204,11 @@ def _identify_run(args: argparse.Namespace) -> tuple[Any, dict[str, Any], list[s
     rec, read_notes = read_recording(args, args.run)
     ident_kw = identify_kwargs(args)
     method = ident_kw.pop("method")
-    structures = DEFAULT_STRUCTURES if args.model == "best" else (args.model,)
-    cmp = compare_models(rec, structures=structures, method=method,
-                         integrating=args.model == "best", **ident_kw, **measure_kwargs(args))
+    chosen = args.model == "best"
+    structures = DEFAULT_STRUCTURES if chosen else (args.model,)
+    # a structure the user names is the one tuned on: no richer one replaces it
+    cmp = compare_models(rec, structures=structures, method=method, integrating=chosen,
+                         richer=chosen, **ident_kw, **measure_kwargs(args))
     if cmp.best is None:
         raise IdentificationError(f"no model could be identified from {args.run}: {cmp.reason}")
     if not cmp.reproduces_data:
@@ -214,7 +217,10 @@ def _identify_run(args: argparse.Namespace) -> tuple[Any, dict[str, Any], list[s
             f"no model reproduces the recorded cycles (best: {cmp.best.structure}, misfit "
             f"{100 * mis:.3g} %), so a controller tuned on it would be a guess: record a longer test "
             "with the relay's hysteresis above the noise, check --operating-point and --switching, "
-            "or tune a model you trust with --plant/--from-json."
+            + ("" if chosen else "let tune choose the structure (--model best), ")
+            + ("give two different lags (--distinct-poles), "
+               if args.model == "sopdt" and not args.distinct_poles else "")
+            + "or tune a model you trust with --plant/--from-json."
         )
     best = cmp.best
     part = {
