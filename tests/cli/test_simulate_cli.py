@@ -160,3 +160,18 @@ def test_readme_heater_is_identified_from_its_operating_point(tmp_path, capsys):
         assert params["K"] == pytest.approx(2.5, rel=0.03)
         assert params["T1"] == pytest.approx(60.0, rel=0.03)
         assert params["D"] == pytest.approx(15.0, rel=0.03)
+
+
+def test_negative_pairs_need_no_equals_sign(tmp_path, capsys):
+    # `--relay-levels -1,1` is a value, as `--gain -2` is (argparse took it for an option)
+    out = tmp_path / "neg.csv"
+    assert main(["simulate", "--plant", "fopdt:K=1,T1=10,D=1", "--relay-levels", "-1,1",
+                 "--operating-point", "-0.5,-2e-1", "--out", str(out)]) == 0
+    frame = pd.read_csv(out)
+    assert set(np.unique(frame["u"])) == {-1.0, 1.0}
+    side = json.loads((tmp_path / "neg.csv.json").read_text())
+    assert side["settings"]["operating_point"] == [-0.5, -0.2]
+    # what is not a number stays an error naming the option
+    assert main(["simulate", "--plant", "fopdt:K=1,T1=10,D=1", "--relay-levels", "-x,1",
+                 "--out", str(out)]) == 2
+    assert "--relay-levels" in capsys.readouterr().err

@@ -19,6 +19,7 @@ import argparse
 import contextlib
 import importlib
 import os
+import re
 import signal
 import sys
 import warnings
@@ -40,8 +41,20 @@ EXIT_TERMINATED = 143
 ISSUES_URL = "https://github.com/relaytune/relaytune/issues"
 
 
+#: a value that starts with a minus but is numbers, not an option: ``-5``, ``-1e-3``, ``-100,100``
+_NEGATIVE_VALUES = re.compile(r"^-(\d+\.?\d*|\.\d+)([eE][-+]?\d+)?(,\s*-?(\d+\.?\d*|\.\d+)([eE][-+]?\d+)?)*$")
+
+
 class _Parser(argparse.ArgumentParser):
-    """An ArgumentParser whose usage errors are one line, naming the command and its --help."""
+    """An ArgumentParser whose usage errors are one line, naming the command and its --help.
+
+    ``--relay-levels -100,100`` is a value, as ``--gain -2`` is: argparse's own test for a
+    negative number knows no comma-separated pairs (no option of ours looks like a number).
+    """
+
+    def __init__(self, *args: Any, **kwargs: Any) -> None:
+        super().__init__(*args, **kwargs)
+        self._negative_number_matcher = _NEGATIVE_VALUES
 
     def error(self, message: str) -> NoReturn:
         self.exit(EXIT_ERROR, f"{self.prog}: error: {message} (see '{self.prog} --help')\n")
