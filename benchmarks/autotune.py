@@ -141,7 +141,7 @@ def relay_recording(plant: Plant, reverse: bool) -> tuple[Recording, float, floa
     period = 2.0 * float(np.mean(np.diff(last)))
     keep = exp.t >= last[0]
     a = (float(exp.y[keep].max()) - float(exp.y[keep].min())) / 2.0
-    ku, pu_r = ultimate_from_relay(a, period, 1.0)
+    ku, pu_r = ultimate_from_relay(oscillation_amplitude=a, period=period, relay_amplitude=1.0)
     return rec, ku, pu_r
 
 

@@ -137,13 +137,15 @@ def test_reverse_acting_plant_negates_gains():
 
 
 def test_relay_describing_function_with_hysteresis():
-    ku, pu = ultimate_from_relay(0.5, 3.0, 2.0)
+    ku, pu = ultimate_from_relay(oscillation_amplitude=0.5, period=3.0, relay_amplitude=2.0)
     assert pu == 3.0
     assert ku == pytest.approx(8 / (math.pi * 0.5))
-    ku, _ = ultimate_from_relay(0.5, 3.0, 2.0, hysteresis=0.3)
+    ku, _ = ultimate_from_relay(oscillation_amplitude=0.5, period=3.0, relay_amplitude=2.0,
+                                hysteresis=0.3)
     assert ku == pytest.approx(8 / (math.pi * 0.4))
     with pytest.raises(InvalidParameterError, match="`hysteresis`"):
-        ultimate_from_relay(0.5, 3.0, 2.0, hysteresis=0.5)
+        ultimate_from_relay(oscillation_amplitude=0.5, period=3.0, relay_amplitude=2.0,
+                            hysteresis=0.5)
 
 
 def test_rule_errors_name_the_problem():

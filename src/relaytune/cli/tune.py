@@ -296,7 +296,8 @@ def _relay_baseline(ident: Any) -> dict[str, Any] | None:
     eps = float(lc.hysteresis) if math.isfinite(lc.hysteresis) else 0.0
     if not all(math.isfinite(v) and v > 0 for v in (h, a, period)):
         return None
-    ku, pu = ultimate_from_relay(a, period, h, hysteresis=min(eps, 0.99 * a))
+    ku, pu = ultimate_from_relay(oscillation_amplitude=a, period=period, relay_amplitude=h,
+                                 hysteresis=min(eps, 0.99 * a))
     sign = -1.0 if float(ident.parameters.get("K", 1.0)) < 0 else 1.0
     zn = tune_from_ultimate(sign * ku, pu, "zn", "pid")
     return {"ku": sign * ku, "pu": pu, "kp": zn.kp, "ki": zn.ki, "kd": zn.kd, "tf": zn.tf,

@@ -55,7 +55,7 @@ def ultimate_point(model: Plant, h: float, a: float, period: float) -> UltimateP
     """
     if not isinstance(model, Plant):
         raise InvalidParameterError(f"`model` must be a relaytune Plant; got {type(model).__name__}.")
-    ku_relay, pu_relay = ultimate_from_relay(a, period, h)
+    ku_relay, pu_relay = ultimate_from_relay(oscillation_amplitude=a, period=period, relay_amplitude=h)
     try:
         ku, pu = model.ultimate_point()
     except NoCrossoverError:

@@ -26,9 +26,12 @@ class RelayUltimate(NamedTuple):
     ultimate_period: float
 
 
-def ultimate_from_relay(oscillation_amplitude: float, period: float, relay_amplitude: float,
-                        *, hysteresis: float = 0.0) -> RelayUltimate:
+def ultimate_from_relay(*, oscillation_amplitude: float, period: float, relay_amplitude: float,
+                        hysteresis: float = 0.0) -> RelayUltimate:
     """Ultimate point from a relay limit cycle by the describing function.
+
+    Every argument is named: the closed forms take ``(h, a, period)``, and two amplitudes
+    in the wrong order give a plausible, wrong ``Ku``.
 
     ``Ku = 4 h / (pi sqrt(a^2 - eps^2))`` and ``Pu = period``: the classic estimate
     (Åström & Hägglund, Automatica 20 (1984) 645) with the hysteresis correction. With
@@ -53,10 +56,12 @@ def ultimate_from_relay(oscillation_amplitude: float, period: float, relay_ampli
 
     Examples
     --------
-    >>> ku, pu = ultimate_from_relay(1.0, 4.0, 1.0)
+    >>> ku, pu = ultimate_from_relay(oscillation_amplitude=1.0, period=4.0, relay_amplitude=1.0)
     >>> round(ku, 6), pu
     (1.27324, 4.0)
-    >>> round(ultimate_from_relay(1.0, 4.0, 1.0, hysteresis=0.6).ultimate_gain, 6)  # 4/(pi 0.8)
+    >>> r = ultimate_from_relay(oscillation_amplitude=1.0, period=4.0, relay_amplitude=1.0,
+    ...                         hysteresis=0.6)
+    >>> round(r.ultimate_gain, 6)  # 4/(pi 0.8)
     1.591549
     """
     a = check_positive("oscillation_amplitude", oscillation_amplitude)

@@ -320,7 +320,8 @@ def _recommend_identification(idents: dict[str, Identification | str]) -> tuple[
 
 def _baseline(lc: LimitCycle, model: Plant, controller: str) -> Tuning:
     eps = float(lc.hysteresis) if math.isfinite(lc.hysteresis) else 0.0
-    ku, pu = ultimate_from_relay(lc.amplitude, lc.period, lc.relay_amplitude,
+    ku, pu = ultimate_from_relay(oscillation_amplitude=lc.amplitude, period=lc.period,
+                                 relay_amplitude=lc.relay_amplitude,
                                  hysteresis=min(eps, 0.99 * lc.amplitude))
     ctrl = controller if controller in ("pi", "pid") else "pid"
     return tune_from_ultimate(ku, pu, "zn", ctrl, model=model)
