@@ -193,3 +193,23 @@ def test_what_reading_the_file_warned_of_is_in_the_json_warnings(tmp_path, capsy
     for argv in (["identify", str(path), "--json"], ["tune", str(path), "--json"]):
         d = _json(capsys, argv)
         assert any("resampled" in w for w in d["warnings"]), argv[0]
+
+
+def test_output_limits_that_leave_no_room_name_the_option(tmp_path, capsys):
+    # an integrator's relay test runs about u = 0 (its mean is 0 up to rounding, -4e-16 here):
+    # limits 0..100 put the loop at a limit; the message speaks of the options, not of
+    # `operating_input`, and shows the rounding as 0
+    from relaytune.io import write_experiment
+    from relaytune.plants import IPDT
+    from relaytune.relay import Relay, simulate_relay_experiment
+
+    exp = simulate_relay_experiment(IPDT(0.5, 1.0), Relay(1.0), dt=0.01, duration=60.0)
+    path, _ = write_experiment(exp.to_recording(), tmp_path / "ip.csv")
+    assert main(["tune", str(path), "--output-limits", "0,100"]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1
+    assert "`--output-limits` 0,100" in err[0]
+    assert "u = 0 " in err[0]
+    assert "operating_input" not in err[0]
+    d = _json(capsys, ["tune", str(path), "--output-limits", "-10,10", "--json"])
+    assert d["conditions"]["output_limits"] == [-10.0, 10.0]

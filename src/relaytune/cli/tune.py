@@ -156,6 +156,16 @@ def _tuning_kwargs(args: argparse.Namespace, *, sample_time: float | None = None
             f"`--noise-std` ({noise:g}) is the noise on one sample; give `--sample-time S` (the "
             "controller's period) as well."
         )
+    if operating_input is not None and limits is not None:
+        lo, hi = limits
+        u0 = 0.0 if abs(operating_input) <= 1e-9 * (hi - lo) else operating_input  # rounding
+        if not lo < u0 < hi:
+            raise InvalidParameterError(
+                f"`--output-limits` {lo:g},{hi:g} leave no room about the input the loop runs at, "
+                f"u = {u0:.6g} (the recorded mean of u over the cycles): a controller at its limit "
+                "cannot act. Give the actuator's real range with --output-limits."
+            )
+        operating_input = u0
     for name in ("setpoint_step", "load_step"):
         v = getattr(args, name)
         if v is not None and (v == 0 or not math.isfinite(v)):
