@@ -313,14 +313,13 @@ def fit_response(
         unc["T1"], unc["T2"] = unc["T2"], unc["T1"]
     denom = float(np.sqrt(np.mean(np.abs(tproj) ** 2))) if tproj is not None else scale
     rel = float(np.sqrt(np.mean(r ** 2)) * scale / denom) if denom > 0 else math.nan
+    rss = float(np.dot(r, r)) * scale**2
+    variance = rss / max(r.size - len(nonlin) - coef.size, 1)  # per residual component
     chi2 = math.nan
     if noise_var is not None and noise_var > 0:
-        chi2 = float(np.dot(r, r) * scale**2 / max(r.size - len(nonlin) - coef.size, 1) / noise_var)
-    ordered = {n: params[n] for n in names_all}
-    rss = float(np.dot(r, r)) * scale**2
-    variance = rss / max(r.size - len(nonlin) - coef.size, 1)
-    if noise_var is not None and noise_var > 0:
+        chi2 = variance / noise_var
         variance = max(variance, noise_var)
+    ordered = {n: params[n] for n in names_all}
     return WaveformFit(parameters=ordered, uncertainty={n: unc[n] for n in names_all}, residual=rel,
                        chi2=chi2, cost=rss, variance=variance)
 
