@@ -153,20 +153,22 @@ def test_run_csv_of_a_non_minimum_phase_process_is_tuned_robustly(tmp_path, caps
 def test_a_named_structure_is_the_one_tuned_on(tmp_path, capsys):
     # an FOPDT heater logged by firmware: `--model sopdt` (a double pole) misfits it by 15 %. It
     # was replaced by a richer structure, a pole-zero-cancelled SOPDT with a zero that the rule
-    # then refused with its repr; it is now refused as what was asked for, with the ways out
+    # then refused with its repr; it is now refused as what was asked for, with the ways out.
+    # (The richer structures still serve the named one: on a plain FOPDT record the
+    # overdamped quadratic becomes the two-lag SOPDT, README's `tune run.csv --model sopdt`.)
     from relaytune.io import write_experiment
     from relaytune.relay import Relay, simulate_relay_experiment
 
     plant = FOPDT(2.5, 60.0, 15.0)
-    exp = simulate_relay_experiment(plant, Relay(amplitude=50.0, bias=0.0, switching="sample"),
+    exp = simulate_relay_experiment(plant, Relay(amplitude=50.0, bias=50.0, switching="sample"),
                                     dt=3.0, duration=2000.0, noise_std=0.05, quantization=0.3,
-                                    setpoint=125.0, operating_point=(50.0, 25.0), rng=1)
+                                    setpoint=125.0, operating_point=(0.0, 25.0), rng=1)
     path, _ = write_experiment(exp.to_recording(), tmp_path / "heater.csv")
     code = main(["tune", str(path), "--model", "sopdt", "--rule", "amigo", "--controller", "pi"])
     err = capsys.readouterr().err.strip().splitlines()
     assert code == 2
     assert len(err) == 1
-    assert "best: sopdt" in err[0]
+    assert "the named structure sopdt does not reproduce the recorded cycles (misfit 15" in err[0]
     assert "--model best" in err[0]
     assert "--distinct-poles" in err[0]
     d = _json(capsys, ["tune", str(path), "--model", "fopdt", "--rule", "amigo", "--controller",
@@ -175,6 +177,13 @@ def test_a_named_structure_is_the_one_tuned_on(tmp_path, capsys):
     assert d["model"].startswith("fopdt:")
     ident = d["identification"]["parameters"]
     assert (ident["K"], ident["T1"], ident["D"]) == pytest.approx((2.5, 60.0, 15.0), rel=0.02)
+    # a symmetric relay on an FOPDT: the named sopdt is found with two lags (T2 -> 0), exact
+    sym = simulate_relay_experiment(FOPDT(2.0, 5.0, 1.0), Relay(1.0), dt=0.015, duration=140.0)
+    path, _ = write_experiment(sym.to_recording(), tmp_path / "run.csv")
+    d = _json(capsys, ["tune", str(path), "--model", "sopdt", "--json"])
+    assert d["identification"]["structure"] == "sopdt"
+    ident = d["identification"]["parameters"]
+    assert (ident["K"], ident["T1"], ident["D"]) == pytest.approx((2.0, 5.0, 1.0), rel=0.01)
 
 
 def test_what_reading_the_file_warned_of_is_in_the_json_warnings(tmp_path, capsys):

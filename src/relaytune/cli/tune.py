@@ -68,7 +68,8 @@ def register(sub: Any) -> argparse.ArgumentParser:
         model_help="model structure identified from RUN.CSV; 'best' (default) identifies FOPDT and "
         "SOPDT (and IPDT when the process integrates over the test) independently and tunes the one "
         "whose exact response reproduces the recorded cycles best (a richer structure when neither "
-        "does); a named structure is the one tuned on, refused if it does not reproduce them")
+        "does); a named structure is the one tuned on (with --distinct-poles found for sopdt when "
+        "the data show two lags), refused if it does not reproduce them")
     g = p.add_argument_group("tuning")
     g.add_argument("--rule", choices=tuple(RULES), default="auto",
                    help="tuning rule; default auto (Ms-constrained IAE optimisation with the "
@@ -210,40 +211,54 @@ def _identify_run(args: argparse.Namespace) -> tuple[Any, dict[str, Any], list[s
     """Identify RUN.CSV; return the identification, its JSON part, its warnings, the recording
     and the models of every plausible structure (best first)."""
     from relaytune.identification import DEFAULT_STRUCTURES, Identification, compare_models
+    from relaytune.identification.selection import MAX_MISFIT
 
     rec, read_notes = read_recording(args, args.run)
     ident_kw = identify_kwargs(args)
     method = ident_kw.pop("method")
     chosen = args.model == "best"
     structures = DEFAULT_STRUCTURES if chosen else (args.model,)
-    # a structure the user names is the one tuned on: no richer one replaces it
     cmp = compare_models(rec, structures=structures, method=method, integrating=chosen,
-                         richer=chosen, **ident_kw, **measure_kwargs(args))
+                         **ident_kw, **measure_kwargs(args))
     if cmp.best is None:
         raise IdentificationError(f"no model could be identified from {args.run}: {cmp.reason}")
-    if not cmp.reproduces_data:
+    two_lags = ("give two different lags (--distinct-poles), "
+                if args.model == "sopdt" and not args.distinct_poles else "")
+    best, plausible_names, selection, notes = cmp.best, cmp.plausible, cmp.reason, []
+    if not chosen and best.structure != args.model:
+        # the richer structures tried for a named one serve it (an overdamped quadratic is found
+        # to be its two-lag SOPDT) but do not replace it: the named structure is the one tuned on
+        named, mis = cmp.results.get(args.model), cmp.misfits.get(args.model, math.nan)
+        closer = f"{best.structure} does, {100 * cmp.misfits[best.structure]:.3g} %"
+        if not (isinstance(named, Identification) and mis <= MAX_MISFIT):
+            raise IdentificationError(
+                f"the named structure {args.model} does not reproduce the recorded cycles (misfit "
+                f"{100 * mis:.3g} %; {closer}): let tune choose the structure (--model best), "
+                f"{two_lags}or tune a model you trust with --plant/--from-json.")
+        notes.append(f"the cycles are reproduced more closely by another structure ({closer}, "
+                     f"against {100 * mis:.3g} %); tuned on the named {args.model} as asked "
+                     "(--model best tunes on the closest).")
+        best, plausible_names, selection = named, (args.model,), f"{args.model}: named by --model"
+    elif not cmp.reproduces_data:
         mis = cmp.misfits.get(cmp.best.structure, math.nan)
         raise IdentificationError(
             f"no model reproduces the recorded cycles (best: {cmp.best.structure}, misfit "
             f"{100 * mis:.3g} %), so a controller tuned on it would be a guess: record a longer test "
             "with the relay's hysteresis above the noise, check --operating-point and --switching, "
             + ("" if chosen else "let tune choose the structure (--model best), ")
-            + ("give two different lags (--distinct-poles), "
-               if args.model == "sopdt" and not args.distinct_poles else "")
-            + "or tune a model you trust with --plant/--from-json."
+            + two_lags + "or tune a model you trust with --plant/--from-json."
         )
-    best = cmp.best
     part = {
         "structure": best.structure, "method": best.method, "plant": best.model.spec,
         "parameters": dict(best.parameters), "uncertainty": dict(best.uncertainty),
         "gain_source": best.gain_source, "residual": best.residual, "switching": best.switching,
-        "reason": best.reason, "selection": cmp.reason, "misfits": dict(cmp.misfits),
+        "reason": best.reason, "selection": selection, "misfits": dict(cmp.misfits),
         "alternatives": {k: (v.model.spec if not isinstance(v, str) else {"error": v})
                          for k, v in cmp.results.items() if k != best.structure},
-        "plausible": list(cmp.plausible),
+        "plausible": list(plausible_names),
     }
-    plausible = {k: v.model for k in cmp.plausible if isinstance(v := cmp.results[k], Identification)}
-    return best, part, list(dict.fromkeys([*read_notes, *cmp.warnings])), rec, plausible
+    plausible = {k: v.model for k in plausible_names if isinstance(v := cmp.results[k], Identification)}
+    return best, part, list(dict.fromkeys([*read_notes, *cmp.warnings, *notes])), rec, plausible
 
 
 #: a design whose Ms on another plausible model exceeds its target by this factor is replaced
